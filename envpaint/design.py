@@ -1,0 +1,192 @@
+"""A lighting design: a scene, its transfer, the strokes, the rotation and the solved lights.
+
+This is the Python API behind the CLI and the server:
+
+    design = Design(default_scene())
+    design.add_stroke(Stroke("s1", "diffuse", color, points, radius, eye))
+    image = design.environment(2048)          # (1024, 2048, 3) lat-long, linear RGB
+
+``coefficients`` are the solved lights on the fixed centres, before rotation; ``lighting``
+is what is shown and exported: P(R(J)) coefficients (maths/rotation.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from envpaint.errors import StrokeError
+from envpaint.maths.qp import solve_nonnegative
+from envpaint.maths.rotation import DragSolver, euler_matrix
+from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
+from envpaint.maths.srbf import SRBFBasis, lobe_integral
+from envpaint.precompute.cache import ArrayCache
+from envpaint.precompute.pipeline import Progress, precompute
+from envpaint.precompute.raycast import RayCaster
+from envpaint.scene import Scene
+from envpaint.strokes import Stroke, coverage
+from envpaint.transfer import SceneTransfer
+
+F64 = NDArray[np.float64]
+
+
+class Design:
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        basis_size: int = 162,
+        samples: int = 256,
+        solver: SolverSettings | None = None,
+        prior: F64 | None = None,
+        cache: ArrayCache | None = None,
+        progress: Progress | None = None,
+        threads: int | None = None,
+        transfer: SceneTransfer | None = None,
+    ) -> None:
+        self.scene = scene
+        self.basis = transfer.basis if transfer else SRBFBasis.icosahedral(basis_size)
+        self.samples = samples
+        self.transfer = transfer or precompute(scene, self.basis, samples=samples, cache=cache,
+                                               progress=progress, threads=threads)
+        self.solver = LightingSolver(self.basis.size, solver)
+        self.strokes: dict[str, Stroke] = {}
+        self.rotation = np.zeros(3)
+        self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
+
+    # -- lights -----------------------------------------------------------------------
+    def set_prior(self, coeffs: F64) -> None:
+        """The starting environment (n, 3), e.g. ``constant_prior`` or ``project_samples``."""
+        self.solver.prior = np.array(coeffs, dtype=np.float64).reshape(self.basis.size, 3)
+        self.coefficients = self.solver.solve()
+
+    @property
+    def lighting(self) -> F64:
+        """The displayed lights (n, 3): the solved coefficients under the current rotation."""
+        return self.rotated(self.coefficients, self.rotation)
+
+    def rotated(self, coeffs: F64, angles: F64) -> F64:
+        if not np.any(angles):
+            return coeffs
+        return self.basis.rotation_operator(euler_matrix(angles)) @ coeffs
+
+    def set_settings(self, settings: SolverSettings) -> None:
+        self.solver.settings = settings
+        self._rebuild()
+
+    # -- strokes ----------------------------------------------------------------------
+    @cached_property
+    def _caster(self) -> RayCaster:
+        return RayCaster(self.scene.vertices, self.scene.faces)
+
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(self.scene.vertices)
+
+    def constraints(self, stroke: Stroke) -> tuple[NDArray[np.int64], F64]:
+        """The vertices a stroke covers and their falloff weights."""
+        return coverage(stroke, self.scene, self._caster, self._tree)
+
+    def _contribution(self, stroke: Stroke) -> Contribution | None:
+        ids, falloff = self.constraints(stroke)
+        if len(ids) == 0:
+            return None
+        rows = self.transfer.rows(ids, stroke.eye)
+        if np.any(stroke.rotation):
+            rows = np.einsum("mjc,jk->mkc", rows,
+                             self.basis.rotation_operator(euler_matrix(stroke.rotation)))
+        w_brush = brush_weights(rows, self.transfer.front(ids), stroke.brush)
+        targets = np.broadcast_to(stroke.color, (len(ids), 3))
+        return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode)
+
+    def add_stroke(self, stroke: Stroke) -> F64:
+        """Add (or replace, by id) a stroke and re-solve. Returns the new coefficients."""
+        part = None if stroke.hidden else self._contribution(stroke)
+        self.strokes[stroke.id] = stroke
+        if part is None:
+            self._drop(stroke.id)
+        else:
+            self.solver.add(stroke.id, part)
+        self.coefficients = self.solver.solve()
+        return self.coefficients
+
+    def update_stroke(self, stroke_id: str, **changes: Any) -> F64:
+        """Change a stroke's colour, brush, points, radius or visibility, and re-solve."""
+        if stroke_id not in self.strokes:
+            raise StrokeError(f"no stroke with id {stroke_id!r}")
+        return self.add_stroke(dataclasses.replace(self.strokes[stroke_id], **changes))
+
+    def remove_stroke(self, stroke_id: str) -> F64:
+        if self.strokes.pop(stroke_id, None) is None:
+            raise StrokeError(f"no stroke with id {stroke_id!r}")
+        self._drop(stroke_id)
+        self.coefficients = self.solver.solve()
+        return self.coefficients
+
+    def _drop(self, stroke_id: str) -> None:
+        if stroke_id in self.solver.keys:
+            self.solver.remove(stroke_id)
+
+    def _rebuild(self) -> None:
+        self.solver.clear()
+        for s in list(self.strokes.values()):
+            part = None if s.hidden else self._contribution(s)
+            if part is not None:
+                self.solver.add(s.id, part)
+        self.coefficients = self.solver.solve()
+
+    # -- rotation ---------------------------------------------------------------------
+    def set_rotation(self, angles: F64) -> None:
+        self.rotation = np.asarray(angles, dtype=np.float64).reshape(3)
+
+    def colour_at(self, vertex: int, eye: F64, angles: F64 | None = None) -> F64:
+        """Rendered colour (3,) of one vertex seen from ``eye`` under rotation ``angles``."""
+        angles = self.rotation if angles is None else angles
+        row = self.transfer.rows(np.array([vertex]), eye)[0]  # (n, 3)
+        return np.einsum("nc,nc->c", row, self.rotated(self.coefficients, angles))
+
+    def nearest_vertex(self, point: F64) -> int:
+        return int(self._tree.query(np.asarray(point, dtype=np.float64))[1])
+
+    def drag(self, v0: F64, v1: F64, eye: F64, *, epsilon: float = 0.05) -> DragSolver:
+        """A drag from surface point v0 to v1 (section 4.3): call ``step``/``run`` on it,
+        then ``set_rotation(solver.angles)``. The target is the colour at v0 now."""
+        target = self.colour_at(self.nearest_vertex(v0), eye)
+        row = self.transfer.rows(np.array([self.nearest_vertex(v1)]), eye)[0]
+        basis, coeffs = self.basis, self.coefficients
+        # colour = sum_j row_j (Gram^-1 B(R) l)_j = (Gram^-1 row)^T B(R) l: one solve per drag
+        u = basis.solve_gram(row)
+
+        def colour(angles: F64) -> F64:
+            cross = basis.cross_gram(basis.centres @ euler_matrix(angles).T)
+            return np.einsum("nc,nc->c", u, cross @ coeffs)
+
+        return DragSolver(colour, target, self.rotation.copy(), epsilon=epsilon)
+
+    # -- output -----------------------------------------------------------------------
+    def radiance(self, eye: F64, ids: NDArray[np.int64] | None = None) -> F64:
+        """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights."""
+        return self.transfer.radiance(self.lighting, eye, ids)
+
+    def environment(self, width: int, height: int | None = None,
+                    radiance: Callable[[F64], F64] | None = None) -> F64:
+        """The displayed environment as a lat-long image (height, width, 3), Mitsuba layout."""
+        return self.basis.rasterise(self.lighting, width, height)
+
+
+def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:
+    """Coefficients (n, 3) of a constant environment of the given linear colour."""
+    ones = basis.solve_gram(np.full((basis.size, 1), float(lobe_integral(basis.sharpness))))
+    return ones * np.asarray(colour, dtype=np.float64)[None, :]
+
+
+def project_samples(basis: SRBFBasis, dirs: F64, solid_angles: F64, values: F64) -> F64:
+    """Non-negative least-squares (L2) coefficients (n, 3) of a sampled environment."""
+    moments = basis.evaluate(dirs).T @ (np.asarray(solid_angles)[:, None] * values)
+    return solve_nonnegative(basis.gram, moments)

@@ -1,0 +1,1 @@
+"""File formats: project files, meshes and HDR images."""

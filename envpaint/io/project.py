@@ -1,0 +1,761 @@
+"""Versioned JSON project files: everything a design needs, in one file.
+
+A project holds the scene (meshes, materials, ground), the camera, the lighting
+settings and the painted strokes in world space. :func:`parse_project` is pure
+(text in, :class:`Project` out); :func:`load_project` and :func:`save_project`
+are thin file wrappers, and saving is atomic. The format is documented in
+``docs/project-format.md``; its JSON Schema ships as
+``envpaint/schema/project.schema.json``.
+
+Validation has two layers. The schema checks structure, types and ranges; the
+hand checks in :func:`_check_project` cover what a schema cannot say (unique ids,
+known builtin meshes, an invertible transform, a non-degenerate camera).
+Every failure raises :class:`~envpaint.errors.ProjectError` naming the field,
+e.g. ``project.json: strokes[2].radius: must be > 0 (got -1)``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import numbers
+import os
+import secrets
+import stat
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from pathlib import Path, PurePosixPath, PureWindowsPath
+from typing import Any
+
+import jsonschema
+import numpy as np
+
+from envpaint.errors import ProjectError
+
+FORMAT = "envpaint-project"
+VERSION = 1
+MAX_BYTES = 64 * 1024 * 1024
+BUILTIN_PREFIX = "builtin:"
+BUILTIN_MESHES = frozenset({"bunny"})
+
+Vec3 = tuple[float, float, float]
+RGB = tuple[float, float, float]
+_GREY: RGB = (0.8, 0.8, 0.8)
+_INT_FIELDS = frozenset({"width", "height", "resolution", "basis", "samples"})
+
+# ----------------------------------------------------------------------------- value objects
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    """A surface BRDF. Fields a type does not use are None.
+
+    Use the constructors (:meth:`lambert`, :meth:`ggx_dielectric`, :meth:`ggx_metal`).
+    New types (MERL, Phong, Ward, glTF PBR) add a constructor, fields here and a
+    ``material<Type>`` entry in the schema; validation is per type.
+
+    Attributes
+    ----------
+    type : "lambert" | "ggx"
+    albedo : (r, g, b) in [0, 1], linear
+        Diffuse colour (lambert) or the diffuse base under the coat (ggx dielectric).
+    alpha : float in (0, 1]
+        GGX roughness in Mitsuba's alpha convention (ggx only).
+    kind : "dielectric" | "metal"
+        ggx only.
+    ior : float > 1
+        Index of refraction of a ggx dielectric.
+    f0 : (r, g, b) in [0, 1]
+        Schlick F0 of a ggx metal.
+    """
+
+    type: str
+    albedo: RGB | None = None
+    alpha: float | None = None
+    kind: str | None = None
+    ior: float | None = None
+    f0: RGB | None = None
+
+    @classmethod
+    def lambert(cls, albedo: RGB = _GREY) -> MaterialSpec:
+        """A Lambertian (ideal diffuse) material."""
+        return cls("lambert", albedo=albedo)
+
+    @classmethod
+    def ggx_dielectric(
+        cls, alpha: float, albedo: RGB = _GREY, ior: float = 1.5
+    ) -> MaterialSpec:
+        """A GGX-coated diffuse base (plastic-like)."""
+        return cls("ggx", albedo=albedo, alpha=alpha, kind="dielectric", ior=ior)
+
+    @classmethod
+    def ggx_metal(cls, alpha: float, f0: RGB) -> MaterialSpec:
+        """A GGX conductor with Schlick Fresnel ``f0``."""
+        return cls("ggx", alpha=alpha, kind="metal", f0=f0)
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One mesh in the scene.
+
+    ``mesh`` is ``"builtin:bunny"`` or a path relative to the project folder
+    (see :func:`resolve_path`). ``transform`` is the row-major 4x4
+    object-to-world matrix as 16 floats, or None for the identity.
+    """
+
+    name: str
+    mesh: str
+    material: MaterialSpec = field(default_factory=MaterialSpec.lambert)
+    transform: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class GroundSpec:
+    """A square ground plane at y = 0 that catches shadows.
+
+    ``size`` is the edge length in world units, ``resolution`` the grid
+    vertices per side.
+    """
+
+    size: float = 6.0
+    resolution: int = 101
+    albedo: RGB = _GREY
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """The objects and an optional ground (None: no ground)."""
+
+    objects: tuple[ObjectSpec, ...]
+    ground: GroundSpec | None = None
+
+    @classmethod
+    def default(cls) -> SceneSpec:
+        """The bundled scene: the grey Lambertian bunny on a ground plane."""
+        return cls((ObjectSpec("bunny", "builtin:bunny"),), GroundSpec())
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A pinhole camera, world space; ``fov_y`` in degrees, size in pixels."""
+
+    eye: Vec3 = (0.0, 1.2, 3.2)
+    target: Vec3 = (0.0, 0.45, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov_y: float = 40.0
+    width: int = 960
+    height: int = 720
+
+
+@dataclass(frozen=True)
+class PriorSpec:
+    """The starting environment: a constant colour or an HDRI.
+
+    ``color`` (linear RGB >= 0) is used by "constant"; ``path`` (relative to the
+    project folder) and ``preset`` ("mitsuba" | "blender" equirect convention)
+    by "hdri". Unused fields are None.
+    """
+
+    type: str = "constant"
+    color: RGB | None = (0.5, 0.5, 0.5)
+    path: str | None = None
+    preset: str | None = None
+
+    @classmethod
+    def constant(cls, color: RGB = (0.5, 0.5, 0.5)) -> PriorSpec:
+        """A uniform environment of linear radiance ``color``."""
+        return cls("constant", color=color)
+
+    @classmethod
+    def hdri(cls, path: str, preset: str = "mitsuba") -> PriorSpec:
+        """An equirectangular HDR image at ``path``, in the ``preset`` convention."""
+        return cls("hdri", color=None, path=path, preset=preset)
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """Solver settings: "prior" (ours: L >= 0, prior) or "paper" (eq. 11 as published).
+
+    ``kappa`` is the regularisation weight, ``floor`` the smallest per-light weight.
+    """
+
+    mode: str = "prior"
+    kappa: float = 1e-3
+    floor: float = 0.05
+
+
+@dataclass(frozen=True)
+class LightingSpec:
+    """The light basis and solve settings.
+
+    ``basis`` is the number of SRBF lights (162, 642 or 2562), ``samples`` the
+    visibility samples per vertex over the hemisphere, ``rotation`` the
+    environment rotation (alpha, beta, gamma) in radians.
+    """
+
+    basis: int = 162
+    samples: int = 256
+    rotation: Vec3 = (0.0, 0.0, 0.0)
+    prior: PriorSpec = field(default_factory=PriorSpec)
+    solver: SolverSpec = field(default_factory=SolverSpec)
+
+
+@dataclass(frozen=True)
+class StrokeSpec:
+    """One brush stroke, world space.
+
+    Attributes
+    ----------
+    id : str, unique in the project
+    brush : "diffuse" | "specular"
+    color : (r, g, b) linear target radiance, finite, >= 0 (may exceed 1)
+    points : ((x, y, z), ...) surface points, at least one
+    radius : float > 0, world units
+    eye : (x, y, z) eye position at paint time (the specular view direction)
+    rotation : (alpha, beta, gamma) radians, the environment rotation when painted
+    hidden : bool, kept in the file but ignored by the solve
+    """
+
+    id: str
+    brush: str
+    color: RGB
+    points: tuple[Vec3, ...]
+    radius: float
+    eye: Vec3
+    rotation: Vec3 = (0.0, 0.0, 0.0)
+    hidden: bool = False
+
+
+@dataclass(frozen=True)
+class Project:
+    """A whole design. ``path`` is where the file lives (its folder is the base
+    for relative paths); equality compares the design, not ``path``."""
+
+    scene: SceneSpec
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    lighting: LightingSpec = field(default_factory=LightingSpec)
+    strokes: tuple[StrokeSpec, ...] = ()
+    path: Path | None = field(default=None, compare=False)
+
+    @classmethod
+    def default(cls) -> Project:
+        """The bundled bunny scene with default camera and lighting, no strokes."""
+        return cls(scene=SceneSpec.default())
+
+
+# ----------------------------------------------------------------------------- public API
+
+
+def parse_project(
+    text: str | bytes, source: str | os.PathLike[str] | None = None, *, base_dir: Any = None
+) -> Project:
+    """Parse and validate a project file's contents.
+
+    Parameters
+    ----------
+    text : str or bytes
+        The JSON text; bytes must be UTF-8 (a BOM is allowed). At most 64 MiB.
+    source : str or path, optional
+        Named in error messages.
+    base_dir : path, optional
+        Folder that relative paths resolve against. The returned project's
+        ``path`` is ``base_dir / name``, the name taken from ``source``
+        (``project.json`` if there is none).
+
+    Raises
+    ------
+    ProjectError
+        On any malformed input, naming the field.
+    """
+    path = None
+    if base_dir is not None:
+        path = Path(base_dir) / (Path(source).name if source is not None else "project.json")
+    return _parse(text, source, path)
+
+
+def load_project(path: str | os.PathLike[str]) -> Project:
+    """Read and validate the project file at ``path``."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            if os.fstat(f.fileno()).st_size > MAX_BYTES:
+                raise ProjectError("file is larger than 64 MiB", path)
+            data = f.read(MAX_BYTES + 1)
+    except OSError as e:
+        raise ProjectError(f"cannot read: {e.strerror or e}", path) from e
+    return _parse(data, path, path)
+
+
+def dump_project(project: Project) -> str:
+    """Validate ``project`` and return it as stable, pretty JSON (ends with a newline)."""
+    if not isinstance(project, Project):
+        raise ProjectError(f"expected a Project, got {type(project).__name__}")
+    doc = _to_json(project)
+    _validate_document(doc, project.path)
+    _check_project(project, project.path)
+    return _format(doc) + "\n"
+
+
+def save_project(path: str | os.PathLike[str], project: Project) -> None:
+    """Write ``project`` to ``path`` atomically.
+
+    The text goes to a temporary file in the same folder, is fsynced and then
+    renamed over ``path`` (``os.replace``); the folder is fsynced afterwards.
+    On any failure the old file is untouched and the temporary file removed.
+    """
+    path = Path(path)
+    data = dump_project(project).encode("utf-8")
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+    created = False
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+        created = True
+        with open(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        with contextlib.suppress(FileNotFoundError):
+            os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
+        os.replace(tmp, path)
+    except BaseException as e:
+        if created:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise ProjectError(f"cannot save: {e.strerror or e}", path) from e
+        raise
+    _fsync_dir(path.parent)
+
+
+def resolve_path(
+    project: Project,
+    relative: str | os.PathLike[str],
+    *,
+    allowed_roots: Iterable[str | os.PathLike[str]] = (),
+) -> Path:
+    """Resolve a mesh or HDRI path from a project file to a real path.
+
+    Relative paths resolve against the project's folder and must stay inside
+    it after ``..`` and symlinks are resolved. Absolute paths, and paths that
+    leave the folder, are refused unless they land inside one of
+    ``allowed_roots``.
+
+    Returns
+    -------
+    Path
+        The resolved path (symlinks followed); it need not exist.
+
+    Raises
+    ------
+    ProjectError
+    """
+    text = os.fspath(relative)
+    source = project.path
+    if not isinstance(text, str):
+        raise ProjectError(f"path must be text (got {text!r})", source)
+    problem = _path_text_problem(text)
+    if problem:
+        raise ProjectError(f"{text!r}: {problem}", source)
+    absolute = PurePosixPath(text).is_absolute() or bool(PureWindowsPath(text).drive)
+    base = None if project.path is None else Path(project.path).parent
+    if base is None and not absolute:
+        raise ProjectError(f"{text}: the project has no folder to resolve against", source)
+    try:
+        real = Path(os.path.realpath(text if absolute or base is None else base / text))
+        roots = [Path(os.path.realpath(r)) for r in allowed_roots]
+        base_real = None if base is None else Path(os.path.realpath(base))
+    except (OSError, ValueError) as e:
+        raise ProjectError(f"{text}: cannot resolve ({e})", source) from e
+    if any(real.is_relative_to(r) for r in roots):
+        return real
+    if absolute:
+        raise ProjectError(
+            f"{text}: absolute paths are refused; give a path relative to the project folder",
+            source,
+        )
+    if base_real is None or not real.is_relative_to(base_real):
+        raise ProjectError(f"{text}: leaves the project folder (via '..' or a symlink)", source)
+    return real
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(f"duplicate key {json.dumps(key)}")
+        out[key] = value
+    return out
+
+
+def _parse(text: str | bytes, source: Any, path: Path | None) -> Project:
+    doc = _load_json(text, source)
+    _validate_document(doc, source)
+    project = _from_json(doc, path)
+    _check_project(project, source)
+    return project
+
+
+def _load_json(text: str | bytes, source: Any) -> Any:
+    if isinstance(text, (bytes, bytearray, memoryview)):
+        if len(text) > MAX_BYTES:
+            raise ProjectError("file is larger than 64 MiB", source)
+        try:
+            text = bytes(text).decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise ProjectError(f"not UTF-8 text (bad byte at offset {e.start})", source) from None
+    elif not isinstance(text, str):
+        raise ProjectError(f"expected str or bytes, got {type(text).__name__}", source)
+    elif len(text) > MAX_BYTES:
+        raise ProjectError("file is larger than 64 MiB", source)
+    try:
+        # NaN and Infinity are not JSON: let them through here so that
+        # _check_values can reject them with the field's path.
+        return json.loads(text, object_pairs_hook=_object, parse_constant=float)
+    except json.JSONDecodeError as e:
+        where = f"line {e.lineno}, column {e.colno}"
+        raise ProjectError(f"not JSON: {e.msg} ({where})", source) from None
+    except _DuplicateKey as e:
+        raise ProjectError(f"not valid JSON: {e}", source) from None
+    except ValueError:  # an integer literal longer than Python's digit limit
+        raise ProjectError("not valid JSON: a number has too many digits", source) from None
+    except RecursionError:
+        raise ProjectError("not valid JSON: nested too deeply", source) from None
+
+
+def _validate_document(doc: Any, source: Any) -> None:
+    """Header (format, version), then finite numbers, then the schema."""
+    if not isinstance(doc, dict):
+        raise ProjectError(f"(top level): must be an object (got {_show(doc)})", source)
+    if doc.get("format") != FORMAT:
+        got = f"got {_show(doc['format'])}" if "format" in doc else "missing"
+        raise ProjectError(f'format: must be "{FORMAT}" ({got}): not an envpaint project', source)
+    version = doc.get("version")
+    if isinstance(version, float) and version.is_integer():
+        version = int(version)
+    if "version" not in doc or isinstance(version, bool) or not isinstance(version, int):
+        got = f"got {_show(version)}" if "version" in doc else "missing"
+        raise ProjectError(f"version: must be an integer ({got})", source)
+    if version > VERSION:
+        raise ProjectError(
+            f"version {_show(version)} is newer than this envpaint supports ({VERSION})", source
+        )
+    if version < VERSION:
+        raise ProjectError(f"version: unknown version {version} (expected {VERSION})", source)
+    _check_values(doc, source)
+    try:
+        error = jsonschema.exceptions.best_match(_validator().iter_errors(doc))
+    except RecursionError:
+        raise ProjectError("nested too deeply", source) from None
+    if error is not None:
+        raise ProjectError(_describe(error), source)
+
+
+def _check_values(doc: Any, source: Any) -> None:
+    """Reject NaN/Infinity and strings that are not valid Unicode, naming the field."""
+    stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
+    while stack:
+        value, where = stack.pop()
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ProjectError(f"{_field(where)}: must be a finite number (got {value})", source)
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 2**1024:
+            raise ProjectError(f"{_field(where)}: must be a finite number (too large)", source)
+        if isinstance(value, str) and not _is_unicode(value):
+            raise ProjectError(f"{_field(where)}: not valid Unicode text", source)
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if not _is_unicode(key):
+                    raise ProjectError(f"{_field(where)}: a key is not valid Unicode text", source)
+                stack.append((item, (*where, key)))
+        elif isinstance(value, list):
+            stack.extend((item, (*where, i)) for i, item in enumerate(value))
+
+
+def _is_unicode(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # lone surrogates, e.g. from "\ud800"
+        return False
+    return True
+
+
+@cache
+def _schema() -> dict[str, Any]:
+    text = resources.files("envpaint").joinpath("schema/project.schema.json").read_text("utf-8")
+    return json.loads(text)
+
+
+@cache
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(_schema())
+
+
+# ----------------------------------------------------------------------------- error text
+
+_TYPE_NAMES = {
+    "object": "an object", "array": "a list", "number": "a number", "integer": "an integer",
+    "string": "a string", "boolean": "true or false", "null": "null",
+}
+_COMPARISONS = {
+    "minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<",
+}
+
+
+def _describe(error: jsonschema.ValidationError) -> str:
+    """One readable line for a jsonschema error: ``field.path: what is wrong``."""
+    where = tuple(error.absolute_path)
+    kind, expected, got = error.validator, error.validator_value, error.instance
+    if kind == "required":
+        missing = next(k for k in expected if k not in got)
+        return f"{_field((*where, missing))}: required field is missing"
+    if kind == "additionalProperties":
+        known = list(error.schema.get("properties", {}))
+        extra = next(k for k in got if k not in known)
+        return f"{_field((*where, extra))}: unknown field (known: {', '.join(known)})"
+    if kind == "type":
+        names = [expected] if isinstance(expected, str) else expected
+        wanted = " or ".join(_TYPE_NAMES.get(n, n) for n in names)
+        return f"{_field(where)}: must be {wanted} (got {_show(got)})"
+    if kind == "enum":
+        options = ", ".join(_show(v) for v in expected)
+        return f"{_field(where)}: must be one of {options} (got {_show(got)})"
+    if kind == "const":
+        return f"{_field(where)}: must be {_show(expected)} (got {_show(got)})"
+    if kind in _COMPARISONS:
+        return f"{_field(where)}: must be {_COMPARISONS[kind]} {expected} (got {_show(got)})"
+    if kind in ("minItems", "maxItems"):
+        lo, hi = error.schema.get("minItems"), error.schema.get("maxItems")
+        if lo == hi:
+            bound = f"exactly {lo}"
+        else:
+            bound = f"at least {lo}" if kind == "minItems" else f"at most {hi}"
+        n = int(lo if kind == "minItems" else hi)
+        return (f"{_field(where)}: must have {bound} item{'s' * (n != 1)} "
+                f"(got {len(got)})")
+    if kind == "minLength":
+        return f"{_field(where)}: must not be empty"
+    return f"{_field(where)}: {error.message}"
+
+
+def _field(where: Iterable[Any]) -> str:
+    """``("strokes", 2, "radius")`` -> ``strokes[2].radius``."""
+    out = ""
+    for part in where:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part.isidentifier():
+            out += f".{part}" if out else part
+        else:
+            out += f"[{json.dumps(part)}]"
+    return out or "(top level)"
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return "a list"
+    try:
+        text = json.dumps(value, ensure_ascii=False)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 40 else text[:39] + "…"
+
+
+# ----------------------------------------------------------------------------- hand checks
+
+
+def _check_project(project: Project, source: Any) -> None:
+    """Semantic checks on a schema-valid project; raise on the first problem."""
+    problem = _first_problem(project)
+    if problem is not None:
+        where, message = problem
+        raise ProjectError(f"{where}: {message}", source)
+
+
+def _first_problem(p: Project) -> tuple[str, str] | None:
+    objects = p.scene.objects
+    if not objects and p.scene.ground is None:
+        return "scene.objects", "must contain at least one object when there is no ground"
+    names: dict[str, int] = {}
+    for i, obj in enumerate(objects):
+        where = f"scene.objects[{i}]"
+        if obj.name in names:
+            return f"{where}.name", f"duplicate name {_show(obj.name)} (also [{names[obj.name]}])"
+        names[obj.name] = i
+        if obj.mesh.startswith(BUILTIN_PREFIX):
+            if obj.mesh[len(BUILTIN_PREFIX):] not in BUILTIN_MESHES:
+                known = ", ".join(BUILTIN_PREFIX + m for m in sorted(BUILTIN_MESHES))
+                return f"{where}.mesh", f"unknown builtin mesh {_show(obj.mesh)} (known: {known})"
+        elif problem := _path_text_problem(obj.mesh):
+            return f"{where}.mesh", problem
+        if obj.transform is not None and (problem := _transform_problem(obj.transform)):
+            return f"{where}.transform", problem
+    prior = p.lighting.prior
+    if prior.type == "hdri" and (problem := _path_text_problem(prior.path or "")):
+        return "lighting.prior.path", problem
+    if problem := _camera_problem(p.camera):
+        return problem
+    ids: dict[str, int] = {}
+    for i, stroke in enumerate(p.strokes):
+        if stroke.id in ids:
+            return f"strokes[{i}].id", f"duplicate id {_show(stroke.id)} (also [{ids[stroke.id]}])"
+        ids[stroke.id] = i
+    return None
+
+
+def _path_text_problem(text: str) -> str | None:
+    if "\0" in text:
+        return "must not contain a NUL character"
+    if "\\" in text:
+        return "must use '/' as the separator, not '\\'"
+    return None
+
+
+def _transform_problem(transform: tuple[float, ...]) -> str | None:
+    m = np.asarray(transform, dtype=np.float64).reshape(4, 4)
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        return "must be affine: its last row (row-major) must be [0, 0, 0, 1]"
+    with np.errstate(all="ignore"):
+        try:
+            cond = float(np.linalg.cond(m[:3, :3]))
+        except np.linalg.LinAlgError:
+            cond = math.inf
+    if not cond < 1e12:  # also catches NaN from overflow
+        return "must be invertible (its 3x3 part is singular)"
+    return None
+
+
+def _unit(v: Iterable[float]) -> tuple[float, ...] | None:
+    x, y, z = v
+    n = math.hypot(x, y, z)
+    return (x / n, y / n, z / n) if 0 < n < math.inf else None
+
+
+def _camera_problem(c: CameraSpec) -> tuple[str, str] | None:
+    forward = _unit(t - e for t, e in zip(c.target, c.eye, strict=True))
+    if forward is None:
+        return "camera.target", "must differ from camera.eye"
+    up = _unit(c.up)
+    if up is None:
+        return "camera.up", "must not be zero"
+    cross = np.cross(forward, up)
+    if not float(np.linalg.norm(cross)) > 1e-6:
+        return "camera.up", "must not be parallel to the view direction"
+    return None
+
+
+# ----------------------------------------------------------------------------- JSON <-> dataclasses
+
+
+def _convert(value: Any, integer: bool = False) -> Any:
+    """JSON value -> dataclass value: lists become tuples, numbers float (or int)."""
+    if isinstance(value, list):
+        return tuple(_convert(v) for v in value)
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    return int(value) if integer else float(value)
+
+
+def _build(cls: type, doc: dict[str, Any], **nested: Any) -> Any:
+    kwargs = {
+        k: nested[k](v) if k in nested else _convert(v, k in _INT_FIELDS) for k, v in doc.items()
+    }
+    return cls(**kwargs)
+
+
+def _material(doc: dict[str, Any]) -> MaterialSpec:
+    args = {k: _convert(v) for k, v in doc.items() if k != "type"}
+    if doc["type"] == "ggx":
+        kind = args.pop("kind", "dielectric")
+        return (MaterialSpec.ggx_metal if kind == "metal" else MaterialSpec.ggx_dielectric)(**args)
+    return MaterialSpec.lambert(**args)
+
+
+def _prior(doc: dict[str, Any]) -> PriorSpec:
+    args = {k: _convert(v) for k, v in doc.items() if k != "type"}
+    return (PriorSpec.hdri if doc["type"] == "hdri" else PriorSpec.constant)(**args)
+
+
+def _from_json(doc: dict[str, Any], path: Path | None) -> Project:
+    """Build a Project from a schema-valid document, filling in defaults."""
+
+    def scene(d: dict[str, Any]) -> SceneSpec:
+        objects = tuple(_build(ObjectSpec, o, material=_material) for o in d["objects"])
+        ground = d.get("ground")
+        return SceneSpec(objects, None if ground is None else _build(GroundSpec, ground))
+
+    def lighting(d: dict[str, Any]) -> LightingSpec:
+        return _build(LightingSpec, d, prior=_prior, solver=lambda s: _build(SolverSpec, s))
+
+    return Project(
+        scene=scene(doc["scene"]) if "scene" in doc else SceneSpec.default(),
+        camera=_build(CameraSpec, doc.get("camera", {})),
+        lighting=lighting(doc.get("lighting", {})),
+        strokes=tuple(_build(StrokeSpec, s) for s in doc.get("strokes", [])),
+        path=path,
+    )
+
+
+_SPARSE = (MaterialSpec, PriorSpec)  # None means "not used by this type": omit it
+
+
+def _jsonable(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {
+            f.name: _jsonable(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if not (isinstance(value, _SPARSE) and getattr(value, f.name) is None)
+        }
+    if isinstance(value, (tuple, list)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return value  # left for the schema to reject
+
+
+def _to_json(project: Project) -> dict[str, Any]:
+    body = _jsonable(project)
+    del body["path"]
+    return {"format": FORMAT, "version": VERSION, **body}
+
+
+def _format(value: Any, depth: int = 0) -> str:
+    """Pretty JSON with two-space indents; lists of scalars stay on one line."""
+    pad, end = "  " * (depth + 1), "  " * depth
+    if isinstance(value, dict) and value:
+        items = [f"{pad}{json.dumps(k, ensure_ascii=False)}: {_format(v, depth + 1)}"
+                 for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value):
+        items = [pad + _format(v, depth + 1) for v in value]
+        return "[\n" + ",\n".join(items) + "\n" + end + "]"
+    if isinstance(value, list):
+        return "[" + ", ".join(_format(v) for v in value) + "]"
+    return json.dumps(value, ensure_ascii=False, allow_nan=False)
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make the rename durable. Best effort: some systems cannot open or fsync a folder."""
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)

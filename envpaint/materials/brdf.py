@@ -1,0 +1,139 @@
+"""Analytic BRDFs in the local shading frame (z = normal).
+
+A material is split into a Lambertian part ``diffuse`` (RGB albedo, BRDF albedo / pi) and
+an optional glossy part with Schlick Fresnel, which is linear in F0:
+
+    f_glossy = F0 * f_a + f_b,   f_a = D G (1 - s) / (4 cos_i cos_o),   f_b = D G s / (4 cos_i cos_o),
+
+with s = (1 - w_i . h)^5. Tabulating f_a and f_b once per material lets one scalar table
+serve any RGB F0. D is GGX (Trowbridge-Reitz) and G the separable Smith shadowing
+G1(w_i) G1(w_o), as in Mitsuba 3's ``roughconductor``. ``alpha`` is Mitsuba's roughness.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.errors import InputError
+
+F64 = NDArray[np.float64]
+RGB = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Material:
+    """Base: Lambertian with RGB ``albedo`` and no glossy lobe."""
+
+    albedo: RGB = (0.8, 0.8, 0.8)
+
+    @property
+    def glossy(self) -> bool:
+        return False
+
+    @property
+    def f0(self) -> F64:
+        return np.zeros(3)
+
+    def glossy_parts(self, wi: F64, wo: F64) -> tuple[F64, F64]:
+        """(f_a cos_i, f_b cos_i) for local unit directions broadcast to (..., 3)."""
+        z = np.zeros(np.broadcast_shapes(wi.shape, wo.shape)[:-1])
+        return z, z
+
+    def brdf_cos(self, wi: F64, wo: F64) -> F64:
+        """Full BRDF times cos(theta_i): (..., 3) RGB, zero below either horizon."""
+        cos_i, cos_o = wi[..., 2], wo[..., 2]
+        above = ((cos_i > 0) & (cos_o > 0))[..., None]
+        a, b = self.glossy_parts(wi, wo)
+        diffuse = np.asarray(self.albedo) / np.pi * np.maximum(cos_i, 0.0)[..., None]
+        return np.where(above, diffuse + a[..., None] * self.f0 + b[..., None], 0.0)
+
+    def key(self) -> dict[str, Any]:
+        """What the transfer tables depend on (for cache keys)."""
+        return {"type": type(self).__name__}
+
+
+@dataclass(frozen=True)
+class Lambert(Material):
+    pass
+
+
+@dataclass(frozen=True)
+class GGX(Material):
+    """GGX microfacet reflection with Smith shadowing and Schlick Fresnel.
+
+    kind "metal": no diffuse part (albedo is ignored), F0 = ``specular`` (RGB).
+    kind "dielectric": F0 = ((ior - 1) / (ior + 1))^2, plus a Lambertian base
+    ``albedo * (1 - F0)`` under the coat.
+    """
+
+    alpha: float = 0.3
+    kind: Literal["metal", "dielectric"] = "dielectric"
+    ior: float = 1.5
+    specular: RGB = (1.0, 1.0, 1.0)
+    _f0: F64 = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.alpha) and 0.0 < self.alpha <= 1.0):
+            raise InputError(f"GGX alpha must be in (0, 1], got {self.alpha}")
+        if self.kind not in ("metal", "dielectric"):
+            raise InputError(f"GGX kind must be 'metal' or 'dielectric', got {self.kind!r}")
+        if self.kind == "metal":
+            f0 = np.asarray(self.specular, dtype=np.float64)
+            object.__setattr__(self, "albedo", (0.0, 0.0, 0.0))
+        else:
+            if not self.ior > 1.0:
+                raise InputError(f"GGX ior must be > 1, got {self.ior}")
+            f0 = np.full(3, ((self.ior - 1.0) / (self.ior + 1.0)) ** 2)
+            object.__setattr__(self, "albedo", tuple(float(a) * (1 - f0[0]) for a in self.albedo))
+        object.__setattr__(self, "_f0", f0)
+
+    @property
+    def glossy(self) -> bool:
+        return True
+
+    @property
+    def f0(self) -> F64:
+        return self._f0
+
+    def glossy_parts(self, wi: F64, wo: F64) -> tuple[F64, F64]:
+        a2 = self.alpha**2
+        cos_i, cos_o = wi[..., 2], wo[..., 2]
+        h = wi + wo
+        h = h / np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-12)
+        cos_h = h[..., 2]
+        d = a2 / (np.pi * ((cos_h * cos_h) * (a2 - 1.0) + 1.0) ** 2)
+
+        def g1(c: F64) -> F64:
+            c = np.maximum(c, 1e-9)
+            return 2.0 * c / (c + np.sqrt(a2 + (1.0 - a2) * c * c))
+
+        valid = (cos_i > 0) & (cos_o > 0) & (cos_h > 0)
+        common = np.where(valid, d * g1(cos_i) * g1(cos_o) / (4.0 * np.maximum(cos_o, 1e-9)), 0.0)
+        s = (1.0 - np.clip(np.sum(wi * h, axis=-1), 0.0, 1.0)) ** 5
+        return common * (1.0 - s), common * s
+
+    def key(self) -> dict[str, Any]:
+        return {"type": "GGX", "alpha": self.alpha}
+
+
+def material_from_spec(spec: Any) -> Material:
+    """A Material from a project's material spec (an object with ``type`` and parameters)."""
+    kind = getattr(spec, "type", None)
+    albedo = tuple(float(a) for a in getattr(spec, "albedo", None) or (0.8, 0.8, 0.8))
+    if any(not (0.0 <= a <= 1.0) for a in albedo):
+        raise InputError(f"material albedo must be in [0, 1], got {albedo}")
+    if kind == "lambert":
+        return Lambert(albedo)  # type: ignore[arg-type]
+    if kind == "ggx":
+        return GGX(
+            albedo,  # type: ignore[arg-type]
+            alpha=float(spec.alpha),
+            kind=spec.kind,
+            ior=float(getattr(spec, "ior", None) or 1.5),
+            specular=tuple(getattr(spec, "f0", None) or (1.0, 1.0, 1.0)),  # type: ignore[arg-type]
+        )
+    raise InputError(f"unknown material type {kind!r}")

@@ -1,0 +1,139 @@
+"""Unoccluded lobe integrals that turn a BRDF into view-dependent transfer.
+
+For a lobe G(w; xi, lam) and a shading frame with normal z:
+
+- C(mu)        = int G max(0, w . n) dw,                with mu = n . xi (1D table);
+- B_a, B_b(wo) = int G f_{a,b}(w, wo) cos(theta_i) dw,  (3D table over theta_o, theta_xi,
+                 and the azimuth between wo and xi; isotropic BRDFs depend on nothing else).
+
+Both are computed by Gauss-Legendre quadrature on a cap around the lobe axis, where the
+lobe lives, so the cost depends on the table size and not on the lobe's sharpness.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.ndimage
+from numpy.typing import NDArray
+
+from envpaint.materials.brdf import Material
+
+F64 = NDArray[np.float64]
+F32 = NDArray[np.float32]
+
+#: lobe values below exp(-CAP) are ignored by the cap quadrature
+CAP = 30.0
+
+
+def _cap_quadrature(sharpness: float, n_u: int, n_phi: int) -> tuple[F64, F64]:
+    """Points (K, 3) in the lobe frame (axis +z) and weights G * dw (K,)."""
+    u_max = min(2.0, CAP / sharpness)  # u = 1 - cos(angle to the axis)
+    x, w = np.polynomial.legendre.leggauss(n_u)
+    u = 0.5 * u_max * (x + 1.0)
+    wu = 0.5 * u_max * w * np.exp(-sharpness * u)
+    phi = (np.arange(n_phi) + 0.5) * (2.0 * np.pi / n_phi)
+    cos_t = 1.0 - u
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t * cos_t))
+    pts = np.stack(
+        [
+            sin_t[:, None] * np.cos(phi)[None, :],
+            sin_t[:, None] * np.sin(phi)[None, :],
+            np.broadcast_to(cos_t[:, None], (n_u, n_phi)),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
+    weights = np.repeat(wu, n_phi) * (2.0 * np.pi / n_phi)
+    return pts, weights
+
+
+def _frame_to(axis: F64) -> F64:
+    """Rotation matrices (m, 3, 3) taking +z to each unit axis (m, 3); columns are t, b, axis."""
+    helper = np.where(np.abs(axis[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    t = np.cross(helper, axis)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    b = np.cross(axis, t)
+    return np.stack([t, b, axis], axis=-1)
+
+
+@lru_cache(maxsize=8)
+def clamped_cosine_table(sharpness: float, size: int = 2049) -> F64:
+    """C(mu) sampled at mu = linspace(-1, 1, size): (size,) float64."""
+    pts, w = _cap_quadrature(sharpness, 48, 96)
+    mu = np.linspace(-1.0, 1.0, size)
+    normals = np.stack([np.sqrt(1.0 - mu * mu), np.zeros_like(mu), mu], axis=1)
+    return np.maximum(normals @ pts.T, 0.0) @ w
+
+
+def clamped_cosine(sharpness: float, mu: F64) -> F64:
+    """C(mu) for any array of mu = n . xi, by linear interpolation of the table."""
+    table = clamped_cosine_table(float(sharpness))
+    return np.interp(mu, np.linspace(-1.0, 1.0, len(table)), table)
+
+
+@dataclass(frozen=True, eq=False)
+class GlossyTable:
+    """B_a, B_b on a regular grid: theta_o in [0, pi/2], theta_xi in [0, theta_max], dphi in [0, pi].
+
+    a, b : (n_o, n_xi, n_phi) float32. Interpolated trilinearly.
+    """
+
+    theta_max: float
+    a: F32
+    b: F32
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.a.shape  # type: ignore[return-value]
+
+    def lookup(self, cos_o: F64, cos_xi: F64, cos_dphi: F64) -> tuple[F64, F64]:
+        """(B_a, B_b) for broadcastable arrays of the three cosines."""
+        n_o, n_xi, n_phi = self.shape
+        cos_o, cos_xi, cos_dphi = np.broadcast_arrays(cos_o, cos_xi, cos_dphi)
+        io = np.arccos(np.clip(cos_o, 0.0, 1.0)) * ((n_o - 1) / (np.pi / 2))
+        ix = np.arccos(np.clip(cos_xi, -1.0, 1.0)) * ((n_xi - 1) / self.theta_max)
+        ip = np.arccos(np.clip(cos_dphi, -1.0, 1.0)) * ((n_phi - 1) / np.pi)
+        coords = np.stack([io.ravel(), np.minimum(ix, n_xi - 1).ravel(), ip.ravel()])
+        out = []
+        for table in (self.a, self.b):
+            v = scipy.ndimage.map_coordinates(table, coords, order=1, mode="nearest")
+            out.append(v.reshape(cos_o.shape).astype(np.float64))
+        return out[0], out[1]
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.a.nbytes + self.b.nbytes)
+
+
+def table_shape(sharpness: float) -> tuple[int, int, int, float]:
+    """Grid size (n_o, n_xi, n_phi) and theta_max for a lobe sharpness."""
+    width = 1.0 / np.sqrt(sharpness)  # the lobe's angular standard deviation
+    theta_max = min(np.pi, np.pi / 2 + 4.5 * width)
+    step = width / 2.0
+    n_xi = int(np.ceil(theta_max / step)) + 1
+    n_phi = int(np.ceil(np.pi / step)) + 1
+    return 24, n_xi, n_phi, theta_max
+
+
+def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48) -> GlossyTable:
+    """Tabulate B_a and B_b of a glossy material for lobes of the given sharpness."""
+    n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
+    pts, w = _cap_quadrature(sharpness, 24, 48)
+    t_o = np.linspace(0.0, np.pi / 2, n_o)
+    wo = np.stack([np.sin(t_o), np.zeros(n_o), np.cos(t_o)], axis=1)  # (n_o, 3)
+    t_x, d_p = np.meshgrid(np.linspace(0, theta_max, n_xi), np.linspace(0, np.pi, n_phi),
+                           indexing="ij")
+    axes = np.stack([np.sin(t_x) * np.cos(d_p), np.sin(t_x) * np.sin(d_p), np.cos(t_x)], -1)
+    axes = axes.reshape(-1, 3)
+    a = np.empty((len(axes), n_o))
+    b = np.empty((len(axes), n_o))
+    for s in range(0, len(axes), chunk):
+        wi = np.einsum("mij,kj->mki", _frame_to(axes[s : s + chunk]), pts)  # (m, K, 3)
+        fa, fb = material.glossy_parts(wi[:, None, :, :], wo[None, :, None, :])  # (m, n_o, K)
+        a[s : s + chunk] = fa @ w
+        b[s : s + chunk] = fb @ w
+    shape = (n_xi, n_phi, n_o)
+    to_grid = lambda x: np.ascontiguousarray(np.moveaxis(x.reshape(shape), 2, 0), np.float32)  # noqa: E731
+    return GlossyTable(float(theta_max), to_grid(a), to_grid(b))

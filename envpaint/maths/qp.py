@@ -1,0 +1,51 @@
+"""Non-negative quadratic programs: min 1/2 x^T A x - b^T x subject to x >= 0, A SPD.
+
+Several right-hand sides (the RGB channels) share A and its one Cholesky factorisation.
+A channel whose unconstrained solution is already non-negative is done after that single
+factorisation; the others are finished by a primal-dual active-set method (Hintermueller,
+Ito and Kunisch 2002), which converges in a few steps from the unconstrained sign pattern.
+If it ever fails to settle, scipy's Lawson-Hanson NNLS finishes the channel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+
+
+def solve_nonnegative(a: F64, b: F64, *, max_iter: int = 60) -> F64:
+    """Solve the QP for each column of b (n, C). Returns x (n, C) with x >= 0."""
+    factor = scipy.linalg.cho_factor(a)
+    x = scipy.linalg.cho_solve(factor, b)
+    for c in np.flatnonzero((x < 0).any(axis=0)):
+        x[:, c] = _active_set(a, b[:, c], x[:, c], max_iter)
+    return x
+
+
+def _active_set(a: F64, b: F64, x0: F64, max_iter: int) -> F64:
+    scale = float(np.mean(np.diag(a)))
+    active = x0 < 0
+    for _ in range(max_iter):
+        free = ~active
+        x = np.zeros_like(b)
+        if free.any():
+            sub = a[np.ix_(free, free)]
+            x[free] = scipy.linalg.cho_solve(scipy.linalg.cho_factor(sub), b[free])
+        multiplier = a @ x - b  # zero on the free set, >= 0 on the active set at the optimum
+        new_active = multiplier - scale * x > 0
+        if np.array_equal(new_active, active):
+            if x.min() >= 0:
+                return x
+            break
+        active = new_active
+    return _nnls(a, b)
+
+
+def _nnls(a: F64, b: F64) -> F64:
+    upper = scipy.linalg.cholesky(a)  # a = U^T U, so the QP is min |U x - U^-T b|^2
+    rhs = scipy.linalg.solve_triangular(upper, b, trans="T")
+    return scipy.optimize.nnls(upper, rhs, maxiter=50 * len(b))[0]

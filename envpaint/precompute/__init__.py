@@ -1,0 +1,1 @@
+"""Precomputation: Embree visibility, per-vertex diffuse transfer, and its on-disk cache."""

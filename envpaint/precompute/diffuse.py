@@ -1,0 +1,70 @@
+"""Per-vertex diffuse transfer with visibility: D[x, j] = int G_j V(x, w) max(0, w . n_x) dw.
+
+The unoccluded part C_j(n_x) is exact (a 1D table, materials/tables.py); only what is
+blocked is estimated by quadrature, over a fixed spherical Fibonacci set of 2K directions
+(about K over each vertex's hemisphere; directions below the horizon cast no ray):
+
+    D[x, j] = C(n_x . xi_j) - (4 pi / 2K) sum_k (1 - V_xk) max(0, w_k . n_x) G_j(w_k).
+
+The directions are shared by every vertex, so the sum is one matrix product per chunk, and
+an unoccluded vertex gets its exact transfer whatever K is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.materials.tables import clamped_cosine
+from envpaint.maths.sphere import fibonacci_sphere
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.raycast import RayCaster
+from envpaint.scene import Scene
+
+F32 = NDArray[np.float32]
+Progress = Callable[[int, int], None]
+
+#: ray origins are lifted off the surface by this fraction of the scene extent
+RAY_OFFSET = 1e-4
+
+
+def diffuse_transfer(
+    scene: Scene,
+    basis: SRBFBasis,
+    *,
+    samples: int = 256,
+    chunk: int = 4096,
+    threads: int | None = None,
+    progress: Progress | None = None,
+) -> F32:
+    """D : (N, n) float32 for every scene vertex. ``samples`` = directions per hemisphere."""
+    caster = RayCaster(scene.vertices, scene.faces, threads=threads)
+    dirs = fibonacci_sphere(2 * samples)
+    lobes = basis.evaluate(dirs).astype(np.float32) * np.float32(4 * np.pi / len(dirs))
+    points, normals = scene.vertices, scene.normals
+    offset = RAY_OFFSET * scene.extent
+    out = np.empty((scene.n_vertices, basis.size), np.float32)
+    starts = range(0, scene.n_vertices, chunk)
+
+    def run(s: int) -> int:
+        p, n = points[s : s + chunk], normals[s : s + chunk]
+        cos = n @ dirs.T  # (m, 2K)
+        vi, ki = np.nonzero(cos > 0)
+        hit = caster.occluded(p[vi] + offset * n[vi], dirs[ki])
+        blocked = np.zeros(cos.shape, np.float32)
+        blocked[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
+        exact = clamped_cosine(basis.sharpness, n @ basis.centres.T)
+        out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
+        return len(p)
+
+    done = 0
+    # Threads overlap one chunk's ray casting (GIL released) with another's numpy work.
+    with ThreadPoolExecutor(max(1, caster.threads)) as pool:
+        for m in pool.map(run, starts):
+            done += m
+            if progress is not None:
+                progress(done, scene.n_vertices)
+    return out

@@ -1,0 +1,55 @@
+"""Everything a scene needs before painting: D with visibility and the glossy tables, cached."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+import numpy as np
+
+from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.cache import ArrayCache, cache_key
+from envpaint.precompute.diffuse import RAY_OFFSET, diffuse_transfer
+from envpaint.scene import Scene
+from envpaint.transfer import SceneTransfer
+
+log = logging.getLogger(__name__)
+Progress = Callable[[int, int], None]
+
+#: bump when the meaning of a cached array changes
+TRANSFER_VERSION = 1
+
+
+def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
+               cache: ArrayCache | None = None, progress: Progress | None = None,
+               threads: int | None = None) -> SceneTransfer:
+    """The scene's transfer; loaded from ``cache`` when the same geometry was seen before."""
+    key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
+                    centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
+                    samples=samples, offset=RAY_OFFSET)
+    diffuse = cache.get(key) if cache else None
+    if diffuse is None or diffuse.shape != (scene.n_vertices, basis.size):
+        diffuse = diffuse_transfer(scene, basis, samples=samples, progress=progress,
+                                   threads=threads)
+        if cache:
+            cache.put(key, diffuse)
+    elif progress is not None:
+        progress(scene.n_vertices, scene.n_vertices)
+    tables = [glossy_table(o.material, basis.sharpness, cache) for o in scene.objects]
+    return SceneTransfer(scene, basis, diffuse, tables)
+
+
+def glossy_table(material, sharpness: float, cache: ArrayCache | None) -> GlossyTable | None:
+    if not material.glossy:
+        return None
+    n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
+    key = cache_key("glossy", v=TRANSFER_VERSION, material=material.key(), sharpness=sharpness,
+                    shape=[n_o, n_xi, n_phi])
+    stored = cache.get(key) if cache else None
+    if stored is not None and stored.shape == (2, n_o, n_xi, n_phi):
+        return GlossyTable(theta_max, stored[0], stored[1])
+    table = build_glossy_table(material, sharpness)
+    if cache:
+        cache.put(key, np.stack([table.a, table.b]))
+    return table

@@ -1,0 +1,94 @@
+"""Light transfer of a scene: T'_xj(w_o), the radiance at vertex x per unit of light j.
+
+    T'_c[x, j] = kd_c / pi * D[x, j]  +  (D[x, j] / C_j(n_x)) * (F0_c B_a[x, j] + B_b[x, j])
+
+D is the precomputed diffuse transfer with visibility, C the unoccluded clamped-cosine
+integral and B_{a,b}(w_o) the unoccluded lobe x BRDF integrals of the vertex's material
+(materials/tables.py). D / C is the fraction of lobe j the vertex sees (DESIGN.md section 2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.materials.tables import GlossyTable, clamped_cosine
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.scene import Scene
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+class SceneTransfer:
+    """diffuse : (N, n) float32 D; tables : one GlossyTable (or None) per scene object."""
+
+    def __init__(self, scene: Scene, basis: SRBFBasis, diffuse: NDArray[np.float32],
+                 tables: list[GlossyTable | None]) -> None:
+        self.scene, self.basis, self.diffuse, self.tables = scene, basis, diffuse, tables
+
+    @property
+    def achromatic(self) -> bool:
+        """True when every material is grey, so one transfer row serves all three channels."""
+        return all(
+            np.ptp(o.material.albedo) == 0 and np.ptp(o.material.f0) == 0
+            for o in self.scene.objects
+        )
+
+    def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64 | None, F64 | None]:
+        """D (m, n) and the glossy (D/C) B_a, (D/C) B_b (m, n) of vertices of one object."""
+        d = self.diffuse[ids].astype(np.float64)
+        table = self.tables[int(self.scene.vertex_object[ids[0]])]
+        if table is None:
+            return d, None, None
+        p, n = self.scene.vertices[ids], self.scene.normals[ids]
+        wo = np.asarray(eye, dtype=np.float64) - p
+        wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+        cos_o = np.sum(wo * n, axis=1)[:, None]
+        cos_xi = n @ self.basis.centres.T
+        tangential = wo @ self.basis.centres.T - cos_o * cos_xi
+        norm = np.sqrt(np.maximum(1 - cos_o**2, 0) * np.maximum(1 - cos_xi**2, 0))
+        cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
+        b_a, b_b = table.lookup(cos_o, cos_xi, cos_dphi)
+        c = clamped_cosine(self.basis.sharpness, cos_xi)
+        seen = np.divide(d, c, out=np.zeros_like(d), where=c > 1e-12).clip(0.0, 1.0)
+        front = cos_o > 0
+        return d, np.where(front, seen * b_a, 0.0), np.where(front, seen * b_b, 0.0)
+
+    def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
+        obj = self.scene.vertex_object[ids]
+        return [(int(k), np.flatnonzero(obj == k)) for k in np.unique(obj)]
+
+    def rows(self, ids: I64, eye: F64) -> F64:
+        """Transfer rows of vertices ``ids`` seen from ``eye``: (m, n, 3) float64, per channel."""
+        ids = np.asarray(ids, dtype=np.int64)
+        out = np.zeros((len(ids), self.basis.size, 3))
+        for k, sel in self._by_object(ids):
+            m = self.scene.objects[k].material
+            d, ga, gb = self._parts(ids[sel], eye)
+            for c in range(3):
+                row = (m.albedo[c] / np.pi) * d
+                if ga is not None and gb is not None:
+                    row = row + m.f0[c] * ga + gb
+                out[sel, :, c] = row
+        return out
+
+    def radiance(self, coeffs: F64, eye: F64, ids: I64 | None = None) -> F64:
+        """Outgoing radiance (m, 3) towards ``eye`` at vertices ``ids`` (all if None)."""
+        ids = np.arange(self.scene.n_vertices) if ids is None else np.asarray(ids, np.int64)
+        out = np.zeros((len(ids), 3))
+        coeffs = np.asarray(coeffs, dtype=np.float64)
+        for k, sel in self._by_object(ids):
+            m = self.scene.objects[k].material
+            for s in range(0, len(sel), 8192):
+                part = sel[s : s + 8192]
+                d, ga, gb = self._parts(ids[part], eye)
+                value = (d @ coeffs) * (np.asarray(m.albedo) / np.pi)
+                if ga is not None and gb is not None:
+                    value += (ga @ coeffs) * m.f0 + gb @ coeffs
+                out[part] = value
+        return out
+
+    def front(self, ids: I64) -> NDArray[np.bool_]:
+        """(m, n) True where light j is above vertex x's tangent plane."""
+        return (self.scene.normals[np.asarray(ids)] @ self.basis.centres.T) > 0
