@@ -62,7 +62,8 @@ class Scene:
     @cached_property
     def faces(self) -> I64:
         """(F, 3) global vertex indices of every triangle."""
-        return np.concatenate([o.faces + s for o, s in zip(self.objects, self.offsets)])
+        starts = self.offsets[:-1]
+        return np.concatenate([o.faces + s for o, s in zip(self.objects, starts, strict=True)])
 
     @cached_property
     def face_object(self) -> I64:

@@ -3,7 +3,7 @@
 A material is split into a Lambertian part ``diffuse`` (RGB albedo, BRDF albedo / pi) and
 an optional glossy part with Schlick Fresnel, which is linear in F0:
 
-    f_glossy = F0 * f_a + f_b,   f_a = D G (1 - s) / (4 cos_i cos_o),   f_b = D G s / (4 cos_i cos_o),
+    f_glossy = F0 f_a + f_b,  f_a = D G (1 - s) / (4 cos_i cos_o),  f_b = D G s / (4 cos_i cos_o),
 
 with s = (1 - w_i . h)^5. Tabulating f_a and f_b once per material lets one scalar table
 serve any RGB F0. D is GGX (Trowbridge-Reitz) and G the separable Smith shadowing

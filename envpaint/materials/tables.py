@@ -75,7 +75,7 @@ def clamped_cosine(sharpness: float, mu: F64) -> F64:
 
 @dataclass(frozen=True, eq=False)
 class GlossyTable:
-    """B_a, B_b on a regular grid: theta_o in [0, pi/2], theta_xi in [0, theta_max], dphi in [0, pi].
+    """B_a, B_b on a grid: theta_o in [0, pi/2], theta_xi in [0, theta_max], dphi in [0, pi].
 
     a, b : (n_o, n_xi, n_phi) float32. Interpolated trilinearly.
     """

@@ -57,7 +57,7 @@ class SolverSettings:
             raise ValueError(f"solver mode must be one of {MODES}, got {self.mode!r}")
         if self.kappa is None:
             object.__setattr__(self, "kappa", DEFAULT_KAPPA[self.mode])
-        if not (self.kappa >= 0 and self.floor >= 0):  # type: ignore[operator]
+        if not (float(self.kappa or 0.0) >= 0 and self.floor >= 0):
             raise ValueError("solver kappa and floor must be >= 0")
 
 
@@ -149,11 +149,12 @@ class LightingSolver:
         if t.mass == 0:
             return np.zeros((self.n, 3)) if s.mode == "paper" else self.prior.copy()
         if s.mode == "paper":
-            reg = s.kappa * t.weight**2  # type: ignore[operator]
+            reg = float(s.kappa or 0.0) * t.weight**2
             return self._per_channel(t.hessian + np.diag(reg), t.moment, _min_norm)
         h = t.hessian / t.mass
         scale = max(float(np.trace(h.mean(axis=0))) / self.n, 1e-30)
-        reg = s.kappa * scale * (t.weight  # type: ignore[operator] / t.mass + s.floor) ** 2
+        kappa = float(s.kappa or 0.0)
+        reg = kappa * scale * (t.weight / t.mass + s.floor) ** 2
         b = t.moment / t.mass + reg[:, None] * self.prior
         return self._per_channel(h + np.diag(reg), b, solve_nonnegative)
 

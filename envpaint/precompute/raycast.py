@@ -6,6 +6,7 @@ rays scales with the cores.
 
 from __future__ import annotations
 
+import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -47,7 +48,7 @@ class RayCaster:
         bounds = np.linspace(0, n, 4 * self.threads + 1).astype(int)
         parts = self._pool.map(
             lambda ab: self._scene.run(o[ab[0] : ab[1]], d[ab[0] : ab[1]], query=query),
-            zip(bounds[:-1], bounds[1:]),
+            itertools.pairwise(bounds),
         )
         return np.concatenate(list(parts))
 
