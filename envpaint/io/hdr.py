@@ -2,7 +2,9 @@
 
 ``parse_hdr(bytes)`` is the loader and ``load_hdr(path)`` a thin wrapper; ``save_hdr``
 writes RLE scanlines atomically. Images are (H, W, 3) float32 linear RGB, row 0 at the
-top of the file (the ``-Y H +X W`` orientation, the only one we accept).
+top of the file (the ``-Y H +X W`` orientation, the only one we accept). The reader
+takes new-style RLE scanlines and flat ones; old-style RLE (``1 1 1 n`` repeat pixels,
+which no current writer emits) is read as flat pixels.
 
 Every malformed input raises :class:`~envpaint.errors.ImageError` with a message that
 starts with ``HDR:`` and says what was wrong. The reader checks the declared size
@@ -282,7 +284,7 @@ def _float_to_rgbe(img: NDArray[np.float64], source: Source) -> NDArray[np.uint8
     _, exponent = np.frexp(peak)  # peak = mantissa * 2^exponent, mantissa in [0.5, 1)
     zero = peak < 1e-32
     mant = np.floor(np.ldexp(img, (8 - exponent)[..., None]))
-    rgbe = np.empty(img.shape[:2] + (4,), dtype=np.uint8)
+    rgbe = np.empty((*img.shape[:2], 4), dtype=np.uint8)
     rgbe[..., :3] = np.clip(mant, 0, 255)
     rgbe[..., 3] = np.clip(exponent + 128, 0, 255)
     rgbe[zero] = 0

@@ -357,6 +357,8 @@ def resolve_path(
     source = project.path
     if not isinstance(text, str):
         raise ProjectError(f"path must be text (got {text!r})", source)
+    if text.startswith(BUILTIN_PREFIX):
+        raise ProjectError(f"{text}: a builtin mesh, not a file", source)
     problem = _path_text_problem(text)
     if problem:
         raise ProjectError(f"{text!r}: {problem}", source)
@@ -710,24 +712,24 @@ def _from_json(doc: dict[str, Any], path: Path | None) -> Project:
 _SPARSE = (MaterialSpec, PriorSpec)  # None means "not used by this type": omit it
 
 
-def _jsonable(value: Any) -> Any:
+def _jsonable(value: Any, integer: bool = False) -> Any:
+    """Dataclass value -> JSON value: tuples become lists, numbers float unless ``integer``."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {
-            f.name: _jsonable(getattr(value, f.name))
+            f.name: _jsonable(getattr(value, f.name), f.name in _INT_FIELDS)
             for f in dataclasses.fields(value)
             if not (isinstance(value, _SPARSE) and getattr(value, f.name) is None)
         }
     if isinstance(value, (tuple, list)):
         return [_jsonable(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if value is None or isinstance(value, (bool, str)):
+    if value is None or isinstance(value, (bool, str, dict)):
         return value
-    if isinstance(value, numbers.Integral):
+    if isinstance(value, numbers.Integral) and integer:
         return int(value)
     if isinstance(value, numbers.Real):
-        return float(value)
-    return value  # left for the schema to reject
+        with contextlib.suppress(OverflowError):  # else _check_values reports it
+            return float(value)
+    return value  # anything else is left for the schema to reject
 
 
 def _to_json(project: Project) -> dict[str, Any]:

@@ -1,0 +1,64 @@
+"""Environment maps out of a design: lat-long rasters in a host's layout, written as EXR/HDR."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.errors import ImageError
+from envpaint.io.envmap import PRESETS, preset_directions
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.raycast import default_threads
+
+F32 = NDArray[np.float32]
+ENV_FORMATS = (".exr", ".hdr")
+
+
+def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int | None = None,
+                      preset: str = "mitsuba") -> F32:
+    """(height, width, 3) float32 radiance of sum_j l_j G_j in ``preset``'s lat-long layout.
+
+    Negative values, which a rotated projection can leave at the 1e-3 level, are clamped to 0.
+    """
+    if preset not in PRESETS:
+        raise ImageError(f"unknown orientation preset {preset!r} (use {', '.join(PRESETS)})")
+    height = height or width // 2
+    if not (2 <= width <= 16384 and 2 <= height <= 8192):
+        raise ImageError(f"environment size {width}x{height} is out of range")
+    dirs = preset_directions(preset, width, height).reshape(-1, 3).astype(np.float32)
+    centres = basis.centres.T.astype(np.float32)
+    lam = np.float32(basis.sharpness)
+    lights = np.asarray(coeffs, dtype=np.float32)
+    out = np.empty((len(dirs), 3), np.float32)
+    step = 16384
+
+    def rows(s: int) -> None:
+        g = dirs[s : s + step] @ centres
+        g -= 1.0
+        g *= lam
+        np.exp(g, out=g)
+        out[s : s + step] = g @ lights
+
+    with ThreadPoolExecutor(default_threads()) as pool:
+        list(pool.map(rows, range(0, len(dirs), step)))
+    np.maximum(out, 0.0, out=out)
+    return out.reshape(height, width, 3)
+
+
+def save_environment(path: str | Path, image: F32, *, half: bool = False) -> Path:
+    """Write a lat-long image as .exr (float32, or half) or .hdr (RGBE). Atomic."""
+    from envpaint.io.exr import save_exr
+    from envpaint.io.hdr import save_hdr
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        save_exr(path, image, half=half)
+    elif suffix == ".hdr":
+        save_hdr(path, image)
+    else:
+        raise ImageError(f"environment maps are written as {' or '.join(ENV_FORMATS)}", path)
+    return path

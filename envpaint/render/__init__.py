@@ -1,0 +1,1 @@
+"""Images of a design: a pinhole camera, ray-cast visibility and per-vertex colour."""

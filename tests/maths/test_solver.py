@@ -1,0 +1,119 @@
+"""The solver: the QP against scipy's NNLS, the paper's eq. 11, and our prior mode."""
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+from envpaint.maths.qp import solve_nonnegative
+from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
+from tests.conftest import close
+
+
+def _random_qp(rng, n=40, m=60):
+    t = rng.normal(size=(m, n))
+    return t.T @ t + 1e-2 * np.eye(n), t.T @ rng.normal(size=(m, 3))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_nonnegative_qp_matches_scipy_nnls(seed):
+    rng = np.random.default_rng(seed)
+    a, b = _random_qp(rng)
+    x = solve_nonnegative(a, b)
+    upper = np.linalg.cholesky(a).T
+    for c in range(3):
+        ref = scipy.optimize.nnls(upper, np.linalg.solve(upper.T, b[:, c]))[0]
+        close(x[:, c], ref, rtol=1e-6, atol=1e-8)
+    assert (x >= 0).all()
+
+
+def _rows(rng, m, n=30):
+    r = np.abs(rng.normal(size=(m, n)))
+    return np.repeat(r[:, :, None], 3, axis=2)
+
+
+def _part(rows, colour, mode, brush="diffuse"):
+    m = len(rows)
+    front = np.ones(rows.shape[:2], bool)
+    return Contribution.build(rows, np.tile(colour, (m, 1)), np.ones(m),
+                              brush_weights(rows, front, brush), mode)
+
+
+def test_paper_mode_is_eq_11():
+    """The solution satisfies (T^T T + kappa diag(W)^2) L = T^T c with W = sum of W_x."""
+    rng = np.random.default_rng(3)
+    rows = _rows(rng, 12)
+    solver = LightingSolver(30, SolverSettings(mode="paper"))
+    solver.add("s", _part(rows, [1.0, 0.5, 0.2], "paper"))
+    l = solver.solve()
+    t = rows[..., 0]
+    w = brush_weights(rows, np.ones((12, 30), bool), "diffuse").sum(axis=0)
+    lhs = (t.T @ t + 1e-4 * np.diag(w**2)) @ l
+    close(lhs, t.T @ np.tile([1.0, 0.5, 0.2], (12, 1)), rtol=1e-6, atol=1e-9)
+
+
+def test_brush_weights_follow_the_paper():
+    rows = np.array([[[4.0] * 3, [2.0] * 3, [1.0] * 3]])
+    front = np.array([[True, True, False]])
+    close(brush_weights(rows, front, "diffuse"), [[1.0, 0.5, 0.0]], rtol=1e-12)
+    close(brush_weights(rows, front, "specular"), [[0.0, 0.5, 0.0]], rtol=1e-12)
+
+
+def test_untouched_lights_keep_the_prior():
+    rng = np.random.default_rng(4)
+    rows = _rows(rng, 20)
+    rows[:, 10:] = 0  # no stroke reaches lights 10..29
+    solver = LightingSolver(30)
+    solver.prior = rng.uniform(0.2, 1.0, (30, 3))
+    solver.add("s", _part(rows, [2.0, 1.0, 0.5], "prior"))
+    l = solver.solve()
+    close(l[10:], solver.prior[10:], rtol=1e-9)
+    assert (l >= 0).all()
+
+
+def test_no_strokes_gives_the_prior():
+    solver = LightingSolver(5)
+    solver.prior = np.full((5, 3), 0.3)
+    close(solver.solve(), solver.prior, rtol=0)
+
+
+def test_incremental_add_equals_batch_and_remove_restores():
+    rng = np.random.default_rng(5)
+    a, b = _rows(rng, 8), _rows(rng, 9)
+    one = LightingSolver(30)
+    one.add("a", _part(a, [1, 1, 1], "prior"))
+    before = one.solve()
+    one.add("b", _part(b, [0.2, 0.1, 0.0], "prior"))
+    both = LightingSolver(30)
+    both.add("ab", _part(np.concatenate([a, b]), [1, 1, 1], "prior"))
+    assert not np.allclose(one.solve(), both.solve())  # different targets: sanity
+    one.remove("b")
+    close(one.solve(), before, rtol=1e-12)
+
+
+def test_consistent_data_is_met():
+    """Targets made from known non-negative lights are reproduced (prior mode)."""
+    rng = np.random.default_rng(6)
+    rows = _rows(rng, 200)
+    truth = rng.uniform(0, 1, (30, 3))
+    solver = LightingSolver(30)
+    t = rows[..., 0]
+    part = Contribution.build(rows, t @ truth, np.ones(200),
+                              brush_weights(rows, np.ones((200, 30), bool), "diffuse"), "prior")
+    solver.add("s", part)
+    residual = np.abs(t @ solver.solve() - t @ truth) / np.abs(t @ truth)
+    assert residual.mean() < 1e-2, residual.mean()
+
+
+def test_coloured_rows_solve_each_channel():
+    rng = np.random.default_rng(7)
+    rows = _rows(rng, 50)
+    rows[..., 1] *= 0.5  # a coloured material: channel rows differ
+    truth = rng.uniform(0, 1, (30, 3))
+    targets = np.einsum("mnc,nc->mc", rows, truth)
+    part = Contribution.build(rows, targets, np.ones(50),
+                              brush_weights(rows, np.ones((50, 30), bool), "diffuse"), "prior")
+    assert part.hessian.shape == (3, 30, 30)
+    solver = LightingSolver(30)
+    solver.add("s", part)
+    fit = np.einsum("mnc,nc->mc", rows, solver.solve())
+    assert np.abs(fit - targets).mean() / targets.mean() < 1e-2
