@@ -1,0 +1,48 @@
+"""Rebuild envpaint/data/example.json: the bunny on its ground with a few painted strokes.
+
+Stroke points are bunny/ground vertices chosen by their normals, so they lie on the surface.
+"""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from envpaint.io.project import MaterialSpec, Project, StrokeSpec, save_project
+from envpaint.scene import default_scene
+
+EYE = (0.0, 1.2, 3.2)
+
+
+def pick(scene, obj: int, normal, near) -> tuple[float, float, float]:
+    """The vertex of object ``obj`` facing ``normal`` that is nearest to ``near``."""
+    o = scene.objects[obj]
+    ok = o.normals @ np.asarray(normal) > 0.85
+    v = o.vertices[ok]
+    return tuple(float(x) for x in v[np.argmin(np.linalg.norm(v - near, axis=1))])
+
+
+def main() -> None:
+    scene = default_scene()
+    strokes = [
+        StrokeSpec("warm-key", "diffuse", (1.0, 0.62, 0.32),
+                   (pick(scene, 0, (-0.6, 0.6, 0.5), (-0.3, 0.7, 0.3)),), 0.12, EYE),
+        StrokeSpec("cool-fill", "diffuse", (0.12, 0.2, 0.42),
+                   (pick(scene, 0, (0.7, 0.2, 0.6), (0.35, 0.4, 0.3)),), 0.12, EYE),
+        StrokeSpec("highlight", "specular", (3.0, 2.9, 2.7),
+                   (pick(scene, 0, (0.0, 0.8, 0.6), (0.0, 0.85, 0.2)),), 0.05, EYE),
+        StrokeSpec("shadow", "diffuse", (0.05, 0.05, 0.06),
+                   (pick(scene, 1, (0, 1, 0), (0.75, 0.0, -0.1)),), 0.15, EYE),
+        StrokeSpec("floor", "diffuse", (0.7, 0.66, 0.6),
+                   (pick(scene, 1, (0, 1, 0), (-1.2, 0.0, 1.2)),), 0.3, EYE),
+    ]
+    project = Project.default()
+    objects = (replace(project.scene.objects[0],
+                       material=MaterialSpec.ggx_dielectric(0.3, albedo=(0.8, 0.8, 0.8))),)
+    project = replace(project, scene=replace(project.scene, objects=objects),
+                      strokes=tuple(strokes))
+    save_project(Path(__file__).parents[1] / "envpaint" / "data" / "example.json", project)
+
+
+if __name__ == "__main__":
+    main()
