@@ -14,7 +14,7 @@ blender    ``t = (j + 0.5) / H``       same as threejs (after the glTF Y-up impo
 =========  ==========================  =================================================
 
 So a three.js or Blender map is a Mitsuba map rolled right by a quarter turn (W/4
-columns), sampled at texel centres in both axes. ``resample_to_preset`` rasterises the
+columns), with its rows at texel centres. ``resample_to_preset`` rasterises the
 engine's lighting straight into any of these layouts, and ``load_environment`` (a file)
 or ``environment_samples`` (an array) turns a map in any of them into quadrature
 samples in the world frame.
@@ -26,6 +26,7 @@ import logging
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -142,11 +143,11 @@ def load_environment(path: str | os.PathLike[str],
     :func:`environment_samples` of it.
     """
     _layout(preset)
-    return environment_samples(load_image(path), preset, source=path)
+    return environment_samples(load_image(path), preset, source=Path(path))
 
 
 def environment_samples(image: ArrayLike, preset: str = "mitsuba", *,
-                        source: str | os.PathLike[str] | None = None,
+                        source: str | Path | None = None,
                         ) -> tuple[F64, F64, NDArray[np.float32]]:
     """Quadrature samples of a lat-long map (H, W, 3) in ``preset``'s layout.
 

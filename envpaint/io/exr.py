@@ -26,7 +26,7 @@ MAGIC = b"\x76\x2f\x31\x01"
 HALF_MAX = 65504.0
 _FLOAT_TYPES = (np.float16, np.float32)
 
-Source = str | os.PathLike[str] | None
+Source = str | Path | None
 
 
 def parse_exr(data: bytes, source: Source = None) -> NDArray[np.float32]:
@@ -46,8 +46,9 @@ def parse_exr(data: bytes, source: Source = None) -> NDArray[np.float32]:
 
 def load_exr(path: str | os.PathLike[str]) -> NDArray[np.float32]:
     """Read an ``.exr`` file: (H, W, 3) float32 linear RGB, row 0 = top."""
+    path = Path(path)
     try:
-        data = Path(path).read_bytes()
+        data = path.read_bytes()
     except OSError as exc:
         raise ImageError(f"EXR: cannot read file: {exc.strerror or exc}", path) from None
     return parse_exr(data, path)
@@ -85,10 +86,11 @@ def save_exr(path: str | os.PathLike[str], image: ArrayLike, *, half: bool = Fal
     NaN and infinite values are refused. The write is atomic: the data go to a temporary
     file in the same folder, which is fsynced and renamed; on any error ``path`` is untouched.
     """
-    write_atomic(path, encode_exr(image, half=half, source=path))
+    write_atomic(path, encode_exr(image, half=half, source=Path(path)))
 
 
 def _to_rgb(channels: dict[str, NDArray[np.generic]], source: Source) -> NDArray[np.float32]:
+    labels: tuple[str, ...]
     if {"R", "G", "B"} <= channels.keys():
         labels = ("R", "G", "B")
     elif "Y" in channels:
@@ -107,8 +109,8 @@ def _to_rgb(channels: dict[str, NDArray[np.generic]], source: Source) -> NDArray
     rgb = np.stack(planes * (3 // len(planes)), axis=-1).astype(np.float32)
     if rgb.size == 0:
         raise ImageError("EXR: the image is empty", source)
-    bad = ~np.isfinite(rgb)
+    bad = ~np.isfinite(rgb).all(axis=-1)
     if bad.any():
-        raise ImageError(f"EXR: the image holds {int(bad.sum())} NaN or infinite values",
+        raise ImageError(f"EXR: {int(bad.sum())} pixels hold NaN or infinite values",
                          source)
     return rgb

@@ -37,7 +37,7 @@ _RLE_MIN_WIDTH, _RLE_MAX_WIDTH = 8, 0x7FFF
 _MIN_RUN = 4  # shorter runs are cheaper as literals
 _RES_LINE = re.compile(rb"([-+])([XY]) (\d{1,9}) ([-+])([XY]) (\d{1,9})")
 
-Source = str | os.PathLike[str] | None
+Source = str | Path | None
 
 
 def parse_hdr(data: bytes, source: Source = None) -> NDArray[np.float32]:
@@ -52,8 +52,9 @@ def parse_hdr(data: bytes, source: Source = None) -> NDArray[np.float32]:
 
 def load_hdr(path: str | os.PathLike[str]) -> NDArray[np.float32]:
     """Read a ``.hdr`` file: (H, W, 3) float32 linear RGB, row 0 = top."""
+    path = Path(path)
     try:
-        data = Path(path).read_bytes()
+        data = path.read_bytes()
     except OSError as exc:
         raise ImageError(f"HDR: cannot read file: {exc.strerror or exc}", path) from None
     return parse_hdr(data, path)
@@ -82,7 +83,7 @@ def save_hdr(path: str | os.PathLike[str], image: ArrayLike) -> None:
 
     The write is atomic (see :func:`write_atomic`): on any error ``path`` is untouched.
     """
-    write_atomic(path, encode_hdr(image, path))
+    write_atomic(path, encode_hdr(image, Path(path)))
 
 
 def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
@@ -98,7 +99,7 @@ def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
         mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as exc:
-        raise ImageError(f"cannot write: {exc.strerror or exc}", path) from None
+        raise ImageError(f"cannot write: {exc.strerror or exc}", target) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -110,7 +111,7 @@ def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise ImageError(f"cannot write: {exc.strerror or exc}", path) from None
+            raise ImageError(f"cannot write: {exc.strerror or exc}", target) from None
         raise
     _fsync_folder(folder)
 

@@ -33,13 +33,14 @@ def load_image(path: str | os.PathLike[str]) -> NDArray[np.float32]:
 
     PNG/JPEG are decoded from sRGB (alpha is dropped, grey is copied to R, G, B).
     """
+    path = Path(path)
     suffix = _suffix(path, LOAD_TYPES)
     if suffix == ".exr":
         return load_exr(path)
     if suffix == ".hdr":
         return load_hdr(path)
     try:
-        data = Path(path).read_bytes()
+        data = path.read_bytes()
     except OSError as exc:
         raise ImageError(f"cannot read file: {exc.strerror or exc}", path) from None
     return _decode_ldr(data, path)
@@ -52,6 +53,7 @@ def save_image(path: str | os.PathLike[str], linear_rgb: ArrayLike, *,
     ``exposure`` (stops) applies to PNG only: the PNG holds
     ``to_srgb8(linear_rgb, exposure)``. EXR and HDR store the radiance unchanged.
     """
+    path = Path(path)
     suffix = _suffix(path, SAVE_TYPES)
     if suffix == ".exr":
         save_exr(path, linear_rgb)
@@ -86,7 +88,7 @@ def srgb_to_linear(encoded: ArrayLike) -> NDArray[np.float64]:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def _decode_ldr(data: bytes, path: str | os.PathLike[str]) -> NDArray[np.float32]:
+def _decode_ldr(data: bytes, path: Path) -> NDArray[np.float32]:
     try:
         with Image.open(io.BytesIO(data)) as im:
             im.load()
@@ -101,8 +103,8 @@ def _decode_ldr(data: bytes, path: str | os.PathLike[str]) -> NDArray[np.float32
     return srgb_to_linear(np.clip(values / scale, 0.0, 1.0)).astype(np.float32)
 
 
-def _suffix(path: str | os.PathLike[str], allowed: tuple[str, ...]) -> str:
-    suffix = Path(path).suffix.lower()
+def _suffix(path: Path, allowed: tuple[str, ...]) -> str:
+    suffix = path.suffix.lower()
     if suffix not in allowed:
         raise ImageError(f"unsupported image type {suffix or '(no extension)'!r}: use "
                          f"{', '.join(allowed)}", path)

@@ -17,6 +17,7 @@ e.g. ``project.json: strokes[2].radius: must be > 0 (got -1)``.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import json
 import math
@@ -42,10 +43,18 @@ MAX_BYTES = 64 * 1024 * 1024
 BUILTIN_PREFIX = "builtin:"
 BUILTIN_MESHES = frozenset({"bunny"})
 
+__all__ = [
+    "BUILTIN_MESHES", "FORMAT", "MAX_BYTES", "VERSION", "CameraSpec", "GroundSpec",
+    "LightingSpec", "MaterialSpec", "ObjectSpec", "PriorSpec", "Project", "SceneSpec",
+    "SolverSpec", "StrokeSpec", "dump_project", "load_project", "parse_project",
+    "project_schema", "resolve_path", "save_project",
+]
+
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
 _GREY: RGB = (0.8, 0.8, 0.8)
 _INT_FIELDS = frozenset({"width", "height", "resolution", "basis", "samples"})
+_STRICT = json.JSONEncoder(ensure_ascii=False, allow_nan=False)  # no NaN/Infinity in JSON
 
 # ----------------------------------------------------------------------------- value objects
 
@@ -128,7 +137,7 @@ class GroundSpec:
 
 @dataclass(frozen=True)
 class SceneSpec:
-    """The objects and an optional ground (None: no ground)."""
+    """At least one object, and an optional ground (None: no ground)."""
 
     objects: tuple[ObjectSpec, ...]
     ground: GroundSpec | None = None
@@ -180,12 +189,13 @@ class PriorSpec:
 class SolverSpec:
     """Solver settings: "prior" (ours: L >= 0, prior) or "paper" (eq. 11 as published).
 
-    ``kappa`` is the regularisation weight, ``floor`` the smallest per-light weight.
+    ``kappa`` is the regularisation weight, ``floor`` the regulariser floor of the
+    prior mode (relative to the brush weights' range [0, 1]).
     """
 
     mode: str = "prior"
-    kappa: float = 1e-3
-    floor: float = 0.05
+    kappa: float | None = None
+    floor: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -194,7 +204,8 @@ class LightingSpec:
 
     ``basis`` is the number of SRBF lights (162, 642 or 2562), ``samples`` the
     visibility samples per vertex over the hemisphere, ``rotation`` the
-    environment rotation (alpha, beta, gamma) in radians.
+    environment rotation (alpha, beta, gamma) in radians, Euler angles about the world
+    X, Y, Z axes as in :func:`envpaint.maths.rotation.euler_matrix`.
     """
 
     basis: int = 162
@@ -384,6 +395,11 @@ def resolve_path(
     return real
 
 
+def project_schema() -> dict[str, Any]:
+    """The published JSON Schema (draft 2020-12) of the current format version, as a new dict."""
+    return copy.deepcopy(_schema())
+
+
 # ----------------------------------------------------------------------------- parsing
 
 
@@ -423,14 +439,14 @@ def _load_json(text: str | bytes, source: Any) -> Any:
     try:
         # NaN and Infinity are not JSON: let them through here so that
         # _check_values can reject them with the field's path.
-        return json.loads(text, object_pairs_hook=_object, parse_constant=float)
+        # Integers too long for a float become inf, reported by _check_values.
+        return json.loads(text, object_pairs_hook=_object, parse_constant=float,
+                          parse_int=lambda s: int(s) if len(s) <= 300 else float(s))
     except json.JSONDecodeError as e:
         where = f"line {e.lineno}, column {e.colno}"
         raise ProjectError(f"not JSON: {e.msg} ({where})", source) from None
     except _DuplicateKey as e:
         raise ProjectError(f"not valid JSON: {e}", source) from None
-    except ValueError:  # an integer literal longer than Python's digit limit
-        raise ProjectError("not valid JSON: a number has too many digits", source) from None
     except RecursionError:
         raise ProjectError("not valid JSON: nested too deeply", source) from None
 
@@ -456,7 +472,7 @@ def _validate_document(doc: Any, source: Any) -> None:
         raise ProjectError(f"version: unknown version {version} (expected {VERSION})", source)
     _check_values(doc, source)
     try:
-        error = jsonschema.exceptions.best_match(_validator().iter_errors(doc))
+        error = jsonschema.exceptions.best_match(_validator().iter_errors(_thin(doc)))
     except RecursionError:
         raise ProjectError("nested too deeply", source) from None
     if error is not None:
@@ -465,6 +481,11 @@ def _validate_document(doc: Any, source: Any) -> None:
 
 def _check_values(doc: Any, source: Any) -> None:
     """Reject NaN/Infinity and strings that are not valid Unicode, naming the field."""
+    try:  # fast path, in C: the encoder raises on NaN/Infinity and on lone surrogates
+        _STRICT.encode(doc).encode("utf-8")
+        return
+    except (ValueError, TypeError, UnicodeEncodeError):
+        pass  # find the field below; TypeError (not JSON at all) is left for the schema
     stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
     while stack:
         value, where = stack.pop()
@@ -481,6 +502,27 @@ def _check_values(doc: Any, source: Any) -> None:
                 stack.append((item, (*where, key)))
         elif isinstance(value, list):
             stack.extend((item, (*where, i)) for i, item in enumerate(value))
+
+
+def _thin(doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` with each stroke's points cut to the first when all are plain number
+    triples, for the schema's eyes only: jsonschema takes seconds over 100k points."""
+    strokes = doc.get("strokes")
+    if not isinstance(strokes, list):
+        return doc
+    thin = [
+        {**s, "points": s["points"][:1]} if isinstance(s, dict) and _plain_points(s.get("points"))
+        else s
+        for s in strokes
+    ]
+    return {**doc, "strokes": thin}
+
+
+def _plain_points(points: Any) -> bool:
+    return isinstance(points, list) and all(
+        type(p) is list and len(p) == 3 and all(type(x) in (int, float) for x in p)
+        for p in points
+    )
 
 
 def _is_unicode(text: str) -> bool:
@@ -586,14 +628,12 @@ def _check_project(project: Project, source: Any) -> None:
 
 
 def _first_problem(p: Project) -> tuple[str, str] | None:
-    objects = p.scene.objects
-    if not objects and p.scene.ground is None:
-        return "scene.objects", "must contain at least one object when there is no ground"
     names: dict[str, int] = {}
-    for i, obj in enumerate(objects):
+    for i, obj in enumerate(p.scene.objects):
         where = f"scene.objects[{i}]"
         if obj.name in names:
-            return f"{where}.name", f"duplicate name {_show(obj.name)} (also [{names[obj.name]}])"
+            first = f"scene.objects[{names[obj.name]}]"
+            return f"{where}.name", f"duplicate name {_show(obj.name)} (also {first})"
         names[obj.name] = i
         if obj.mesh.startswith(BUILTIN_PREFIX):
             if obj.mesh[len(BUILTIN_PREFIX):] not in BUILTIN_MESHES:
@@ -606,12 +646,13 @@ def _first_problem(p: Project) -> tuple[str, str] | None:
     prior = p.lighting.prior
     if prior.type == "hdri" and (problem := _path_text_problem(prior.path or "")):
         return "lighting.prior.path", problem
-    if problem := _camera_problem(p.camera):
-        return problem
+    if camera_problem := _camera_problem(p.camera):
+        return camera_problem
     ids: dict[str, int] = {}
     for i, stroke in enumerate(p.strokes):
         if stroke.id in ids:
-            return f"strokes[{i}].id", f"duplicate id {_show(stroke.id)} (also [{ids[stroke.id]}])"
+            first = f"strokes[{ids[stroke.id]}]"
+            return f"strokes[{i}].id", f"duplicate id {_show(stroke.id)} (also {first})"
         ids[stroke.id] = i
     return None
 
@@ -663,6 +704,8 @@ def _camera_problem(c: CameraSpec) -> tuple[str, str] | None:
 def _convert(value: Any, integer: bool = False) -> Any:
     """JSON value -> dataclass value: lists become tuples, numbers float (or int)."""
     if isinstance(value, list):
+        if all(type(v) is float for v in value):
+            return tuple(value)  # fast path for points
         return tuple(_convert(v) for v in value)
     if value is None or isinstance(value, (bool, str)):
         return value
@@ -709,7 +752,7 @@ def _from_json(doc: dict[str, Any], path: Path | None) -> Project:
     )
 
 
-_SPARSE = (MaterialSpec, PriorSpec)  # None means "not used by this type": omit it
+_SPARSE = (MaterialSpec, PriorSpec, SolverSpec)  # None means "not used" or "default": omit it
 
 
 def _jsonable(value: Any, integer: bool = False) -> Any:
@@ -721,14 +764,18 @@ def _jsonable(value: Any, integer: bool = False) -> Any:
             if not (isinstance(value, _SPARSE) and getattr(value, f.name) is None)
         }
     if isinstance(value, (tuple, list)):
+        if all(type(v) is float for v in value):
+            return list(value)  # fast path for points
         return [_jsonable(v) for v in value]
     if value is None or isinstance(value, (bool, str, dict)):
         return value
     if isinstance(value, numbers.Integral) and integer:
         return int(value)
     if isinstance(value, numbers.Real):
-        with contextlib.suppress(OverflowError):  # else _check_values reports it
+        try:
             return float(value)
+        except OverflowError:
+            return math.inf  # reported by _check_values
     return value  # anything else is left for the schema to reject
 
 
@@ -748,9 +795,9 @@ def _format(value: Any, depth: int = 0) -> str:
     if isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value):
         items = [pad + _format(v, depth + 1) for v in value]
         return "[\n" + ",\n".join(items) + "\n" + end + "]"
-    if isinstance(value, list):
-        return "[" + ", ".join(_format(v) for v in value) + "]"
-    return json.dumps(value, ensure_ascii=False, allow_nan=False)
+    if isinstance(value, list) and all(type(v) is float for v in value):
+        return "[" + ", ".join(map(repr, value)) + "]"  # fast path for points; json uses repr
+    return _STRICT.encode(value)  # scalars, and lists of scalars on one line
 
 
 def _fsync_dir(folder: Path) -> None:

@@ -40,17 +40,17 @@ Brush = Literal["diffuse", "specular"]
 Mode = Literal["prior", "paper"]
 BRUSHES: tuple[Brush, ...] = ("diffuse", "specular")
 MODES: tuple[Mode, ...] = ("prior", "paper")
-DEFAULT_KAPPA: dict[str, float] = {"paper": 1e-4, "prior": 1e-3}
+DEFAULT_KAPPA: dict[str, float] = {"paper": 1e-4, "prior": 3e-2}
 
 
 @dataclass(frozen=True)
 class SolverSettings:
     mode: Mode = "prior"
-    #: eq. 10's kappa; None takes the mode's default (the paper's 1e-4, ours 1e-3, which is
+    #: eq. 10's kappa; None takes the mode's default (the paper's 1e-4, ours 3e-2, which is
     #: relative to the data's scale)
     kappa: float | None = None
     #: regulariser floor of the prior mode, relative to the brush weight's range [0, 1]
-    floor: float = 0.05
+    floor: float = 0.2
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
