@@ -183,7 +183,7 @@ def test_default_project_contents() -> None:
     assert p.scene.ground == GroundSpec(6.0, 101, (0.8, 0.8, 0.8))
     assert p.camera == CameraSpec((0, 1.2, 3.2), (0, 0.45, 0), (0, 1, 0), 40, 960, 720)
     assert p.lighting == LightingSpec(162, 256, (0, 0, 0), PriorSpec.constant((0.5,) * 3),
-                                      SolverSpec("prior", 1e-3, 0.05))
+                                      SolverSpec("prior", None, 0.2))
     assert p.strokes == ()
 
 
