@@ -4,7 +4,8 @@ World frame: right-handed, +Y up. The lat-long convention is Mitsuba 3's ``envma
 (see docs/conventions.md):
 
 - row ``j`` of ``H`` is at ``v = j / (H - 1)``: row 0 is +Y, the last row is -Y;
-- column ``i`` of ``W`` is at ``u = i / W``: u = 0 is -Z, u = 0.25 is +X, u = 0.5 is +Z;
+- column ``i`` of ``W`` is at ``u = (i + 0.5) / W`` (texel centres, as Mitsuba 3.9's
+  ``envmap`` reads it): u = 0 is -Z, u = 0.25 is +X, u = 0.5 is +Z;
 - ``phi = 2 pi u``, ``theta = pi v``, ``d = (sin phi sin theta, cos theta, -cos phi sin theta)``.
 """
 
@@ -19,7 +20,7 @@ F64 = NDArray[np.float64]
 def equirect_directions(width: int, height: int) -> F64:
     """Pixel directions of a lat-long image. Returns (height, width, 3) float64, world space."""
     theta = np.pi * np.arange(height) / (height - 1)
-    phi = 2.0 * np.pi * np.arange(width) / width
+    phi = 2.0 * np.pi * (np.arange(width) + 0.5) / width
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
     sp, cp = np.sin(phi)[None, :], np.cos(phi)[None, :]
     return np.stack(np.broadcast_arrays(sp * st, ct, -cp * st), axis=-1)
@@ -48,7 +49,7 @@ def sample_equirect(image: NDArray[np.floating], dirs: F64) -> F64:
     """Bilinear lookup of a lat-long image (H, W, C) in directions (..., 3). Wraps in u."""
     h, w = image.shape[:2]
     u, v = directions_to_equirect(dirs)
-    x, y = u * w, v * (h - 1)
+    x, y = u * w - 0.5, v * (h - 1)
     x0, y0 = np.floor(x).astype(np.int64), np.minimum(np.floor(y).astype(np.int64), h - 2)
     fx, fy = (x - x0)[..., None], (y - y0)[..., None]
     x0 %= w

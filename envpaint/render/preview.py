@@ -7,7 +7,6 @@ from numpy.typing import NDArray
 
 from envpaint.design import Design
 from envpaint.io.project import Project
-from envpaint.maths.sphere import sample_equirect
 from envpaint.render.camera import Camera, render_image
 
 F64 = NDArray[np.float64]
@@ -26,11 +25,11 @@ def render_project(project: Project, design: Design, *, environment: NDArray | N
     lights = design.lighting
     if environment is not None:
         from envpaint.design import project_samples
-        from envpaint.io.envmap import environment_samples
+        from envpaint.io.envmap import environment_samples, sample_preset
 
         dirs, solid, values = environment_samples(np.asarray(environment), env_preset)
         lights = project_samples(design.basis, dirs, solid, values)
-        background = lambda d: sample_equirect(environment, d)  # noqa: E731
+        background = lambda d: sample_preset(environment, env_preset, d)  # noqa: E731
     else:
         background = lambda d: design.basis.radiance(lights, d)  # noqa: E731
     colour = design.transfer.radiance(lights, np.asarray(camera.eye))

@@ -173,9 +173,6 @@ def test_mitsuba_reads_our_files_the_same_way(mi: object, tmp_path: Path, suffix
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="envpaint.maths.sphere puts column i at u = i/W; "
-                   "Mitsuba 3.9's envmap has it at (i + 0.5)/W (half_texel() in "
-                   "src/emitters/envmap.cpp), so sample_equirect is half a column off")
 def test_sphere_sample_equirect_matches_mitsuba(mi: object) -> None:
     from envpaint.maths.sphere import equirect_directions
 
