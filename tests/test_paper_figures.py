@@ -104,7 +104,7 @@ def test_fig5_drag_keeps_the_colour_under_the_cursor(glossy_design):
     d.add_stroke(Stroke("hi", "specular", [3, 2.5, 1.5], [v0], 0.05, EYE))
     start = d.colour_at(d.nearest_vertex(v0), EYE)
     assert start[0] > 2.0, start  # the highlight is there to be dragged
-    v1 = d.scene.vertices[d.nearest_vertex(v0 + [0.06, -0.04, 0.0])]
+    v1 = d.scene.vertices[d.nearest_vertex(v0 + np.array([0.06, -0.04, 0.0]))]
     drag = d.drag(v0, v1, EYE)
     steps = drag.run(tol=1e-3)
     assert steps < 2000, "the drag did not converge"

@@ -10,8 +10,8 @@ and read its radiance at chosen vertices by tracing rays from the eye side.
 - ``probe_rays`` gives, per vertex, a ray from just outside the surface (on the line to the
   eye) towards a point slightly inside an incident face, at barycentrics (0.98, 0.01, 0.01):
   rays aimed exactly at a vertex slip through the crack between triangles.
-- ``trace_radiance`` averages many ``integrator.sample`` calls per ray, in wavefront batches
-  (llvm variant), and also returns the standard error of each mean.
+- ``trace_radiance`` averages many ``integrator.sample`` calls per ray in wavefronts (llvm
+  variant) with a stratified sampler, and returns the standard error of each mean.
 
 Import this module only after ``import mitsuba`` succeeded (the tests use importorskip).
 """
@@ -104,6 +104,21 @@ def envmap_emitter(image: NDArray[np.floating]) -> dict:
     if img.ndim != 3 or img.shape[2] != 3:
         raise ValueError(f"expected an (H, W, 3) raster, got {img.shape}")
     return {"type": "envmap", "bitmap": mi.Bitmap(img)}
+
+
+def emitter_radiance(emitter: mi.Emitter, dirs: F64) -> F64:
+    """Radiance (m, 3) an emitter shows in world directions (m, 3): ``eval`` at wi = -d."""
+    dirs = np.asarray(dirs, dtype=np.float64).reshape(-1, 3)
+    if not is_vectorised():
+        si = mi.SurfaceInteraction3f()
+        out = []
+        for d in dirs:
+            si.wi = mi.Vector3f(*map(float, -d))
+            out.append(np.array(emitter.eval(si), dtype=np.float64).ravel())
+        return np.array(out)
+    si = dr.zeros(mi.SurfaceInteraction3f, len(dirs))
+    si.wi = mi.Vector3f(np.ascontiguousarray(-dirs.T, dtype=np.float32))
+    return np.array(mi.Color3f(emitter.eval(si)), dtype=np.float64).T
 
 
 def direct_integrator(*, emitter_samples: int = 4, bsdf_samples: int = 4) -> mi.Integrator:
