@@ -1,0 +1,116 @@
+"""The CLI end to end, and bad input: one line on stderr, exit 2, nothing partial written."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from envpaint.cli import main
+from envpaint.io.exr import load_exr
+from envpaint.workflow import example_project_path
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("ENVPAINT_CACHE", str(tmp_path_factory.getbasetemp() / "cli-cache"))
+
+
+def run(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "envpaint.cli", "--quiet", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_solve_render_export(tmp_path):
+    project = example_project_path()
+    assert main(["--quiet", "solve", str(project), "-o", str(tmp_path / "env.exr"),
+                 "--width", "256"]) == 0
+    env = load_exr(tmp_path / "env.exr")
+    assert env.shape == (128, 256, 3) and np.isfinite(env).all() and env.min() >= 0
+    assert main(["--quiet", "render", str(project), "-o", str(tmp_path / "view.png")]) == 0
+    assert (tmp_path / "view.png").stat().st_size > 1000
+    assert main(["--quiet", "export", str(project), "-o", str(tmp_path / "out"),
+                 "--width", "128", "--preset", "blender"]) == 0
+    assert {p.name for p in (tmp_path / "out").iterdir()} == {"env.exr", "env.hdr",
+                                                               "preview.png"}
+
+
+def _bad_project(tmp_path, edit) -> Path:
+    doc = json.loads(example_project_path().read_text())
+    edit(doc)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def _set_stroke(key, value):
+    return lambda doc: doc["strokes"][0].__setitem__(key, value)
+
+
+BAD = {
+    "missing file": (lambda tmp: tmp / "nope.json", "nope.json"),
+    "wrong JSON type": (lambda tmp: _bad_project(tmp, _set_stroke("radius", "big")), "radius"),
+    "unknown brush": (lambda tmp: _bad_project(tmp, _set_stroke("brush", "airbrush")), "brush"),
+    "negative radius": (lambda tmp: _bad_project(tmp, _set_stroke("radius", -1)), "radius"),
+    "NaN colour": (lambda tmp: Path(str(_bad_project(tmp, _set_stroke("color", [1, 2, 3])))),
+                   "color"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_project_input(tmp_path, case):
+    make, field = BAD[case]
+    path = make(tmp_path)
+    if case == "NaN colour":
+        path.write_text(path.read_text().replace("[1, 2, 3]", "[NaN, 2, 3]"))
+    out = tmp_path / "env.exr"
+    r = run("solve", path, "-o", out)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert field in lines[0], lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("content", [b"", b"solid x\nendsolid x\n", None])
+def test_bad_mesh_input(tmp_path, content):
+    """An empty file, an empty mesh and NaN vertices each get a one-line error."""
+    mesh = tmp_path / "m.obj" if content is None else tmp_path / "m.stl"
+    if content is None:
+        mesh.write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")
+    else:
+        mesh.write_bytes(content)
+    path = _bad_project(tmp_path, lambda doc: doc["scene"]["objects"][0].__setitem__(
+        "mesh", mesh.name))
+    r = run("solve", path, "-o", tmp_path / "env.exr")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "m." in r.stderr
+    assert not (tmp_path / "env.exr").exists()
+
+
+def test_truncated_hdr_prior(tmp_path):
+    from envpaint.io.hdr import save_hdr
+
+    hdr = tmp_path / "sky.hdr"
+    save_hdr(hdr, np.ones((32, 64, 3), np.float32))
+    hdr.write_bytes(hdr.read_bytes()[:200])
+    path = _bad_project(tmp_path, lambda doc: doc["lighting"].__setitem__(
+        "prior", {"type": "hdri", "path": "sky.hdr", "preset": "mitsuba"}))
+    shutil.copy(example_project_path().parent / "bunny.ply", tmp_path / "unused.ply")
+    r = run("solve", path, "-o", tmp_path / "env.exr")
+    assert r.returncode == 2 and "sky.hdr" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "env.exr").exists()
+
+
+def test_bad_output_suffix(tmp_path):
+    r = run("solve", example_project_path(), "-o", tmp_path / "env.jpg")
+    assert r.returncode == 2 and ".exr" in r.stderr
+    assert not (tmp_path / "env.jpg").exists()
+
+
+def test_help():
+    for cmd in ("precompute", "solve", "render", "export", "demo"):
+        assert run(cmd, "--help").returncode == 0
