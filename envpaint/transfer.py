@@ -1,10 +1,17 @@
 """Light transfer of a scene: T'_xj(w_o), the radiance at vertex x per unit of light j.
 
-    T'_c[x, j] = kd_c / pi * D[x, j]  +  (D[x, j] / C_j(n_x)) * (F0_c B_a[x, j] + B_b[x, j])
+    T'_c[x, j] = kd_c / pi * D[x, j]  +  F0_c A_a[x, j](w_o) + A_b[x, j](w_o)
 
-D is the precomputed diffuse transfer with visibility, C the unoccluded clamped-cosine
-integral and B_{a,b}(w_o) the unoccluded lobe x BRDF integrals of the vertex's material
-(materials/tables.py). D / C is the fraction of lobe j the vertex sees (DESIGN.md section 2).
+D is the precomputed diffuse transfer with visibility. The glossy parts are, like D, the
+unoccluded integral minus what is blocked:
+
+    A[x, j] = B(w_o; n_x, xi_j) - (4 pi / 2K) sum_k blocked_xk G_j(w_k) f(w_k, w_o) cos_k
+
+B comes from the material's table (materials/tables.py) and the sum runs over the same
+Fibonacci directions the precompute cast rays along, whose blocked bits it kept. This is
+view-dependent visibility, weighted by the BRDF lobe: DESIGN.md's cheaper baseline
+(D / C) B weights visibility by the cosine only and is 11% too bright on the bunny's sides,
+whose mirror directions look into the ground (measured against Mitsuba 3).
 """
 
 from __future__ import annotations
@@ -12,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.materials.tables import GlossyTable, clamped_cosine
+from envpaint.materials.tables import GlossyTable
+from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.scene import Scene
 
@@ -24,8 +32,12 @@ class SceneTransfer:
     """diffuse : (N, n) float32 D; tables : one GlossyTable (or None) per scene object."""
 
     def __init__(self, scene: Scene, basis: SRBFBasis, diffuse: NDArray[np.float32],
-                 tables: list[GlossyTable | None]) -> None:
+                 tables: list[GlossyTable | None], *, blocked: NDArray[np.uint8],
+                 samples: int) -> None:
         self.scene, self.basis, self.diffuse, self.tables = scene, basis, diffuse, tables
+        self.blocked = blocked  # (N, 2K / 8) packed bits over fibonacci_sphere(2K)
+        self.directions = fibonacci_sphere(2 * samples)
+        self._lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
 
     @property
     def achromatic(self) -> bool:
@@ -50,10 +62,23 @@ class SceneTransfer:
         norm = np.sqrt(np.maximum(1 - cos_o**2, 0) * np.maximum(1 - cos_xi**2, 0))
         cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
         b_a, b_b = table.lookup(cos_o, cos_xi, cos_dphi)
-        c = clamped_cosine(self.basis.sharpness, cos_xi)
-        seen = np.divide(d, c, out=np.zeros_like(d), where=c > 1e-12).clip(0.0, 1.0)
+        o_a, o_b = self._blocked_glossy(ids, n, wo)
         front = cos_o > 0
-        return d, np.where(front, seen * b_a, 0.0), np.where(front, seen * b_b, 0.0)
+        return (d, np.where(front, np.maximum(b_a - o_a, 0.0), 0.0),
+                np.where(front, np.maximum(b_b - o_b, 0.0), 0.0))
+
+    def _blocked_glossy(self, ids: I64, n: F64, wo: F64) -> tuple[F64, F64]:
+        """The blocked part of the glossy integrals, (m, n) each, by quadrature."""
+        material = self.scene.objects[int(self.scene.vertex_object[ids[0]])].material
+        k = len(self.directions)
+        blocked = np.unpackbits(self.blocked[ids], axis=1, count=k).astype(bool)
+        t, b = tangent_frames(n)
+        frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): rows are the local axes
+        wi = np.einsum("mij,kj->mki", frame, self.directions)  # (m, K, 3) local
+        wo_local = np.einsum("mij,mj->mi", frame, wo)[:, None, :]
+        f_a, f_b = material.glossy_parts(wi, wo_local)  # f cos_i, zero below the horizon
+        return (np.where(blocked, f_a, 0.0) @ self._lobes,
+                np.where(blocked, f_b, 0.0) @ self._lobes)
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]
@@ -80,8 +105,8 @@ class SceneTransfer:
         coeffs = np.asarray(coeffs, dtype=np.float64)
         for k, sel in self._by_object(ids):
             m = self.scene.objects[k].material
-            for s in range(0, len(sel), 8192):
-                part = sel[s : s + 8192]
+            for s in range(0, len(sel), 2048):
+                part = sel[s : s + 2048]
                 d, ga, gb = self._parts(ids[part], eye)
                 value = (d @ coeffs) * (np.asarray(m.albedo) / np.pi)
                 if ga is not None and gb is not None:

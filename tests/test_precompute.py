@@ -97,12 +97,13 @@ def test_precompute_is_cached_by_content(tmp_path, monkeypatch):
     scene, basis = small_scene(), SRBFBasis.icosahedral(162)
     cache = ArrayCache(tmp_path)
     calls = []
-    real = pipeline.diffuse_transfer
-    monkeypatch.setattr(pipeline, "diffuse_transfer",
+    real = pipeline.visibility_and_transfer
+    monkeypatch.setattr(pipeline, "visibility_and_transfer",
                         lambda *a, **k: calls.append(1) or real(*a, **k))
     first = pipeline.precompute(scene, basis, samples=64, cache=cache)
     second = pipeline.precompute(small_scene(), basis, samples=64, cache=cache)
     assert len(calls) == 1
     np.testing.assert_array_equal(first.diffuse, second.diffuse)
+    np.testing.assert_array_equal(first.blocked, second.blocked)
     pipeline.precompute(scene, basis, samples=128, cache=cache)  # other settings: a miss
     assert len(calls) == 2

@@ -66,7 +66,7 @@ def decode(data: bytes, source: str | Path = "cache") -> NDArray:
         raise CacheError(f"{source}: cache format {version}, expected {FORMAT_VERSION}")
     code = data[12:16].rstrip(b"\0").decode("ascii", "replace")
     (ndim,) = struct.unpack_from("<I", data, 16)
-    if code not in ("<f4", "<f8", "<f2", "<i4", "<i8") or ndim > 8:
+    if code not in ("<f4", "<f8", "<f2", "<i4", "<i8", "|u1") or ndim > 8:
         raise CacheError(f"{source}: bad header")
     off = 20 + 8 * ndim
     if len(data) < off + 32:

@@ -41,12 +41,28 @@ def diffuse_transfer(
     progress: Progress | None = None,
 ) -> F32:
     """D : (N, n) float32 for every scene vertex. ``samples`` = directions per hemisphere."""
+    return visibility_and_transfer(scene, basis, samples=samples, chunk=chunk, threads=threads,
+                                   progress=progress)[0]
+
+
+def visibility_and_transfer(
+    scene: Scene,
+    basis: SRBFBasis,
+    *,
+    samples: int = 256,
+    chunk: int = 4096,
+    threads: int | None = None,
+    progress: Progress | None = None,
+) -> tuple[F32, NDArray[np.uint8]]:
+    """D (N, n) float32 and the blocked directions (N, 2K / 8) uint8, bit-packed along the
+    Fibonacci set ``fibonacci_sphere(2 * samples)``; glossy transfer reuses them."""
     caster = RayCaster(scene.vertices, scene.faces, threads=threads)
     dirs = fibonacci_sphere(2 * samples)
     lobes = basis.evaluate(dirs).astype(np.float32) * np.float32(4 * np.pi / len(dirs))
     points, normals = scene.vertices, scene.normals
     offset = RAY_OFFSET * scene.extent
     out = np.empty((scene.n_vertices, basis.size), np.float32)
+    bits = np.empty((scene.n_vertices, (len(dirs) + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
 
     def run(s: int) -> int:
@@ -58,6 +74,7 @@ def diffuse_transfer(
         blocked[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
         exact = clamped_cosine(basis.sharpness, n @ basis.centres.T)
         out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
+        bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
         return len(p)
 
     done = 0
@@ -67,4 +84,4 @@ def diffuse_transfer(
             done += m
             if progress is not None:
                 progress(done, scene.n_vertices)
-    return out
+    return out, bits

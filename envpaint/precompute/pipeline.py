@@ -10,7 +10,7 @@ import numpy as np
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
-from envpaint.precompute.diffuse import RAY_OFFSET, diffuse_transfer
+from envpaint.precompute.diffuse import RAY_OFFSET, visibility_and_transfer
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 
@@ -18,7 +18,7 @@ log = logging.getLogger(__name__)
 Progress = Callable[[int, int], None]
 
 #: bump when the meaning of a cached array changes
-TRANSFER_VERSION = 1
+TRANSFER_VERSION = 2
 
 
 def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
@@ -29,15 +29,18 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
                     centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
                     samples=samples, offset=RAY_OFFSET)
     diffuse = cache.get(key) if cache else None
-    if diffuse is None or diffuse.shape != (scene.n_vertices, basis.size):
-        diffuse = diffuse_transfer(scene, basis, samples=samples, progress=progress,
-                                   threads=threads)
+    blocked = cache.get(key + "-vis") if cache else None
+    if (diffuse is None or blocked is None or diffuse.shape != (scene.n_vertices, basis.size)
+            or len(blocked) != scene.n_vertices):
+        diffuse, blocked = visibility_and_transfer(scene, basis, samples=samples,
+                                                   progress=progress, threads=threads)
         if cache:
             cache.put(key, diffuse)
+            cache.put(key + "-vis", blocked)
     elif progress is not None:
         progress(scene.n_vertices, scene.n_vertices)
     tables = [glossy_table(o.material, basis.sharpness, cache) for o in scene.objects]
-    return SceneTransfer(scene, basis, diffuse, tables)
+    return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples)
 
 
 def glossy_table(material, sharpness: float, cache: ArrayCache | None) -> GlossyTable | None:

@@ -84,11 +84,16 @@ def mitsuba_mesh(obj: SceneObject) -> mi.Mesh:
     mesh = mi.Mesh(obj.name, vertex_count=len(obj.vertices), face_count=len(obj.faces),
                    props=props, has_vertex_normals=True, has_vertex_texcoords=False)
     params = mi.traverse(mesh)
-    params["vertex_positions"] = mi.Float(np.ascontiguousarray(obj.vertices, np.float32).ravel())
-    params["faces"] = mi.UInt32(np.ascontiguousarray(obj.faces, np.uint32).ravel())
+
+    def buffer(key: str, values: NDArray, dtype: type) -> None:
+        # the buffers' own types: mi.Float in llvm, a dynamic array in scalar variants
+        params[key] = type(params[key])(np.ascontiguousarray(values, dtype).ravel())
+
+    buffer("vertex_positions", obj.vertices, np.float32)
+    buffer("faces", obj.faces, np.uint32)
     # Updating positions and normals together keeps ours: Mitsuba recomputes vertex normals
     # only when the positions change without them.
-    params["vertex_normals"] = mi.Float(np.ascontiguousarray(obj.normals, np.float32).ravel())
+    buffer("vertex_normals", obj.normals, np.float32)
     params.update()
     return mesh
 

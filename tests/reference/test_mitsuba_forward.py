@@ -224,6 +224,12 @@ def test_ground_shadow_matches_mitsuba(vectorised: None, lambert: Design,
 
 def test_ggx_metal_bunny_matches_mitsuba(vectorised: None, ggx: Design,
                                          environment: np.ndarray, bunny_ids: np.ndarray) -> None:
+    """The glossy transfer T' ~ (D / C) B of DESIGN.md section 2 against the exact integral.
+
+    The test below without the ground and the Lambert checks isolate the glossy tables,
+    the BRDF and D; this one adds the ground, which cuts the mirror directions of the
+    bunny's sides (the eye is above, looking down).
+    """
     theirs, err = mitsuba_radiance(ggx.scene, environment, bunny_ids)
     result = compare("GGX metal bunny (alpha 0.3, F0 1)", ggx.radiance(EYE, bunny_ids),
                      theirs, err)
@@ -250,7 +256,7 @@ def test_comparison_catches_a_wrong_raster_layout(vectorised: None, lambert: Des
         image = environment[:, ::-1]
     else:
         image = np.roll(environment, environment.shape[1] // 4, axis=1)
-    theirs, err = mitsuba_radiance(lambert.scene, image, bunny_ids, spp=1024, repeats=1)
+    theirs, err = mitsuba_radiance(lambert.scene, image, bunny_ids, spp=1024)
     result = compare(f"Lambert bunny, raster {wrong}", lambert.radiance(EYE, bunny_ids),
-                     theirs, np.zeros_like(err))
+                     theirs, err)
     assert result.mean > TOL_LAMBERT, str(result)
