@@ -35,7 +35,7 @@ def _progress(label: str, quiet: bool) -> Callable[[int, int], None] | None:
     return update
 
 
-def _load(args: argparse.Namespace):  # noqa: ANN202
+def _load(args: argparse.Namespace):
     from envpaint.io.project import load_project
     from envpaint.workflow import design_from_project, example_project_path
 
@@ -51,7 +51,7 @@ def cmd_precompute(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_env(design, out: Path, width: int, preset: str, half: bool) -> Path:  # noqa: ANN001
+def _write_env(design, out: Path, width: int, preset: str, half: bool) -> Path:
     from envpaint.export import environment_image, save_environment
 
     image = environment_image(design.basis, design.lighting, width, preset=preset)
@@ -107,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", required=True)
 
-    def project_cmd(name: str, help_: str, fn: Callable, optional: bool = False):  # noqa: ANN202
+    def project_cmd(name: str, help_: str, fn: Callable, optional: bool = False):
         s = sub.add_parser(name, help=help_, description=help_)
         s.add_argument("project", nargs="?" if optional else None,
                        help="project file (.json)" + (" (default: the bundled example)"

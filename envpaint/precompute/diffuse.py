@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,18 +32,9 @@ Progress = Callable[[int, int], None]
 RAY_OFFSET = 1e-4
 
 
-def diffuse_transfer(
-    scene: Scene,
-    basis: SRBFBasis,
-    *,
-    samples: int = 256,
-    chunk: int = 4096,
-    threads: int | None = None,
-    progress: Progress | None = None,
-) -> F32:
-    """D : (N, n) float32 for every scene vertex. ``samples`` = directions per hemisphere."""
-    return visibility_and_transfer(scene, basis, samples=samples, chunk=chunk, threads=threads,
-                                   progress=progress)[0]
+def diffuse_transfer(scene: Scene, basis: SRBFBasis, **options: Any) -> F32:
+    """D : (N, n) float32 alone; ``options`` are those of ``visibility_and_transfer``."""
+    return visibility_and_transfer(scene, basis, **options)[0]
 
 
 def visibility_and_transfer(
@@ -54,8 +46,11 @@ def visibility_and_transfer(
     threads: int | None = None,
     progress: Progress | None = None,
 ) -> tuple[F32, NDArray[np.uint8]]:
-    """D (N, n) float32 and the blocked directions (N, 2K / 8) uint8, bit-packed along the
-    Fibonacci set ``fibonacci_sphere(2 * samples)``; glossy transfer reuses them."""
+    """D (N, n) float32 for every scene vertex, and its blocked directions (N, 2K / 8) uint8,
+    bit-packed along ``fibonacci_sphere(2 * samples)``, which the glossy transfer reuses.
+
+    samples : directions per hemisphere (K); threads : ray-casting threads (all cores).
+    """
     caster = RayCaster(scene.vertices, scene.faces, threads=threads)
     dirs = fibonacci_sphere(2 * samples)
     lobes = basis.evaluate(dirs).astype(np.float32) * np.float32(4 * np.pi / len(dirs))

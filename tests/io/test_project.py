@@ -144,7 +144,8 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
             if (default := default_of(prop)) is not ...:
                 assert mod._jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
-    assert len(checked) == 23, checked  # all the schema's defaults (solver.kappa has none: it depends on the mode)
+    # all the schema's defaults (solver.kappa has none: it depends on the mode)
+    assert len(checked) == 23, checked
     assert MaterialSpec.lambert() == mod._material(defs["material"]["default"])
     assert PriorSpec() == mod._prior(defs["prior"]["default"])
 
