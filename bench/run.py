@@ -23,8 +23,15 @@ import scipy
 import scipy.linalg
 import trimesh
 
+# Measure the checkout this file lives in, whatever `pip install -e` currently points at.
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+# ruff: noqa: E402
+import envpaint
 from envpaint.design import Design
 from envpaint.export import environment_image, save_environment
+from envpaint.io.mesh import load_mesh
 from envpaint.materials.brdf import GGX, Lambert
 from envpaint.materials.tables import build_glossy_table, clamped_cosine
 from envpaint.maths.solver import Contribution, brush_weights
@@ -34,7 +41,6 @@ from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.diffuse import RAY_OFFSET, diffuse_transfer
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene, SceneObject, bunny_path, default_scene, ground_plane
-from envpaint.io.mesh import load_mesh
 from envpaint.strokes import Stroke
 
 EYE = np.array([0.0, 1.2, 3.2])
@@ -132,18 +138,21 @@ def count_rays(scene: Scene, samples: int) -> int:
                for s in range(0, scene.n_vertices, CHUNK))
 
 
-def bench_precompute(label: str, scene: Scene, repeats: int, basis: SRBFBasis) -> None:
+def bench_precompute(label: str, scene: Scene, repeats: int, basis: SRBFBasis,
+                     warmup: int) -> None:
     n = scene.n_vertices
     rays = count_rays(scene, SAMPLES)
     clamped_cosine(basis.sharpness, np.zeros(1))  # warm the lru_cache'd 1D table
     log(f"precompute {label}: {n} vertices, {rays} rays, {repeats} repeats")
     t = times(lambda: diffuse_transfer(scene, basis, samples=SAMPLES), repeats)
     target = 10.0 * n / 100_000
-    scaled = "" if n == 100_000 else f"; target scaled to N: 10 s x N/100k; = {med(t) * 1e5 / n:.2f} s per 100k vertices"
+    scaled = ("" if n == 100_000 else
+              f"; target scaled to N: 10 s x N/100k; = {med(t) * 1e5 / n:.2f} s per 100k vertices")
     add("1", f"precompute D, {label}, N={n:,}, K={SAMPLES}, 162 lights (wall)", med(t), repeats,
         target_s=target,
-        notes=f"{rays:,} rays = {rays / n:.1f}/vertex; {rays / med(t) / 1e6:.2f} Mrays/s end to end"
-              f"{scaled}; runs {', '.join(f'{x:.2f}' for x in t)} s")
+        notes=f"{rays:,} rays = {rays / n:.1f}/vertex; "
+              f"{rays / med(t) / 1e6:.2f} Mrays/s end to end{scaled}; "
+              f"runs {', '.join(f'{x:.2f}' for x in t)} s")
 
     tb = time.perf_counter()
     caster = RayCaster(scene.vertices, scene.faces)
@@ -159,12 +168,13 @@ def bench_precompute(label: str, scene: Scene, repeats: int, basis: SRBFBasis) -
             total += time.perf_counter() - t0
         return total
 
-    cast_only()  # warm-up
+    for _ in range(warmup):
+        cast_only()
     tc = [cast_only() for _ in range(repeats)]
     add("1", f"  ray casting alone (RayCaster.occluded, same {rays:,} rays)", med(tc), repeats,
         notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s ({caster.threads} threads); "
               f"= {100 * med(tc) / med(t):.0f}% of the precompute; BVH build {fmt_s(build)}")
-    del chunks
+    chunks.clear()
 
 
 # -- rows 2-4: strokes and drags -------------------------------------------------------------
@@ -177,19 +187,24 @@ def facing(scene: Scene, obj: int | None = None) -> np.ndarray:
 
 
 def fill_constraints(d: Design, rng: np.random.Generator, goal: int = 5000) -> int:
+    """Add diffuse strokes (r = 0.15) on random eye-facing vertices until the strokes'
+    constraints sum to >= goal. Returns that sum (recounted from scratch)."""
     cand = facing(d.scene)
     total, k = 0, 0
     while total < goal:
         v = int(rng.choice(cand))
         s = Stroke(f"base{k}", "diffuse", rng.uniform(0.1, 1.0, 3), [d.scene.vertices[v]],
-                   0.1, EYE)
+                   0.15, EYE)
         k += 1
-        ids, _ = d.constraints(s)
-        if len(ids) == 0:
-            continue
-        d.add_stroke(s)
-        total = sum(len(d.constraints(x)[0]) for x in d.strokes.values())
-    return total
+        m = len(d.constraints(s)[0])
+        if m:
+            t = time.perf_counter()
+            d.add_stroke(s)
+            t = time.perf_counter() - t
+            if t > 1.0:
+                log(f"  slow setup stroke {s.id}: {m} vertices, add_stroke took {t:.1f} s")
+            total += m
+    return sum(len(d.constraints(x)[0]) for x in d.strokes.values())
 
 
 def new_strokes(d: Design, rng: np.random.Generator, count: int) -> list[Stroke]:
@@ -216,30 +231,29 @@ def bench_stroke(key: str, d: Design, repeats: int, target_s: float, rng) -> Non
     n = d.basis.size
     t0 = time.perf_counter()
     have = fill_constraints(d, rng)
-    log(f"{n} lights: {len(d.strokes)} strokes, {have} constraints (setup {time.perf_counter() - t0:.1f} s)")
+    log(f"{n} lights: {len(d.strokes)} strokes, {have} constraints "
+        f"(setup {time.perf_counter() - t0:.1f} s)")
     strokes = new_strokes(d, rng, repeats + 1)
     sizes = [len(d.constraints(s)[0]) for s in strokes]
 
-    total, cov, rows, solve, remove = [], [], [], [], []
+    runs: dict[str, list[float]] = {k: [] for k in ("add", "solve", "remove", "cov", "rows")}
+
+    def timed(name: str, fn: Callable[[], object], keep: bool) -> object:
+        t = time.perf_counter()
+        out = fn()
+        if keep:
+            runs[name].append(time.perf_counter() - t)
+        return out
+
     for i, s in enumerate(strokes):  # the first one is a warm-up
-        t = time.perf_counter()
-        d.add_stroke(s)
-        t_add = time.perf_counter() - t
-        t = time.perf_counter()
-        d.solver.solve()
-        t_solve = time.perf_counter() - t
-        t = time.perf_counter()
-        d.remove_stroke(s.id)
-        t_remove = time.perf_counter() - t
-        t = time.perf_counter()
-        ids, falloff = d.constraints(s)
-        t_cov = time.perf_counter() - t
-        t = time.perf_counter()
-        rows_and_contribution(d, s, ids, falloff)
-        t_rows = time.perf_counter() - t
-        if i:
-            total.append(t_add); solve.append(t_solve); remove.append(t_remove)
-            cov.append(t_cov); rows.append(t_rows)
+        keep = i > 0
+        timed("add", lambda s=s: d.add_stroke(s), keep)  # the figure
+        timed("solve", d.solver.solve, keep)  # with the new stroke present
+        timed("remove", lambda s=s: d.remove_stroke(s.id), keep)
+        ids, falloff = timed("cov", lambda s=s: d.constraints(s), keep)
+        timed("rows", lambda s=s, i=ids, f=falloff: rows_and_contribution(d, s, i, f), keep)
+    total, cov, rows = runs["add"], runs["cov"], runs["rows"]
+    solve, remove = runs["solve"], runs["remove"]
     after = sum(len(d.constraints(x)[0]) for x in d.strokes.values())
     assert after == have, (after, have)
     add(key, f"stroke -> coefficients, {n} lights, {have:,} constraints present "
@@ -261,7 +275,7 @@ def drag_points(d: Design, rng) -> tuple[np.ndarray, np.ndarray]:
     return v0, v1
 
 
-def bench_drag(key: str, d: Design, repeats_step: int, repeats_run: int,
+def bench_drag(key: str, d: Design, repeats_step: int, repeats_run: int | None,
                target_s: float | None, rng) -> None:
     n = d.basis.size
     v0, v1 = drag_points(d, rng)
@@ -269,6 +283,8 @@ def bench_drag(key: str, d: Design, repeats_step: int, repeats_run: int,
     t = times(drag.step, repeats_step, warmup=2)
     add(key, f"one drag.step(), {n} lights", med(t), repeats_step, target_s=target_s,
         notes="7 colour evaluations (value + central-difference 3x3 Jacobian)")
+    if not repeats_run:
+        return
     runs, steps = [], []
     for _ in range(repeats_run):
         drag = d.drag(v0, v1, EYE)
@@ -281,12 +297,13 @@ def bench_drag(key: str, d: Design, repeats_step: int, repeats_run: int,
 
 
 # -- row 5: export ---------------------------------------------------------------------------
-def bench_export(key: str, d: Design, tmp: Path, repeats: int, target_s: float | None) -> None:
+def bench_export(key: str, d: Design, tmp: Path, repeats: int, target_s: float | None,
+                 warmup: int) -> None:
     n = d.basis.size
     path = tmp / "env.exr"
     lights = d.lighting
     whole = times(lambda: save_environment(path, environment_image(d.basis, lights, 2048)),
-                  repeats, warmup=1)
+                  repeats, warmup=warmup)
     image = environment_image(d.basis, lights, 2048)
     raster = times(lambda: environment_image(d.basis, lights, 2048), repeats)
     write = times(lambda: save_environment(path, image), repeats)
@@ -310,15 +327,21 @@ def machine() -> str:
     aff = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else "?"
     return (f"- machine: platform.processor()={proc!s}; cpu model: {model or '?'}; "
             f"os.cpu_count()={os.cpu_count()} (usable {aff})\n"
-            f"- python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-            f"trimesh {trimesh.__version__}\n"
-            f"- date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}")
+            f"- python {platform.python_version()}, numpy {np.__version__}, "
+            f"scipy {scipy.__version__}, "
+            f"trimesh {trimesh.__version__}; envpaint from {Path(envpaint.__file__).parent}\n"
+            f"- date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}\n"
+            f"- load average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-def table(mode: str, elapsed: float) -> str:
+def table(mode: str, elapsed: float, start_info: str) -> str:
     head = ["#", "measurement", "median", "repeats", "target", "PASS/MISS", "notes"]
-    lines = [f"# envpaint benchmarks ({mode} mode)", "", machine(),
-             f"- total bench wall time: {elapsed:.0f} s", "",
+    end_load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    lines = [f"# envpaint benchmarks ({mode} mode)", "",
+             start_info.replace("load average", "load average at start"),
+             f"- load average at end: {end_load}",
+             f"- total bench wall time: {elapsed:.0f} s; "
+             "every figure is the median of `repeats` runs", "",
              "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for r in ROWS:
         cells = [r.key, r.what, r.value, r.repeats, r.target, r.status, r.notes]
@@ -331,13 +354,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="CI mode: 40k scene, fewer repeats")
     ap.add_argument("--write", nargs="?", const=str(Path(__file__).with_name("results.md")),
                     metavar="PATH", help="also write the table (default bench/results.md)")
+    ap.add_argument("--subdivided", action="store_true",
+                    help="row 1 also on the Loop-subdivided bunny (~128k vertices, +2 min)")
     args = ap.parse_args(argv)
     quick = args.quick
     fast = 7 if quick else 15  # repeats of fast things
     slow = 3  # repeats of slow things
     start = time.perf_counter()
     rng = np.random.default_rng(0)
-    print(machine(), flush=True)
+    start_info = machine()
+    print(start_info, flush=True)
 
     with tempfile.TemporaryDirectory(prefix="envpaint-bench-") as tmp_name:
         tmp = Path(tmp_name)
@@ -363,20 +389,21 @@ def main(argv: list[str] | None = None) -> int:
 
         # 1. precompute
         if quick:
-            bench_precompute("default_scene()", default_scene(), slow, basis162)
+            bench_precompute("default_scene()", default_scene(), slow, basis162, 0)
         else:
             bench_precompute("default_scene(ground_resolution=266)",
-                             default_scene(ground_resolution=266), slow, basis162)
-            log("Loop-subdividing the bunny")
-            bench_precompute("bunny Loop-subdivided once + 101x101 ground",
-                             subdivided_bunny_scene(), slow, basis162)
+                             default_scene(ground_resolution=266), slow, basis162, 1)
+            if args.subdivided:
+                log("Loop-subdividing the bunny")
+                bench_precompute("bunny Loop-subdivided once + 101x101 ground",
+                                 subdivided_bunny_scene(), slow, basis162, 1)
 
         # 7. glossy tables
         metal = GGX(alpha=0.3, kind="metal")
-        for n in (162, 642):
+        for n in (162,) if quick else (162, 642):
             b = basis162 if n == 162 else SRBFBasis.icosahedral(n)
-            reps = 1 if (quick and n == 642) else slow
-            t = times(lambda: build_glossy_table(metal, b.sharpness), reps)
+            reps = slow
+            t = times(lambda lam=b.sharpness: build_glossy_table(metal, lam), reps)
             tab = build_glossy_table(metal, b.sharpness)
             add("7", f"build_glossy_table GGX(0.3, metal), {n} lights (lam={b.sharpness:.1f})",
                 med(t), reps, notes=f"table {tab.shape}, nbytes {tab.nbytes:,}")
@@ -386,36 +413,33 @@ def main(argv: list[str] | None = None) -> int:
         d162 = Design(default_scene(), basis_size=162, cache=cache)
         bench_stroke("2", d162, fast, 0.010, rng)
         bench_drag("4", d162, 3 * fast, slow, 0.002, rng)
-        bench_export("5", d162, tmp, 5 if not quick else slow, 1.0)
+        bench_export("5", d162, tmp, slow if quick else 5, 1.0, 0 if quick else 1)
         add("6", "d.radiance(eye), all 39,595 vertices, Lambert, 162 lights",
             med(t := times(lambda: d162.radiance(EYE), fast, warmup=1)), fast,
             notes=f"{1 / med(t):.0f} frames/s")
 
-        log("precomputing the 642-light design (default_scene)")
-        d642 = Design(default_scene(), basis_size=642, cache=cache)
-        bench_stroke("3", d642, fast, 0.050, rng)
-        bench_drag("4", d642, fast, 1 if quick else slow, None, rng)
-        if not quick:
-            bench_export("5", d642, tmp, slow, None)
-        add("6", "d.radiance(eye), all vertices, Lambert, 642 lights",
-            med(t := times(lambda: d642.radiance(EYE), fast, warmup=1)), fast,
-            notes=f"{1 / med(t):.0f} frames/s")
+        if not quick:  # the 642-light setup alone takes minutes on a loaded machine
+            log("precomputing the 642-light design (default_scene)")
+            d642 = Design(default_scene(), basis_size=642, cache=cache)
+            bench_stroke("3", d642, fast, 0.050, rng)
+            bench_drag("4", d642, 7, None, None, rng)  # a whole drag: ~100 steps, minutes
+            add("6", "d.radiance(eye), all vertices, Lambert, 642 lights",
+                med(t := times(lambda: d642.radiance(EYE), fast, warmup=1)), fast,
+                notes=f"{1 / med(t):.0f} frames/s")
 
-        sizes = (162,) if quick else (162, 642)
-        for n in sizes:
-            log(f"glossy design, {n} lights (D from the cache)")
-            g = Design(default_scene(metal), basis_size=n, cache=cache)
-            g.add_stroke(Stroke("g", "specular", [2.0, 2.0, 2.0],
-                                [g.scene.vertices[int(facing(g.scene, 0)[0])]], 0.1, EYE))
-            reps = slow if n == 642 else 5
-            t = times(lambda: g.radiance(EYE), reps, warmup=1)
-            add("6", f"d.radiance(eye), all vertices, glossy GGX(0.3, metal) bunny, {n} lights",
-                med(t), reps, notes=f"{1 / med(t):.1f} frames/s; 29,394 glossy + 10,201 Lambert vertices")
+        log("glossy design, 162 lights (D from the cache)")
+        g = Design(default_scene(metal), basis_size=162, cache=cache)
+        g.add_stroke(new_strokes(g, rng, 1)[0])
+        reps = slow if quick else 5
+        t = times(lambda: g.radiance(EYE), reps, warmup=0 if quick else 1)
+        add("6", "d.radiance(eye), all vertices, glossy GGX(0.3, metal) bunny, 162 lights",
+            med(t), reps,
+            notes=f"{1 / med(t):.1f} frames/s; 29,394 glossy + 10,201 Lambert vertices")
 
     elapsed = time.perf_counter() - start
     order = {k: i for i, k in enumerate("12345678")}
     ROWS.sort(key=lambda r: order[r.key])  # stable: keeps sub-rows under their row
-    text = table("quick" if quick else "full", elapsed)
+    text = table("quick" if quick else "full", elapsed, start_info)
     print()
     print(text)
     if args.write:
