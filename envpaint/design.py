@@ -23,9 +23,9 @@ from scipy.spatial import cKDTree
 
 from envpaint.errors import StrokeError
 from envpaint.maths.qp import solve_nonnegative
-from envpaint.maths.rotation import DragSolver, euler_matrix
+from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
 from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
-from envpaint.maths.srbf import SRBFBasis, lobe_integral
+from envpaint.maths.srbf import SRBFBasis, lobe_integral, product_integral_slope
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress, precompute
 from envpaint.precompute.raycast import RayCaster
@@ -159,15 +159,19 @@ class Design:
         then ``set_rotation(solver.angles)``. The target is the colour at v0 now."""
         target = self.colour_at(self.nearest_vertex(v0), eye)
         row = self.transfer.rows(np.array([self.nearest_vertex(v1)]), eye)[0]
-        basis, coeffs = self.basis, self.coefficients
-        # colour = sum_j row_j (Gram^-1 B(R) l)_j = (Gram^-1 row)^T B(R) l: one solve per drag
-        u = basis.solve_gram(row)
+        xi, lam, coeffs = self.basis.centres, self.basis.sharpness, self.coefficients
+        # colour = row . (Gram^-1 B(R) l) = u . (B(R) l) with u = Gram^-1 row, solved once;
+        # B_ij = f(xi_i . R xi_j), so dB_ij/dJ_k = f'(.) xi_i . (dR/dJ_k) xi_j.
+        u = self.basis.solve_gram(row)
 
-        def colour(angles: F64) -> F64:
-            cross = basis.cross_gram(basis.centres @ euler_matrix(angles).T)
-            return np.einsum("nc,nc->c", u, cross @ coeffs)
+        def evaluate(angles: F64) -> tuple[F64, F64]:
+            f, slope = product_integral_slope(xi @ euler_matrix(angles) @ xi.T, lam)
+            colour = np.einsum("nc,nc->c", u, f @ coeffs)
+            jac = np.stack([np.einsum("nc,nc->c", u, (slope * (xi @ d @ xi.T)) @ coeffs)
+                            for d in euler_derivatives(angles)], axis=1)
+            return colour, jac
 
-        return DragSolver(colour, target, self.rotation.copy(), epsilon=epsilon)
+        return DragSolver(evaluate, target, self.rotation.copy(), epsilon=epsilon)
 
     # -- output -----------------------------------------------------------------------
     def radiance(self, eye: F64, ids: NDArray[np.int64] | None = None) -> F64:

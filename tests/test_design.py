@@ -104,3 +104,20 @@ def test_export_then_load_as_prior_round_trips(lambert_design, tmp_path, preset,
     tol = 0.01 if suffix == ".exr" else 0.02
     err = np.abs(back - lights).mean() / np.abs(lights).mean()
     assert err < tol, f"{preset}{suffix}: mean relative coefficient error {err:.4f}"
+
+
+def test_drag_jacobian_matches_finite_differences(glossy_design):
+    d = glossy_design
+    d.coefficients = np.random.default_rng(6).uniform(0, 1, (d.basis.size, 3))
+    ids = visible_vertices(d, count=2, seed=7)
+    p0, p1 = d.scene.vertices[ids]
+    drag = d.drag(p0, p1, EYE)
+    j = np.array([0.2, -0.4, 0.1])
+    colour, jac = drag.evaluate(j)
+    np.testing.assert_allclose(colour, d.colour_at(d.nearest_vertex(p1), EYE, j), rtol=1e-9)
+    h = 1e-5
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        fd = (drag.evaluate(j + e)[0] - drag.evaluate(j - e)[0]) / (2 * h)
+        np.testing.assert_allclose(jac[:, k], fd, rtol=1e-5, atol=1e-9)

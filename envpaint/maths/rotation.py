@@ -24,38 +24,47 @@ def euler_matrix(angles: F64) -> F64:
     return Rotation.from_euler("xyz", np.asarray(angles, dtype=np.float64)).as_matrix()
 
 
+def _axis_matrices(angles: F64) -> tuple[list[F64], list[F64]]:
+    """Rx(alpha), Ry(beta), Rz(gamma) and their derivatives in their own angle."""
+    mats, ders = [], []
+    for axis, t in enumerate(np.asarray(angles, dtype=np.float64)):
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        c, s = np.cos(t), np.sin(t)
+        m, d = np.eye(3), np.zeros((3, 3))
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        d[i, i], d[i, j], d[j, i], d[j, j] = -s, -c, c, -s
+        mats.append(m)
+        ders.append(d)
+    return mats, ders
+
+
+def euler_derivatives(angles: F64) -> F64:
+    """dR/dJ_k for k = alpha, beta, gamma: (3, 3, 3), with R = Rz Ry Rx."""
+    (rx, ry, rz), (dx, dy, dz) = _axis_matrices(angles)
+    return np.stack([rz @ ry @ dx, rz @ dy @ rx, dz @ ry @ rx])
+
+
 @dataclass
 class DragSolver:
     """The minimum-norm rotation update that keeps the colour under the cursor (eq. in 4.3).
 
-    colour_at(J) -> (3,) is the rendered colour at the current cursor point v1 under the
-    rotation J; target is I_v0, the colour at the drag's start. Each ``step``:
+    evaluate(J) -> (I_v1 (3,), dI_v1/dJ (3, 3)) is the rendered colour at the cursor point v1
+    under the rotation J and its Jacobian; target is I_v0, the colour at the drag's start.
+    Each ``step``:
 
-        dI = I_v0 - I_v1(J),  Jac = dI_v1/dJ (3 x 3, central differences),
-        dJ = Jac^T (Jac Jac^T + mu I)^-1 dI,  J += epsilon dJ.
+        dI = I_v0 - I_v1(J),  dJ = Jac^T (Jac Jac^T + mu I)^-1 dI,  J += epsilon dJ.
     """
 
-    colour_at: Callable[[F64], F64]
+    evaluate: Callable[[F64], tuple[F64, F64]]
     target: F64
     angles: F64
     epsilon: float = 0.05
     mu: float = 1e-6
-    h: float = 1e-4
-
-    def jacobian(self) -> F64:
-        jac = np.empty((3, 3))
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = self.h
-            jac[:, k] = (self.colour_at(self.angles + e) - self.colour_at(self.angles - e)) / (
-                2 * self.h
-            )
-        return jac
 
     def step(self) -> float:
         """One iteration. Returns |dI| before the step, relative to |I_v0|."""
-        d_i = self.target - self.colour_at(self.angles)
-        jac = self.jacobian()
+        colour, jac = self.evaluate(self.angles)
+        d_i = self.target - colour
         scale = max(float(np.abs(jac).max()), 1e-12)
         mu = self.mu * scale * scale
         d_j = jac.T @ np.linalg.solve(jac @ jac.T + mu * np.eye(3), d_i)

@@ -46,6 +46,24 @@ def product_integral(cos_angle: F64 | float, lam1: float, lam2: float) -> F64:
     return np.where(r < 1e-12, 4.0 * np.pi * np.exp(-lam1 - lam2), value)
 
 
+def product_integral_slope(cos_angle: F64 | float, lam: float) -> tuple[F64, F64]:
+    """The product integral of two lobes of sharpness ``lam`` and its derivative in cos_angle.
+
+    f(c) = 4 pi e^{-2 lam} sinh(r) / r with r = lam sqrt(2 + 2c), so
+    df/dc = (lam^2 / r) 4 pi e^{-2 lam} (r cosh r - sinh r) / r^2, tending to
+    4 pi lam^2 e^{-2 lam} / 3 as r -> 0.
+    """
+    c = np.clip(np.asarray(cos_angle, dtype=np.float64), -1.0, 1.0)
+    r = lam * np.sqrt(np.maximum(2.0 + 2.0 * c, 0.0))
+    small = r < 1e-4
+    rs = np.where(small, 1.0, r)
+    up, down = np.exp(rs - 2 * lam), np.exp(-rs - 2 * lam)  # e^{-2 lam} e^{+-r}
+    value = np.where(small, 4 * np.pi * np.exp(-2 * lam), 2 * np.pi * (up - down) / rs)
+    d_dr = 2 * np.pi * ((up + down) * rs - (up - down)) / rs**2
+    slope = np.where(small, 4 * np.pi * lam * lam * np.exp(-2 * lam) / 3, lam * lam / rs * d_dr)
+    return value, slope
+
+
 def product_lobe(
     axis1: F64, lam1: float, axis2: F64, lam2: float
 ) -> tuple[F64, float, float]:
