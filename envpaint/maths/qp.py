@@ -4,7 +4,13 @@ Several right-hand sides (the RGB channels) share A and its one Cholesky factori
 A channel whose unconstrained solution is already non-negative is done after that single
 factorisation; the others are finished by a primal-dual active-set method (Hintermueller,
 Ito and Kunisch 2002), which converges in a few steps from the unconstrained sign pattern.
-If it ever fails to settle, scipy's Lawson-Hanson NNLS finishes the channel.
+
+Each active-set step needs the minimiser with the active set pinned at zero. It is found
+from whichever system is smaller: the free set's own (|F| x |F|), or, through A^-1 (one
+more solve with the shared factor), the Schur complement of the active set (|A| x |A|):
+x = x_u - A^-1[:, act] (A^-1[act, act])^-1 x_u[act]. Either is at most n/2 square, so a
+step costs at most an eighth of a full factorisation. If the method ever fails to settle,
+scipy's Lawson-Hanson NNLS finishes the channel.
 """
 
 from __future__ import annotations
@@ -21,25 +27,43 @@ def solve_nonnegative(a: F64, b: F64, *, max_iter: int = 60) -> F64:
     """Solve the QP for each column of b (n, C). Returns x (n, C) with x >= 0."""
     factor = scipy.linalg.cho_factor(a)
     x = scipy.linalg.cho_solve(factor, b)
-    for c in np.flatnonzero((x < 0).any(axis=0)):
-        x[:, c] = _active_set(a, b[:, c], x[:, c], max_iter)
+    negative = np.flatnonzero((x < 0).any(axis=0))
+    if len(negative):
+        inverse = scipy.linalg.cho_solve(factor, np.eye(len(a)))
+        for c in negative:
+            x[:, c] = _active_set(a, inverse, b[:, c], x[:, c], max_iter)
     return x
 
 
-def _active_set(a: F64, b: F64, x0: F64, max_iter: int) -> F64:
+def _pinned(a: F64, inverse: F64, b: F64, x_free: F64, active: NDArray[np.bool_]) -> F64:
+    """The minimiser with x[active] = 0; x_free is the unconstrained minimiser."""
+    n_act = int(active.sum())
+    if n_act == 0:
+        return x_free.copy()
+    if n_act <= len(b) // 2:
+        act = np.flatnonzero(active)
+        schur = inverse[np.ix_(act, act)]
+        x = x_free - inverse[:, act] @ scipy.linalg.solve(schur, x_free[act], assume_a="pos")
+        x[act] = 0.0
+        return x
+    free = ~active
+    x = np.zeros_like(b)
+    if free.any():
+        sub = a[np.ix_(free, free)]
+        x[free] = scipy.linalg.solve(sub, b[free], assume_a="pos")
+    return x
+
+
+def _active_set(a: F64, inverse: F64, b: F64, x0: F64, max_iter: int) -> F64:
     scale = float(np.mean(np.diag(a)))
     active = x0 < 0
     for _ in range(max_iter):
-        free = ~active
-        x = np.zeros_like(b)
-        if free.any():
-            sub = a[np.ix_(free, free)]
-            x[free] = scipy.linalg.cho_solve(scipy.linalg.cho_factor(sub), b[free])
+        x = _pinned(a, inverse, b, x0, active)
         multiplier = a @ x - b  # zero on the free set, >= 0 on the active set at the optimum
         new_active = multiplier - scale * x > 0
         if np.array_equal(new_active, active):
-            if x.min() >= 0:
-                return x
+            if x.min() >= -1e-12 * max(1.0, float(np.abs(x).max())):
+                return np.maximum(x, 0.0)
             break
         active = new_active
     return _nnls(a, b)

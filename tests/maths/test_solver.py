@@ -117,3 +117,17 @@ def test_coloured_rows_solve_each_channel():
     solver.add("s", part)
     fit = np.einsum("mnc,nc->mc", rows, solver.solve())
     assert np.abs(fit - targets).mean() / targets.mean() < 1e-2
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_nonnegative_qp_with_many_or_few_active(seed):
+    """Both branches of the pinned solve (Schur complement and free set) give NNLS's answer."""
+    rng = np.random.default_rng(10 + seed)
+    a, _ = _random_qp(rng, n=50, m=80)
+    shift = -3.0 if seed % 2 else 0.5  # mostly negative or mostly positive unconstrained x
+    b = a @ (rng.normal(size=(50, 3)) + shift)
+    x = solve_nonnegative(a, b)
+    upper = np.linalg.cholesky(a).T
+    for c in range(3):
+        ref = scipy.optimize.nnls(upper, np.linalg.solve(upper.T, b[:, c]))[0]
+        close(x[:, c], ref, rtol=1e-6, atol=1e-8)
