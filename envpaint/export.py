@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from envpaint.errors import ImageError
 from envpaint.io.envmap import PRESETS, preset_directions
@@ -28,21 +29,22 @@ def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int
     height = height or width // 2
     if not (2 <= width <= 16384 and 2 <= height <= 8192):
         raise ImageError(f"environment size {width}x{height} is out of range")
-    dirs = preset_directions(preset, width, height).reshape(-1, 3).astype(np.float32)
-    centres = basis.centres.T.astype(np.float32)
-    lam = np.float32(basis.sharpness)
+    dirs = np.ones((width * height, 4), np.float32)  # (d, 1): the exponent is one product
+    dirs[:, :3] = preset_directions(preset, width, height).reshape(-1, 3)
+    lam = basis.sharpness
+    exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
+    exponent = exponent.astype(np.float32)  # (4, n): lam (d . xi - 1) = (d, 1) @ this
     lights = np.asarray(coeffs, dtype=np.float32)
     out = np.empty((len(dirs), 3), np.float32)
-    step = 16384
+    step = 8192
 
     def rows(s: int) -> None:
-        g = dirs[s : s + step] @ centres
-        g -= 1.0
-        g *= lam
+        g = dirs[s : s + step] @ exponent
         np.exp(g, out=g)
-        out[s : s + step] = g @ lights
+        np.matmul(g, lights, out=out[s : s + step])
 
-    with ThreadPoolExecutor(default_threads()) as pool:
+    # Our threads split the rows; BLAS threads on top of them would only contend.
+    with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(default_threads()) as pool:
         list(pool.map(rows, range(0, len(dirs), step)))
     np.maximum(out, 0.0, out=out)
     return out.reshape(height, width, 3)

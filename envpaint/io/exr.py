@@ -72,6 +72,9 @@ def encode_exr(image: ArrayLike, *, half: bool = False, source: Source = None) -
                              f"({HALF_MAX:g}); write with half=False", source)
     pixels = np.ascontiguousarray(img, dtype=np.float16 if half else np.float32)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    if OpenEXR.global_thread_count() == 0:  # compress the line blocks on every core
+        OpenEXR.set_global_thread_count(len(os.sched_getaffinity(0)) if hasattr(
+            os, "sched_getaffinity") else os.cpu_count() or 1)
     try:
         stream = io.BytesIO()
         OpenEXR.File(header, {"RGB": pixels}).write(stream)
