@@ -190,7 +190,8 @@ def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:
     return ones * np.asarray(colour, dtype=np.float64)[None, :]
 
 
-def project_samples(basis: SRBFBasis, dirs: F64, solid_angles: F64, values: F64) -> F64:
+def project_samples(basis: SRBFBasis, dirs: NDArray, solid_angles: NDArray, values: NDArray
+                    ) -> F64:
     """Non-negative least-squares (L2) coefficients (n, 3) of a sampled environment."""
     moments = basis.evaluate(dirs).T @ (np.asarray(solid_angles)[:, None] * values)
     return solve_nonnegative(basis.gram, moments)

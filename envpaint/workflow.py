@@ -51,11 +51,14 @@ def stroke_from_spec(spec: StrokeSpec) -> Stroke:
                   spec.radius, np.array(spec.eye), np.array(spec.rotation), spec.hidden)
 
 
+def _vec3(a: np.ndarray) -> tuple[float, float, float]:
+    return float(a[0]), float(a[1]), float(a[2])
+
+
 def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
-    vec = lambda a: tuple(float(x) for x in a)  # noqa: E731
-    return StrokeSpec(stroke.id, stroke.brush, vec(stroke.color),  # type: ignore[arg-type]
-                      tuple(vec(p) for p in stroke.points), stroke.radius, vec(stroke.eye),  # type: ignore[arg-type]
-                      vec(stroke.rotation), stroke.hidden)  # type: ignore[arg-type]
+    return StrokeSpec(stroke.id, stroke.brush, _vec3(stroke.color),
+                      tuple(_vec3(p) for p in stroke.points), stroke.radius, _vec3(stroke.eye),
+                      _vec3(stroke.rotation), stroke.hidden)
 
 
 def design_from_project(project: Project, *, cache: ArrayCache | None = None,
@@ -86,6 +89,6 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
 def project_with_design(project: Project, design: Design) -> Project:
     """The project updated with the design's strokes and rotation."""
     lighting = dataclasses.replace(project.lighting,
-                                   rotation=tuple(float(a) for a in design.rotation))
+                                   rotation=_vec3(design.rotation))
     strokes = tuple(stroke_to_spec(s) for s in design.strokes.values())
     return dataclasses.replace(project, lighting=lighting, strokes=strokes)

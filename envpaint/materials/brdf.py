@@ -134,6 +134,6 @@ def material_from_spec(spec: Any) -> Material:
             alpha=float(spec.alpha),
             kind=spec.kind,
             ior=float(getattr(spec, "ior", None) or 1.5),
-            specular=tuple(getattr(spec, "f0", None) or (1.0, 1.0, 1.0)),  # type: ignore[arg-type]
+            specular=tuple(getattr(spec, "f0", None) or (1.0, 1.0, 1.0)),
         )
     raise InputError(f"unknown material type {kind!r}")

@@ -86,7 +86,8 @@ class GlossyTable:
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        return self.a.shape  # type: ignore[return-value]
+        n_o, n_xi, n_phi = self.a.shape
+        return n_o, n_xi, n_phi
 
     def lookup(self, cos_o: F64, cos_xi: F64, cos_dphi: F64) -> tuple[F64, F64]:
         """(B_a, B_b) for broadcastable arrays of the three cosines."""

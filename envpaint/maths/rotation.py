@@ -69,7 +69,7 @@ class DragSolver:
         mu = self.mu * scale * scale
         d_j = jac.T @ np.linalg.solve(jac @ jac.T + mu * np.eye(3), d_i)
         self.angles = self.angles + self.epsilon * d_j
-        return float(np.linalg.norm(d_i) / max(np.linalg.norm(self.target), 1e-12))
+        return float(np.linalg.norm(d_i)) / max(float(np.linalg.norm(self.target)), 1e-12)
 
     def run(self, *, tol: float = 1e-3, max_steps: int = 2000) -> int:
         """Step until the relative colour error is below ``tol``. Returns the steps taken."""

@@ -31,16 +31,16 @@ class RayCaster:
         self.threads = threads or default_threads()
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
 
-    def occluded(self, origins: F32, directions: F32) -> NDArray[np.bool_]:
+    def occluded(self, origins: NDArray, directions: NDArray) -> NDArray[np.bool_]:
         """True where the ray (origin, unit direction) hits any triangle: (m,) bool."""
         return self._run(origins, directions, "OCCLUDED") == 0  # embreex: 0 hit, -1 miss
 
-    def first_hit(self, origins: F32, directions: F32) -> dict[str, NDArray]:
+    def first_hit(self, origins: NDArray, directions: NDArray) -> dict[str, NDArray]:
         """Nearest hits: primID (-1 where none), u, v barycentrics and the distance tfar."""
         o, d = _as_rays(origins, directions)
         return self._scene.run(o, d, output=True)
 
-    def _run(self, origins: F32, directions: F32, query: str) -> NDArray[np.int32]:
+    def _run(self, origins: NDArray, directions: NDArray, query: str) -> NDArray[np.int32]:
         o, d = _as_rays(origins, directions)
         n = len(o)
         if self._pool is None or n < 65536:
