@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from envpaint.errors import StrokeError
+from envpaint.maths.blas import single_threaded
 from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
 from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
@@ -107,13 +108,14 @@ class Design:
 
     def add_stroke(self, stroke: Stroke) -> F64:
         """Add (or replace, by id) a stroke and re-solve. Returns the new coefficients."""
-        part = None if stroke.hidden else self._contribution(stroke)
-        self.strokes[stroke.id] = stroke
-        if part is None:
-            self._drop(stroke.id)
-        else:
-            self.solver.add(stroke.id, part)
-        self.coefficients = self.solver.solve()
+        with single_threaded():
+            part = None if stroke.hidden else self._contribution(stroke)
+            self.strokes[stroke.id] = stroke
+            if part is None:
+                self._drop(stroke.id)
+            else:
+                self.solver.add(stroke.id, part)
+            self.coefficients = self.solver.solve()
         return self.coefficients
 
     def update_stroke(self, stroke_id: str, **changes: Any) -> F64:
@@ -125,8 +127,9 @@ class Design:
     def remove_stroke(self, stroke_id: str) -> F64:
         if self.strokes.pop(stroke_id, None) is None:
             raise StrokeError(f"no stroke with id {stroke_id!r}")
-        self._drop(stroke_id)
-        self.coefficients = self.solver.solve()
+        with single_threaded():
+            self._drop(stroke_id)
+            self.coefficients = self.solver.solve()
         return self.coefficients
 
     def _drop(self, stroke_id: str) -> None:

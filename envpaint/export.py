@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 
 from envpaint.errors import ImageError
 from envpaint.io.envmap import PRESETS, preset_directions
+from envpaint.maths.blas import single_threaded
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.raycast import default_threads
 
@@ -44,7 +44,7 @@ def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int
         np.matmul(g, lights, out=out[s : s + step])
 
     # Our threads split the rows; BLAS threads on top of them would only contend.
-    with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(default_threads()) as pool:
+    with single_threaded(), ThreadPoolExecutor(default_threads()) as pool:
         list(pool.map(rows, range(0, len(dirs), step)))
     np.maximum(out, 0.0, out=out)
     return out.reshape(height, width, 3)

@@ -23,27 +23,46 @@ from numpy.typing import NDArray
 F64 = NDArray[np.float64]
 
 
-def solve_nonnegative(a: F64, b: F64, *, max_iter: int = 60) -> F64:
-    """Solve the QP for each column of b (n, C). Returns x (n, C) with x >= 0."""
+def solve_nonnegative(a: F64, b: F64, *, start: NDArray[np.bool_] | None = None,
+                      max_iter: int = 60) -> F64:
+    """Solve the QP for each column of b (n, C). Returns x (n, C) with x >= 0.
+
+    start : optional (n, C) guess of the active set (True where x = 0), e.g. the previous
+    solution's zeros; a good guess settles in one or two steps.
+    """
     factor = scipy.linalg.cho_factor(a)
     x = scipy.linalg.cho_solve(factor, b)
-    negative = np.flatnonzero((x < 0).any(axis=0))
-    if len(negative):
-        inverse = scipy.linalg.cho_solve(factor, np.eye(len(a)))
-        for c in negative:
-            x[:, c] = _active_set(a, inverse, b[:, c], x[:, c], max_iter)
+    guess = x < 0 if start is None else np.asarray(start, dtype=bool) | (x < 0)
+    inverse = _LazyInverse(factor, len(a))
+    for c in np.flatnonzero(guess.any(axis=0)):
+        x[:, c] = _active_set(a, inverse, b[:, c], x[:, c], guess[:, c], max_iter)
     return x
 
 
-def _pinned(a: F64, inverse: F64, b: F64, x_free: F64, active: NDArray[np.bool_]) -> F64:
+class _LazyInverse:
+    """A^-1 from the shared factor, computed the first time a Schur step needs it."""
+
+    def __init__(self, factor: tuple[F64, bool], n: int) -> None:
+        self.factor, self.n, self._value = factor, n, None
+
+    @property
+    def value(self) -> F64:
+        if self._value is None:
+            self._value = scipy.linalg.cho_solve(self.factor, np.eye(self.n))
+        return self._value
+
+
+def _pinned(a: F64, inverse: _LazyInverse, b: F64, x_free: F64,
+            active: NDArray[np.bool_]) -> F64:
     """The minimiser with x[active] = 0; x_free is the unconstrained minimiser."""
     n_act = int(active.sum())
     if n_act == 0:
         return x_free.copy()
     if n_act <= len(b) // 2:
         act = np.flatnonzero(active)
-        schur = inverse[np.ix_(act, act)]
-        x = x_free - inverse[:, act] @ scipy.linalg.solve(schur, x_free[act], assume_a="pos")
+        inv = inverse.value
+        schur = inv[np.ix_(act, act)]
+        x = x_free - inv[:, act] @ scipy.linalg.solve(schur, x_free[act], assume_a="pos")
         x[act] = 0.0
         return x
     free = ~active
@@ -54,9 +73,9 @@ def _pinned(a: F64, inverse: F64, b: F64, x_free: F64, active: NDArray[np.bool_]
     return x
 
 
-def _active_set(a: F64, inverse: F64, b: F64, x0: F64, max_iter: int) -> F64:
+def _active_set(a: F64, inverse: _LazyInverse, b: F64, x0: F64, active: NDArray[np.bool_],
+                max_iter: int) -> F64:
     scale = float(np.mean(np.diag(a)))
-    active = x0 < 0
     for _ in range(max_iter):
         x = _pinned(a, inverse, b, x0, active)
         multiplier = a @ x - b  # zero on the free set, >= 0 on the active set at the optimum

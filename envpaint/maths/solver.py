@@ -115,6 +115,7 @@ class LightingSolver:
         self.settings = settings or SolverSettings()
         self.prior = np.full((n_lights, 3), 0.0)
         self._parts: dict[Hashable, Contribution] = {}
+        self._zeros: NDArray[np.bool_] | None = None
         self._total = self._empty()
 
     def _empty(self) -> Contribution:
@@ -150,20 +151,29 @@ class LightingSolver:
             return np.zeros((self.n, 3)) if s.mode == "paper" else self.prior.copy()
         if s.mode == "paper":
             reg = float(s.kappa or 0.0) * t.weight**2
-            return self._per_channel(t.hessian + np.diag(reg), t.moment, _min_norm)
+            return self._per_channel(t.hessian + np.diag(reg), t.moment,
+                                     lambda a, b, _: _min_norm(a, b))
         h = t.hessian / t.mass
         scale = max(float(np.trace(h.mean(axis=0))) / self.n, 1e-30)
         kappa = float(s.kappa or 0.0)
         reg = kappa * scale * (t.weight / t.mass + s.floor) ** 2
         b = t.moment / t.mass + reg[:, None] * self.prior
-        return self._per_channel(h + np.diag(reg), b, solve_nonnegative)
+        zeros = self._zeros  # the last solution's active set: a warm start for this one
+
+        def bounded(a: F64, b: F64, channels: slice) -> F64:
+            return solve_nonnegative(a, b, start=None if zeros is None else zeros[:, channels])
+
+        x = self._per_channel(h + np.diag(reg), b, bounded)
+        self._zeros = x <= 0
+        return x
 
     @staticmethod
-    def _per_channel(a: F64, b: F64, solve: Callable[[F64, F64], F64]) -> F64:
+    def _per_channel(a: F64, b: F64, solve: Callable[[F64, F64, slice], F64]) -> F64:
         """One solve for all channels when a is shared (1, n, n), else one per channel."""
         if len(a) == 1:
-            return solve(a[0], b)
-        return np.concatenate([solve(a[c], b[:, c : c + 1]) for c in range(3)], axis=1)
+            return solve(a[0], b, slice(0, 3))
+        return np.concatenate([solve(a[c], b[:, c : c + 1], slice(c, c + 1)) for c in range(3)],
+                              axis=1)
 
 
 def _min_norm(a: F64, b: F64) -> F64:

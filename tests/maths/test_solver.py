@@ -131,3 +131,22 @@ def test_nonnegative_qp_with_many_or_few_active(seed):
     for c in range(3):
         ref = scipy.optimize.nnls(upper, np.linalg.solve(upper.T, b[:, c]))[0]
         close(x[:, c], ref, rtol=1e-6, atol=1e-8)
+
+
+def test_warm_start_gives_the_cold_answer():
+    """The solver starts from its last active set; the answer must not depend on it."""
+    rng = np.random.default_rng(20)
+    warm = LightingSolver(30)
+    for k in range(4):
+        rows = _rows(rng, 15)
+        warm.add(k, _part(rows, rng.uniform(0, 2, 3), "prior"))
+        cold = LightingSolver(30)
+        for key in warm.keys:
+            cold.add(key, warm._parts[key])
+        got = warm.solve()
+        close(got, cold.solve(), rtol=1e-8, atol=1e-10)
+        # a deliberately wrong guess: everything pinned at zero
+        a = np.eye(30) + 0.1
+        b = a @ rng.uniform(-1, 1, (30, 3))
+        close(solve_nonnegative(a, b, start=np.ones((30, 3), bool)), solve_nonnegative(a, b),
+              rtol=1e-9, atol=1e-12)
