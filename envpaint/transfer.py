@@ -71,14 +71,15 @@ class SceneTransfer:
         """The blocked part of the glossy integrals, (m, n) each, by quadrature."""
         material = self.scene.objects[int(self.scene.vertex_object[ids[0]])].material
         k = len(self.directions)
-        blocked = np.unpackbits(self.blocked[ids], axis=1, count=k).astype(bool)
+        vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=k))
         t, b = tangent_frames(n)
         frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): rows are the local axes
-        wi = np.einsum("mij,kj->mki", frame, self.directions)  # (m, K, 3) local
-        wo_local = np.einsum("mij,mj->mi", frame, wo)[:, None, :]
+        wi = np.einsum("pij,pj->pi", frame[vi], self.directions[ki])  # blocked pairs, local
+        wo_local = np.einsum("pij,pj->pi", frame[vi], wo[vi])
         f_a, f_b = material.glossy_parts(wi, wo_local)  # f cos_i, zero below the horizon
-        return (np.where(blocked, f_a, 0.0) @ self._lobes,
-                np.where(blocked, f_b, 0.0) @ self._lobes)
+        out_a, out_b = np.zeros((len(ids), k)), np.zeros((len(ids), k))
+        out_a[vi, ki], out_b[vi, ki] = f_a, f_b
+        return out_a @ self._lobes, out_b @ self._lobes
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]
