@@ -13,7 +13,6 @@ is what is shown and exported: P(R(J)) coefficients (maths/rotation.py).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from functools import cached_property
 from typing import Any
 
@@ -83,7 +82,8 @@ class Design:
 
     # -- strokes ----------------------------------------------------------------------
     @cached_property
-    def _caster(self) -> RayCaster:
+    def caster(self) -> RayCaster:
+        """Embree queries over the scene (stroke visibility, camera rays)."""
         return RayCaster(self.scene.vertices, self.scene.faces)
 
     @cached_property
@@ -92,7 +92,7 @@ class Design:
 
     def constraints(self, stroke: Stroke) -> tuple[NDArray[np.int64], F64]:
         """The vertices a stroke covers and their falloff weights."""
-        return coverage(stroke, self.scene, self._caster, self._tree)
+        return coverage(stroke, self.scene, self.caster, self._tree)
 
     def _contribution(self, stroke: Stroke) -> Contribution | None:
         ids, falloff = self.constraints(stroke)
@@ -181,10 +181,12 @@ class Design:
         """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights."""
         return self.transfer.radiance(self.lighting, eye, ids)
 
-    def environment(self, width: int, height: int | None = None,
-                    radiance: Callable[[F64], F64] | None = None) -> F64:
-        """The displayed environment as a lat-long image (height, width, 3), Mitsuba layout."""
-        return self.basis.rasterise(self.lighting, width, height)
+    def environment(self, width: int, height: int | None = None, *,
+                    preset: str = "mitsuba") -> NDArray[np.float32]:
+        """The displayed environment as a lat-long image (height, width, 3) in a host's layout."""
+        from envpaint.export import environment_image
+
+        return environment_image(self.basis, self.lighting, width, height, preset=preset)
 
 
 def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:

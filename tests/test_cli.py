@@ -1,7 +1,6 @@
 """The CLI end to end, and bad input: one line on stderr, exit 2, nothing partial written."""
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -55,17 +54,21 @@ BAD = {
     "wrong JSON type": (lambda tmp: _bad_project(tmp, _set_stroke("radius", "big")), "radius"),
     "unknown brush": (lambda tmp: _bad_project(tmp, _set_stroke("brush", "airbrush")), "brush"),
     "negative radius": (lambda tmp: _bad_project(tmp, _set_stroke("radius", -1)), "radius"),
-    "NaN colour": (lambda tmp: Path(str(_bad_project(tmp, _set_stroke("color", [1, 2, 3])))),
-                   "color"),
+    "NaN colour": (lambda tmp: _nan_colour(tmp), "color"),
 }
+
+
+def _nan_colour(tmp_path) -> Path:
+    """json.dumps cannot write NaN into a file by accident, so write it by hand."""
+    path = _bad_project(tmp_path, _set_stroke("color", [1, 2, 3]))
+    path.write_text(path.read_text().replace("[1, 2, 3]", "[NaN, 2, 3]"))
+    return path
 
 
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_project_input(tmp_path, case):
     make, field = BAD[case]
     path = make(tmp_path)
-    if case == "NaN colour":
-        path.write_text(path.read_text().replace("[1, 2, 3]", "[NaN, 2, 3]"))
     out = tmp_path / "env.exr"
     r = run("solve", path, "-o", out)
     assert r.returncode == 2, r.stderr
@@ -99,7 +102,6 @@ def test_truncated_hdr_prior(tmp_path):
     hdr.write_bytes(hdr.read_bytes()[:200])
     path = _bad_project(tmp_path, lambda doc: doc["lighting"].__setitem__(
         "prior", {"type": "hdri", "path": "sky.hdr", "preset": "mitsuba"}))
-    shutil.copy(example_project_path().parent / "bunny.ply", tmp_path / "unused.ply")
     r = run("solve", path, "-o", tmp_path / "env.exr")
     assert r.returncode == 2 and "sky.hdr" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "env.exr").exists()

@@ -16,10 +16,8 @@ from envpaint.scene import Scene, SceneObject, ground_plane
 def small_scene() -> Scene:
     box = trimesh.creation.box((0.6, 0.6, 0.6))
     box.apply_translation([0, 0.3, 0])
-    obj = SceneObject.from_mesh("box", trimesh.remesh.subdivide(box.vertices, box.faces)
-                                and trimesh.Trimesh(*trimesh.remesh.subdivide(box.vertices,
-                                                                              box.faces)),
-                                Lambert())
+    box = trimesh.Trimesh(*trimesh.remesh.subdivide(box.vertices, box.faces))
+    obj = SceneObject.from_mesh("box", box, Lambert())
     ground = ground_plane([obj], size=2.0, resolution=9, material=Lambert())
     return Scene((obj, ground))
 

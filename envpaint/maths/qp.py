@@ -43,7 +43,8 @@ class _LazyInverse:
     """A^-1 from the shared factor, computed the first time a Schur step needs it."""
 
     def __init__(self, factor: tuple[F64, bool], n: int) -> None:
-        self.factor, self.n, self._value = factor, n, None
+        self.factor, self.n = factor, n
+        self._value: F64 | None = None
 
     @property
     def value(self) -> F64:

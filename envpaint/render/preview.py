@@ -33,4 +33,4 @@ def render_project(project: Project, design: Design, *, environment: NDArray | N
     else:
         background = lambda d: design.basis.radiance(lights, d)  # noqa: E731
     colour = design.transfer.radiance(lights, np.asarray(camera.eye))
-    return render_image(camera, design._caster, design.scene.faces, colour, background)
+    return render_image(camera, design.caster, design.scene.faces, colour, background)
