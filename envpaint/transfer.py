@@ -1,11 +1,12 @@
 """Light transfer of a scene: T'_xj(w_o), the radiance at vertex x per unit of light j.
 
-    T'_c[x, j] = kd_c / pi * D[x, j]  +  F0_c A_a[x, j](w_o) + A_b[x, j](w_o)
+    T'_c[x, j] = kd_c / pi * D[x, j]  +  sum_p A_p[x, j](w_o) colour_pc
 
-D is the precomputed diffuse transfer with visibility. The glossy parts are, like D, the
-unoccluded integral minus what is blocked:
+D is the precomputed diffuse transfer with visibility; p runs over the material's glossy
+components and colour = material.lobe_colours (materials/brdf.py). Like D, each glossy part
+is the unoccluded integral minus what is blocked:
 
-    A[x, j] = B(w_o; n_x, xi_j) - (4 pi / 2K) sum_k blocked_xk G_j(w_k) f(w_k, w_o) cos_k
+    A_p[x, j] = B_p(w_o; n_x, xi_j) - (4 pi / 2K) sum_k blocked_xk G_j(w_k) f_p(w_k, w_o) cos_k
 
 B comes from the material's table (materials/tables.py) and the sum runs over the same
 Fibonacci directions the precompute cast rays along, whose blocked bits it kept. This is
@@ -19,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable
 from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 from envpaint.maths.srbf import SRBFBasis
@@ -39,20 +41,13 @@ class SceneTransfer:
         self.directions = fibonacci_sphere(2 * samples)
         self._lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
 
-    @property
-    def achromatic(self) -> bool:
-        """True when every material is grey, so one transfer row serves all three channels."""
-        return all(
-            np.ptp(o.material.albedo) == 0 and np.ptp(o.material.f0) == 0
-            for o in self.scene.objects
-        )
-
-    def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64 | None, F64 | None]:
-        """D (m, n) and the glossy (D/C) B_a, (D/C) B_b (m, n) of vertices of one object."""
+    def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64]:
+        """D (m, n) and the glossy components A (m, n, C) of vertices of one object."""
         d = self.diffuse[ids].astype(np.float64)
-        table = self.tables[int(self.scene.vertex_object[ids[0]])]
+        k = int(self.scene.vertex_object[ids[0]])
+        table, material = self.tables[k], self.scene.objects[k].material
         if table is None:
-            return d, None, None
+            return d, np.zeros((*d.shape, 0))
         p, n = self.scene.vertices[ids], self.scene.normals[ids]
         wo = np.asarray(eye, dtype=np.float64) - p
         wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
@@ -61,25 +56,22 @@ class SceneTransfer:
         tangential = wo @ self.basis.centres.T - cos_o * cos_xi
         norm = np.sqrt(np.maximum(1 - cos_o**2, 0) * np.maximum(1 - cos_xi**2, 0))
         cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
-        b_a, b_b = table.lookup(cos_o, cos_xi, cos_dphi)
-        o_a, o_b = self._blocked_glossy(ids, n, wo)
-        front = cos_o > 0
-        return (d, np.where(front, np.maximum(b_a - o_a, 0.0), 0.0),
-                np.where(front, np.maximum(b_b - o_b, 0.0), 0.0))
+        unoccluded = table.lookup(cos_o, cos_xi, cos_dphi)  # (m, n, C)
+        glossy = np.maximum(unoccluded - self._blocked_glossy(ids, n, wo, material), 0.0)
+        return d, np.where((cos_o > 0)[..., None], glossy, 0.0)
 
-    def _blocked_glossy(self, ids: I64, n: F64, wo: F64) -> tuple[F64, F64]:
-        """The blocked part of the glossy integrals, (m, n) each, by quadrature."""
-        material = self.scene.objects[int(self.scene.vertex_object[ids[0]])].material
+    def _blocked_glossy(self, ids: I64, n: F64, wo: F64, material: Material) -> F64:
+        """The blocked part of the glossy integrals, (m, n, C), by quadrature."""
         k = len(self.directions)
         vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=k))
         t, b = tangent_frames(n)
         frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): rows are the local axes
         wi = np.einsum("pij,pj->pi", frame[vi], self.directions[ki])  # blocked pairs, local
         wo_local = np.einsum("pij,pj->pi", frame[vi], wo[vi])
-        f_a, f_b = material.glossy_parts(wi, wo_local)  # f cos_i, zero below the horizon
-        out_a, out_b = np.zeros((len(ids), k)), np.zeros((len(ids), k))
-        out_a[vi, ki], out_b[vi, ki] = f_a, f_b
-        return out_a @ self._lobes, out_b @ self._lobes
+        f = material.glossy_parts(wi, wo_local)  # (pairs, C): f cos_i, 0 below the horizon
+        dense = np.zeros((len(ids), k, f.shape[-1]))
+        dense[vi, ki] = f
+        return np.einsum("mkc,kn->mnc", dense, self._lobes)
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]
@@ -91,12 +83,8 @@ class SceneTransfer:
         out = np.zeros((len(ids), self.basis.size, 3))
         for k, sel in self._by_object(ids):
             m = self.scene.objects[k].material
-            d, ga, gb = self._parts(ids[sel], eye)
-            for c in range(3):
-                row = (m.albedo[c] / np.pi) * d
-                if ga is not None and gb is not None:
-                    row = row + m.f0[c] * ga + gb
-                out[sel, :, c] = row
+            d, glossy = self._parts(ids[sel], eye)
+            out[sel] = d[..., None] * (np.asarray(m.albedo) / np.pi) + glossy @ m.lobe_colours
         return out
 
     def radiance(self, coeffs: F64, eye: F64, ids: I64 | None = None) -> F64:
@@ -108,10 +96,10 @@ class SceneTransfer:
             m = self.scene.objects[k].material
             for s in range(0, len(sel), 2048):
                 part = sel[s : s + 2048]
-                d, ga, gb = self._parts(ids[part], eye)
+                d, glossy = self._parts(ids[part], eye)
                 value = (d @ coeffs) * (np.asarray(m.albedo) / np.pi)
-                if ga is not None and gb is not None:
-                    value += (ga @ coeffs) * m.f0 + gb @ coeffs
+                # sum_p (A_p @ L) * colour_p, per channel
+                value += np.einsum("mnp,nc,pc->mc", glossy, coeffs, m.lobe_colours)
                 out[part] = value
         return out
 

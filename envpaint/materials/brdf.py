@@ -1,13 +1,16 @@
-"""Analytic BRDFs in the local shading frame (z = normal).
+"""BRDFs in the local shading frame (z = normal).
 
-A material is split into a Lambertian part ``diffuse`` (RGB albedo, BRDF albedo / pi) and
-an optional glossy part with Schlick Fresnel, which is linear in F0:
+A material is a Lambertian part (RGB ``albedo``, BRDF albedo / pi) plus an optional glossy
+part written as C scalar components mixed into RGB by a fixed (C, 3) matrix:
 
-    f_glossy = F0 f_a + f_b,  f_a = D G (1 - s) / (4 cos_i cos_o),  f_b = D G s / (4 cos_i cos_o),
+    f_glossy(w_i, w_o) = sum_p f_p(w_i, w_o) lobe_colours[p]
 
-with s = (1 - w_i . h)^5. Tabulating f_a and f_b once per material lets one scalar table
-serve any RGB F0. D is GGX (Trowbridge-Reitz) and G the separable Smith shadowing
-G1(w_i) G1(w_o), as in Mitsuba 3's ``roughconductor``. ``alpha`` is Mitsuba's roughness.
+Each component is tabulated once (materials/tables.py), so a material with an RGB tint
+costs C scalar tables, not one table per colour. GGX with Schlick Fresnel, which is linear
+in F0, has C = 2: f_a = D G (1 - s) / (4 cos_i cos_o) mixed by F0 and f_b = D G s / (...)
+mixed by white, with s = (1 - w_i . h)^5. A measured RGB BRDF has C = 3 and the identity.
+D is GGX (Trowbridge-Reitz) and G the separable Smith shadowing G1(w_i) G1(w_o), as in
+Mitsuba 3's ``roughconductor``. ``alpha`` is Mitsuba's roughness.
 """
 
 from __future__ import annotations
@@ -32,24 +35,26 @@ class Material:
 
     @property
     def glossy(self) -> bool:
-        return False
+        return len(self.lobe_colours) > 0
 
     @property
-    def f0(self) -> F64:
-        return np.zeros(3)
+    def lobe_colours(self) -> F64:
+        """(C, 3): the RGB colour each glossy component is mixed with. C = 0: Lambertian."""
+        return np.zeros((0, 3))
 
-    def glossy_parts(self, wi: F64, wo: F64) -> tuple[F64, F64]:
-        """(f_a cos_i, f_b cos_i) for local unit directions broadcast to (..., 3)."""
-        z = np.zeros(np.broadcast_shapes(wi.shape, wo.shape)[:-1])
-        return z, z
+    def glossy_parts(self, wi: F64, wo: F64) -> F64:
+        """f_p(w_i, w_o) cos(theta_i): (..., C) for local unit directions broadcast to (..., 3).
+
+        Zero where either direction is below the horizon.
+        """
+        return np.zeros((*np.broadcast_shapes(wi.shape, wo.shape)[:-1], 0))
 
     def brdf_cos(self, wi: F64, wo: F64) -> F64:
         """Full BRDF times cos(theta_i): (..., 3) RGB, zero below either horizon."""
         cos_i, cos_o = wi[..., 2], wo[..., 2]
         above = ((cos_i > 0) & (cos_o > 0))[..., None]
-        a, b = self.glossy_parts(wi, wo)
         diffuse = np.asarray(self.albedo) / np.pi * np.maximum(cos_i, 0.0)[..., None]
-        return np.where(above, diffuse + a[..., None] * self.f0 + b[..., None], 0.0)
+        return np.where(above, diffuse + self.glossy_parts(wi, wo) @ self.lobe_colours, 0.0)
 
     def key(self) -> dict[str, Any]:
         """What the transfer tables depend on (for cache keys)."""
@@ -92,14 +97,14 @@ class GGX(Material):
         object.__setattr__(self, "_f0", f0)
 
     @property
-    def glossy(self) -> bool:
-        return True
-
-    @property
     def f0(self) -> F64:
         return self._f0
 
-    def glossy_parts(self, wi: F64, wo: F64) -> tuple[F64, F64]:
+    @property
+    def lobe_colours(self) -> F64:
+        return np.stack([self._f0, np.ones(3)])
+
+    def glossy_parts(self, wi: F64, wo: F64) -> F64:
         a2 = self.alpha**2
         cos_i, cos_o = wi[..., 2], wo[..., 2]
         h = wi + wo
@@ -114,7 +119,7 @@ class GGX(Material):
         valid = (cos_i > 0) & (cos_o > 0) & (cos_h > 0)
         common = np.where(valid, d * g1(cos_i) * g1(cos_o) / (4.0 * np.maximum(cos_o, 1e-9)), 0.0)
         s = (1.0 - np.clip(np.sum(wi * h, axis=-1), 0.0, 1.0)) ** 5
-        return common * (1.0 - s), common * s
+        return np.stack([common * (1.0 - s), common * s], axis=-1)
 
     def key(self) -> dict[str, Any]:
         return {"type": "GGX", "alpha": self.alpha}

@@ -2,9 +2,10 @@
 
 For a lobe G(w; xi, lam) and a shading frame with normal z:
 
-- C(mu)        = int G max(0, w . n) dw,                with mu = n . xi (1D table);
-- B_a, B_b(wo) = int G f_{a,b}(w, wo) cos(theta_i) dw,  (3D table over theta_o, theta_xi,
-                 and the azimuth between wo and xi; isotropic BRDFs depend on nothing else).
+- C(mu)     = int G max(0, w . n) dw,            with mu = n . xi (1D table);
+- B_p(wo)   = int G f_p(w, wo) cos(theta_i) dw,  for each glossy component p of the
+              material (a 3D table over theta_o, theta_xi and the azimuth between wo and
+              xi; isotropic BRDFs depend on nothing else).
 
 Both are computed by Gauss-Legendre quadrature on a cap around the lobe axis, where the
 lobe lives, so the cost depends on the table size and not on the lobe's sharpness.
@@ -75,37 +76,36 @@ def clamped_cosine(sharpness: float, mu: F64) -> F64:
 
 @dataclass(frozen=True, eq=False)
 class GlossyTable:
-    """B_a, B_b on a grid: theta_o in [0, pi/2], theta_xi in [0, theta_max], dphi in [0, pi].
+    """B_p on a grid: theta_o in [0, pi/2], theta_xi in [0, theta_max], dphi in [0, pi].
 
-    a, b : (n_o, n_xi, n_phi) float32. Interpolated trilinearly.
+    values : (C, n_o, n_xi, n_phi) float32, one grid per glossy component. Trilinear.
     """
 
     theta_max: float
-    a: F32
-    b: F32
+    values: F32
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        n_o, n_xi, n_phi = self.a.shape
+        _, n_o, n_xi, n_phi = self.values.shape
         return n_o, n_xi, n_phi
 
-    def lookup(self, cos_o: F64, cos_xi: F64, cos_dphi: F64) -> tuple[F64, F64]:
-        """(B_a, B_b) for broadcastable arrays of the three cosines."""
+    def lookup(self, cos_o: F64, cos_xi: F64, cos_dphi: F64) -> F64:
+        """B (..., C) for broadcastable arrays of the three cosines."""
         n_o, n_xi, n_phi = self.shape
         cos_o, cos_xi, cos_dphi = np.broadcast_arrays(cos_o, cos_xi, cos_dphi)
         io = np.arccos(np.clip(cos_o, 0.0, 1.0)) * ((n_o - 1) / (np.pi / 2))
         ix = np.arccos(np.clip(cos_xi, -1.0, 1.0)) * ((n_xi - 1) / self.theta_max)
         ip = np.arccos(np.clip(cos_dphi, -1.0, 1.0)) * ((n_phi - 1) / np.pi)
         coords = np.stack([io.ravel(), np.minimum(ix, n_xi - 1).ravel(), ip.ravel()])
-        out = []
-        for table in (self.a, self.b):
+        out = np.empty((*cos_o.shape, len(self.values)))
+        for p, table in enumerate(self.values):
             v = scipy.ndimage.map_coordinates(table, coords, order=1, mode="nearest")
-            out.append(v.reshape(cos_o.shape).astype(np.float64))
-        return out[0], out[1]
+            out[..., p] = v.reshape(cos_o.shape)
+        return out
 
     @property
     def nbytes(self) -> int:
-        return int(self.a.nbytes + self.b.nbytes)
+        return int(self.values.nbytes)
 
 
 def table_shape(sharpness: float) -> tuple[int, int, int, float]:
@@ -119,7 +119,7 @@ def table_shape(sharpness: float) -> tuple[int, int, int, float]:
 
 
 def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48) -> GlossyTable:
-    """Tabulate B_a and B_b of a glossy material for lobes of the given sharpness."""
+    """Tabulate every glossy component of a material for lobes of the given sharpness."""
     n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
     pts, w = _cap_quadrature(sharpness, 24, 48)
     t_o = np.linspace(0.0, np.pi / 2, n_o)
@@ -128,13 +128,11 @@ def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48)
                            indexing="ij")
     axes = np.stack([np.sin(t_x) * np.cos(d_p), np.sin(t_x) * np.sin(d_p), np.cos(t_x)], -1)
     axes = axes.reshape(-1, 3)
-    a = np.empty((len(axes), n_o))
-    b = np.empty((len(axes), n_o))
+    c = len(material.lobe_colours)
+    out = np.empty((len(axes), n_o, c))
     for s in range(0, len(axes), chunk):
         wi = np.einsum("mij,kj->mki", _frame_to(axes[s : s + chunk]), pts)  # (m, K, 3)
-        fa, fb = material.glossy_parts(wi[:, None, :, :], wo[None, :, None, :])  # (m, n_o, K)
-        a[s : s + chunk] = fa @ w
-        b[s : s + chunk] = fb @ w
-    shape = (n_xi, n_phi, n_o)
-    to_grid = lambda x: np.ascontiguousarray(np.moveaxis(x.reshape(shape), 2, 0), np.float32)  # noqa: E731
-    return GlossyTable(float(theta_max), to_grid(a), to_grid(b))
+        f = material.glossy_parts(wi[:, None, :, :], wo[None, :, None, :])  # (m, n_o, K, C)
+        out[s : s + chunk] = np.einsum("monc,n->moc", f, w)
+    grid = out.reshape(n_xi, n_phi, n_o, c).transpose(3, 2, 0, 1)  # (C, n_o, n_xi, n_phi)
+    return GlossyTable(float(theta_max), np.ascontiguousarray(grid, dtype=np.float32))

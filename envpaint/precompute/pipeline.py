@@ -5,8 +5,6 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
-import numpy as np
-
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
@@ -18,7 +16,7 @@ log = logging.getLogger(__name__)
 Progress = Callable[[int, int], None]
 
 #: bump when the meaning of a cached array changes
-TRANSFER_VERSION = 2
+TRANSFER_VERSION = 3
 
 
 def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
@@ -50,9 +48,9 @@ def glossy_table(material, sharpness: float, cache: ArrayCache | None) -> Glossy
     key = cache_key("glossy", v=TRANSFER_VERSION, material=material.key(), sharpness=sharpness,
                     shape=[n_o, n_xi, n_phi])
     stored = cache.get(key) if cache else None
-    if stored is not None and stored.shape == (2, n_o, n_xi, n_phi):
-        return GlossyTable(theta_max, stored[0], stored[1])
+    if stored is not None and stored.shape == (len(material.lobe_colours), n_o, n_xi, n_phi):
+        return GlossyTable(theta_max, stored)
     table = build_glossy_table(material, sharpness)
     if cache:
-        cache.put(key, np.stack([table.a, table.b]))
+        cache.put(key, table.values)
     return table
