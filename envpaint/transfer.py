@@ -31,23 +31,34 @@ I64 = NDArray[np.int64]
 
 
 class SceneTransfer:
-    """diffuse : (N, n) float32 D; tables : one GlossyTable (or None) per scene object."""
+    """diffuse : (N, n) float32 D; tables : per scene object, None (Lambertian), a GlossyTable,
+    or one per roughness level for a material whose ``levels()`` is not None."""
 
     def __init__(self, scene: Scene, basis: SRBFBasis, diffuse: NDArray[np.float32],
-                 tables: list[GlossyTable | None], *, blocked: NDArray[np.uint8],
+                 tables: list[GlossyTable | list[GlossyTable] | None], *,
+                 blocked: NDArray[np.uint8],
                  samples: int) -> None:
         self.scene, self.basis, self.diffuse, self.tables = scene, basis, diffuse, tables
         self.blocked = blocked  # (N, 2K / 8) packed bits over fibonacci_sphere(2K)
         self.directions = fibonacci_sphere(2 * samples)
         self._lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
 
-    def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64]:
-        """D (m, n) and the glossy components A (m, n, C) of vertices of one object."""
+    def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64, F64, F64]:
+        """For vertices of one object: D (m, n), the glossy components A (m, n, C), and the
+        Lambertian albedo (m, 3) and lobe colours (m, C, 3) that mix them into RGB."""
         d = self.diffuse[ids].astype(np.float64)
         k = int(self.scene.vertex_object[ids[0]])
         table, material = self.tables[k], self.scene.objects[k].material
+        local = ids - self.scene.offsets[k]
+        per_vertex = material.vertex_colours()
+        if per_vertex is None:
+            albedo = np.broadcast_to(np.asarray(material.albedo, np.float64), (len(ids), 3))
+            lobes = material.lobe_colours
+            colours = np.broadcast_to(lobes, (len(ids), *lobes.shape))
+        else:
+            albedo, colours = per_vertex[0][local], per_vertex[1][local]
         if table is None:
-            return d, np.zeros((*d.shape, 0))
+            return d, np.zeros((*d.shape, 0)), albedo, colours
         p, n = self.scene.vertices[ids], self.scene.normals[ids]
         wo = np.asarray(eye, dtype=np.float64) - p
         wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
@@ -56,9 +67,20 @@ class SceneTransfer:
         tangential = wo @ self.basis.centres.T - cos_o * cos_xi
         norm = np.sqrt(np.maximum(1 - cos_o**2, 0) * np.maximum(1 - cos_xi**2, 0))
         cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
-        unoccluded = table.lookup(cos_o, cos_xi, cos_dphi)  # (m, n, C)
-        glossy = np.maximum(unoccluded - self._blocked_glossy(ids, n, wo, material), 0.0)
-        return d, np.where((cos_o > 0)[..., None], glossy, 0.0)
+        levels = material.levels()
+        if levels is None:
+            tables = [table] if isinstance(table, GlossyTable) else table
+            parts = [(material, tables[0], np.ones(len(ids)))]
+        else:
+            tables = table if isinstance(table, list) else [table]
+            parts = [(m, t, levels[1][local, i])
+                     for i, (m, t) in enumerate(zip(levels[0], tables, strict=True))]
+        glossy = np.zeros((len(ids), self.basis.size, len(colours[0])))
+        for m, t, weight in parts:  # one level unless the roughness varies per vertex
+            unoccluded = t.lookup(cos_o, cos_xi, cos_dphi)  # (m, n, C)
+            g = np.maximum(unoccluded - self._blocked_glossy(ids, n, wo, m), 0.0)
+            glossy += weight[:, None, None] * g
+        return d, np.where((cos_o > 0)[..., None], glossy, 0.0), albedo, colours
 
     def _blocked_glossy(self, ids: I64, n: F64, wo: F64, material: Material) -> F64:
         """The blocked part of the glossy integrals, (m, n, C), by quadrature."""
@@ -81,10 +103,10 @@ class SceneTransfer:
         """Transfer rows of vertices ``ids`` seen from ``eye``: (m, n, 3) float64, per channel."""
         ids = np.asarray(ids, dtype=np.int64)
         out = np.zeros((len(ids), self.basis.size, 3))
-        for k, sel in self._by_object(ids):
-            m = self.scene.objects[k].material
-            d, glossy = self._parts(ids[sel], eye)
-            out[sel] = d[..., None] * (np.asarray(m.albedo) / np.pi) + glossy @ m.lobe_colours
+        for _, sel in self._by_object(ids):
+            d, glossy, albedo, colours = self._parts(ids[sel], eye)
+            out[sel] = d[..., None] * (albedo / np.pi)[:, None, :] + np.einsum(
+                "mnp,mpc->mnc", glossy, colours)
         return out
 
     def radiance(self, coeffs: F64, eye: F64, ids: I64 | None = None) -> F64:
@@ -92,14 +114,13 @@ class SceneTransfer:
         ids = np.arange(self.scene.n_vertices) if ids is None else np.asarray(ids, np.int64)
         out = np.zeros((len(ids), 3))
         coeffs = np.asarray(coeffs, dtype=np.float64)
-        for k, sel in self._by_object(ids):
-            m = self.scene.objects[k].material
+        for _, sel in self._by_object(ids):
             for s in range(0, len(sel), 2048):
                 part = sel[s : s + 2048]
-                d, glossy = self._parts(ids[part], eye)
-                value = (d @ coeffs) * (np.asarray(m.albedo) / np.pi)
+                d, glossy, albedo, colours = self._parts(ids[part], eye)
+                value = (d @ coeffs) * (albedo / np.pi)
                 # sum_p (A_p @ L) * colour_p, per channel
-                value += np.einsum("mnp,nc,pc->mc", glossy, coeffs, m.lobe_colours)
+                value += np.einsum("mnp,nc,mpc->mc", glossy, coeffs, colours)
                 out[part] = value
         return out
 

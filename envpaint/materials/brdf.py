@@ -60,6 +60,16 @@ class Material:
         """What the transfer tables depend on (for cache keys)."""
         return {"type": type(self).__name__}
 
+    # Textured materials (glTF) vary per vertex; uniform ones return None from both.
+    def vertex_colours(self) -> tuple[F64, F64] | None:
+        """Per-vertex Lambertian albedo (N, 3) and lobe colours (N, C, 3) of the object."""
+        return None
+
+    def levels(self) -> tuple[list[Material], F64] | None:
+        """Materials at a few roughness levels and each vertex's weights (N, L) among them;
+        the vertex's glossy components are the weighted sum of the levels' components."""
+        return None
+
 
 @dataclass(frozen=True)
 class Lambert(Material):

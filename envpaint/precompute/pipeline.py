@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
+from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
@@ -37,11 +38,22 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
             cache.put(key + "-vis", blocked)
     elif progress is not None:
         progress(scene.n_vertices, scene.n_vertices)
-    tables = [glossy_table(o.material, basis.sharpness, cache) for o in scene.objects]
+    tables = [object_tables(o.material, basis.sharpness, cache) for o in scene.objects]
     return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples)
 
 
-def glossy_table(material, sharpness: float, cache: ArrayCache | None) -> GlossyTable | None:
+def object_tables(material: Material, sharpness: float, cache: ArrayCache | None
+                  ) -> GlossyTable | list[GlossyTable] | None:
+    """The glossy table of a material, or one per roughness level for a textured one."""
+    levels = material.levels()
+    if levels is None:
+        return glossy_table(material, sharpness, cache)
+    tables = [glossy_table(m, sharpness, cache) for m in levels[0]]
+    return [t for t in tables if t is not None]
+
+
+def glossy_table(material: Material, sharpness: float, cache: ArrayCache | None
+                 ) -> GlossyTable | None:
     if not material.glossy:
         return None
     n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
