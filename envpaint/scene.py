@@ -128,6 +128,27 @@ def load_object(name: str, mesh_path: str | Path, material: Material,
     return SceneObject.from_mesh(name, mesh, material)
 
 
+def load_gltf_objects(name: str, mesh_path: str | Path,
+                      transform: F64 | None = None) -> list[SceneObject]:
+    """One scene object per primitive of a GLB/glTF, each with its own per-vertex glTF
+    metallic-roughness material (materials/gltf.py)."""
+    from envpaint.materials.gltf import load_gltf_meshes
+
+    objects = []
+    for part, mesh, material in load_gltf_meshes(mesh_path):
+        if transform is not None:
+            mesh.apply_transform(np.asarray(transform, dtype=np.float64).reshape(4, 4))
+        label = name if part in ("", name) else f"{name}/{part}"
+        objects.append(SceneObject.from_mesh(label, validate_gltf(mesh, mesh_path), material))
+    return objects
+
+
+def validate_gltf(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
+    """validate_mesh's checks, but keeping the vertex order the per-vertex material uses."""
+    validate_mesh(mesh.copy(), source)  # raises MeshError for empty, NaN or degenerate meshes
+    return trimesh.Trimesh(mesh.vertices, mesh.faces[mesh.nondegenerate_faces()], process=False)
+
+
 def default_scene(material: Material | None = None, *, ground_resolution: int = 101) -> Scene:
     """The bundled bunny (29,394 vertices, unit height) on a 6 x 6 ground plane."""
     bunny = load_object("bunny", "builtin:bunny", material or Lambert((0.8, 0.8, 0.8)))

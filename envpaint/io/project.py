@@ -7,9 +7,11 @@ are thin file wrappers, and saving is atomic. The format is documented in
 ``docs/project-format.md``; its JSON Schema ships as
 ``envpaint/schema/project.schema.json``.
 
-Validation has two layers. The schema checks structure, types and ranges; the
-hand checks in :func:`_check_project` cover what a schema cannot say (unique ids,
-known builtin meshes, an invertible transform, a non-degenerate camera).
+Validation has two layers. The schema checks structure, types and ranges (each
+material type against its own rule); the hand checks in :func:`_check_project`
+cover what a schema cannot say (unique ids, known builtin meshes, an invertible
+transform, a non-degenerate camera, path syntax, ``albedo + specular <= 1`` for
+the analytic glossy materials, ``"gltf"`` materials only on glTF/GLB meshes).
 Every failure raises :class:`~envpaint.errors.ProjectError` naming the field,
 e.g. ``project.json: strokes[2].radius: must be > 0 (got -1)``.
 """
@@ -25,7 +27,7 @@ import numbers
 import os
 import secrets
 import stat
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -44,7 +46,8 @@ BUILTIN_PREFIX = "builtin:"
 BUILTIN_MESHES = frozenset({"bunny"})
 
 __all__ = [
-    "BUILTIN_MESHES", "FORMAT", "MAX_BYTES", "VERSION", "CameraSpec", "GroundSpec",
+    "BUILTIN_MESHES", "FORMAT", "MATERIAL_PRESETS", "MATERIAL_TYPES", "MAX_BYTES", "VERSION",
+    "CameraSpec", "GroundSpec",
     "LightingSpec", "MaterialSpec", "ObjectSpec", "PriorSpec", "Project", "SceneSpec",
     "SolverSpec", "StrokeSpec", "dump_project", "load_project", "parse_project",
     "project_schema", "resolve_path", "save_project",
@@ -53,6 +56,15 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
 _GREY: RGB = (0.8, 0.8, 0.8)
+_HALF: RGB = (0.5, 0.5, 0.5)
+MATERIAL_TYPES = (
+    "lambert", "ggx", "phong", "blinn-phong", "ward", "merl", "preset", "roughplastic", "gltf",
+)
+"""Every ``MaterialSpec.type``, in the order of the schema's enum."""
+MATERIAL_PRESETS = ("plastic", "rough-metal", "gold-paint", "aluminium-bronze")
+"""The names a ``"preset"`` material may have (``envpaint.materials.presets``)."""
+_GLTF_SUFFIXES = (".glb", ".gltf")  # mesh endings (any case) that a "gltf" material needs
+_ENERGY_SLACK = 1e-9  # round-off allowed in albedo + specular <= 1, as in materials.analytic
 _INT_FIELDS = frozenset({"width", "height", "resolution", "basis", "samples"})
 _STRICT = json.JSONEncoder(ensure_ascii=False, allow_nan=False)  # no NaN/Infinity in JSON
 
@@ -61,25 +73,39 @@ _STRICT = json.JSONEncoder(ensure_ascii=False, allow_nan=False)  # no NaN/Infini
 
 @dataclass(frozen=True)
 class MaterialSpec:
-    """A surface BRDF. Fields a type does not use are None.
+    """A surface BRDF. Fields a type does not use are None (and are left out of the JSON).
 
-    Use the constructors (:meth:`lambert`, :meth:`ggx_dielectric`, :meth:`ggx_metal`).
-    New types (MERL, Phong, Ward, glTF PBR) add a constructor, fields here and a
-    ``material<Type>`` entry in the schema; validation is per type.
+    Use the constructors, one per type (two for ggx): :meth:`lambert`,
+    :meth:`ggx_dielectric`, :meth:`ggx_metal`, :meth:`phong`, :meth:`blinn_phong`,
+    :meth:`ward`, :meth:`merl`, :meth:`preset`, :meth:`roughplastic`, :meth:`gltf`.
+    A new type adds a constructor, its fields here, its name to :data:`MATERIAL_TYPES`
+    and a ``material<Type>`` entry in the schema; validation is per type.
 
     Attributes
     ----------
-    type : "lambert" | "ggx"
+    type : one of :data:`MATERIAL_TYPES`
     albedo : (r, g, b) in [0, 1], linear
-        Diffuse colour (lambert) or the diffuse base under the coat (ggx dielectric).
+        Diffuse colour (lambert), the diffuse base under the coat (ggx dielectric), the
+        Lambertian part (phong, blinn-phong, ward) or Mitsuba's ``diffuse_reflectance``
+        (roughplastic).
     alpha : float in (0, 1]
-        GGX roughness in Mitsuba's alpha convention (ggx only).
+        Roughness: GGX alpha in Mitsuba's convention (ggx, roughplastic), or Ward's
+        alpha, the RMS slope (ward).
     kind : "dielectric" | "metal"
         ggx only.
     ior : float > 1
-        Index of refraction of a ggx dielectric.
+        Index of refraction of a ggx dielectric or a roughplastic.
     f0 : (r, g, b) in [0, 1]
         Schlick F0 of a ggx metal.
+    specular : (r, g, b) in [0, 1]
+        Weight of the glossy lobe (phong, blinn-phong, ward); ``albedo + specular <= 1``
+        per channel.
+    exponent : float > 0
+        Phong / Blinn-Phong exponent.
+    path : str
+        A MERL binary BRDF file, relative to the project folder (merl).
+    name : str
+        One of :data:`MATERIAL_PRESETS` (preset).
     """
 
     type: str
@@ -88,6 +114,10 @@ class MaterialSpec:
     kind: str | None = None
     ior: float | None = None
     f0: RGB | None = None
+    specular: RGB | None = None
+    exponent: float | None = None
+    path: str | None = None
+    name: str | None = None
 
     @classmethod
     def lambert(cls, albedo: RGB = _GREY) -> MaterialSpec:
@@ -105,6 +135,45 @@ class MaterialSpec:
     def ggx_metal(cls, alpha: float, f0: RGB) -> MaterialSpec:
         """A GGX conductor with Schlick Fresnel ``f0``."""
         return cls("ggx", alpha=alpha, kind="metal", f0=f0)
+
+    @classmethod
+    def phong(cls, specular: RGB, exponent: float, albedo: RGB = _HALF) -> MaterialSpec:
+        """Energy-normalised (modified) Phong: a Lambertian ``albedo`` plus ``specular``
+        times a Phong lobe of ``exponent``."""
+        return cls("phong", albedo=albedo, specular=specular, exponent=exponent)
+
+    @classmethod
+    def blinn_phong(cls, specular: RGB, exponent: float, albedo: RGB = _HALF) -> MaterialSpec:
+        """Normalised Blinn-Phong: a Lambertian ``albedo`` plus ``specular`` times a
+        Blinn-Phong lobe of ``exponent``."""
+        return cls("blinn-phong", albedo=albedo, specular=specular, exponent=exponent)
+
+    @classmethod
+    def ward(cls, specular: RGB, alpha: float, albedo: RGB = _HALF) -> MaterialSpec:
+        """Isotropic Ward: a Lambertian ``albedo`` plus ``specular`` times a Ward lobe of
+        roughness ``alpha``."""
+        return cls("ward", albedo=albedo, alpha=alpha, specular=specular)
+
+    @classmethod
+    def merl(cls, path: str) -> MaterialSpec:
+        """A measured BRDF: the MERL binary file at ``path`` (relative to the project folder)."""
+        return cls("merl", path=path)
+
+    @classmethod
+    def preset(cls, name: str) -> MaterialSpec:
+        """One of envpaint's named materials, :data:`MATERIAL_PRESETS`."""
+        return cls("preset", name=name)
+
+    @classmethod
+    def roughplastic(cls, alpha: float, albedo: RGB = _HALF, ior: float = 1.49) -> MaterialSpec:
+        """Mitsuba 3's ``roughplastic`` (GGX): ``albedo`` is its ``diffuse_reflectance``,
+        ``ior`` its ``int_ior`` (1.49, polypropylene, as in Mitsuba)."""
+        return cls("roughplastic", albedo=albedo, alpha=alpha, ior=ior)
+
+    @classmethod
+    def gltf(cls) -> MaterialSpec:
+        """The materials stored in the object's glTF/GLB file (its mesh must be one)."""
+        return cls("gltf")
 
 
 @dataclass(frozen=True)
@@ -643,6 +712,9 @@ def _first_problem(p: Project) -> tuple[str, str] | None:
             return f"{where}.mesh", problem
         if obj.transform is not None and (problem := _transform_problem(obj.transform)):
             return f"{where}.transform", problem
+        if material_problem := _material_problem(obj.material, obj.mesh):
+            key, message = material_problem
+            return f"{where}.material.{key}", message
     prior = p.lighting.prior
     if prior.type == "hdri" and (problem := _path_text_problem(prior.path or "")):
         return "lighting.prior.path", problem
@@ -654,6 +726,22 @@ def _first_problem(p: Project) -> tuple[str, str] | None:
             first = f"strokes[{ids[stroke.id]}]"
             return f"strokes[{i}].id", f"duplicate id {_show(stroke.id)} (also {first})"
         ids[stroke.id] = i
+    return None
+
+
+def _material_problem(m: MaterialSpec, mesh: str) -> tuple[str, str] | None:
+    """Per-type checks the schema cannot express; returns (field, message)."""
+    glossy = m.type in ("phong", "blinn-phong", "ward")
+    if glossy and m.albedo is not None and m.specular is not None:
+        for c, (a, s) in enumerate(zip(m.albedo, m.specular, strict=True)):
+            if not a + s <= 1 + _ENERGY_SLACK:
+                return (f"specular[{c}]", f"albedo[{c}] + specular[{c}] must be <= 1 to conserve "
+                        f"energy (got {a:.12g} + {s:.12g} = {a + s:.12g})")
+    if m.type == "merl" and (problem := _path_text_problem(m.path or "")):
+        return "path", problem
+    if m.type == "gltf" and not mesh.lower().endswith(_GLTF_SUFFIXES):
+        return "type", (f'"gltf" needs a .glb or .gltf mesh, with the materials in it '
+                        f"(the mesh is {_show(mesh)})")
     return None
 
 
@@ -721,10 +809,19 @@ def _build(cls: type, doc: dict[str, Any], **nested: Any) -> Any:
 
 def _material(doc: dict[str, Any]) -> MaterialSpec:
     args = {k: _convert(v) for k, v in doc.items() if k != "type"}
-    if doc["type"] == "ggx":
-        kind = args.pop("kind", "dielectric")
-        return (MaterialSpec.ggx_metal if kind == "metal" else MaterialSpec.ggx_dielectric)(**args)
-    return MaterialSpec.lambert(**args)
+    kind = doc["type"]  # one of MATERIAL_TYPES: the schema has checked it
+    if kind == "ggx":
+        metal = args.pop("kind", "dielectric") == "metal"
+        return (MaterialSpec.ggx_metal if metal else MaterialSpec.ggx_dielectric)(**args)
+    return _MATERIAL_CONSTRUCTORS[kind](**args)
+
+
+_MATERIAL_CONSTRUCTORS: dict[str, Callable[..., MaterialSpec]] = {
+    "lambert": MaterialSpec.lambert, "phong": MaterialSpec.phong,
+    "blinn-phong": MaterialSpec.blinn_phong, "ward": MaterialSpec.ward,
+    "merl": MaterialSpec.merl, "preset": MaterialSpec.preset,
+    "roughplastic": MaterialSpec.roughplastic, "gltf": MaterialSpec.gltf,
+}  # ggx has two constructors, chosen by kind in _material
 
 
 def _prior(doc: dict[str, Any]) -> PriorSpec:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import json
 import os
 from importlib import resources
@@ -55,6 +56,21 @@ def stroke(i: int = 0, **changes: Any) -> StrokeSpec:
     return dataclasses.replace(base, **changes)
 
 
+# objects 3.. of full_project(): one per material type added after lambert and ggx
+MATERIAL_OBJECTS = (
+    ObjectSpec("phong", "builtin:bunny",
+               MaterialSpec.phong((0.3, 0.3, 0.3), 40.0, (0.5, 0.4, 0.3))),
+    ObjectSpec("blinn", "builtin:bunny", MaterialSpec.blinn_phong((0.2, 0.25, 0.3), 120.0)),
+    ObjectSpec("ward", "builtin:bunny",
+               MaterialSpec.ward((0.4, 0.4, 0.4), 0.15, (0.6, 0.1, 0.1))),
+    ObjectSpec("merl", "builtin:bunny", MaterialSpec.merl("brdfs/alum-bronze.binary")),
+    ObjectSpec("preset", "builtin:bunny", MaterialSpec.preset("gold-paint")),
+    ObjectSpec("plastic", "builtin:bunny", MaterialSpec.roughplastic(0.1, (0.2, 0.4, 0.6), 1.6)),
+    ObjectSpec("duck", "meshes/duck.glb", MaterialSpec.gltf()),
+    ObjectSpec("box", "meshes/Box.GLTF", MaterialSpec.gltf()),
+)
+
+
 def full_project() -> Project:
     """A project that uses every feature of the format."""
     scene = SceneSpec(
@@ -63,6 +79,7 @@ def full_project() -> Project:
             ObjectSpec("teapot", "meshes/teapot.obj", MaterialSpec.ggx_dielectric(0.2, ior=1.45),
                        transform=(2.0, 0, 0, 1, 0, 2, 0, 0, 0, 0, 2, -1, 0, 0, 0, 1)),
             ObjectSpec("ring", "meshes/ring.ply", MaterialSpec.ggx_metal(0.05, (0.95, 0.64, 0.54))),
+            *MATERIAL_OBJECTS,
         ),
         ground=GroundSpec(size=4.0, resolution=33, albedo=(0.5, 0.4, 0.3)),
     )
@@ -137,6 +154,13 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
              ("materialLambert", MaterialSpec.lambert()),
              ("materialGgx", MaterialSpec.ggx_dielectric(0.5)),
              ("materialGgxDielectric", MaterialSpec.ggx_dielectric(0.5)),
+             ("materialPhong", MaterialSpec.phong((0.1,) * 3, 10.0)),
+             ("materialBlinnPhong", MaterialSpec.blinn_phong((0.1,) * 3, 10.0)),
+             ("materialWard", MaterialSpec.ward((0.1,) * 3, 0.2)),
+             ("materialMerl", MaterialSpec.merl("a.binary")),
+             ("materialPreset", MaterialSpec.preset("plastic")),
+             ("materialRoughplastic", MaterialSpec.roughplastic(0.1)),
+             ("materialGltf", MaterialSpec.gltf()),
              ("priorConstant", PriorSpec.constant()), ("priorHdri", PriorSpec.hdri("a.exr"))]
     checked = []
     for name, instance in cases:
@@ -145,9 +169,71 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 assert mod._jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 23, checked
+    assert len(checked) == 28, checked
     assert MaterialSpec.lambert() == mod._material(defs["material"]["default"])
     assert PriorSpec() == mod._prior(defs["prior"]["default"])
+
+
+def material_dispatch() -> dict[str, str]:
+    """type -> name of the $defs entry that the material schema's allOf sends it to."""
+    out = {}
+    for rule in published_schema()["$defs"]["material"]["allOf"]:
+        out[rule["if"]["properties"]["type"]["const"]] = rule["then"]["$ref"].split("/")[-1]
+    return out
+
+
+def test_material_schema_enum_lists_every_type() -> None:
+    enum = published_schema()["$defs"]["material"]["properties"]["type"]["enum"]
+    assert enum == list(mod.MATERIAL_TYPES)
+    assert list(material_dispatch()) == enum  # each type has one rule, in the enum's order
+    assert set(mod._MATERIAL_CONSTRUCTORS) == set(enum) - {"ggx"}
+
+
+def test_material_preset_names_agree() -> None:
+    defs = published_schema()["$defs"]
+    assert defs["materialPreset"]["properties"]["name"]["enum"] == list(mod.MATERIAL_PRESETS)
+
+
+GGX_CONSTRUCTORS: list[Any] = [MaterialSpec.ggx_dielectric, MaterialSpec.ggx_metal]
+
+
+def test_each_material_type_schema_matches_its_constructor() -> None:
+    """Per type: the schema's fields are the constructor's parameters plus "type", the
+    required ones are those without a default, and the const is the type."""
+    defs = published_schema()["$defs"]
+    for kind, name in material_dispatch().items():
+        if kind == "ggx":
+            continue  # split by kind: checked below
+        schema, constructor = defs[name], mod._MATERIAL_CONSTRUCTORS[kind]
+        params = inspect.signature(constructor).parameters
+        assert set(schema["properties"]) == {"type", *params}, kind
+        assert schema["properties"]["type"] == {"const": kind}
+        assert schema["additionalProperties"] is False, kind
+        needed = {p for p, v in params.items() if v.default is inspect.Parameter.empty}
+        assert set(schema.get("required", [])) == needed, kind
+        assert schema["title"] == "MaterialSpec"
+    shared = set(defs["materialGgx"]["properties"])
+    for sub, ggx in zip(["materialGgxDielectric", "materialGgxMetal"], GGX_CONSTRUCTORS,
+                        strict=True):
+        assert set(defs[sub]["properties"]) == shared | set(inspect.signature(ggx).parameters)
+
+
+def test_each_material_constructor_sets_only_its_types_fields() -> None:
+    """A constructor's non-None fields are exactly what its type's schema allows."""
+    defs = published_schema()["$defs"]
+    dispatch = material_dispatch()
+    for obj in MATERIAL_OBJECTS:
+        m = obj.material
+        used = {f.name for f in dataclasses.fields(m) if getattr(m, f.name) is not None}
+        assert used == set(defs[dispatch[m.type]]["properties"]), m.type
+
+
+def test_phong_and_blinn_phong_schemas_differ_only_in_type() -> None:
+    defs = copy.deepcopy(published_schema()["$defs"])
+    phong, blinn = defs["materialPhong"], defs["materialBlinnPhong"]
+    for d in (phong, blinn):
+        del d["properties"]["type"], d["description"]
+    assert phong == blinn
 
 
 def test_project_schema_is_the_published_one_and_a_copy() -> None:
@@ -168,6 +254,16 @@ def test_documented_example_parses() -> None:
     assert p.scene.objects[1].material == MaterialSpec.ggx_metal(0.05, (0.95, 0.64, 0.54))
     assert p.strokes[0].brush == "specular"
     assert parse_project('{"format": "envpaint-project", "version": 1}') == Project.default()
+
+
+@pytest.mark.skipif(not DOCS.exists(), reason="docs not in this checkout")
+def test_documented_material_example_parses() -> None:
+    blocks = [b.split("```", 1)[0] for b in DOCS.read_text("utf-8").split("```json\n")[1:]]
+    assert len(blocks) == 2
+    p = parse_project(blocks[1], "docs material example")
+    types = [o.material.type for o in p.scene.objects]
+    assert sorted(types) == sorted(set(mod.MATERIAL_TYPES) - {"lambert", "ggx"})
+    assert p.scene.objects[1].material == MaterialSpec.blinn_phong((0.2, 0.2, 0.2), 120.0)
 
 
 # ----------------------------------------------------------------------------- round trips
@@ -194,6 +290,126 @@ def test_round_trip(project: Project) -> None:
     again = parse_project(text)
     assert again == project
     assert dump_project(again) == text  # stable output
+
+
+MATERIAL_JSON = [
+    # (material, mesh, the JSON that dump_project writes for it)
+    (MaterialSpec.phong((0.3, 0.2, 0.1), 40.0, (0.5, 0.4, 0.3)), "builtin:bunny",
+     {"type": "phong", "albedo": [0.5, 0.4, 0.3], "specular": [0.3, 0.2, 0.1], "exponent": 40.0}),
+    (MaterialSpec.blinn_phong((0.2, 0.2, 0.2), 120.0), "builtin:bunny",
+     {"type": "blinn-phong", "albedo": [0.5, 0.5, 0.5], "specular": [0.2, 0.2, 0.2],
+      "exponent": 120.0}),
+    (MaterialSpec.ward((0.4, 0.4, 0.4), 0.15), "builtin:bunny",
+     {"type": "ward", "albedo": [0.5, 0.5, 0.5], "alpha": 0.15, "specular": [0.4, 0.4, 0.4]}),
+    (MaterialSpec.merl("brdfs/alum-bronze.binary"), "builtin:bunny",
+     {"type": "merl", "path": "brdfs/alum-bronze.binary"}),
+    (MaterialSpec.preset("aluminium-bronze"), "builtin:bunny",
+     {"type": "preset", "name": "aluminium-bronze"}),
+    (MaterialSpec.roughplastic(0.1), "builtin:bunny",
+     {"type": "roughplastic", "albedo": [0.5, 0.5, 0.5], "alpha": 0.1, "ior": 1.49}),
+    (MaterialSpec.gltf(), "meshes/duck.glb", {"type": "gltf"}),
+    (MaterialSpec.gltf(), "scenes/box.gltf", {"type": "gltf"}),
+]
+
+
+def with_material(material: MaterialSpec, mesh: str = "builtin:bunny") -> Project:
+    return Project(SceneSpec((ObjectSpec("o", mesh, material),)))
+
+
+@pytest.mark.parametrize(("material", "mesh", "expected"), MATERIAL_JSON,
+                         ids=[f"{m.type}-{mesh}" for m, mesh, _ in MATERIAL_JSON])
+def test_material_round_trip(material: MaterialSpec, mesh: str, expected: dict[str, Any]) -> None:
+    project = with_material(material, mesh)
+    text = dump_project(project)
+    assert json.loads(text)["scene"]["objects"][0]["material"] == expected
+    again = parse_project(text)
+    assert again == project
+    assert again.scene.objects[0].material.type == material.type
+    assert dump_project(again) == text
+
+
+@pytest.mark.parametrize(
+    ("given", "expected"),
+    [({"type": "phong", "specular": [0.2, 0.2, 0.2], "exponent": 10},
+      MaterialSpec.phong((0.2, 0.2, 0.2), 10.0, (0.5, 0.5, 0.5))),
+     ({"type": "blinn-phong", "specular": [0.2, 0.2, 0.2], "exponent": 10},
+      MaterialSpec.blinn_phong((0.2, 0.2, 0.2), 10.0)),
+     ({"type": "ward", "specular": [0.1, 0.2, 0.3], "alpha": 1},
+      MaterialSpec.ward((0.1, 0.2, 0.3), 1.0)),
+     ({"type": "roughplastic", "alpha": 0.3},
+      MaterialSpec("roughplastic", albedo=(0.5, 0.5, 0.5), alpha=0.3, ior=1.49)),
+     ({"type": "gltf"}, MaterialSpec("gltf"))],
+    ids=lambda v: v["type"] if isinstance(v, dict) else "",
+)
+def test_material_defaults(given: dict[str, Any], expected: MaterialSpec) -> None:
+    mesh = "a.glb" if given["type"] == "gltf" else "builtin:bunny"
+    doc = {"format": "envpaint-project", "version": 1,
+           "scene": {"objects": [{"name": "o", "mesh": mesh, "material": given}]}}
+    got = parse_doc(doc).scene.objects[0].material
+    assert got == expected
+    assert all(isinstance(x, float) for x in (got.exponent, got.alpha, got.ior) if x is not None)
+
+
+def material_error(material: MaterialSpec, mesh: str = "builtin:bunny") -> str:
+    with pytest.raises(ProjectError) as info:
+        dump_project(with_material(material, mesh))
+    return str(info.value)
+
+
+@pytest.mark.parametrize("constructor", [MaterialSpec.phong, MaterialSpec.blinn_phong])
+def test_energy_check_on_the_default_albedo(constructor: Any) -> None:
+    doc = doc_of(with_material(constructor((0.2, 0.2, 0.2), 10.0)))
+    del doc["scene"]["objects"][0]["material"]["albedo"]  # default 0.5
+    doc["scene"]["objects"][0]["material"]["specular"] = [0.5, 0.6, 0.5]
+    with pytest.raises(ProjectError, match=r"scene\.objects\[0\]\.material\.specular\[1\]: "
+                       r"albedo\[1\] \+ specular\[1\] must be <= 1 .*\(got 0\.5 \+ 0\.6 = 1\.1\)"):
+        parse_doc(doc)
+
+
+def test_energy_check_allows_a_sum_of_exactly_one() -> None:
+    pairs = [((0.5, 0.7, 0.1), (0.5, 0.3, 0.9)), ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+             ((1 / 3,) * 3, (2 / 3,) * 3)]
+    for albedo, specular in pairs:
+        for m in (MaterialSpec.phong(specular, 5.0, albedo),
+                  MaterialSpec.ward(specular, 0.5, albedo)):
+            assert parse_project(dump_project(with_material(m))).scene.objects[0].material == m
+    over = MaterialSpec.ward((0.5, 0.5, 0.5 + 1e-6), 0.5, (0.5, 0.5, 0.5))
+    assert "material.specular[2]: albedo[2] + specular[2] must be <= 1" in material_error(over)
+
+
+def test_dump_refuses_bad_materials() -> None:
+    """dump_project runs the same schema and hand checks, naming the field."""
+    assert "material.type: \"gltf\" needs a .glb or .gltf mesh" in material_error(
+        MaterialSpec.gltf(), "meshes/teapot.obj")
+    assert "material.exponent: must be > 0 (got -1.0)" in material_error(
+        MaterialSpec.phong((0.1, 0.1, 0.1), -1.0))
+    assert "material.specular[0]: albedo[0] + specular[0]" in material_error(
+        MaterialSpec.phong((0.9, 0.1, 0.1), 2.0))
+    assert "material.path: must use '/'" in material_error(MaterialSpec.merl("a\\b.binary"))
+    assert "material.name: must be one of" in material_error(MaterialSpec.preset("chrome"))
+    assert "material.ior: must be > 1" in material_error(MaterialSpec.roughplastic(0.1, ior=0.9))
+    assert "material.exponent: unknown field" in material_error(
+        MaterialSpec("ward", albedo=(0.1,) * 3, specular=(0.1,) * 3, alpha=0.1, exponent=3.0))
+    assert "material.exponent: required field is missing" in material_error(
+        MaterialSpec("phong", specular=(0.1,) * 3))
+
+
+def test_merl_path_resolves_like_a_mesh_path(tmp_path: Path) -> None:
+    """Syntax is checked at parse time; resolve_path applies the folder rules when loading."""
+    (tmp_path / "brdfs").mkdir()
+    project = dataclasses.replace(with_material(MaterialSpec.merl("brdfs/alum-bronze.binary")),
+                                  path=tmp_path / "p.json")
+    save_project(tmp_path / "p.json", project)
+    loaded = load_project(tmp_path / "p.json")
+    path = loaded.scene.objects[0].material.path
+    assert path is not None
+    assert resolve_path(loaded, path) == tmp_path.resolve() / "brdfs" / "alum-bronze.binary"
+    for bad, message in [("../x.binary", "leaves the project folder"),
+                         (str(tmp_path / "brdfs" / "a.binary"), "absolute paths are refused")]:
+        escaping = parse_project(dump_project(with_material(MaterialSpec.merl(bad))), "p.json",
+                                 base_dir=tmp_path)
+        with pytest.raises(ProjectError, match=message):
+            resolve_path(escaping, bad)
 
 
 def test_absent_ground_and_null_ground_mean_no_ground() -> None:
@@ -228,11 +444,32 @@ strokes_st = st.lists(
               radius=st.floats(1e-6, 1e3), eye=vec3, rotation=vec3, hidden=st.booleans()),
     max_size=4, unique_by=lambda s: s.id,
 ).map(tuple)
+rgb01 = st.tuples(unit, unit, unit)
+
+
+@st.composite
+def albedo_specular(draw: st.DrawFn) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """An (albedo, specular) pair that conserves energy: each channel sums to <= 1."""
+    albedo = draw(rgb01)
+    specular = tuple(draw(st.floats(0, 1)) * (1 - a) for a in albedo)
+    return albedo, specular
+
+
+def analytic(constructor: Any, shape: st.SearchStrategy[float]) -> st.SearchStrategy[Any]:
+    return st.builds(lambda pair, x: constructor(pair[1], x, pair[0]), albedo_specular(), shape)
+
+
 materials_st = st.one_of(
-    st.builds(MaterialSpec.lambert, st.tuples(unit, unit, unit)),
-    st.builds(MaterialSpec.ggx_dielectric, st.floats(1e-4, 1), st.tuples(unit, unit, unit),
-              st.floats(1.01, 4)),
-    st.builds(MaterialSpec.ggx_metal, st.floats(1e-4, 1), st.tuples(unit, unit, unit)),
+    st.builds(MaterialSpec.lambert, rgb01),
+    st.builds(MaterialSpec.ggx_dielectric, st.floats(1e-4, 1), rgb01, st.floats(1.01, 4)),
+    st.builds(MaterialSpec.ggx_metal, st.floats(1e-4, 1), rgb01),
+    analytic(MaterialSpec.phong, st.floats(1e-3, 1e4)),
+    analytic(MaterialSpec.blinn_phong, st.floats(1e-3, 1e4)),
+    analytic(MaterialSpec.ward, st.floats(1e-4, 1)),
+    st.builds(MaterialSpec.merl, st.just("brdfs/alum-bronze.binary")),
+    st.builds(MaterialSpec.preset, st.sampled_from(mod.MATERIAL_PRESETS)),
+    st.builds(MaterialSpec.roughplastic, st.floats(1e-4, 1), rgb01, st.floats(1.01, 4)),
+    st.just(MaterialSpec.gltf()),
 )
 
 
@@ -242,7 +479,8 @@ materials_st = st.one_of(
 def test_round_trip_property(strokes: tuple[StrokeSpec, ...], material: MaterialSpec, basis: int,
                              rotation: tuple[float, float, float], prior: PriorSpec) -> None:
     p = Project.default()
-    obj = dataclasses.replace(p.scene.objects[0], material=material)
+    mesh = "duck.glb" if material.type == "gltf" else "builtin:bunny"
+    obj = dataclasses.replace(p.scene.objects[0], mesh=mesh, material=material)
     p = dataclasses.replace(
         p, scene=SceneSpec((obj,), None), strokes=strokes,
         lighting=LightingSpec(basis=basis, rotation=rotation, prior=prior))
@@ -309,7 +547,8 @@ BAD = [
     ("scene.objects.1.transform", [1] * 15, "scene.objects[1].transform: must have exactly 16"),
     ("scene.objects.1.transform", [1, 0, 0, 0] * 4, "scene.objects[1].transform: must be affine"),
     ("scene.objects.1.transform", [0] * 15 + [1], "scene.objects[1].transform: must be invertible"),
-    ("scene.objects.0.material.type", "phong", "scene.objects[0].material.type: must be one of"),
+    ("scene.objects.0.material.type", "cook-torrance",
+     "scene.objects[0].material.type: must be one of"),
     ("scene.objects.0.material.alpha", 0.5, "scene.objects[0].material.alpha: unknown field"),
     ("scene.objects.1.material.alpha", ..., "scene.objects[1].material.alpha: required field"),
     ("scene.objects.1.material.alpha", 0, "scene.objects[1].material.alpha: must be > 0"),
@@ -319,6 +558,74 @@ BAD = [
     ("scene.objects.1.material.kind", "glass", "scene.objects[1].material.kind: must be one of"),
     ("scene.objects.2.material.f0", ..., "scene.objects[2].material.f0: required field"),
     ("scene.objects.2.material.albedo", [1, 1, 1], "scene.objects[2].material.albedo: unknown"),
+    # phong (object 3), blinn-phong (4), ward (5)
+    ("scene.objects.3.material.exponent", -1,
+     "scene.objects[3].material.exponent: must be > 0 (got -1)"),
+    ("scene.objects.3.material.exponent", 0, "scene.objects[3].material.exponent: must be > 0"),
+    ("scene.objects.3.material.exponent", "50",
+     "scene.objects[3].material.exponent: must be a number"),
+    ("scene.objects.3.material.exponent", ..., "scene.objects[3].material.exponent: required"),
+    ("scene.objects.3.material.specular", ..., "scene.objects[3].material.specular: required"),
+    ("scene.objects.3.material.specular.2", 1.5,
+     "scene.objects[3].material.specular[2]: must be <= 1 (got 1.5)"),
+    ("scene.objects.3.material.specular", [0.1, 0.1],
+     "scene.objects[3].material.specular: must have exactly 3 items (got 2)"),
+    ("scene.objects.3.material.albedo.1", -0.1,
+     "scene.objects[3].material.albedo[1]: must be >= 0"),
+    ("scene.objects.3.material.alpha", 0.5, "scene.objects[3].material.alpha: unknown field"),
+    ("scene.objects.3.material.ior", 1.5, "scene.objects[3].material.ior: unknown field"),
+    ("scene.objects.4.material.exponent", -1,
+     "scene.objects[4].material.exponent: must be > 0 (got -1)"),
+    ("scene.objects.4.material.specular", ..., "scene.objects[4].material.specular: required"),
+    ("scene.objects.4.material.f0", [1, 1, 1], "scene.objects[4].material.f0: unknown field"),
+    ("scene.objects.5.material.alpha", 0, "scene.objects[5].material.alpha: must be > 0 (got 0)"),
+    ("scene.objects.5.material.alpha", 1.5, "scene.objects[5].material.alpha: must be <= 1"),
+    ("scene.objects.5.material.alpha", ..., "scene.objects[5].material.alpha: required field"),
+    ("scene.objects.5.material.specular", ..., "scene.objects[5].material.specular: required"),
+    ("scene.objects.5.material.exponent", 5, "scene.objects[5].material.exponent: unknown field"),
+    # energy: albedo + specular <= 1 per channel (a hand check)
+    ("scene.objects.3.material.specular", [0.3, 0.7, 0.3],
+     "scene.objects[3].material.specular[1]: albedo[1] + specular[1] must be <= 1 to conserve "
+     "energy (got 0.4 + 0.7 = 1.1)"),
+    ("scene.objects.4.material.specular", [0.6, 0.2, 0.3],
+     "scene.objects[4].material.specular[0]: albedo[0] + specular[0] must be <= 1"),
+    ("scene.objects.5.material.albedo", [0.5, 0.5, 0.7],
+     "scene.objects[5].material.specular[2]: albedo[2] + specular[2] must be <= 1"),
+    # merl (6)
+    ("scene.objects.6.material.path", ..., "scene.objects[6].material.path: required field"),
+    ("scene.objects.6.material.path", "", "scene.objects[6].material.path: must not be empty"),
+    ("scene.objects.6.material.path", 3, "scene.objects[6].material.path: must be a string"),
+    ("scene.objects.6.material.path", "brdfs\\a.binary",
+     "scene.objects[6].material.path: must use '/' as the separator"),
+    ("scene.objects.6.material.path", "brdfs/a\0.binary",
+     "scene.objects[6].material.path: must not contain a NUL character"),
+    ("scene.objects.6.material.albedo", [1, 1, 1],
+     "scene.objects[6].material.albedo: unknown field (known: type, path)"),
+    # preset (7)
+    ("scene.objects.7.material.name", "chrome",
+     'scene.objects[7].material.name: must be one of "plastic", "rough-metal", "gold-paint", '
+     '"aluminium-bronze" (got "chrome")'),
+    ("scene.objects.7.material.name", ..., "scene.objects[7].material.name: required field"),
+    ("scene.objects.7.material.alpha", 0.1, "scene.objects[7].material.alpha: unknown field"),
+    # roughplastic (8)
+    ("scene.objects.8.material.alpha", 0, "scene.objects[8].material.alpha: must be > 0"),
+    ("scene.objects.8.material.alpha", 2, "scene.objects[8].material.alpha: must be <= 1"),
+    ("scene.objects.8.material.alpha", ..., "scene.objects[8].material.alpha: required field"),
+    ("scene.objects.8.material.ior", 1, "scene.objects[8].material.ior: must be > 1 (got 1)"),
+    ("scene.objects.8.material.albedo.0", 1.2, "scene.objects[8].material.albedo[0]: must be <="),
+    ("scene.objects.8.material.specular", [1, 1, 1],
+     "scene.objects[8].material.specular: unknown field"),
+    ("scene.objects.8.material.kind", "dielectric", "scene.objects[8].material.kind: unknown"),
+    # gltf (9, 10): no parameters, and only on a glTF/GLB mesh (a hand check)
+    ("scene.objects.9.material.albedo", [1, 1, 1],
+     "scene.objects[9].material.albedo: unknown field (known: type)"),
+    ("scene.objects.1.material", {"type": "gltf"},
+     'scene.objects[1].material.type: "gltf" needs a .glb or .gltf mesh, with the materials in '
+     'it (the mesh is "meshes/teapot.obj")'),
+    ("scene.objects.0.material", {"type": "gltf"},
+     "scene.objects[0].material.type: \"gltf\" needs a .glb or .gltf mesh"),
+    ("scene.objects.9.mesh", "meshes/duck.glb.obj",
+     "scene.objects[9].material.type: \"gltf\" needs a .glb or .gltf mesh"),
     ("scene.objects", [], "scene.objects: must have at least 1 item (got 0)"),
     ("scene.ground.resolution", 2000, "scene.ground.resolution: must be <= 1025 (got 2000)"),
     ("format", "gltf", 'format: must be "envpaint-project"'),
