@@ -61,9 +61,25 @@ def mitsuba_bsdf(material: Material) -> dict:
       which is what Schlick's Fresnel gives for F0 = 1). Mitsuba's microfacet shadowing is
       the separable Smith G1(wi) G1(wo), as in envpaint.
 
+    - ``RoughPlastic`` and ``Principled`` (materials/plastic.py) are Mitsuba's ``roughplastic``
+      and ``principled`` with the same parameters.
+
     Anything else has no exact Mitsuba counterpart (Schlick Fresnel with F0 < 1, envpaint's
     linear coat over a Lambertian base) and raises ValueError.
     """
+    from envpaint.materials.plastic import Principled, RoughPlastic
+
+    rgb = lambda c: {"type": "rgb", "value": [float(x) for x in c]}  # noqa: E731
+    if isinstance(material, RoughPlastic):
+        return {"type": "roughplastic", "distribution": "ggx", "alpha": material.alpha,
+                "int_ior": material.int_ior, "ext_ior": material.ext_ior,
+                "diffuse_reflectance": rgb(material.diffuse_reflectance),
+                "specular_reflectance": rgb(material.specular_reflectance),
+                "nonlinear": material.nonlinear}
+    if isinstance(material, Principled):
+        return {"type": "principled", "base_color": rgb(material.base_color),
+                "metallic": material.metallic, "roughness": material.roughness,
+                "specular": material.specular}
     if isinstance(material, Lambert) or type(material) is Material:
         return {"type": "diffuse",
                 "reflectance": {"type": "rgb", "value": [float(a) for a in material.albedo]}}

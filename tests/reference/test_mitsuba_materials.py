@@ -31,7 +31,7 @@ from envpaint.materials.plastic import (
     rough_reflectance,
 )
 from envpaint.precompute.cache import ArrayCache
-from envpaint.scene import Scene, SceneObject, default_scene
+from envpaint.scene import Scene, default_scene
 
 mi = pytest.importorskip("mitsuba")
 dr = pytest.importorskip("drjit")
@@ -69,46 +69,9 @@ BRDF_CASES = {
 }
 
 
-# -- Mitsuba counterparts ------------------------------------------------------------------
-def _rgb(c: tuple[float, float, float]) -> dict:
-    return {"type": "rgb", "value": [float(x) for x in c]}
-
-
-def bsdf_dict(material: Material) -> dict:
-    """The Mitsuba BSDF dict equal to an envpaint material (extends ms.mitsuba_bsdf)."""
-    if isinstance(material, RoughPlastic):
-        return {"type": "roughplastic", "distribution": "ggx", "alpha": material.alpha,
-                "int_ior": material.int_ior, "ext_ior": material.ext_ior,
-                "diffuse_reflectance": _rgb(material.diffuse_reflectance),
-                "specular_reflectance": _rgb(material.specular_reflectance),
-                "nonlinear": material.nonlinear}
-    if isinstance(material, Principled):
-        return {"type": "principled", "base_color": _rgb(material.base_color),
-                "metallic": material.metallic, "roughness": material.roughness,
-                "specular": material.specular}
-    return ms.mitsuba_bsdf(material)
-
-
-def mitsuba_mesh(obj: SceneObject) -> mi.Mesh:
-    """ms.mitsuba_mesh with ``bsdf_dict`` (which knows the materials of this file)."""
-    props = mi.Properties()
-    props["bsdf"] = mi.load_dict(bsdf_dict(obj.material))
-    mesh = mi.Mesh(obj.name, vertex_count=len(obj.vertices), face_count=len(obj.faces),
-                   props=props, has_vertex_normals=True, has_vertex_texcoords=False)
-    params = mi.traverse(mesh)
-    for key, values, dtype in (("vertex_positions", obj.vertices, np.float32),
-                               ("faces", obj.faces, np.uint32),
-                               ("vertex_normals", obj.normals, np.float32)):
-        params[key] = type(params[key])(np.ascontiguousarray(values, dtype).ravel())
-    params.update()
-    return mesh
-
-
-def mitsuba_scene(scene: Scene, image: np.ndarray) -> mi.Scene:
-    out: dict = {"type": "scene", "environment": ms.envmap_emitter(image)}
-    for k, obj in enumerate(scene.objects):
-        out[f"object{k}_{obj.name}"] = mitsuba_mesh(obj)
-    return mi.load_dict(out)
+# -- Mitsuba counterparts (tests/reference/mitsuba_scene.py knows both materials) ---------
+bsdf_dict = ms.mitsuba_bsdf
+mitsuba_scene = ms.mitsuba_scene
 
 
 def mitsuba_eval(material: Material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
