@@ -11,12 +11,13 @@ import numpy as np
 from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import ProjectError
 from envpaint.io.project import Project, StrokeSpec, resolve_path
-from envpaint.materials.brdf import Lambert, material_from_spec
+from envpaint.materials.brdf import Lambert
+from envpaint.materials.specs import material_from_spec
 from envpaint.maths.solver import SolverSettings
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress
 from envpaint.render.camera import Camera
-from envpaint.scene import Scene, ground_plane, load_object
+from envpaint.scene import Scene, ground_plane, load_gltf_objects, load_object
 from envpaint.strokes import Stroke
 
 
@@ -25,13 +26,18 @@ def example_project_path() -> Path:
 
 
 def scene_from_project(project: Project, *, allowed_roots: Iterable[Path] = ()) -> Scene:
+    def resolve(relative: str) -> Path:
+        return resolve_path(project, relative, allowed_roots=allowed_roots)
+
     objects = []
     for spec in project.scene.objects:
-        mesh = spec.mesh
-        if mesh != "builtin:bunny":
-            mesh = str(resolve_path(project, mesh, allowed_roots=allowed_roots))
-        objects.append(load_object(spec.name, mesh, material_from_spec(spec.material),
-                                   None if spec.transform is None else np.array(spec.transform)))
+        mesh = spec.mesh if spec.mesh == "builtin:bunny" else str(resolve(spec.mesh))
+        transform = None if spec.transform is None else np.array(spec.transform)
+        if spec.material.type == "gltf":
+            objects.extend(load_gltf_objects(spec.name, mesh, transform))
+        else:
+            material = material_from_spec(spec.material, resolve)
+            objects.append(load_object(spec.name, mesh, material, transform))
     if not objects:
         raise ProjectError("scene.objects: a scene needs at least one object", project.path)
     g = project.scene.ground

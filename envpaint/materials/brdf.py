@@ -133,22 +133,3 @@ class GGX(Material):
 
     def key(self) -> dict[str, Any]:
         return {"type": "GGX", "alpha": self.alpha}
-
-
-def material_from_spec(spec: Any) -> Material:
-    """A Material from a project's material spec (an object with ``type`` and parameters)."""
-    kind = getattr(spec, "type", None)
-    albedo = tuple(float(a) for a in getattr(spec, "albedo", None) or (0.8, 0.8, 0.8))
-    if any(not (0.0 <= a <= 1.0) for a in albedo):
-        raise InputError(f"material albedo must be in [0, 1], got {albedo}")
-    if kind == "lambert":
-        return Lambert(albedo)  # type: ignore[arg-type]
-    if kind == "ggx":
-        return GGX(
-            albedo,  # type: ignore[arg-type]
-            alpha=float(spec.alpha),
-            kind=spec.kind,
-            ior=float(getattr(spec, "ior", None) or 1.5),
-            specular=tuple(getattr(spec, "f0", None) or (1.0, 1.0, 1.0)),
-        )
-    raise InputError(f"unknown material type {kind!r}")

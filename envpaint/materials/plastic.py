@@ -172,7 +172,7 @@ def _check_rgb(name: str, value: Any) -> RGB:
         raise InputError(f"{name} must be three numbers, got {value!r}") from exc
     if len(rgb) != 3 or not all(np.isfinite(c) and 0.0 <= c <= 1.0 for c in rgb):
         raise InputError(f"{name} must be three values in [0, 1], got {value!r}")
-    return rgb  # type: ignore[return-value]
+    return rgb
 
 
 @dataclass(frozen=True)
