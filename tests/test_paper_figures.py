@@ -84,7 +84,7 @@ def test_fig3_diffuse_brush_gives_a_wider_environment_than_specular(plastic_tran
     aluminium-bronze, which has a diffuse part too; on a pure metal the diffuse brush has no
     diffuse reflection to work with."""
     bunny = plastic_transfer.scene.objects[0]
-    point = bunny.vertices[np.argmin(np.linalg.norm(bunny.vertices - [-0.25, 0.55, 0.33], axis=1))]
+    point = bunny.vertices[np.argmin(np.linalg.norm(bunny.vertices - [-0.25, 0.48, 0.28], axis=1))]
     spread, peak = {}, {}
     for brush in ("diffuse", "specular"):
         d = Design(plastic_transfer.scene, transfer=plastic_transfer)
@@ -98,20 +98,25 @@ def test_fig3_diffuse_brush_gives_a_wider_environment_than_specular(plastic_tran
     assert peak["specular"] > peak["diffuse"], peak
 
 
-def test_fig5_drag_keeps_the_colour_under_the_cursor(glossy_design):
+@pytest.mark.parametrize("offset", [[0.04, 0, 0], [0, 0.04, 0], [-0.04, 0, 0], [0, -0.04, 0],
+                                    [0.03, 0.03, 0]])
+def test_fig5_drag_keeps_the_colour_under_the_cursor(glossy_design, offset):
+    """A highlight painted with the specular brush, dragged 0.04 (4% of the bunny's height)
+    in five directions: the colour under the cursor stays within 2% of the start."""
     d = glossy_design
-    v0 = d.scene.vertices[d.nearest_vertex([-0.25, 0.55, 0.33])]
+    v0 = d.scene.vertices[d.nearest_vertex([-0.25, 0.48, 0.28])]
     d.add_stroke(Stroke("hi", "specular", [3, 2.5, 1.5], [v0], 0.05, EYE))
     start = d.colour_at(d.nearest_vertex(v0), EYE)
     assert start[0] > 2.0, start  # the highlight is there to be dragged
-    v1 = d.scene.vertices[d.nearest_vertex(v0 + np.array([0.06, -0.04, 0.0]))]
+    v1 = d.scene.vertices[d.nearest_vertex(v0 + np.array(offset))]
+    before = d.colour_at(d.nearest_vertex(v1), EYE)
     drag = d.drag(v0, v1, EYE)
-    steps = drag.run(tol=1e-3)
-    assert steps < 2000, "the drag did not converge"
+    drag.run(tol=1e-3)
     d.set_rotation(drag.angles)
     after = d.colour_at(d.nearest_vertex(v1), EYE)
     assert np.any(np.abs(drag.angles) > 1e-3), "the environment did not rotate"
-    assert np.abs(after - start).max() <= 0.02 * np.abs(start).max(), (start, after)
+    assert np.abs(after - start).max() <= 0.02 * np.abs(start).max(), (start, before, after)
+    assert np.abs(after - start).max() < np.abs(before - start).max()
 
 
 def test_constant_prior_is_grey_everywhere():

@@ -81,8 +81,11 @@ class GGX(Material):
     """GGX microfacet reflection with Smith shadowing and Schlick Fresnel.
 
     kind "metal": no diffuse part (albedo is ignored), F0 = ``specular`` (RGB).
-    kind "dielectric": F0 = ((ior - 1) / (ior + 1))^2, plus a Lambertian base
-    ``albedo * (1 - F0)`` under the coat.
+    kind "dielectric": F0 = ((ior - 1) / (ior + 1))^2, plus a diffuse base of colour
+    ``albedo`` under the coat, seen through it on the way in and out:
+    albedo / pi (1 - F(cos_i)) (1 - F(cos_o)), with F Schlick's. A third glossy component,
+    so the light the coat reflects is not also reflected by the base (a constant
+    albedo (1 - F0) base gained up to 24% energy at grazing views).
     """
 
     alpha: float = 0.3
@@ -90,6 +93,7 @@ class GGX(Material):
     ior: float = 1.5
     specular: RGB = (1.0, 1.0, 1.0)
     _f0: F64 = field(init=False, repr=False, compare=False)
+    _base: F64 = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.alpha) and 0.0 < self.alpha <= 1.0):
@@ -98,21 +102,29 @@ class GGX(Material):
             raise InputError(f"GGX kind must be 'metal' or 'dielectric', got {self.kind!r}")
         if self.kind == "metal":
             f0 = np.asarray(self.specular, dtype=np.float64)
-            object.__setattr__(self, "albedo", (0.0, 0.0, 0.0))
+            base = np.zeros(0)
         else:
             if not self.ior > 1.0:
                 raise InputError(f"GGX ior must be > 1, got {self.ior}")
             f0 = np.full(3, ((self.ior - 1.0) / (self.ior + 1.0)) ** 2)
-            object.__setattr__(self, "albedo", tuple(float(a) * (1 - f0[0]) for a in self.albedo))
+            base = np.asarray(self.albedo, dtype=np.float64)
+        object.__setattr__(self, "albedo", (0.0, 0.0, 0.0))  # all of it is in the components
         object.__setattr__(self, "_f0", f0)
+        object.__setattr__(self, "_base", base)
 
     @property
     def f0(self) -> F64:
         return self._f0
 
     @property
+    def base(self) -> F64:
+        """The dielectric's diffuse base colour (empty for a metal)."""
+        return self._base
+
+    @property
     def lobe_colours(self) -> F64:
-        return np.stack([self._f0, np.ones(3)])
+        rows = [self._f0, np.ones(3)]
+        return np.stack(rows if self.kind == "metal" else [*rows, self._base])
 
     def glossy_parts(self, wi: F64, wo: F64) -> F64:
         a2 = self.alpha**2
@@ -129,7 +141,15 @@ class GGX(Material):
         valid = (cos_i > 0) & (cos_o > 0) & (cos_h > 0)
         common = np.where(valid, d * g1(cos_i) * g1(cos_o) / (4.0 * np.maximum(cos_o, 1e-9)), 0.0)
         s = (1.0 - np.clip(np.sum(wi * h, axis=-1), 0.0, 1.0)) ** 5
-        return np.stack([common * (1.0 - s), common * s], axis=-1)
+        parts = [common * (1.0 - s), common * s]
+        if self.kind == "dielectric":
+            f0 = float(self._f0[0])
+            through = lambda c: (1.0 - f0) * (1.0 - (1.0 - np.clip(c, 0, 1)) ** 5)  # noqa: E731
+            parts.append(np.where((cos_i > 0) & (cos_o > 0),
+                                  through(cos_i) * through(cos_o) * cos_i / np.pi, 0.0))
+        return np.stack(parts, axis=-1)
 
     def key(self) -> dict[str, Any]:
-        return {"type": "GGX", "alpha": self.alpha}
+        if self.kind == "metal":
+            return {"type": "GGX", "alpha": self.alpha}
+        return {"type": "GGX", "alpha": self.alpha, "coat_f0": float(self._f0[0])}

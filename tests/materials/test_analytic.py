@@ -122,16 +122,11 @@ def test_rtr_blinn_phong_overshoots_and_its_bound_is_enforced():
     close(directional_albedo(m, 0.0, n=1200), np.ones(3), rtol=2e-3)
 
 
-def test_ggx_dielectric_conserves_energy_up_to_40_degrees():
-    for a in (0, 20, 40):
-        assert directional_albedo(GGX_DIELECTRIC, np.radians(a)).max() <= 1.0 + 2e-3
-
-
-@pytest.mark.xfail(strict=True, reason="GGX dielectric (brdf.py): the Lambertian base is scaled "
-                   "by (1 - F0), not by the coat's view-dependent transmission, so with albedo 1 "
-                   "the directional albedo is 1.026 at 60 deg, 1.11 at 75 deg, 1.24 at 89 deg")
-def test_ggx_dielectric_gains_energy_at_grazing():
-    for a in (60, 75, 85):
+def test_ggx_dielectric_conserves_energy_at_every_view():
+    """The base is seen through the coat, (1 - F(cos_i))(1 - F(cos_o)): with albedo 1 the
+    directional albedo stays <= 1 out to grazing views (it was 1.24 at 89 degrees with a
+    constant (1 - F0) base)."""
+    for a in (0, 20, 40, 60, 75, 85, 89):
         assert directional_albedo(GGX_DIELECTRIC, np.radians(a)).max() <= 1.0 + 2e-3
 
 
