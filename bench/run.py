@@ -32,7 +32,7 @@ import envpaint
 from envpaint.design import Design
 from envpaint.export import environment_image, save_environment
 from envpaint.io.mesh import load_mesh
-from envpaint.materials.brdf import GGX, Lambert
+from envpaint.materials.brdf import GGX, Lambert, Material
 from envpaint.materials.tables import build_glossy_table, clamped_cosine
 from envpaint.maths.solver import Contribution, brush_weights
 from envpaint.maths.sphere import fibonacci_sphere
@@ -93,6 +93,27 @@ class Row:
 
 
 ROWS: list[Row] = []
+
+
+def table_materials() -> list[tuple[str, Material]]:
+    """One material of every type, for the table-build rows."""
+    from envpaint.materials.analytic import BlinnPhong, Phong, Ward
+    from envpaint.materials.gltf import GltfLobe
+    from envpaint.materials.merl import MeasuredBRDF, tabulate
+    from envpaint.materials.plastic import Principled, RoughPlastic
+
+    metal = GGX(alpha=0.3, kind="metal")
+    return [
+        ("GGX(0.3, metal)", metal),
+        ("GGX(0.3, dielectric)", GGX(alpha=0.3, kind="dielectric")),
+        ("Phong(n=50)", Phong((0.5,) * 3, (0.3,) * 3, 50.0)),
+        ("BlinnPhong(n=100)", BlinnPhong((0.5,) * 3, (0.3,) * 3, 100.0)),
+        ("Ward(0.2)", Ward((0.5,) * 3, (0.3,) * 3, 0.2)),
+        ("RoughPlastic(0.3)", RoughPlastic(alpha=0.3)),
+        ("Principled(m=0.5, r=0.55)", Principled(metallic=0.5, roughness=0.55)),
+        ("glTF lobe (r=0.5)", GltfLobe(roughness=0.5)),
+        ("MERL (tabulated GGX 0.3)", MeasuredBRDF(tabulate(metal))),
+    ]
 
 
 def add(key: str, what: str, seconds: float | None, repeats: int | str, *,
@@ -398,15 +419,22 @@ def main(argv: list[str] | None = None) -> int:
                 bench_precompute("bunny Loop-subdivided once + 101x101 ground",
                                  subdivided_bunny_scene(), slow, basis162, 1)
 
-        # 7. glossy tables
-        metal = GGX(alpha=0.3, kind="metal")
-        for n in (162,) if quick else (162, 642):
-            b = basis162 if n == 162 else SRBFBasis.icosahedral(n)
-            reps = slow
-            t = times(lambda lam=b.sharpness: build_glossy_table(metal, lam), reps)
-            tab = build_glossy_table(metal, b.sharpness)
-            add("7", f"build_glossy_table GGX(0.3, metal), {n} lights (lam={b.sharpness:.1f})",
-                med(t), reps, notes=f"table {tab.shape}, nbytes {tab.nbytes:,}")
+        # 7. glossy tables: every material type at 162 lights (the materials issue's 5 s
+        # target), and GGX at 642
+        for name, material in table_materials():
+            t = times(lambda m=material: build_glossy_table(m, basis162.sharpness), slow)
+            tab = build_glossy_table(material, basis162.sharpness)
+            own = getattr(material, "nbytes", 0)
+            add("7", f"build_glossy_table {name}, 162 lights", med(t), slow, target_s=5.0,
+                notes=f"{len(material.lobe_colours)} components, table {tab.nbytes:,} B"
+                      + (f", BRDF data {own / 2**20:.1f} MiB" if own else ""))
+        if not quick:
+            metal = GGX(alpha=0.3, kind="metal")
+            b642 = SRBFBasis.icosahedral(642)
+            t = times(lambda: build_glossy_table(metal, b642.sharpness), slow)
+            tab = build_glossy_table(metal, b642.sharpness)
+            add("7", "build_glossy_table GGX(0.3, metal), 642 lights", med(t), slow,
+                notes=f"table {tab.shape}, nbytes {tab.nbytes:,}")
 
         # 2-6. one design per basis size on the 40k default scene (D cached in tmp)
         log("precomputing the 162-light design (default_scene)")

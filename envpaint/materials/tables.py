@@ -13,6 +13,7 @@ lobe lives, so the cost depends on the table size and not on the lobe's sharpnes
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -20,6 +21,7 @@ import numpy as np
 import scipy.ndimage
 from numpy.typing import NDArray
 
+from envpaint.cores import default_threads
 from envpaint.materials.brdf import Material
 
 F64 = NDArray[np.float64]
@@ -130,9 +132,19 @@ def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48)
     axes = axes.reshape(-1, 3)
     c = len(material.lobe_colours)
     out = np.empty((len(axes), n_o, c))
-    for s in range(0, len(axes), chunk):
+
+    def fill(s: int) -> None:
         wi = np.einsum("mij,kj->mki", _frame_to(axes[s : s + chunk]), pts)  # (m, K, 3)
-        f = material.glossy_parts(wi[:, None, :, :], wo[None, :, None, :])  # (m, n_o, K, C)
-        out[s : s + chunk] = np.einsum("monc,n->moc", f, w)
+        # only cap points above the horizon contribute: evaluate the BRDF on those alone
+        mi, ki = np.nonzero(wi[..., 2] > 0)
+        f = material.glossy_parts(wi[mi, ki][None], wo[:, None, :])  # (n_o, P, C)
+        weighted = f * w[ki][None, :, None]
+        sums = np.zeros((len(wi), n_o, c))
+        np.add.at(sums, mi, np.moveaxis(weighted, 1, 0))  # (P, n_o, C) grouped by entry
+        out[s : s + len(wi)] = sums
+
+    # numpy releases the GIL in its array loops, so chunks on threads fill the cores
+    with ThreadPoolExecutor(default_threads()) as pool:
+        list(pool.map(fill, range(0, len(axes), chunk)))
     grid = out.reshape(n_xi, n_phi, n_o, c).transpose(3, 2, 0, 1)  # (C, n_o, n_xi, n_phi)
     return GlossyTable(float(theta_max), np.ascontiguousarray(grid, dtype=np.float32))
