@@ -93,7 +93,7 @@ class SceneTransfer:
         f = material.glossy_parts(wi, wo_local)  # (pairs, C): f cos_i, 0 below the horizon
         dense = np.zeros((len(ids), k, f.shape[-1]))
         dense[vi, ki] = f
-        return np.einsum("mkc,kn->mnc", dense, self._lobes)
+        return np.matmul(dense.transpose(0, 2, 1), self._lobes).transpose(0, 2, 1)  # (m, n, C)
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]
@@ -105,8 +105,7 @@ class SceneTransfer:
         out = np.zeros((len(ids), self.basis.size, 3))
         for _, sel in self._by_object(ids):
             d, glossy, albedo, colours = self._parts(ids[sel], eye)
-            out[sel] = d[..., None] * (albedo / np.pi)[:, None, :] + np.einsum(
-                "mnp,mpc->mnc", glossy, colours)
+            out[sel] = d[..., None] * (albedo / np.pi)[:, None, :] + np.matmul(glossy, colours)
         return out
 
     def radiance(self, coeffs: F64, eye: F64, ids: I64 | None = None) -> F64:
@@ -120,7 +119,8 @@ class SceneTransfer:
                 d, glossy, albedo, colours = self._parts(ids[part], eye)
                 value = (d @ coeffs) * (albedo / np.pi)
                 # sum_p (A_p @ L) * colour_p, per channel
-                value += np.einsum("mnp,nc,mpc->mc", glossy, coeffs, colours)
+                per_component = np.matmul(glossy.transpose(0, 2, 1), coeffs)  # (m, C, 3)
+                value += np.sum(per_component * colours, axis=1)
                 out[part] = value
         return out
 
