@@ -15,6 +15,8 @@ from envpaint.design import Design, constant_prior
 from envpaint.errors import InputError
 from envpaint.materials.analytic import BlinnPhong, Phong, Ward, blinn_phong_normalisation
 from envpaint.materials.brdf import GGX, Lambert, Material
+from envpaint.materials.merl import MeasuredBRDF, tabulate
+from envpaint.materials.plastic import RoughPlastic
 from envpaint.materials.presets import PRESETS, preset
 from envpaint.materials.tables import table_shape
 from envpaint.maths.srbf import SRBFBasis
@@ -46,6 +48,10 @@ GLOSSY = {
     "phong": Phong((0.1, 0.1, 0.1), (0.8, 0.8, 0.8), 50.0),
     "blinn-phong": BlinnPhong((0.1, 0.1, 0.1), (0.8, 0.8, 0.8), 200.0),
     "ward": Ward((0.1, 0.1, 0.1), (0.8, 0.8, 0.8), 0.2),
+    "roughplastic": RoughPlastic(diffuse_reflectance=(0.1, 0.1, 0.1), alpha=0.15),
+    # a measured BRDF: GGX (alpha 0.2, aluminium-bronze's F0) tabulated in MERL's layout
+    "measured": MeasuredBRDF(tabulate(GGX(alpha=0.2, kind="metal",
+                                          specular=(0.82, 0.66, 0.45)))),
     **PRESETS,  # "plastic" is the GGX plastic (dielectric, alpha 0.15)
 }
 ANALYTIC = [GLOSSY["phong"], GLOSSY["blinn-phong"], GLOSSY["ward"],
@@ -89,7 +95,9 @@ def test_reciprocal_non_negative_and_zero_below_the_horizon(name):
     assert np.isfinite(fwd).all() and (fwd >= 0).all()
     above = (wi[:, 2] > 1e-3) & (wo[:, 2] > 1e-3)
     # f = brdf_cos / cos_i must be symmetric: f(wi, wo) cos_o == f(wo, wi) cos_i
-    close(fwd[above] * wo[above, 2:], back[above] * wi[above, 2:], rtol=1e-9, atol=1e-12)
+    # the measured table is float32, and its lookups round at ~1e-7
+    rtol = 1e-5 if name == "measured" else 1e-9
+    close(fwd[above] * wo[above, 2:], back[above] * wi[above, 2:], rtol=rtol, atol=1e-12)
     below = (wi[:, 2] <= 0) | (wo[:, 2] <= 0)
     assert below.sum() > 1000 and (fwd[below] == 0).all()
     assert (m.glossy_parts(wi, wo)[below] == 0).all()
