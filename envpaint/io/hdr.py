@@ -18,16 +18,15 @@ Blender, three.js and Mitsuba ignore them.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envpaint.errors import ImageError
+from envpaint.io import atomic
 
 MAX_SIDE = 32768
 """Largest width or height the reader and the writer accept."""
@@ -87,43 +86,8 @@ def save_hdr(path: str | os.PathLike[str], image: ArrayLike) -> None:
 
 
 def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder.
-
-    The temporary file is fsynced and then renamed over ``path`` with ``os.replace``, so
-    readers see the old file or the new one, never a partial one. On any failure the
-    temporary file is removed and an :class:`ImageError` naming ``path`` is raised.
-    """
-    target = Path(path)
-    folder = target.parent
-    try:
-        mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise ImageError(f"cannot write: {exc.strerror or exc}", target) from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise ImageError(f"cannot write: {exc.strerror or exc}", target) from None
-        raise
-    _fsync_folder(folder)
-
-
-def _fsync_folder(folder: Path) -> None:
-    """Make the rename durable. Best effort: some systems cannot open folders."""
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+    """``io.atomic.write_atomic`` raising ImageError (the image writers' helper)."""
+    atomic.write_atomic(path, data, error=ImageError)
 
 
 # --- reading -------------------------------------------------------------------------

@@ -18,15 +18,12 @@ e.g. ``project.json: strokes[2].radius: must be > 0 (got -1)``.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import dataclasses
 import json
 import math
 import numbers
 import os
-import secrets
-import stat
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from functools import cache
@@ -38,6 +35,7 @@ import jsonschema
 import numpy as np
 
 from envpaint.errors import ProjectError
+from envpaint.io.atomic import write_atomic
 
 FORMAT = "envpaint-project"
 VERSION = 1
@@ -387,28 +385,8 @@ def save_project(path: str | os.PathLike[str], project: Project) -> None:
     renamed over ``path`` (``os.replace``); the folder is fsynced afterwards.
     On any failure the old file is untouched and the temporary file removed.
     """
-    path = Path(path)
     data = dump_project(project).encode("utf-8")
-    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
-    created = False
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-        created = True
-        with open(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        with contextlib.suppress(FileNotFoundError):
-            os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
-        os.replace(tmp, path)
-    except BaseException as e:
-        if created:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        if isinstance(e, OSError):
-            raise ProjectError(f"cannot save: {e.strerror or e}", path) from e
-        raise
-    _fsync_dir(path.parent)
+    write_atomic(path, data, error=ProjectError, verb="save")
 
 
 def resolve_path(
@@ -895,13 +873,3 @@ def _format(value: Any, depth: int = 0) -> str:
     if isinstance(value, list) and all(type(v) is float for v in value):
         return "[" + ", ".join(map(repr, value)) + "]"  # fast path for points; json uses repr
     return _STRICT.encode(value)  # scalars, and lists of scalars on one line
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Make the rename durable. Best effort: some systems cannot open or fsync a folder."""
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)

@@ -30,11 +30,9 @@ a :class:`BRDFError` whose message starts with ``MERL:`` and names the file.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import os
 import struct
-import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envpaint.errors import InputError
+from envpaint.io.atomic import write_atomic
 from envpaint.materials.brdf import RGB, Material
 
 F32 = NDArray[np.float32]
@@ -136,25 +135,9 @@ def encode_merl(brdf_rgb: ArrayLike) -> bytes:
 
 def save_merl(path: str | os.PathLike[str], table: ArrayLike) -> None:
     """Write a MERL file atomically (temporary file, fsync, rename)."""
-    data, target = encode_merl(table), Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    except OSError as exc:
-        raise BRDFError(f"MERL: cannot write: {exc.strerror or exc}", target) from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise BRDFError(f"MERL: cannot write: {exc.strerror or exc}", target) from None
-    finally:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+    write_atomic(path, encode_merl(table), error=BRDFError, prefix="MERL: ")
 
 
-# -- coordinates ---------------------------------------------------------------------------
 def half_diff(wi: F64, wo: F64) -> tuple[F64, F64, F64]:
     """(theta_h, theta_d, phi_d) of local unit direction pairs (..., 3); phi_d in (-pi, pi].
 

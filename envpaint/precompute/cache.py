@@ -19,14 +19,14 @@ import json
 import logging
 import os
 import struct
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.errors import CacheError
+from envpaint.errors import CacheError, InputError
+from envpaint.io.atomic import write_atomic
 
 log = logging.getLogger(__name__)
 
@@ -102,15 +102,6 @@ class ArrayCache:
         """Write atomically; a cache that cannot be written is logged, never fatal."""
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=self.root, prefix=".tmp-", suffix=".epc")
-            try:
-                with os.fdopen(fd, "wb") as f:
-                    f.write(encode(array))
-                    f.flush()
-                    os.fsync(f.fileno())
-                os.replace(tmp, self.path(key))
-            finally:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-        except OSError as exc:
+            write_atomic(self.path(key), encode(array))
+        except (OSError, InputError) as exc:
             log.warning("could not write cache %s: %s", self.path(key), exc)
