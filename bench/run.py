@@ -303,7 +303,7 @@ def bench_drag(key: str, d: Design, repeats_step: int, repeats_run: int | None,
     drag = d.drag(v0, v1, EYE)
     t = times(drag.step, repeats_step, warmup=2)
     add(key, f"one drag.step(), {n} lights", med(t), repeats_step, target_s=target_s,
-        notes="7 colour evaluations (value + central-difference 3x3 Jacobian)")
+        notes="one pass: colour and its analytic 3x3 Jacobian")
     if not repeats_run:
         return
     runs, steps = [], []
