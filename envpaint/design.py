@@ -58,6 +58,7 @@ class Design:
         self.solver = LightingSolver(self.basis.size, solver)
         self.strokes: dict[str, Stroke] = {}
         self.rotation = np.zeros(3)
+        self._rotation_operator: tuple[tuple[float, ...], F64] = ((), np.eye(self.basis.size))
         self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
 
     # -- lights -----------------------------------------------------------------------
@@ -72,9 +73,13 @@ class Design:
         return self.rotated(self.coefficients, self.rotation)
 
     def rotated(self, coeffs: F64, angles: F64) -> F64:
+        """P(R(angles)) coeffs; the last operator is kept, since it is asked for repeatedly."""
         if not np.any(angles):
             return coeffs
-        return self.basis.rotation_operator(euler_matrix(angles)) @ coeffs
+        key = tuple(float(a) for a in angles)
+        if self._rotation_operator[0] != key:
+            self._rotation_operator = (key, self.basis.rotation_operator(euler_matrix(angles)))
+        return self._rotation_operator[1] @ coeffs
 
     def set_settings(self, settings: SolverSettings) -> None:
         self.solver.settings = settings
