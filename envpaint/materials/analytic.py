@@ -96,6 +96,9 @@ class Phong(Material):
         f = (n + 2.0) / (2.0 * np.pi) * _power(r_dot_o, n) * wi[..., 2]
         return np.where(_above(wi, wo), f, 0.0)[..., None]
 
+    def angular_width(self) -> float | None:
+        return 1.0 / np.sqrt(max(self.exponent, 1.0))  # cos^n ~ exp(-n a^2 / 2)
+
     def key(self) -> dict[str, Any]:
         return {"type": "Phong", "exponent": float(self.exponent)}
 
@@ -152,6 +155,9 @@ class BlinnPhong(Material):
         f = blinn_phong_normalisation(n, self.normalisation) * _power(cos_h, n) * wi[..., 2]
         return np.where(_above(wi, wo), f, 0.0)[..., None]
 
+    def angular_width(self) -> float | None:
+        return 2.0 / np.sqrt(max(self.exponent, 1.0))  # about h, doubled on reflection
+
     def key(self) -> dict[str, Any]:
         return {"type": "BlinnPhong", "exponent": float(self.exponent),
                 "normalisation": self.normalisation}
@@ -184,6 +190,9 @@ class Ward(Material):
         tan2 = np.maximum(hh - hz * hz, 0.0) / (hz * hz)
         f = hh / (np.pi * a2 * hz**4) * np.exp(-tan2 / a2) * wi[..., 2]
         return np.where(_above(wi, wo) & (h[..., 2] > 0), f, 0.0)[..., None]
+
+    def angular_width(self) -> float | None:
+        return 2.0 * self.alpha
 
     def key(self) -> dict[str, Any]:
         return {"type": "Ward", "alpha": float(self.alpha)}

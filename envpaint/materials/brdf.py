@@ -60,6 +60,11 @@ class Material:
         """What the transfer tables depend on (for cache keys)."""
         return {"type": type(self).__name__}
 
+    def angular_width(self) -> float | None:
+        """Rough angular standard deviation (radians) of the glossy lobe in w_i, so that the
+        tables sample lobes sharper than the lights finely enough; None: not sharp/unknown."""
+        return None
+
     # Textured materials (glTF) vary per vertex; uniform ones return None from both.
     def vertex_colours(self) -> tuple[F64, F64] | None:
         """Per-vertex Lambertian albedo (N, 3) and lobe colours (N, C, 3) of the object."""
@@ -148,6 +153,9 @@ class GGX(Material):
             parts.append(np.where((cos_i > 0) & (cos_o > 0),
                                   through(cos_i) * through(cos_o) * cos_i / np.pi, 0.0))
         return np.stack(parts, axis=-1)
+
+    def angular_width(self) -> float | None:
+        return 1.4 * self.alpha  # the GGX half-vector spread ~alpha, doubled on reflection
 
     def key(self) -> dict[str, Any]:
         if self.kind == "metal":

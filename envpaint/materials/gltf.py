@@ -56,6 +56,9 @@ class GltfLobe(Material):
         diffuse = np.where(above, (1.0 - s) / np.pi * wi[..., 2], 0.0)
         return np.concatenate([spec, diffuse[..., None]], axis=-1)
 
+    def angular_width(self) -> float | None:
+        return 1.4 * self.roughness**2
+
     def key(self) -> dict[str, Any]:
         return {"type": "GltfLobe", "roughness": self.roughness}
 

@@ -259,6 +259,9 @@ class RoughPlastic(Material):
             specular = f * ggx_d(h, self.alpha) * g / (4.0 * cos_o)
         return np.where(above[..., None], np.stack([diffuse, specular], axis=-1), 0.0)
 
+    def angular_width(self) -> float | None:
+        return 1.4 * self.alpha
+
     def key(self) -> dict[str, Any]:
         # the components depend on these only; the colours (and nonlinear) enter lobe_colours
         return {"type": "RoughPlastic", "alpha": self.alpha, "int_ior": self.int_ior,
@@ -351,6 +354,9 @@ class Principled(Material):
         tinted = (1.0 - w) * dg
         white = ((1.0 - self.metallic) * f_d + self.metallic * w) * dg
         return np.where(above[..., None], np.stack([diffuse, tinted, white], axis=-1), 0.0)
+
+    def angular_width(self) -> float | None:
+        return 1.4 * max(0.001, self.roughness**2)
 
     def key(self) -> dict[str, Any]:
         return {"type": "Principled", "roughness": self.roughness, "metallic": self.metallic,

@@ -110,11 +110,18 @@ class GlossyTable:
         return int(self.values.nbytes)
 
 
-def table_shape(sharpness: float) -> tuple[int, int, int, float]:
-    """Grid size (n_o, n_xi, n_phi) and theta_max for a lobe sharpness."""
+def table_shape(sharpness: float, brdf_width: float | None = None
+                ) -> tuple[int, int, int, float]:
+    """Grid size (n_o, n_xi, n_phi) and theta_max for a lobe sharpness.
+
+    The step is half the narrower of the light lobe's and the BRDF lobe's angular widths
+    (``Material.angular_width``), but no finer than a quarter of the light's: B is the
+    lobe's product with the BRDF, and linear interpolation overshoots at a peak it samples
+    too coarsely (+2% in the white furnace for Phong n = 50 at half the light width).
+    """
     width = 1.0 / np.sqrt(sharpness)  # the lobe's angular standard deviation
     theta_max = min(np.pi, np.pi / 2 + 4.5 * width)
-    step = width / 2.0
+    step = max(min(width, brdf_width or width), width / 2) / 2.0
     n_xi = int(np.ceil(theta_max / step)) + 1
     n_phi = int(np.ceil(np.pi / step)) + 1
     return 24, n_xi, n_phi, theta_max
@@ -122,7 +129,7 @@ def table_shape(sharpness: float) -> tuple[int, int, int, float]:
 
 def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48) -> GlossyTable:
     """Tabulate every glossy component of a material for lobes of the given sharpness."""
-    n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
+    n_o, n_xi, n_phi, theta_max = table_shape(sharpness, material.angular_width())
     pts, w = _cap_quadrature(sharpness, 24, 48)
     t_o = np.linspace(0.0, np.pi / 2, n_o)
     wo = np.stack([np.sin(t_o), np.zeros(n_o), np.cos(t_o)], axis=1)  # (n_o, 3)

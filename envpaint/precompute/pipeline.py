@@ -56,7 +56,7 @@ def glossy_table(material: Material, sharpness: float, cache: ArrayCache | None
                  ) -> GlossyTable | None:
     if not material.glossy:
         return None
-    n_o, n_xi, n_phi, theta_max = table_shape(sharpness)
+    n_o, n_xi, n_phi, theta_max = table_shape(sharpness, material.angular_width())
     key = cache_key("glossy", v=TRANSFER_VERSION, material=material.key(), sharpness=sharpness,
                     shape=[n_o, n_xi, n_phi])
     stored = cache.get(key) if cache else None

@@ -207,7 +207,7 @@ def test_table_agrees_with_quadrature_at_nodes(cache, name):
     m = TABLE_CASES[name]
     table = glossy_table(m, SHARPNESS, cache)  # build_glossy_table, through the cache
     assert table is not None
-    n_o, n_xi, n_phi, theta_max = table_shape(SHARPNESS)
+    n_o, n_xi, n_phi, theta_max = table_shape(SHARPNESS, m.angular_width())
     t_o, t_xi = np.linspace(0, np.pi / 2, n_o), np.linspace(0, theta_max, n_xi)
     d_phi = np.linspace(0, np.pi, n_phi)
     worst = 0.0
@@ -245,19 +245,14 @@ def test_white_furnace_lambert_is_one(cache):
     close(radiance, np.ones_like(radiance), rtol=0.01)
 
 
-#: lobes sharper than the lights' (width 1 / sqrt(15.9) = 0.25 rad): tables.py samples B every
-#: half light width in theta_xi, and linear interpolation of the narrower B overshoots at its
-#: peak. Measured at normal incidence: Phong 50 +2.1%, Blinn-Phong 200 +2.05% (Phong 100
-#: +2.4%); the node values themselves are within 1% (test_table_agrees_with_quadrature...).
-SHARP = {"phong", "blinn-phong"}
 
 
 @pytest.mark.parametrize("name", sorted(LIMIT))
 def test_white_furnace_energy_conserving_materials_are_at_most_one(cache, name):
     radiance, _ = furnace(LIMIT[name], cache)
     assert np.isfinite(radiance).all()
-    # 1%: D quadrature and table interpolation; 3% for the sharp lobes (see SHARP)
-    assert radiance.max() <= (1.03 if name in SHARP else 1.01), radiance.max()
+    # 1%: D quadrature and table interpolation
+    assert radiance.max() <= 1.01, radiance.max()
     assert radiance.max() > 0.3
 
 
