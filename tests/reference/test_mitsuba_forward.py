@@ -44,30 +44,6 @@ TOL_GGX = 0.05
 
 
 # -- fixtures ------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def variant() -> str:
-    name = ms.set_variant()
-    print(f"\n[mitsuba] {mi.__version__} variant {name}")
-    return name
-
-
-@pytest.fixture(scope="module")
-def vectorised(variant: str) -> None:
-    if not ms.is_vectorised():
-        pytest.skip(f"{variant}: {N_PROBES} vertices x {SPP * REPEATS} samples need the llvm "
-                    "variant to run in minutes")
-
-
-@pytest.fixture(scope="module")
-def ref_cache(tmp_path_factory: pytest.TempPathFactory) -> ArrayCache:
-    return ArrayCache(tmp_path_factory.mktemp("reference-cache"))
-
-
-@pytest.fixture(scope="module")
-def lights() -> np.ndarray:
-    return np.random.default_rng(2024).uniform(0.0, 1.0, (162, 3))
-
-
 def _design(scene: Scene, cache: ArrayCache, lights: np.ndarray) -> Design:
     d = Design(scene, basis_size=162, samples=256, cache=cache)
     d.coefficients = lights
