@@ -428,8 +428,8 @@ def main(argv: list[str] | None = None) -> int:
             add("7", f"build_glossy_table {name}, 162 lights", med(t), slow, target_s=5.0,
                 notes=f"{len(material.lobe_colours)} components, table {tab.nbytes:,} B"
                       + (f", BRDF data {own / 2**20:.1f} MiB" if own else ""))
+        metal = GGX(alpha=0.3, kind="metal")
         if not quick:
-            metal = GGX(alpha=0.3, kind="metal")
             b642 = SRBFBasis.icosahedral(642)
             t = times(lambda: build_glossy_table(metal, b642.sharpness), slow)
             tab = build_glossy_table(metal, b642.sharpness)
