@@ -31,7 +31,7 @@ from envpaint.materials.plastic import (
     rough_reflectance,
 )
 from envpaint.precompute.cache import ArrayCache
-from envpaint.scene import Scene, default_scene
+from envpaint.scene import default_scene
 
 mi = pytest.importorskip("mitsuba")
 dr = pytest.importorskip("drjit")
@@ -41,9 +41,8 @@ from tests.reference.test_mitsuba_forward import (  # noqa: E402
     EYE,
     N_PROBES,
     RASTER_WIDTH,
-    REPEATS,
-    SPP,
     compare,
+    mitsuba_radiance,
     visible_vertices,
 )
 
@@ -69,14 +68,12 @@ BRDF_CASES = {
 }
 
 
-# -- Mitsuba counterparts (tests/reference/mitsuba_scene.py knows both materials) ---------
-bsdf_dict = ms.mitsuba_bsdf
-mitsuba_scene = ms.mitsuba_scene
+# -- Mitsuba counterparts (ms.mitsuba_bsdf knows both materials) ----------------------------
 
 
 def mitsuba_eval(material: Material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
     """Mitsuba's ``eval`` (n, 3) for envpaint's light directions wi and view directions wo."""
-    bsdf = mi.load_dict(bsdf_dict(material))
+    bsdf = mi.load_dict(ms.mitsuba_bsdf(material))
     ctx = mi.BSDFContext()
     if ms.is_vectorised():
         si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
@@ -142,17 +139,6 @@ def bunny_ids(plastic: Design) -> np.ndarray:
     ids = ids[scene.vertex_object[ids] == 0]
     assert len(ids) >= N_PROBES, f"only {len(ids)} candidate vertices"
     return np.sort(np.random.default_rng(1).choice(ids, N_PROBES, replace=False))
-
-
-def mitsuba_radiance(scene: Scene, image: np.ndarray,
-                     ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    mscene = mitsuba_scene(scene, image)
-    rays = ms.probe_rays(scene, ids, EYE)
-    hit = ms.hit_distances(mscene, rays)
-    missed = np.abs(hit - rays.offset) > 1e-2 * rays.offset
-    assert not missed.any(), f"{missed.sum()} probe rays did not hit their target face"
-    integrator = ms.direct_integrator(emitter_samples=1, bsdf_samples=1)
-    return ms.trace_radiance(mscene, integrator, rays, spp=SPP, repeats=REPEATS)
 
 
 # -- parameters ------------------------------------------------------------------------------
