@@ -116,3 +116,20 @@ def test_bad_output_suffix(tmp_path):
 def test_help():
     for cmd in ("precompute", "solve", "render", "export", "demo"):
         assert run(cmd, "--help").returncode == 0
+
+
+def test_design_saves_back_into_its_project(tmp_path):
+    """project -> design -> edited -> project file -> design gives the same lights."""
+    from envpaint.io.project import load_project, save_project
+    from envpaint.precompute.cache import ArrayCache
+    from envpaint.workflow import design_from_project, project_with_design
+
+    cache = ArrayCache(tmp_path / "c")
+    project = load_project(example_project_path())
+    design = design_from_project(project, cache=cache)
+    design.update_stroke("warm-key", color=np.array([0.9, 0.3, 0.1]))
+    design.set_rotation(np.array([0.0, 0.4, 0.0]))
+    save_project(tmp_path / "p.json", project_with_design(project, design))
+    again = design_from_project(load_project(tmp_path / "p.json"), cache=cache)
+    np.testing.assert_allclose(again.rotation, design.rotation)
+    np.testing.assert_allclose(again.lighting, design.lighting, rtol=1e-9, atol=1e-12)
