@@ -1,0 +1,293 @@
+// Generated from envpaint/server/protocol.schema.json by scripts/gen-protocol.mjs.
+// Do not edit: run `npm run gen:protocol`.
+
+/**
+ * The one definition of the designer's WebSocket messages. Client messages are JSON text frames. Server messages are JSON text frames, or binary frames (see docs/protocol.md) whose JSON header is described here and whose arrays follow it. web/src/protocol.gen.ts is generated from this file; a test keeps the two in step.
+ */
+export type EnvpaintProtocol = ClientMessage | ServerMessage;
+export type ClientMessage =
+  | Hello
+  | StrokeAdd
+  | StrokePreview
+  | StrokeUpdate
+  | StrokeRemove
+  | Undo
+  | Redo
+  | RotateStart
+  | RotateMove
+  | RotateEnd
+  | RotationSet
+  | PriorSet
+  | SceneSet
+  | PrecomputeCancel
+  | CameraSet
+  | ProjectList
+  | ProjectSave
+  | ProjectOpen;
+/**
+ * Client's request counter; echoed in replies.
+ */
+export type Seq = number;
+export type Brush = "diffuse" | "specular";
+/**
+ * @minItems 3
+ * @maxItems 3
+ */
+export type Vec3 = [number, number, number];
+export type ServerMessage = SceneFrame | LightingFrame | StateMessage | Ack | ErrorMessage | Progress | ProjectListing;
+
+/**
+ * First message of a connection. The server answers with scene, state and lighting.
+ */
+export interface Hello {
+  type: "hello";
+  seq: Seq;
+}
+export interface StrokeAdd {
+  type: "stroke.add";
+  seq: Seq;
+  stroke: StrokeInput;
+}
+/**
+ * A stroke as painted: world-space surface points, radius in world units at the hit point, linear HDR colour.
+ */
+export interface StrokeInput {
+  brush: Brush;
+  color: Vec3;
+  /**
+   * @minItems 1
+   * @maxItems 4096
+   */
+  points: [Vec3, ...Vec3[]];
+  radius: number;
+  eye: Vec3;
+}
+/**
+ * A stroke still being painted: solved live but not recorded. A newer preview or any edit supersedes a pending one; stale previews are dropped unsolved.
+ */
+export interface StrokePreview {
+  type: "stroke.preview";
+  seq: Seq;
+  stroke: StrokeInput;
+  /**
+   * Id of an existing stroke this preview stands in for (moving a stroke).
+   */
+  replaces?: string;
+}
+export interface StrokeUpdate {
+  type: "stroke.update";
+  seq: Seq;
+  id: string;
+  changes: StrokeChanges;
+}
+export interface StrokeChanges {
+  brush?: Brush;
+  color?: Vec3;
+  hidden?: boolean;
+  /**
+   * @minItems 1
+   * @maxItems 4096
+   */
+  points?: [Vec3, ...Vec3[]];
+  radius?: number;
+}
+export interface StrokeRemove {
+  type: "stroke.remove";
+  seq: Seq;
+  id: string;
+}
+export interface Undo {
+  type: "undo";
+  seq: Seq;
+}
+export interface Redo {
+  type: "redo";
+  seq: Seq;
+}
+/**
+ * Grab the lighting at a surface point (paper section 3.2).
+ */
+export interface RotateStart {
+  type: "rotate.start";
+  seq: Seq;
+  point: Vec3;
+  eye: Vec3;
+}
+/**
+ * The cursor's current surface point. The server iterates towards it in the background and streams lighting frames.
+ */
+export interface RotateMove {
+  type: "rotate.move";
+  seq: Seq;
+  point: Vec3;
+}
+/**
+ * Release: the rotation reached is committed as one undoable step.
+ */
+export interface RotateEnd {
+  type: "rotate.end";
+  seq: Seq;
+}
+export interface RotationSet {
+  type: "rotation.set";
+  seq: Seq;
+  rotation: Vec3;
+}
+/**
+ * A constant prior environment of this linear colour.
+ */
+export interface PriorSet {
+  type: "prior.set";
+  seq: Seq;
+  color: Vec3;
+}
+/**
+ * Change objects, materials, ground or basis. Precompute streams progress, then a new scene frame. Strokes are kept.
+ */
+export interface SceneSet {
+  type: "scene.set";
+  seq: Seq;
+  scene: SceneSettings;
+}
+export interface SceneSettings {
+  /**
+   * @minItems 1
+   * @maxItems 64
+   */
+  objects: [ObjectSettings, ...ObjectSettings[]];
+  ground: boolean;
+  basis: 162 | 642;
+}
+/**
+ * One scene object. 'mesh' is 'builtin:bunny' or a path inside the project folder (as returned by /api/upload). 'material' is a material object of the project format (envpaint/schema/project.schema.json).
+ */
+export interface ObjectSettings {
+  name: string;
+  mesh: string;
+  material: {};
+}
+export interface PrecomputeCancel {
+  type: "precompute.cancel";
+  seq: Seq;
+}
+/**
+ * Remember the view in the project (not an undo step).
+ */
+export interface CameraSet {
+  type: "camera.set";
+  seq: Seq;
+  eye: Vec3;
+  target: Vec3;
+  fov_y: number;
+}
+export interface ProjectList {
+  type: "project.list";
+  seq: Seq;
+}
+/**
+ * Save as NAME.json in the project folder and continue in it.
+ */
+export interface ProjectSave {
+  type: "project.save";
+  seq: Seq;
+  name: string;
+}
+export interface ProjectOpen {
+  type: "project.open";
+  seq: Seq;
+  name: string;
+}
+/**
+ * Binary. Geometry and light transfer for the viewport's PRT shader. 'gpu' is the shader's metadata (envpaint/server/gpu.py documents it); the arrays are named there too.
+ */
+export interface SceneFrame {
+  type: "scene";
+  revision: number;
+  scene: SceneSettings;
+  gpu: {};
+  arrays: Arrays;
+}
+export interface Arrays {
+  [k: string]: ArrayInfo;
+}
+export interface ArrayInfo {
+  dtype: "float32" | "uint32" | "int32" | "uint16" | "uint8";
+  shape: number[];
+  /**
+   * Byte offset from the start of the frame; a multiple of 8.
+   */
+  offset: number;
+}
+/**
+ * Binary. arrays.coeffs: (n, 3) float32 displayed (rotated) light coefficients; arrays.env: (h, w, 3) float32 linear lat-long preview in the Mitsuba layout. seq is the request it answers (-1 if none).
+ */
+export interface LightingFrame {
+  type: "lighting";
+  revision: number;
+  seq: number;
+  preview: boolean;
+  rotation: Vec3;
+  solveMs?: number;
+  arrays: Arrays;
+}
+/**
+ * The whole design but its arrays. Sent after every change, to every connected client.
+ */
+export interface StateMessage {
+  type: "state";
+  revision: number;
+  strokes: StrokeState[];
+  canUndo: boolean;
+  canRedo: boolean;
+  rotation: Vec3;
+  prior: Vec3;
+  scene: SceneSettings;
+  project: {
+    name: string;
+    folder: string;
+  };
+  camera: {
+    eye: Vec3;
+    target: Vec3;
+    fov_y: number;
+  };
+}
+export interface StrokeState {
+  id: string;
+  brush: Brush;
+  color: Vec3;
+  points: Vec3[];
+  radius: number;
+  eye: Vec3;
+  rotation: Vec3;
+  hidden: boolean;
+}
+/**
+ * The request seq was applied and persisted (autosaved) as revision.
+ */
+export interface Ack {
+  type: "ack";
+  seq: number;
+  revision: number;
+  id?: string;
+}
+/**
+ * A request failed; nothing changed. message is one line for the user.
+ */
+export interface ErrorMessage {
+  type: "error";
+  seq?: number;
+  message: string;
+  file?: string;
+}
+export interface Progress {
+  type: "progress";
+  stage: string;
+  fraction: number;
+  done?: boolean;
+}
+export interface ProjectListing {
+  type: "project.listing";
+  seq: number;
+  projects: string[];
+}
