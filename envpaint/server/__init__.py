@@ -1,0 +1,1 @@
+"""The designer's local server: HTTP + WebSocket in front of a Design (docs/protocol.md)."""
