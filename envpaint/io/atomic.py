@@ -3,7 +3,8 @@
 The data go to a temporary file in the same folder, which is fsynced and renamed over the
 target with ``os.replace`` (keeping the old file's permissions); the folder is fsynced
 after. Readers see the old file or the new one, never a partial one, and on any failure
-the temporary file is removed and the old file is untouched.
+the temporary file is removed and the old file is untouched. ``write_new`` is the same
+for a file that must not exist yet (the versions kept by ``envpaint.io.history``).
 """
 
 from __future__ import annotations
@@ -42,6 +43,35 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *,
             raise error(f"{prefix}cannot {verb}: {exc.strerror or exc}", target) from None
         raise
     fsync_folder(folder)
+
+
+def write_new(path: str | os.PathLike[str], data: bytes) -> bool:
+    """Create ``path`` holding ``data`` atomically, never replacing a file: returns False
+    (and writes nothing) if ``path`` exists. OSError passes through.
+
+    The data go to an fsynced temporary file, hard-linked to ``path`` (which fails if it
+    exists) or, where links are not supported, renamed to it after a check.
+    """
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        try:
+            os.link(tmp, target)
+        except FileExistsError:
+            return False
+        except OSError:  # no hard links here (FAT, some network shares)
+            if target.exists():
+                return False
+            os.replace(tmp, target)
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+    fsync_folder(target.parent)
+    return True
 
 
 def fsync_folder(folder: Path) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import itertools
 import json
 import math
 import numbers
@@ -35,6 +36,7 @@ import jsonschema
 import numpy as np
 
 from envpaint.errors import ProjectError
+from envpaint.io import history
 from envpaint.io.atomic import write_atomic
 
 FORMAT = "envpaint-project"
@@ -369,24 +371,45 @@ def load_project(path: str | os.PathLike[str]) -> Project:
 
 
 def dump_project(project: Project) -> str:
-    """Validate ``project`` and return it as stable, pretty JSON (ends with a newline)."""
+    """Validate ``project`` and return it as stable, pretty JSON (ends with a newline).
+
+    Strokes are validated and formatted one at a time, and the text of each valid stroke
+    is remembered (see :func:`_stroke_text`), so that an autosave after one change costs
+    one stroke's work, not the whole project's.
+    """
     if not isinstance(project, Project):
         raise ProjectError(f"expected a Project, got {type(project).__name__}")
-    doc = _to_json(project)
-    _validate_document(doc, project.path)
+    strokes = project.strokes
+    if type(strokes) is not tuple or not all(type(s) is StrokeSpec for s in strokes):
+        return _dump_whole(project)  # odd values: leave every check to the schema
+    head = _to_json(dataclasses.replace(project, strokes=()))
+    _validate_document(head, project.path)
+    del head["strokes"]  # the last field: the strokes go after the rest of the text
+    texts = [_stroke_text(s, i, project.path) for i, s in enumerate(strokes)]
     _check_project(project, project.path)
-    return _format(doc) + "\n"
+    body = _format(head)[:-2]  # without its closing "\n}"
+    if not texts:
+        return body + ',\n  "strokes": []\n}\n'
+    return body + ',\n  "strokes": [\n    ' + ",\n    ".join(texts) + "\n  ]\n}\n"
 
 
-def save_project(path: str | os.PathLike[str], project: Project) -> None:
+def save_project(path: str | os.PathLike[str], project: Project, *,
+                 keep_versions: int | None = None) -> None:
     """Write ``project`` to ``path`` atomically.
 
     The text goes to a temporary file in the same folder, is fsynced and then
     renamed over ``path`` (``os.replace``); the folder is fsynced afterwards.
     On any failure the old file is untouched and the temporary file removed.
+
+    With ``keep_versions=N`` the file's previous content is first kept in its history
+    folder, which is pruned to the newest N versions (see :mod:`envpaint.io.history`).
     """
     data = dump_project(project).encode("utf-8")
-    write_atomic(path, data, error=ProjectError, verb="save")
+    if keep_versions is None:
+        write_atomic(path, data, error=ProjectError, verb="save")
+    else:
+        history.save_with_history(path, data, keep=keep_versions, error=ProjectError,
+                                  verb="save")
 
 
 def resolve_path(
@@ -526,14 +549,65 @@ def _validate_document(doc: Any, source: Any) -> None:
         raise ProjectError(_describe(error), source)
 
 
-def _check_values(doc: Any, source: Any) -> None:
-    """Reject NaN/Infinity and strings that are not valid Unicode, naming the field."""
+def _dump_whole(project: Project) -> str:
+    """``dump_project`` in one piece: the whole document through the schema at once."""
+    doc = _to_json(project)
+    _validate_document(doc, project.path)
+    _check_project(project, project.path)
+    return _format(doc) + "\n"
+
+
+_STROKE_SCHEMA = {"$ref": "#/$defs/stroke"}
+_STROKE_TEXTS: dict[StrokeSpec, str] = {}
+_STROKE_TEXTS_MAX = 20_000  # about 1 KiB each; the cache starts over when it is full
+
+
+def _stroke_text(stroke: StrokeSpec, index: int, source: Any) -> str:
+    """The JSON text of ``strokes[index]`` (formatted at its depth), once it is valid.
+
+    Valid texts are remembered by stroke value, but only for strokes whose every number
+    is a plain float: equal values of those types always write the same text (but for
+    the sign of a zero), while ``True == 1 == 1.0`` write differently.
+    """
+    cacheable = _plain_stroke(stroke)
+    if cacheable and (text := _STROKE_TEXTS.get(stroke)) is not None:
+        return text
+    doc = _jsonable(stroke)
+    where = ("strokes", index)
+    _check_values(doc, source, where)
+    errors = list(_validator().descend(_thin_stroke(doc), _STROKE_SCHEMA))
+    for error in errors:
+        error.path.extendleft(reversed(where))
+    if (error := jsonschema.exceptions.best_match(errors)) is not None:
+        raise ProjectError(_describe(error), source)
+    text = _format(doc, 2)
+    if cacheable:
+        if len(_STROKE_TEXTS) >= _STROKE_TEXTS_MAX:
+            _STROKE_TEXTS.clear()
+        _STROKE_TEXTS[stroke] = text
+    return text
+
+
+def _plain_stroke(s: StrokeSpec) -> bool:
+    vectors = (s.color, s.eye, s.rotation, s.points)
+    return (type(s.id) is str and type(s.brush) is str and type(s.hidden) is bool
+            and type(s.radius) is float and {*map(type, vectors)} == _TUPLE
+            and {*map(type, s.points)} <= _TUPLE
+            and {*map(type, itertools.chain(s.color, s.eye, s.rotation, *s.points))} <= _FLOAT)
+
+
+_TUPLE, _FLOAT = {tuple}, {float}
+
+
+def _check_values(doc: Any, source: Any, where: tuple[Any, ...] = ()) -> None:
+    """Reject NaN/Infinity and strings that are not valid Unicode, naming the field
+    (``where`` is the path of ``doc`` in the document)."""
     try:  # fast path, in C: the encoder raises on NaN/Infinity and on lone surrogates
         _STRICT.encode(doc).encode("utf-8")
         return
     except (ValueError, TypeError, UnicodeEncodeError):
         pass  # find the field below; TypeError (not JSON at all) is left for the schema
-    stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
+    stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, where)]
     while stack:
         value, where = stack.pop()
         if isinstance(value, float) and not math.isfinite(value):
@@ -557,12 +631,13 @@ def _thin(doc: dict[str, Any]) -> dict[str, Any]:
     strokes = doc.get("strokes")
     if not isinstance(strokes, list):
         return doc
-    thin = [
-        {**s, "points": s["points"][:1]} if isinstance(s, dict) and _plain_points(s.get("points"))
-        else s
-        for s in strokes
-    ]
-    return {**doc, "strokes": thin}
+    return {**doc, "strokes": [_thin_stroke(s) for s in strokes]}
+
+
+def _thin_stroke(stroke: Any) -> Any:
+    if isinstance(stroke, dict) and _plain_points(stroke.get("points")):
+        return {**stroke, "points": stroke["points"][:1]}
+    return stroke
 
 
 def _plain_points(points: Any) -> bool:
