@@ -1,0 +1,27 @@
+// What every tool and panel is handed: the store, the connection, HTTP, the view, messages.
+
+import type { Connection } from "./net/connection";
+import type { Http } from "./net/http";
+import type { Store } from "./store";
+import type { Viewport } from "./view/viewport";
+import type { Messages } from "./ui/message";
+
+export interface Timings {
+  /** ms since navigation start until the first shaded frame was drawn. */
+  firstShadedFrameMs: number | null;
+  /** ms from releasing a stroke until the lighting frame answering its stroke.add was drawn. */
+  lastStrokeToViewMs: number | null;
+}
+
+export interface App {
+  store: Store;
+  conn: Connection;
+  http: Http;
+  view: Viewport;
+  messages: Messages;
+  timings: Timings;
+  /** Called with the seq of a stroke.add when the stroke is released (for timings). */
+  strokeReleased(seq: number): void;
+  /** Shows a failed request's reason, unless the server's own error message already did. */
+  fail(err: unknown): void;
+}

@@ -1,0 +1,88 @@
+// The designer page: builds the layout, connects to the engine, wires tools, panels and keys.
+
+import "./styles.css";
+import type { App } from "./app";
+import { installHooks } from "./hooks";
+import { Connection, socketUrl, tokenFromSearch } from "./net/connection";
+import { RequestError } from "./net/connection";
+import { Http } from "./net/http";
+import { Session } from "./session";
+import { Store } from "./store";
+import { ToolController } from "./tools/controller";
+import { brushPanel } from "./ui/brush";
+import { h, panel } from "./ui/dom";
+import { environmentPanel } from "./ui/environment";
+import { filesPanel } from "./ui/files";
+import { helpOverlay } from "./ui/help";
+import { imagePanel } from "./ui/image";
+import { Messages } from "./ui/message";
+import { progressBar, ScenePanel } from "./ui/scene";
+import { installDrop } from "./ui/drop";
+import { installShortcuts } from "./ui/shortcuts";
+import { statusBar } from "./ui/status";
+import { strokesPanel } from "./ui/strokes";
+import { toolStrip, topBar } from "./ui/toolbar";
+import { Viewport } from "./view/viewport";
+
+function start(root: HTMLElement): void {
+  const token = tokenFromSearch(location.search);
+  const store = new Store();
+  const messages = new Messages();
+  const viewEl = h("main", { class: "viewport", "data-testid": "viewport" });
+  root.append(viewEl); // the renderer needs its container in the page to size itself
+  let view: Viewport;
+  try {
+    view = new Viewport(viewEl);
+  } catch (err) {
+    root.append(messages.el);
+    messages.error((err as Error).message);
+    return;
+  }
+  let session: Session | null = null;
+  const conn = new Connection(socketUrl(location, token), {
+    onMessage: (msg, arrays) => session?.handle(msg, arrays),
+    onStatus: (status, detail) => store.emit("connection", { status, detail }),
+    onBadFrame: (message) => messages.error(message),
+  });
+  const app: App = {
+    store, conn, http: new Http(token), view, messages,
+    timings: { firstShadedFrameMs: null, lastStrokeToViewMs: null },
+    strokeReleased: (seq) => session?.strokeReleased(seq),
+    fail: (err) => { if (!(err instanceof RequestError && err.reply)) messages.error((err as Error).message); },
+  };
+  session = new Session(app);
+
+  const circle = h("div", { class: "brush-circle", "data-testid": "brush-cursor", hidden: true });
+  const banner = h("div", { class: "banner", "data-testid": "connection-banner", role: "status", hidden: true });
+  store.on("connection", ({ status }) => {
+    banner.hidden = status === "open";
+    banner.textContent = status === "connecting" ? "Connecting to the envpaint engine…" : "Reconnecting to the envpaint engine…";
+  });
+  const tools = new ToolController(app, circle);
+  const help = helpOverlay();
+  const scene = new ScenePanel(app);
+  const image = imagePanel(app);
+  viewEl.append(circle, banner, progressBar(app), h("div", { class: "drop-hint", "data-testid": "drop-hint" }, "Drop a mesh (OBJ, PLY, STL, GLB) or an image"));
+
+  const sidebar = h("aside", { class: "sidebar", "data-testid": "sidebar" },
+    panel("Brush", "brush", brushPanel(app)),
+    panel("Strokes", "strokes", strokesPanel(app)),
+    panel("Environment", "environment", environmentPanel(app)),
+    panel("Scene", "scene", scene.el, false),
+    panel("Reference image", "image", image.el, false),
+    panel("Files", "files", filesPanel(app), false),
+  );
+  root.prepend(topBar(app, () => help.toggle(true)), toolStrip(app));
+  root.append(sidebar, statusBar(app, () => tools.current.hint), messages.el, help.el);
+
+  const resetView = () => {
+    const cam = store.state?.camera;
+    if (cam) session!.applyCamera(cam.eye, cam.target, cam.fov_y, false);
+  };
+  installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView });
+  installDrop(app, root, { mesh: (f) => scene.openMesh(f), image: (f) => image.load(f) });
+  installHooks(app, () => session!.ready, (eye, target, fov) => session!.applyCamera(eye, target, fov, true));
+  conn.start();
+}
+
+start(document.getElementById("app")!);

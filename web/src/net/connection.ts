@@ -1,0 +1,158 @@
+// The WebSocket to the engine: hello on every (re)connect, binary frame decoding, seq numbering,
+// requests that resolve on their ack, and reconnection with exponential backoff.
+
+import type { ClientMessage, ServerMessage, Ack, ProjectListing, ErrorMessage } from "../protocol.gen";
+import { decodeFrame, type DecodedArrays } from "./frames";
+
+/** A client message without its seq (the connection numbers it). */
+export type Outgoing = ClientMessage extends infer T ? (T extends unknown ? Omit<T, "seq"> : never) : never;
+
+export type ConnectionStatus = "connecting" | "open" | "reconnecting";
+
+export interface ConnectionHandlers {
+  onMessage(msg: ServerMessage, arrays: DecodedArrays | null): void;
+  onStatus(status: ConnectionStatus, detail: string): void;
+  /** A frame the client could not decode: shown to the user, never fatal. */
+  onBadFrame(message: string): void;
+}
+
+export class RequestError extends Error {
+  constructor(message: string, readonly reply: ErrorMessage | null) {
+    super(message);
+    this.name = "RequestError";
+  }
+}
+
+interface Pending {
+  resolve(reply: Ack | ProjectListing): void;
+  reject(err: RequestError): void;
+}
+
+/** Backoff before reconnection attempt `attempt` (0-based): 250 ms doubling, capped at 5 s. */
+export function backoffMs(attempt: number): number {
+  return Math.min(5000, 250 * Math.pow(2, attempt));
+}
+
+export function tokenFromSearch(search: string): string {
+  return new URLSearchParams(search).get("token") ?? "";
+}
+
+export function socketUrl(loc: { protocol: string; host: string }, token: string): string {
+  const scheme = loc.protocol === "https:" ? "wss:" : "ws:";
+  return `${scheme}//${loc.host}/ws?token=${encodeURIComponent(token)}`;
+}
+
+export class Connection {
+  private ws: WebSocket | null = null;
+  private seq = 0;
+  private attempt = 0;
+  private timer: ReturnType<typeof setTimeout> | null = null;
+  private pending = new Map<number, Pending>();
+  private closed = false;
+  status: ConnectionStatus = "connecting";
+
+  constructor(private readonly url: string, private readonly handlers: ConnectionHandlers) {}
+
+  start(): void {
+    this.closed = false;
+    this.open();
+  }
+
+  stop(): void {
+    this.closed = true;
+    if (this.timer) clearTimeout(this.timer);
+    this.ws?.close();
+  }
+
+  get isOpen(): boolean {
+    return this.ws !== null && this.ws.readyState === WebSocket.OPEN;
+  }
+
+  /** Sends a message, numbered; returns its seq, or -1 when not connected (the message is dropped). */
+  send(msg: Outgoing): number {
+    if (!this.isOpen) return -1;
+    const seq = ++this.seq;
+    this.ws!.send(JSON.stringify({ ...msg, seq }));
+    return seq;
+  }
+
+  /** Sends and waits for the ack (or project.listing) with the same seq; an error reply rejects. */
+  request<T extends Ack | ProjectListing = Ack>(msg: Outgoing): { seq: number; reply: Promise<T> } {
+    const seq = this.send(msg);
+    if (seq < 0) {
+      return { seq, reply: Promise.reject(new RequestError("Not connected to the envpaint engine; try again once it reconnects.", null)) };
+    }
+    const reply = new Promise<T>((resolve, reject) => {
+      this.pending.set(seq, { resolve: resolve as Pending["resolve"], reject });
+    });
+    return { seq, reply };
+  }
+
+  private open(): void {
+    this.setStatus(this.attempt === 0 ? "connecting" : "reconnecting", "");
+    let ws: WebSocket;
+    try {
+      ws = new WebSocket(this.url);
+    } catch (err) {
+      this.scheduleReconnect(String(err));
+      return;
+    }
+    ws.binaryType = "arraybuffer";
+    this.ws = ws;
+    ws.onopen = () => {
+      this.attempt = 0;
+      this.setStatus("open", "");
+      this.send({ type: "hello" });
+    };
+    ws.onmessage = (ev) => this.receive(ev.data);
+    ws.onclose = (ev) => {
+      if (this.ws !== ws) return;
+      this.ws = null;
+      this.failPending("The connection to the envpaint engine was lost before it answered.");
+      if (!this.closed) this.scheduleReconnect(ev.reason || `code ${ev.code}`);
+    };
+  }
+
+  private scheduleReconnect(detail: string): void {
+    const wait = backoffMs(this.attempt++);
+    this.setStatus("reconnecting", detail);
+    this.timer = setTimeout(() => this.open(), wait);
+  }
+
+  private setStatus(status: ConnectionStatus, detail: string): void {
+    this.status = status;
+    this.handlers.onStatus(status, detail);
+  }
+
+  private failPending(message: string): void {
+    for (const p of this.pending.values()) p.reject(new RequestError(message, null));
+    this.pending.clear();
+  }
+
+  private receive(data: unknown): void {
+    let msg: ServerMessage;
+    let arrays: DecodedArrays | null = null;
+    try {
+      if (typeof data === "string") {
+        msg = JSON.parse(data) as ServerMessage;
+      } else if (data instanceof ArrayBuffer) {
+        const frame = decodeFrame<ServerMessage>(data);
+        msg = frame.header;
+        arrays = frame.arrays;
+      } else {
+        throw new Error("unexpected frame kind");
+      }
+    } catch (err) {
+      this.handlers.onBadFrame((err as Error).message);
+      return;
+    }
+    if (msg.type === "ack" || msg.type === "project.listing") {
+      const p = this.pending.get(msg.seq);
+      if (p) { this.pending.delete(msg.seq); p.resolve(msg); }
+    } else if (msg.type === "error" && msg.seq !== undefined) {
+      const p = this.pending.get(msg.seq);
+      if (p) { this.pending.delete(msg.seq); p.reject(new RequestError(msg.message, msg)); }
+    }
+    this.handlers.onMessage(msg, arrays);
+  }
+}

@@ -1,0 +1,128 @@
+// Applies the engine's messages to the store and the view: scene frames build the PRT scene,
+// lighting frames light it (and the backdrop), state drives the panels. Also the camera sync
+// (state.camera in, debounced camera.set out) and the timings the tests read.
+
+import type { App } from "./app";
+import type { LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
+import type { DecodedArrays } from "./net/frames";
+import { buildPrtScene } from "./view/prtShim";
+
+export class Session {
+  ready = false;
+  private strokeSeq = -1;
+  private strokeReleasedAt = 0;
+  private lastProject = "";
+  private sentCamera = "";
+  private cameraTimer: ReturnType<typeof setTimeout> | null = null;
+
+  constructor(private readonly app: App) {
+    const { store, view } = app;
+    store.on("exposure", (stops) => {
+      view.prt?.setExposure(stops);
+      view.background.setExposure(stops);
+      view.requestRender();
+    });
+    store.on("backdrop", (mode) => { view.background.setMode(mode); view.requestRender(); });
+    store.on("photo", (canvas) => { view.background.setPhoto(canvas); view.requestRender(); });
+    store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
+    view.controls.addEventListener("end", () => this.cameraSettled());
+  }
+
+  /** Remembers the stroke.add seq so its answering frame can be timed. */
+  strokeReleased(seq: number): void {
+    this.strokeSeq = seq;
+    this.strokeReleasedAt = performance.now();
+  }
+
+  handle(msg: ServerMessage, arrays: DecodedArrays | null): void {
+    const { store, messages } = this.app;
+    switch (msg.type) {
+      case "scene": return this.onScene(msg, arrays ?? {});
+      case "lighting": return this.onLighting(msg, arrays ?? {});
+      case "state": {
+        store.state = msg;
+        const project = `${msg.project.folder}/${msg.project.name}`;
+        if (project !== this.lastProject) {
+          this.lastProject = project;
+          this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
+        }
+        store.emit("state", msg);
+        return;
+      }
+      case "progress": return store.emit("progress", msg);
+      case "error": return messages.error(msg.message);
+      default: return;
+    }
+  }
+
+  private onScene(frame: SceneFrame, arrays: DecodedArrays): void {
+    const { store, view, messages } = this.app;
+    let prt;
+    try {
+      prt = buildPrtScene(frame.gpu, arrays);
+    } catch (err) {
+      messages.error(`The viewport could not build the scene: ${(err as Error).message}`);
+      return;
+    }
+    store.scene = { frame, arrays };
+    view.setPrt(prt);
+    prt.setExposure(store.exposure);
+    const lit = store.lighting;
+    if (lit) {
+      try { prt.setLighting(lit.coeffs, lit.arrays); } catch { /* a new basis: wait for its lighting frame */ }
+    }
+    store.emit("scene", { frame, arrays });
+  }
+
+  private onLighting(frame: LightingFrame, arrays: DecodedArrays): void {
+    const { store, view, messages } = this.app;
+    const coeffs = arrays.coeffs?.data;
+    if (!(coeffs instanceof Float32Array)) {
+      messages.error("The engine sent a lighting frame without float32 coeffs.");
+      return;
+    }
+    const env = arrays.env ?? null;
+    store.lighting = { frame, coeffs, env, arrays };
+    store.lightingFrames++;
+    if (env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
+    if (view.prt) {
+      try {
+        view.prt.setLighting(coeffs, arrays);
+      } catch (err) {
+        messages.error(`The viewport could not apply the lighting: ${(err as Error).message}`);
+      }
+      const answersStroke = frame.seq === this.strokeSeq && this.strokeSeq >= 0;
+      view.onNextRender(() => {
+        if (!this.ready) {
+          this.ready = true;
+          this.app.timings.firstShadedFrameMs = performance.now();
+        }
+        if (answersStroke) {
+          this.app.timings.lastStrokeToViewMs = performance.now() - this.strokeReleasedAt;
+          this.strokeSeq = -1;
+        }
+      });
+    }
+    view.requestRender();
+    store.emit("lighting", { frame, arrays });
+  }
+
+  /** Moves the view; with `send`, the project remembers it (debounced like a user's orbit). */
+  applyCamera(eye: Vec3, target: Vec3, fov: number, send: boolean): void {
+    this.app.view.setView(eye, target, fov);
+    const key = JSON.stringify([eye, target, fov]);
+    if (send) this.cameraSettled();
+    else this.sentCamera = key;
+  }
+
+  private cameraSettled(): void {
+    if (this.cameraTimer) clearTimeout(this.cameraTimer);
+    this.cameraTimer = setTimeout(() => {
+      const { view, conn } = this.app;
+      const eye = view.eye, target = view.target, fov = view.camera.fov;
+      const key = JSON.stringify([eye, target, fov]);
+      if (key === this.sentCamera || view.camera.position.distanceTo(view.controls.target) === 0) return;
+      if (conn.send({ type: "camera.set", eye, target, fov_y: fov }) >= 0) this.sentCamera = key;
+    }, 400);
+  }
+}

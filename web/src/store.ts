@@ -1,0 +1,88 @@
+// The page's state: the latest server messages plus the user's local choices (tool, brush,
+// exposure, selection). Modules subscribe to named events; nothing else is shared.
+
+import type { LightingFrame, Progress, SceneFrame, StateMessage, StrokeState } from "./protocol.gen";
+import type { DecodedArray, DecodedArrays } from "./net/frames";
+import type { ToolId } from "./keys";
+import type { ConnectionStatus } from "./net/connection";
+import type { BackdropMode } from "./view/background";
+import { colourWithIntensity, type RGB } from "./colour";
+
+export interface Events {
+  state: StateMessage;
+  scene: { frame: SceneFrame; arrays: DecodedArrays };
+  lighting: { frame: LightingFrame; arrays: DecodedArrays };
+  progress: Progress;
+  connection: { status: ConnectionStatus; detail: string };
+  tool: ToolId;
+  brush: BrushSettings;
+  exposure: number;
+  backdrop: BackdropMode;
+  selection: string | null;
+  photo: HTMLCanvasElement;
+}
+
+export interface BrushSettings {
+  hex: string;
+  intensity: number;
+  radiusPx: number;
+}
+
+type Handler<T> = (value: T) => void;
+
+export class Store {
+  state: StateMessage | null = null;
+  scene: { frame: SceneFrame; arrays: DecodedArrays } | null = null;
+  lighting: { frame: LightingFrame; coeffs: Float32Array; env: DecodedArray | null; arrays: DecodedArrays } | null = null;
+  lightingFrames = 0;
+  tool: ToolId = "diffuse";
+  brush: BrushSettings = { hex: "#ffffff", intensity: 1, radiusPx: 20 };
+  exposure = 0;
+  backdrop: BackdropMode = "env";
+  selected: string | null = null;
+  private handlers = new Map<keyof Events, Handler<never>[]>();
+
+  on<K extends keyof Events>(name: K, fn: Handler<Events[K]>): void {
+    const list = this.handlers.get(name) ?? [];
+    list.push(fn as Handler<never>);
+    this.handlers.set(name, list);
+  }
+
+  emit<K extends keyof Events>(name: K, value: Events[K]): void {
+    for (const fn of this.handlers.get(name) ?? []) (fn as Handler<Events[K]>)(value);
+  }
+
+  /** The brush colour sent with strokes: linear(hex) x intensity. */
+  get colour(): RGB {
+    return colourWithIntensity(this.brush.hex, this.brush.intensity);
+  }
+
+  setBrush(changes: Partial<BrushSettings>): void {
+    this.brush = { ...this.brush, ...changes };
+    this.emit("brush", this.brush);
+  }
+
+  setTool(tool: ToolId): void {
+    this.tool = tool;
+    this.emit("tool", tool);
+  }
+
+  setExposure(stops: number): void {
+    this.exposure = Math.max(-10, Math.min(10, stops));
+    this.emit("exposure", this.exposure);
+  }
+
+  setBackdrop(mode: BackdropMode): void {
+    this.backdrop = mode;
+    this.emit("backdrop", mode);
+  }
+
+  select(id: string | null): void {
+    this.selected = id;
+    this.emit("selection", id);
+  }
+
+  stroke(id: string | null): StrokeState | null {
+    return this.state?.strokes.find((s) => s.id === id) ?? null;
+  }
+}

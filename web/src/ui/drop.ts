@@ -1,0 +1,34 @@
+// Drag and drop onto the page: meshes are uploaded into the scene, images become the reference.
+
+import type { App } from "../app";
+import { MESH_EXTENSIONS } from "./scene";
+
+export type DroppedKind = "mesh" | "image" | "brdf" | null;
+
+export function kindOf(fileName: string): DroppedKind {
+  const ext = fileName.toLowerCase().replace(/^.*(\.[^.]+)$/, "$1");
+  if (MESH_EXTENSIONS.includes(ext)) return "mesh";
+  if ([".png", ".jpg", ".jpeg"].includes(ext)) return "image";
+  if (ext === ".binary") return "brdf";
+  return null;
+}
+
+export function installDrop(app: App, root: HTMLElement, on: { mesh(f: File): Promise<void>; image(f: File): Promise<void> }): void {
+  let depth = 0;
+  const hasFiles = (e: DragEvent) => Array.from(e.dataTransfer?.types ?? []).includes("Files");
+  root.addEventListener("dragenter", (e) => { if (hasFiles(e)) { depth++; root.classList.add("dropping"); } });
+  root.addEventListener("dragleave", () => { depth = Math.max(0, depth - 1); if (!depth) root.classList.remove("dropping"); });
+  root.addEventListener("dragover", (e) => { if (hasFiles(e)) e.preventDefault(); });
+  root.addEventListener("drop", (e) => {
+    e.preventDefault();
+    depth = 0;
+    root.classList.remove("dropping");
+    for (const f of Array.from(e.dataTransfer?.files ?? [])) {
+      const kind = kindOf(f.name);
+      if (kind === "mesh") void on.mesh(f);
+      else if (kind === "image") void on.image(f);
+      else if (kind === "brdf") app.messages.error(`${f.name}: a MERL BRDF belongs to an object's material — choose "Measured (MERL)" in the Scene panel and upload it there.`);
+      else app.messages.error(`${f.name}: not a file the designer opens (meshes: OBJ, PLY, STL, GLB; images: PNG, JPEG).`);
+    }
+  });
+}

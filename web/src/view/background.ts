@@ -1,0 +1,173 @@
+// The viewport's backdrop: the environment map (Mitsuba lat-long layout, looked up per pixel
+// along the view ray exactly as docs/conventions.md states it), a neutral grey, or a photo.
+
+import * as THREE from "three";
+
+export type BackdropMode = "env" | "grey" | "photo";
+
+/** Linear grey of the neutral backdrop. */
+export const GREY = 0.05;
+
+const vertexShader = /* glsl */ `
+uniform mat4 uProjInv;
+uniform mat4 uCamWorld;
+out vec3 vDir;
+out vec2 vUv;
+void main() {
+  vec4 view = uProjInv * vec4(position.xy, 1.0, 1.0);
+  vDir = (uCamWorld * vec4(view.xyz / view.w, 0.0)).xyz;
+  vUv = position.xy * 0.5 + 0.5;
+  gl_Position = vec4(position.xy, 0.0, 1.0);
+}`;
+
+// Mitsuba layout: column i at u = (i + 0.5) / W, row j at t = j / (H - 1) (row 0 is +Y),
+// d(u, t) = (sin 2πu sin θ, cos θ, -cos 2πu sin θ), θ = π t. Inverse: u = atan2(d.x, -d.z) / 2π,
+// t = acos(d.y) / π. Bilinear, wrapping in u at x = uW - 0.5, clamping rows at y = t (H - 1).
+const fragmentShader = /* glsl */ `
+precision highp float;
+precision highp sampler2D;
+uniform int uMode;            // 0 env, 1 grey, 2 photo
+uniform sampler2D uEnv;
+uniform ivec2 uEnvSize;       // (W, H)
+uniform float uExposure;      // 2^stops
+uniform vec3 uGrey;
+uniform sampler2D uPhoto;
+uniform vec2 uPhotoScale;     // cover fit
+in vec3 vDir;
+in vec2 vUv;
+const float PI = 3.14159265358979;
+vec3 texel(int i, int j) { return texelFetch(uEnv, ivec2(i, j), 0).rgb; }
+vec3 envLookup(vec3 d) {
+  int W = uEnvSize.x; int H = uEnvSize.y;
+  float u = fract(atan(d.x, -d.z) / (2.0 * PI));
+  float t = acos(clamp(d.y, -1.0, 1.0)) / PI;
+  float x = u * float(W) - 0.5;
+  float y = t * float(H - 1);
+  float x0f = floor(x); float y0f = floor(y);
+  float fx = x - x0f; float fy = y - y0f;
+  int x0 = int(x0f); x0 = x0 < 0 ? x0 + W : x0;
+  int x1 = x0 + 1 == W ? 0 : x0 + 1;
+  int y0 = clamp(int(y0f), 0, H - 1);
+  int y1 = min(y0 + 1, H - 1);
+  vec3 top = mix(texel(x0, y0), texel(x1, y0), fx);
+  vec3 bottom = mix(texel(x0, y1), texel(x1, y1), fx);
+  return mix(top, bottom, fy);
+}
+void main() {
+  vec3 c;
+  if (uMode == 0 && uEnvSize.x > 0) c = envLookup(normalize(vDir)) * uExposure;
+  else if (uMode == 2) c = texture(uPhoto, (vUv - 0.5) * uPhotoScale + 0.5).rgb;
+  else c = uGrey;
+  gl_FragColor = vec4(c, 1.0);
+  #include <colorspace_fragment>
+}`;
+
+export class Background {
+  readonly scene = new THREE.Scene();
+  readonly camera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
+  mode: BackdropMode = "env";
+  private readonly material: THREE.ShaderMaterial;
+  private envTexture: THREE.DataTexture | null = null;
+  private photo: THREE.Texture | null = null;
+  private photoAspect = 1;
+
+  constructor() {
+    const geometry = new THREE.BufferGeometry();
+    // one triangle that covers the screen
+    geometry.setAttribute("position", new THREE.Float32BufferAttribute([-1, -1, 0, 3, -1, 0, -1, 3, 0], 3));
+    this.material = new THREE.ShaderMaterial({
+      glslVersion: THREE.GLSL3,
+      vertexShader,
+      fragmentShader,
+      depthTest: false,
+      depthWrite: false,
+      uniforms: {
+        uMode: { value: 0 },
+        uEnv: { value: null },
+        uEnvSize: { value: new THREE.Vector2(0, 0) },
+        uExposure: { value: 1 },
+        uGrey: { value: new THREE.Vector3(GREY, GREY, GREY) },
+        uPhoto: { value: null },
+        uPhotoScale: { value: new THREE.Vector2(1, 1) },
+        uProjInv: { value: new THREE.Matrix4() },
+        uCamWorld: { value: new THREE.Matrix4() },
+      },
+    });
+    const mesh = new THREE.Mesh(geometry, this.material);
+    mesh.frustumCulled = false;
+    this.scene.add(mesh);
+  }
+
+  /** env: (h, w, 3) float32 linear, Mitsuba layout, row 0 at the top (+Y). */
+  setEnv(env: Float32Array, height: number, width: number): void {
+    const rgba = new Float32Array(width * height * 4);
+    for (let p = 0; p < width * height; p++) {
+      rgba[4 * p] = env[3 * p];
+      rgba[4 * p + 1] = env[3 * p + 1];
+      rgba[4 * p + 2] = env[3 * p + 2];
+      rgba[4 * p + 3] = 1;
+    }
+    const old = this.envTexture;
+    if (old && old.image.width === width && old.image.height === height) {
+      (old.image.data as Float32Array).set(rgba);
+      old.needsUpdate = true;
+    } else {
+      old?.dispose();
+      // Row j of the array is texel row j (no flip); texelFetch reads it unfiltered.
+      const tex = new THREE.DataTexture(rgba, width, height, THREE.RGBAFormat, THREE.FloatType);
+      tex.minFilter = THREE.NearestFilter;
+      tex.magFilter = THREE.NearestFilter;
+      tex.generateMipmaps = false;
+      tex.flipY = false;
+      tex.colorSpace = THREE.NoColorSpace;
+      tex.needsUpdate = true;
+      this.envTexture = tex;
+      this.material.uniforms.uEnv.value = tex;
+    }
+    this.material.uniforms.uEnvSize.value.set(width, height);
+  }
+
+  setPhoto(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement): void {
+    this.photo?.dispose();
+    const tex = new THREE.Texture(image);
+    tex.colorSpace = THREE.SRGBColorSpace;
+    tex.minFilter = THREE.LinearFilter;
+    tex.generateMipmaps = false;
+    tex.needsUpdate = true;
+    this.photo = tex;
+    this.photoAspect = image.width / image.height;
+    this.material.uniforms.uPhoto.value = tex;
+  }
+
+  get hasPhoto(): boolean {
+    return this.photo !== null;
+  }
+
+  setMode(mode: BackdropMode): void {
+    this.mode = mode;
+  }
+
+  setExposure(stops: number): void {
+    this.material.uniforms.uExposure.value = Math.pow(2, stops);
+  }
+
+  /** Draws the backdrop for `camera` into the current target (call before the scene). */
+  render(renderer: THREE.WebGLRenderer, camera: THREE.PerspectiveCamera): void {
+    const u = this.material.uniforms;
+    const mode = this.mode === "photo" && !this.photo ? "grey" : this.mode;
+    u.uMode.value = mode === "env" ? 0 : mode === "grey" ? 1 : 2;
+    u.uProjInv.value.copy(camera.projectionMatrixInverse);
+    u.uCamWorld.value.copy(camera.matrixWorld);
+    // cover fit: the photo fills the view, cropped on the longer side
+    const view = camera.aspect;
+    if (view > this.photoAspect) u.uPhotoScale.value.set(1, this.photoAspect / view);
+    else u.uPhotoScale.value.set(view / this.photoAspect, 1);
+    renderer.render(this.scene, this.camera);
+  }
+
+  dispose(): void {
+    this.envTexture?.dispose();
+    this.photo?.dispose();
+    this.material.dispose();
+  }
+}

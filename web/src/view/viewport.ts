@@ -1,0 +1,188 @@
+// The 3D view: WebGL2 renderer, camera, orbit controls, backdrop, PRT scene and overlays.
+// It renders on demand (requestRender coalesces into one animation frame), never in a loop.
+
+import * as THREE from "three";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { acceleratedRaycast, computeBoundsTree, disposeBoundsTree } from "three-mesh-bvh";
+import type { Vec3 } from "../protocol.gen";
+import type { PrtScene } from "./prtShim";
+import { Background } from "./background";
+import { StrokeOverlay } from "./overlay";
+
+THREE.BufferGeometry.prototype.computeBoundsTree = computeBoundsTree;
+THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
+THREE.Mesh.prototype.raycast = acceleratedRaycast;
+
+export interface Hit {
+  point: Vec3;
+  /** Distance from the eye to the hit point, world units. */
+  distance: number;
+}
+
+/** What the left button does: the active tool's own handling, or orbiting. */
+export type LeftButton = "tool" | "orbit";
+
+export class Viewport {
+  readonly renderer: THREE.WebGLRenderer;
+  readonly camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+  readonly controls: OrbitControls;
+  readonly scene = new THREE.Scene();
+  readonly background = new Background();
+  readonly paintOverlay = new StrokeOverlay(0.5);
+  readonly selectionOverlay = new StrokeOverlay(0.28);
+  prt: PrtScene | null = null;
+  private frame = 0;
+  private readonly raycaster = new THREE.Raycaster();
+  private readonly afterRender: (() => void)[] = [];
+  private sceneRadius = 1;
+
+  constructor(readonly container: HTMLElement) {
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: false, powerPreference: "high-performance" });
+    if (!this.renderer.capabilities.isWebGL2) throw new Error("This browser has no WebGL2; the designer needs it.");
+    this.renderer.outputColorSpace = THREE.SRGBColorSpace;
+    this.renderer.toneMapping = THREE.NoToneMapping;
+    this.renderer.autoClear = false;
+    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    this.renderer.domElement.dataset.testid = "viewport-canvas";
+    this.renderer.domElement.tabIndex = 0;
+    container.prepend(this.renderer.domElement);
+    this.raycaster.firstHitOnly = true;
+
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.enableDamping = false; // damping needs a render loop
+    this.controls.zoomToCursor = true;
+    this.controls.addEventListener("change", () => this.requestRender());
+    this.setLeftButton("tool");
+
+    this.scene.add(this.paintOverlay.object, this.selectionOverlay.object);
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.resize();
+  }
+
+  /** Brush tools paint with the left button; then right orbits and middle pans. */
+  setLeftButton(mode: LeftButton): void {
+    this.controls.mouseButtons = {
+      LEFT: mode === "orbit" ? THREE.MOUSE.ROTATE : null,
+      MIDDLE: THREE.MOUSE.PAN,
+      RIGHT: THREE.MOUSE.ROTATE,
+    };
+  }
+
+  /** Replaces the shaded scene (a new scene frame): BVH for picking, framing of near/far. */
+  setPrt(prt: PrtScene): void {
+    if (this.prt) {
+      this.scene.remove(this.prt.group);
+      this.prt.dispose();
+    }
+    this.prt = prt;
+    this.scene.add(prt.group);
+    const box = new THREE.Box3();
+    for (const mesh of prt.meshes) {
+      mesh.geometry.computeBoundsTree();
+      mesh.geometry.computeBoundingBox();
+      box.union(mesh.geometry.boundingBox!.clone().applyMatrix4(mesh.matrixWorld));
+    }
+    const sphere = box.getBoundingSphere(new THREE.Sphere());
+    this.sceneRadius = Math.max(1e-3, sphere.radius);
+    this.updateClipping();
+    this.requestRender();
+  }
+
+  setView(eye: Vec3, target: Vec3, fovY: number): void {
+    this.camera.position.set(...eye);
+    this.camera.fov = fovY;
+    this.controls.target.set(...target);
+    this.controls.update();
+    this.updateClipping();
+    this.requestRender();
+  }
+
+  get eye(): Vec3 {
+    return this.camera.position.toArray() as Vec3;
+  }
+
+  get target(): Vec3 {
+    return this.controls.target.toArray() as Vec3;
+  }
+
+  private updateClipping(): void {
+    const d = this.camera.position.distanceTo(this.controls.target) + this.sceneRadius;
+    this.camera.near = Math.max(1e-4, d * 1e-3);
+    this.camera.far = Math.max(d * 20, this.sceneRadius * 20);
+    this.camera.updateProjectionMatrix();
+  }
+
+  requestRender(): void {
+    if (this.frame) return;
+    this.frame = requestAnimationFrame(() => {
+      this.frame = 0;
+      this.renderNow();
+    });
+  }
+
+  /** Runs `fn` once after the next render (used to time stroke → drawn frame). */
+  onNextRender(fn: () => void): void {
+    this.afterRender.push(fn);
+  }
+
+  renderNow(): void {
+    if (this.frame) { cancelAnimationFrame(this.frame); this.frame = 0; }
+    this.updateClipping();
+    this.camera.updateMatrixWorld();
+    this.renderer.setRenderTarget(null);
+    this.renderer.clear();
+    this.background.render(this.renderer, this.camera);
+    this.renderer.render(this.scene, this.camera);
+    const callbacks = this.afterRender.splice(0);
+    for (const fn of callbacks) fn();
+  }
+
+  private resize(): void {
+    const w = Math.max(1, this.container.clientWidth);
+    const h = Math.max(1, this.container.clientHeight);
+    this.renderer.setSize(w, h, true);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.renderNow(); // a resize clears the drawing buffer: redraw at once
+  }
+
+  /** Canvas height in CSS pixels (the unit of the brush radius). */
+  get heightPx(): number {
+    return this.renderer.domElement.clientHeight;
+  }
+
+  /** The first surface under a client (CSS pixel) position, or null. */
+  raycast(clientX: number, clientY: number): Hit | null {
+    if (!this.prt) return null;
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
+    this.camera.updateMatrixWorld();
+    this.raycaster.setFromCamera(ndc, this.camera);
+    const hits = this.raycaster.intersectObjects(this.prt.meshes.filter((m) => m.visible), false);
+    if (hits.length === 0) return null;
+    const hit = hits.reduce((a, b) => (b.distance < a.distance ? b : a));
+    return { point: hit.point.toArray() as Vec3, distance: hit.distance };
+  }
+
+  /** Client (CSS pixel) coordinates of a world point. */
+  worldToScreen(p: Vec3): [number, number] {
+    this.camera.updateMatrixWorld();
+    const v = new THREE.Vector3(...p).project(this.camera);
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    return [rect.left + ((v.x + 1) / 2) * rect.width, rect.top + ((1 - v.y) / 2) * rect.height];
+  }
+
+  /** A PNG of the view as it is now (renders first, so the drawing buffer holds the frame). */
+  screenshot(): Promise<Blob> {
+    this.renderNow();
+    return new Promise((resolve, reject) => {
+      this.renderer.domElement.toBlob((blob) => (blob ? resolve(blob) : reject(new Error("The browser could not encode the screenshot."))), "image/png");
+    });
+  }
+
+  readbackRadiance(): Float32Array {
+    if (!this.prt) throw new Error("no scene yet");
+    this.camera.updateMatrixWorld();
+    return this.prt.readbackRadiance(this.renderer, this.camera);
+  }
+}
