@@ -101,6 +101,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_export(args)
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    from envpaint.server.app import serve
+
+    return serve(args.target, port=args.port, host=args.host, browser=not args.no_browser,
+                 folder=args.folder, ready_file=args.ready_file, upload_mb=args.max_upload_mb,
+                 progress=_progress("precompute", args.quiet))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="envpaint", description=__doc__.splitlines()[0])
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -140,6 +148,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--width", type=int, default=2048)
     s.add_argument("--exposure", type=float, default=0.0)
     s.set_defaults(fn=cmd_demo)
+    s = sub.add_parser("serve", help="open the designer (a local web page) on a design",
+                       description="Open the designer in the browser. With no argument: the "
+                       "workspace's last design ($ENVPAINT_HOME/untitled.json); with a "
+                       "PROJECT.json: that file, autosaved in place; with a mesh: a new "
+                       "project <stem>.json beside it.")
+    s.add_argument("target", nargs="?", metavar="PROJECT.json | MESH",
+                   help="project file, or a mesh (.obj, .ply, .stl, .glb) to start a design on")
+    s.add_argument("--port", type=int, default=0, help="port (default: a free one)")
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default: "
+                   "127.0.0.1, this machine only)")
+    s.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    s.add_argument("--folder", help="workspace folder for a new design or a mesh's project")
+    s.add_argument("--ready-file", help="write the URL to this file once listening")
+    s.add_argument("--max-upload-mb", type=float, default=200.0, help="upload size limit")
+    s.set_defaults(fn=cmd_serve)
     return p
 
 

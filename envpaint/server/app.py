@@ -1,0 +1,179 @@
+"""`envpaint serve`: the aiohttp application (page, WebSocket, files) and its startup."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import secrets
+import signal
+import socket
+import sys
+import webbrowser
+from collections.abc import AsyncIterator, Callable
+from pathlib import Path, PurePosixPath
+from typing import TextIO
+
+from aiohttp import WSMsgType, web
+
+from envpaint.errors import InputError
+from envpaint.io.atomic import write_atomic
+from envpaint.server import files
+from envpaint.server.access import COOKIE, Access, is_loopback
+from envpaint.server.document import document_path
+from envpaint.server.editor import Editor
+from envpaint.server.protocol import MAX_MESSAGE_BYTES
+from envpaint.server.session import Client, Session
+
+SESSION: web.AppKey[Session] = web.AppKey("session", Session)
+ACCESS: web.AppKey[Access] = web.AppKey("access", Access)
+
+
+def web_dist() -> Path:
+    """The built page: $ENVPAINT_WEB_DIST, else web/dist in the repository."""
+    env = os.environ.get("ENVPAINT_WEB_DIST")
+    dist = Path(env) if env else Path(__file__).resolve().parents[2] / "web" / "dist"
+    if not (dist / "index.html").is_file():
+        raise InputError("the designer's page is not built: run ./run (it builds web/dist)",
+                         dist / "index.html")
+    return dist
+
+
+def make_app(session: Session, access: Access, dist: Path, *,
+             upload_limit: int = files.DEFAULT_UPLOAD_LIMIT) -> web.Application:
+    app = web.Application(middlewares=[access.middleware()], client_max_size=upload_limit)
+    app[SESSION], app[ACCESS] = session, access
+    dist_real = Path(os.path.realpath(dist))
+    export_lock = asyncio.Lock()
+    sockets: set[web.WebSocketResponse] = set()
+
+    async def index(request: web.Request) -> web.StreamResponse:
+        response = web.FileResponse(dist_real / "index.html",
+                                    headers={"Cache-Control": "no-store"})
+        response.set_cookie(COOKIE, access.token, httponly=True, samesite="Strict", path="/")
+        return response
+
+    async def static(request: web.Request) -> web.StreamResponse:
+        rel = request.match_info["path"]
+        parts = PurePosixPath(rel).parts
+        if "\\" in rel or "\0" in rel or any(p == ".." or p.startswith(".") for p in parts):
+            raise web.HTTPNotFound()
+        real = Path(os.path.realpath(dist_real / rel))
+        if not real.is_relative_to(dist_real) or not real.is_file():
+            raise web.HTTPNotFound()
+        return web.FileResponse(real)
+
+    async def websocket(request: web.Request) -> web.StreamResponse:
+        ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE_BYTES, heartbeat=30.0)
+        await ws.prepare(request)
+        client = Client(ws)
+        sockets.add(ws)
+        try:
+            async for msg in ws:
+                if msg.type == WSMsgType.TEXT:
+                    session.receive(client, msg.data)
+                elif msg.type == WSMsgType.BINARY:
+                    client.error(None, "client messages are JSON text frames")
+        finally:
+            sockets.discard(ws)
+            session.drop(client)
+            await client.close()
+        return ws
+
+    async def export(request: web.Request) -> web.StreamResponse:
+        return await files.export(request, session, export_lock)
+
+    async def upload(request: web.Request) -> web.StreamResponse:
+        return await files.upload(request, session, upload_limit)
+
+    app.router.add_get("/", index)
+    app.router.add_get("/ws", websocket)
+    app.router.add_get("/api/export", export)
+    app.router.add_post("/api/upload", upload)
+    app.router.add_get("/{path:.+}", static)
+
+    async def lifecycle(app: web.Application) -> AsyncIterator[None]:
+        session.start()
+        yield
+        await session.close()
+
+    async def close_sockets(app: web.Application) -> None:  # else shutdown waits for them
+        for ws in list(sockets):
+            await ws.close(code=1001, message=b"server stopped")
+
+    app.on_shutdown.append(close_sockets)
+    app.cleanup_ctx.append(lifecycle)
+    return app
+
+
+def _say(stream: TextIO, line: str) -> None:
+    stream.write(line + "\n")
+    stream.flush()
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise InputError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    sock.listen(128)
+    sock.setblocking(False)
+    return sock
+
+
+def serve(target: str | None = None, *, port: int = 0, host: str = "127.0.0.1",
+          browser: bool = True, folder: str | None = None, ready_file: str | None = None,
+          upload_mb: float = 200.0, progress: Callable[[int, int], None] | None = None) -> int:
+    """Open the document, precompute it, serve it until Ctrl+C. Prints the URL (with the
+    token) as the first line on stdout."""
+    dist = web_dist()
+    doc = document_path(target, folder)
+    host = "127.0.0.1" if host == "localhost" else host
+    if not is_loopback(host):
+        _say(sys.stderr, f"envpaint: warning: listening on {host}, not only on this machine; "
+             "anyone who learns the URL's token can edit the design")
+
+    def report(stage: str, fraction: float) -> None:
+        if progress is not None and stage == "transfer":
+            progress(int(fraction * 1000), 1000)
+
+    editor = Editor.open(doc, progress=report)
+    return asyncio.run(_serve(editor, dist, port=port, host=host, browser=browser,
+                              ready_file=ready_file, upload_limit=int(upload_mb * 2**20)))
+
+
+async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: bool,
+                 ready_file: str | None, upload_limit: int) -> int:
+    access = Access(secrets.token_urlsafe(24), host)
+    sock = _listen(host, port)
+    port = sock.getsockname()[1]
+    access.bind(port)
+    session = Session(editor)
+    app = make_app(session, access, dist, upload_limit=upload_limit)
+    runner = web.AppRunner(app, handle_signals=False, access_log=None)
+    await runner.setup()
+    await web.SockSite(runner, sock).start()
+    shown = "127.0.0.1" if host in ("0.0.0.0", "::", "127.0.0.1") else host
+    shown = f"[{shown}]" if ":" in shown else shown
+    url = f"http://{shown}:{port}/?token={access.token}"
+    _say(sys.stdout, url)  # the first line on stdout: machine-readable
+    _say(sys.stderr, f"envpaint: designing {editor.path} (autosaved); Ctrl+C stops")
+    if ready_file:
+        write_atomic(ready_file, (url + "\n").encode())
+    if browser:
+        asyncio.get_running_loop().run_in_executor(None, webbrowser.open, url)
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, stop.set)
+    try:
+        await stop.wait()
+    finally:
+        await runner.cleanup()
+    _say(sys.stderr, "envpaint: stopped")
+    return 0

@@ -1,0 +1,580 @@
+"""The document behind the designer: a Design, its Project file, the undo history.
+
+Everything here is synchronous and not thread-safe: the session calls it from its one
+worker thread. Every applied change is saved to the project file (atomically) before the
+method returns; a change that fails, or whose save fails, is rolled back, so the design in
+memory and on disk stay the one the user last saw acknowledged.
+
+Undo keeps, per history entry, the whole project (strokes, rotation, prior, scene) and the
+exact solved coefficients: restoring an entry re-applies the difference of stroke sets and
+then puts back the cached coefficients, so an undo is bit-identical to the state it returns
+to (the solver's warm start would otherwise leave round-off differences).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.design import Design, constant_prior
+from envpaint.errors import EnvpaintError, InputError, ProjectError, StrokeError
+from envpaint.io.project import (
+    GroundSpec,
+    PriorSpec,
+    Project,
+    dump_project,
+    load_project,
+    parse_project,
+    resolve_path,
+    save_project,
+)
+from envpaint.maths.rotation import DragSolver
+from envpaint.precompute.cache import ArrayCache
+from envpaint.strokes import Stroke
+from envpaint.workflow import (
+    design_from_project,
+    project_with_design,
+    stroke_from_spec,
+    stroke_to_spec,
+)
+
+F64 = NDArray[np.float64]
+Report = Callable[[str, float], None]
+"""progress(stage, fraction in [0, 1])"""
+
+PREVIEW_ID = "\0preview"  # the uncommitted stroke of a preview; no project id can be this
+ENV_SIZE = (256, 128)  # the lighting frame's lat-long preview
+HISTORY_LIMIT = 200
+DRAG_TOL = 1e-3  # relative colour error at which a rotate drag has arrived
+DRAG_STALL = 150  # steps without a 1% improvement: the target cannot be reached
+DRAG_MAX_STEPS = 3000
+
+
+class Cancelled(EnvpaintError):
+    """A precompute stopped by precompute.cancel."""
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One undo entry: the document and its exact solved lights."""
+
+    project: Project
+    coefficients: F64
+    prior: F64
+
+
+@dataclass
+class Drag:
+    """A rotate drag in progress (rotate.start .. rotate.end)."""
+
+    grab: F64
+    eye: F64
+    start: F64  # the rotation when the drag began
+    solver: DragSolver | None = None
+    steps: int = 0
+    best: float = np.inf
+    best_step: int = 0
+    arrived: bool = True
+
+
+@dataclass
+class Lighting:
+    """A lighting frame's payload (header without seq, and arrays)."""
+
+    header: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+    lights: F64  # the displayed coefficients in float64 (exports are made from these)
+
+
+def scene_key(project: Project) -> tuple[Any, ...]:
+    """What a Design's transfer depends on: two projects with the same key share one."""
+    lit = project.lighting
+    return project.scene, lit.basis, lit.samples, lit.solver
+
+
+def build_design(project: Project, *, progress: Report | None = None,
+                 cancel: threading.Event | None = None,
+                 cache: ArrayCache | None = None) -> Design:
+    """A Design for the project (precompute or cache, prior, strokes), reporting progress
+    and stopping with Cancelled when ``cancel`` is set."""
+    report = progress or (lambda _stage, _fraction: None)
+
+    def check() -> None:
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("precompute cancelled; the scene is unchanged")
+
+    def on_transfer(done: int, total: int) -> None:
+        check()
+        report("transfer", done / max(total, 1))
+
+    report("scene", 0.0)
+    bare = dataclasses.replace(project, strokes=())
+    design = design_from_project(bare, cache=cache if cache is not None else ArrayCache(),
+                                 progress=on_transfer)
+    check()
+    for i, spec in enumerate(project.strokes):
+        design.add_stroke(stroke_from_spec(spec))
+        report("strokes", (i + 1) / len(project.strokes))
+        check()
+    return design
+
+
+def project_names(folder: Path) -> list[str]:
+    """Names (without .json) of the envpaint projects in a folder."""
+    names = []
+    for path in sorted(folder.glob("*.json")):
+        if path.name.startswith(".") or path.is_symlink() or not path.is_file():
+            continue
+        try:
+            with open(path, "rb") as f:
+                head = f.read(512)
+        except OSError:
+            continue
+        if b'"envpaint-project"' in head:
+            names.append(path.stem)
+    return names
+
+
+def _vec(v: Any) -> F64:
+    return np.asarray(v, dtype=np.float64).reshape(3)
+
+
+def _list3(v: Any) -> list[float]:
+    return [float(x) for x in np.asarray(v, dtype=np.float64).reshape(3)]
+
+
+class Editor:
+    """The open document. ``revision`` counts applied changes (it never goes back)."""
+
+    def __init__(self, project: Project, design: Design, *, cache: ArrayCache | None = None
+                 ) -> None:
+        if project.path is None:
+            raise ProjectError("the document needs a file")
+        self.cache = cache
+        self.revision = 0
+        self._issued: set[str] = set()
+        self._next_id = 1
+        self._reset(project, design)
+
+    @classmethod
+    def open(cls, path: str | Path, *, progress: Report | None = None,
+             cache: ArrayCache | None = None) -> Editor:
+        project = load_project(path)
+        return cls(project, build_design(project, progress=progress, cache=cache), cache=cache)
+
+    def _reset(self, project: Project, design: Design) -> None:
+        self.design = design
+        self.project = project_with_design(project, design)
+        self.history = [self._snapshot()]
+        self.pos = 0
+        self._designs: dict[tuple[Any, ...], Design] = {scene_key(project): design}
+        self._overlay: str | None = None
+        self._drag: Drag | None = None
+        self._settings: tuple[Any, dict[str, Any]] = ((), {})
+
+    # -- the document --------------------------------------------------------------------
+    @property
+    def path(self) -> Path:
+        assert self.project.path is not None
+        return Path(self.project.path)
+
+    @property
+    def folder(self) -> Path:
+        return self.path.parent
+
+    def resolve(self, relative: str) -> Path:
+        """A path inside the project folder (ProjectError for anything outside)."""
+        return resolve_path(self.project, relative)
+
+    def _snapshot(self) -> Snapshot:
+        return Snapshot(self.project, self.design.coefficients.copy(),
+                        self.design.solver.prior.copy())
+
+    @property
+    def can_undo(self) -> bool:
+        return self.pos > 0
+
+    @property
+    def can_redo(self) -> bool:
+        return self.pos < len(self.history) - 1
+
+    def _change(self, apply: Callable[[], Any], *, undoable: bool = True) -> Any:
+        """Apply a change, refresh the project, save it; roll everything back on failure."""
+        self._settle()
+        before = self._snapshot()
+        saved = self.design, self.project, self.history, self.pos, dict(self._designs)
+        try:
+            result = apply()
+            self.project = project_with_design(self.project, self.design)
+            save_project(self.path, self.project)
+        except BaseException:
+            self.design, self.project, self.history, self.pos, self._designs = saved
+            self._restore(before)
+            raise
+        if undoable:
+            self.history = [*self.history[: self.pos + 1], self._snapshot()][-HISTORY_LIMIT:]
+            self.pos = len(self.history) - 1
+        self.revision += 1
+        return result
+
+    def _restore(self, snap: Snapshot) -> None:
+        """Make the design and project equal to the snapshot (the camera stays as it is)."""
+        target = snap.project
+        key = scene_key(target)
+        if key != scene_key(self.project):
+            design = self._designs.get(key)
+            if design is None:
+                design = build_design(dataclasses.replace(target, strokes=()), cache=self.cache)
+            self._keep(key, design)
+        d = self.design
+        want = {s.id: s for s in target.strokes}
+        for sid in [s for s in d.strokes if s not in want]:
+            d.remove_stroke(sid)
+        for spec in target.strokes:
+            current = d.strokes.get(spec.id)
+            if current is None or stroke_to_spec(current) != spec:
+                d.add_stroke(stroke_from_spec(spec))
+        d.strokes = {s.id: d.strokes[s.id] for s in target.strokes}
+        if not np.array_equal(d.solver.prior, snap.prior):
+            d.set_prior(snap.prior)
+        d.set_rotation(np.array(target.lighting.rotation))
+        d.coefficients = snap.coefficients.copy()
+        self.project = dataclasses.replace(target, camera=self.project.camera)
+
+    def _keep(self, key: tuple[Any, ...], design: Design) -> None:
+        """Switch to ``design``, keeping the previous one for a quick undo (two at most)."""
+        self._designs = {k: v for k, v in self._designs.items() if v is self.design}
+        self._designs[key] = design
+        self.design = design
+
+    # -- strokes -------------------------------------------------------------------------
+    def _new_id(self) -> str:
+        while (sid := f"s{self._next_id}") in self.design.strokes or sid in self._issued:
+            self._next_id += 1
+        self._issued.add(sid)
+        return sid
+
+    def _stroke(self, sid: str, data: dict[str, Any]) -> Stroke:
+        return Stroke(sid, data["brush"], np.array(data["color"], dtype=np.float64),
+                      np.array(data["points"], dtype=np.float64), float(data["radius"]),
+                      _vec(data["eye"]), self.design.rotation.copy())
+
+    def add_stroke(self, data: dict[str, Any]) -> str:
+        sid = self._new_id()
+        stroke = self._stroke(sid, data)  # validates before anything changes
+        self._change(lambda: self.design.add_stroke(stroke))
+        return sid
+
+    def update_stroke(self, sid: str, changes: dict[str, Any]) -> None:
+        if sid not in self.design.strokes or sid == PREVIEW_ID:
+            raise StrokeError(f"no stroke with id {sid!r}")
+        kwargs = {k: (np.array(v, dtype=np.float64) if isinstance(v, list) else v)
+                  for k, v in changes.items()}
+        if "radius" in kwargs:
+            kwargs["radius"] = float(kwargs["radius"])
+        self._change(lambda: self.design.update_stroke(sid, **kwargs))
+
+    def remove_stroke(self, sid: str) -> None:
+        if sid not in self.design.strokes or sid == PREVIEW_ID:
+            raise StrokeError(f"no stroke with id {sid!r}")
+        self._change(lambda: self.design.remove_stroke(sid))
+
+    # -- history -------------------------------------------------------------------------
+    def undo(self) -> bool:
+        """Step back; True if the scene changed."""
+        if not self.can_undo:
+            raise InputError("nothing to undo")
+        return self._step(-1)
+
+    def redo(self) -> bool:
+        if not self.can_redo:
+            raise InputError("nothing to redo")
+        return self._step(+1)
+
+    def _step(self, by: int) -> bool:
+        key = scene_key(self.project)
+        target = self.history[self.pos + by]
+
+        def apply() -> None:
+            self._restore(target)
+            self.pos += by
+
+        self._change(apply, undoable=False)
+        return scene_key(self.project) != key
+
+    # -- lighting settings ---------------------------------------------------------------
+    def set_rotation(self, angles: Any) -> None:
+        self._change(lambda: self.design.set_rotation(_vec(angles)))
+
+    def set_prior(self, color: Any) -> None:
+        rgb = _list3(color)
+        if min(rgb) < 0:
+            raise InputError(f"prior colour must be >= 0, got {rgb}")
+
+        def apply() -> None:
+            self.design.set_prior(constant_prior(self.design.basis, tuple(rgb)))  # type: ignore[arg-type]
+            lighting = dataclasses.replace(self.project.lighting,
+                                           prior=PriorSpec.constant(tuple(rgb)))  # type: ignore[arg-type]
+            self.project = dataclasses.replace(self.project, lighting=lighting)
+
+        self._change(apply)
+
+    def prior_colour(self) -> list[float]:
+        """The prior as one linear colour (an image prior: its mean radiance)."""
+        prior = self.project.lighting.prior
+        if prior.type == "constant" and prior.color is not None:
+            return [float(c) for c in prior.color]
+        from envpaint.export import environment_image
+
+        env = environment_image(self.design.basis, self.design.solver.prior, 64, 32)
+        rows = np.cos((np.arange(32) + 0.5) / 32 * np.pi - np.pi / 2)  # solid angle per row
+        return [float(v) for v in np.einsum("h,hwc->c", rows, env) / (rows.sum() * 64)]
+
+    def set_camera(self, eye: Any, target: Any, fov_y: float) -> None:
+        e, t = _list3(eye), _list3(target)
+        camera = dataclasses.replace(self.project.camera, eye=(e[0], e[1], e[2]),
+                                     target=(t[0], t[1], t[2]), fov_y=float(fov_y))
+
+        def apply() -> None:
+            self.project = dataclasses.replace(self.project, camera=camera)
+
+        self._change(apply, undoable=False)
+
+    # -- scene ---------------------------------------------------------------------------
+    def scene_settings(self) -> dict[str, Any]:
+        """The protocol's SceneSettings of the document."""
+        key = scene_key(self.project)
+        if self._settings[0] != key:
+            doc = json.loads(dump_project(dataclasses.replace(self.project, strokes=())))
+            objects = [{"name": o["name"], "mesh": o["mesh"], "material": o["material"],
+                        "transform": o.get("transform")} for o in doc["scene"]["objects"]]
+            self._settings = (key, {"objects": objects,
+                                    "ground": doc["scene"].get("ground") is not None,
+                                    "basis": self.project.lighting.basis})
+        return self._settings[1]
+
+    def _with_scene(self, settings: dict[str, Any]) -> Project:
+        """The document with the scene settings applied, validated as a project file."""
+        doc = json.loads(dump_project(dataclasses.replace(self.project, strokes=())))
+        old = {(o["name"], o["mesh"]): o.get("transform") for o in doc["scene"]["objects"]}
+        objects = []
+        for o in settings["objects"]:
+            transform = o["transform"] if "transform" in o else old.get((o["name"], o["mesh"]),
+                                                                       "fit")
+            if transform == "fit":
+                transform = self._fit(o["mesh"])
+            objects.append({"name": o["name"], "mesh": o["mesh"], "material": o["material"],
+                            "transform": transform})
+        doc["scene"]["objects"] = objects
+        ground = doc["scene"].get("ground") or dataclasses.asdict(GroundSpec())
+        doc["scene"]["ground"] = ground if settings["ground"] else None
+        doc["lighting"]["basis"] = settings["basis"]
+        new = parse_project(json.dumps(doc), self.path.name, base_dir=self.folder)
+        for o in new.scene.objects:  # every file must lie inside the project folder
+            if not o.mesh.startswith("builtin:"):
+                self.resolve(o.mesh)
+            if o.material.path:
+                self.resolve(o.material.path)
+        return dataclasses.replace(new, strokes=self.project.strokes)
+
+    def _fit(self, mesh: str) -> list[float] | None:
+        """A new object's transform: unit size, standing on the origin (builtins as they are)."""
+        if mesh.startswith("builtin:"):
+            return None
+        from envpaint.io.mesh import load_mesh
+        from envpaint.server.document import fit_transform
+
+        return list(fit_transform(np.asarray(load_mesh(self.resolve(mesh)).vertices)))
+
+    def set_scene(self, settings: dict[str, Any], *, progress: Report | None = None,
+                  cancel: threading.Event | None = None) -> None:
+        self._settle()
+        project = self._with_scene(settings)
+        key = scene_key(project)
+        if key == scene_key(self.project):
+            return  # nothing to do
+        design = build_design(project, progress=progress, cancel=cancel, cache=self.cache)
+
+        def apply() -> None:
+            self._keep(key, design)
+            self.project = dataclasses.replace(project, path=self.project.path)
+
+        self._change(apply)
+
+    # -- files ---------------------------------------------------------------------------
+    def _named(self, name: str) -> Path:
+        stem = name[:-5] if name.lower().endswith(".json") else name
+        if not stem:
+            raise InputError(f"{name!r} is not a project name")
+        return self.resolve(f"{stem}.json")
+
+    def save_as(self, name: str) -> None:
+        path = self._named(name)
+        if path.exists() and path != self.path:
+            raise InputError(f"{path.name} already exists in the project folder; "
+                             "choose another name")
+
+        def apply() -> None:
+            self.project = dataclasses.replace(self.project, path=path)
+
+        self._change(apply, undoable=False)
+
+    def open_project(self, name: str, *, progress: Report | None = None,
+                     cancel: threading.Event | None = None) -> None:
+        path = self._named(name)
+        if not path.is_file():
+            raise InputError(f"no project {path.name} in the project folder")
+        self._settle()
+        project = load_project(path)
+        design = build_design(project, progress=progress, cancel=cancel, cache=self.cache)
+        self._reset(project, design)
+        self.revision += 1
+
+    # -- previews ------------------------------------------------------------------------
+    def preview(self, data: dict[str, Any], replaces: str | None = None) -> Lighting:
+        """Solve the design with this stroke added (or standing in for ``replaces``), without
+        recording it. Consecutive previews for the same stroke reuse one overlay."""
+        self._abandon_drag()
+        if replaces is not None and (replaces == PREVIEW_ID
+                                     or replaces not in self._committed_ids()):
+            raise StrokeError(f"no stroke with id {replaces!r}")
+        key = replaces or PREVIEW_ID
+        if self._overlay not in (None, key):
+            self._clear_overlay()
+        stroke = self._stroke(key, data)
+        t0 = time.perf_counter()
+        self._overlay = key
+        self.design.add_stroke(stroke)
+        return self.lighting(preview=True, solve_ms=(time.perf_counter() - t0) * 1e3)
+
+    def _committed_ids(self) -> set[str]:
+        return {s.id for s in self.project.strokes}
+
+    def _clear_overlay(self) -> None:
+        key, self._overlay = self._overlay, None
+        if key is None:
+            return
+        d = self.design
+        if key == PREVIEW_ID:
+            d.strokes.pop(key, None)
+            if key in d.solver.keys:
+                d.solver.remove(key)
+        else:
+            spec = next(s for s in self.project.strokes if s.id == key)
+            d.add_stroke(stroke_from_spec(spec))
+            d.strokes = {s.id: d.strokes[s.id] for s in self.project.strokes}
+        d.coefficients = self.history[self.pos].coefficients.copy()
+
+    def _settle(self) -> None:
+        """Back to the committed design: no preview stroke, no drag in progress."""
+        self._clear_overlay()
+        self._abandon_drag()
+
+    # -- rotate drags --------------------------------------------------------------------
+    @property
+    def dragging(self) -> bool:
+        return self._drag is not None and not self._drag.arrived
+
+    def drag_start(self, point: Any, eye: Any) -> None:
+        self._settle()
+        self._drag = Drag(_vec(point), _vec(eye), self.design.rotation.copy())
+
+    def drag_target(self, point: Any) -> None:
+        """Aim the drag at a new cursor point, continuing from the angles reached."""
+        drag = self._drag
+        if drag is None:
+            raise InputError("rotate.move without rotate.start")
+        d = self.design
+        angles = d.rotation.copy()
+        d.set_rotation(drag.start)  # the grabbed colour is the one at the drag's start
+        solver = d.drag(drag.grab, _vec(point), drag.eye)
+        solver.angles = angles
+        d.set_rotation(angles)
+        drag.solver, drag.steps, drag.best, drag.best_step = solver, 0, np.inf, 0
+        drag.arrived = False
+
+    def drag_steps(self, budget_s: float = 0.03) -> Lighting | None:
+        """Iterate towards the target for about ``budget_s``; the frame reached (None if
+        there is no drag to run)."""
+        drag = self._drag
+        if drag is None or drag.solver is None or drag.arrived:
+            return None
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < budget_s and not drag.arrived:
+            error = drag.solver.step()
+            drag.steps += 1
+            if error < 0.99 * drag.best:
+                drag.best, drag.best_step = error, drag.steps
+            drag.arrived = (error < DRAG_TOL or drag.steps - drag.best_step > DRAG_STALL
+                            or drag.steps >= DRAG_MAX_STEPS)
+        self.design.set_rotation(drag.solver.angles)
+        return self.lighting(preview=True, solve_ms=(time.perf_counter() - t0) * 1e3)
+
+    def drag_end(self, point: Any | None = None) -> bool:
+        """Finish the drag (towards ``point`` if given) and commit the rotation as one undo
+        step. False if there was no drag or it did not move."""
+        drag = self._drag
+        if drag is None:
+            return False
+        if point is not None:
+            self.drag_target(point)
+        while self.dragging:
+            self.drag_steps(1.0)
+        angles = self.design.rotation.copy()
+        self._abandon_drag()
+        if np.array_equal(angles, self.design.rotation):
+            return False
+        self._change(lambda: self.design.set_rotation(angles))
+        return True
+
+    def _abandon_drag(self) -> None:
+        if self._drag is not None:
+            self.design.set_rotation(self._drag.start)
+            self._drag = None
+
+    # -- views ---------------------------------------------------------------------------
+    def lighting(self, *, preview: bool = False, solve_ms: float = 0.0) -> Lighting:
+        from envpaint.server.gpu import lighting_arrays
+
+        d = self.design
+        lights = d.lighting.copy()
+        arrays = {"coeffs": lights.astype(np.float32),
+                  "env": np.ascontiguousarray(d.environment(*ENV_SIZE), dtype=np.float32)}
+        arrays.update(lighting_arrays(d))
+        header = {"type": "lighting", "revision": self.revision, "preview": preview,
+                  "rotation": _list3(d.rotation), "solveMs": round(float(solve_ms), 3)}
+        return Lighting(header, arrays, lights)
+
+    def state(self) -> dict[str, Any]:
+        p = self.project
+        strokes = [{"id": s.id, "brush": s.brush, "color": list(s.color),
+                    "points": [list(q) for q in s.points], "radius": s.radius,
+                    "eye": list(s.eye), "rotation": list(s.rotation), "hidden": s.hidden}
+                   for s in p.strokes]
+        c = p.camera
+        return {"type": "state", "revision": self.revision, "strokes": strokes,
+                "canUndo": self.can_undo, "canRedo": self.can_redo,
+                "rotation": list(p.lighting.rotation), "prior": self.prior_colour(),
+                "scene": self.scene_settings(),
+                "project": {"name": self.path.stem, "folder": str(self.folder)},
+                "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y}}
+
+    def scene(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        from envpaint.server.gpu import scene_payload
+
+        meta, arrays = scene_payload(self.design)
+        return ({"type": "scene", "revision": self.revision, "scene": self.scene_settings(),
+                 "gpu": meta}, arrays)
+
+
+__all__ = ["Cancelled", "Editor", "Lighting", "Snapshot", "build_design",
+           "project_names", "scene_key"]

@@ -1,0 +1,160 @@
+"""The HTTP file endpoints: environment-map downloads and uploads into the project folder.
+
+Uploads are streamed to a hidden temporary file beside their destination, parsed with the
+engine's own loader (a file that does not load is deleted and answered 400 with the
+loader's message), then linked to a fresh, sanitised name: nothing already there is ever
+replaced, and nothing outside the project folder is ever written.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import re
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from aiohttp import web
+
+from envpaint.errors import EnvpaintError, InputError
+from envpaint.io.envmap import PRESETS
+from envpaint.io.images import load_image
+from envpaint.io.mesh import load_mesh
+from envpaint.materials.merl import load_merl
+from envpaint.server.session import Session
+
+EXPORT_WIDTHS = (64, 8192)
+DEFAULT_UPLOAD_LIMIT = 200 * 1024 * 1024
+
+
+def _load_brdf(path: Path) -> Any:
+    return load_merl(path)
+
+
+#: kind -> (folder in the project, allowed endings, loader)
+UPLOADS: dict[str, tuple[str, tuple[str, ...], Callable[[Path], Any]]] = {
+    "mesh": ("meshes", (".obj", ".ply", ".stl", ".glb"), load_mesh),
+    "brdf": ("brdfs", (".binary",), _load_brdf),
+    "image": ("images", (".exr", ".hdr", ".png", ".jpg", ".jpeg"), load_image),
+}
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+def _fail(status: int, message: str) -> web.Response:
+    return web.json_response({"error": message}, status=status,
+                             headers={"Cache-Control": "no-store"})
+
+
+def upload_name(name: str) -> tuple[str, str]:
+    """(sanitised stem, lower-case ending) of an uploaded file's name, or InputError for
+    anything that is not a plain file name."""
+    if not name or len(name) > 255 or any(c in name for c in "/\\\0") or name.startswith("."):
+        raise InputError(f"{name[:80]!r} is not a plain file name")
+    base, ext = os.path.splitext(name)
+    stem = _UNSAFE.sub("_", base).strip("._-")[:80] or "file"
+    return stem, ext.lower()
+
+
+def _unique_link(tmp: Path, folder: Path, stem: str, ext: str) -> Path:
+    """Give the temporary file a name that is not taken (link: never replaces a file)."""
+    for n in range(1, 10_000):
+        target = folder / (f"{stem}{ext}" if n == 1 else f"{stem}-{n}{ext}")
+        try:
+            os.link(tmp, target)
+            return target
+        except FileExistsError:
+            continue
+    raise InputError(f"too many files named {stem}{ext}")
+
+
+async def upload(request: web.Request, session: Session, limit: int) -> web.Response:
+    kind, name = request.query.get("kind", ""), request.query.get("name", "")
+    if kind not in UPLOADS:
+        return _fail(400, f"kind must be one of {', '.join(UPLOADS)}")
+    sub, endings, loader = UPLOADS[kind]
+    try:
+        stem, ext = upload_name(name)
+    except InputError as exc:
+        return _fail(400, str(exc))
+    if ext not in endings:
+        return _fail(415, f"{name}: a {kind} must be one of {', '.join(endings)}")
+    if request.content_length is not None and request.content_length > limit:
+        return _fail(413, f"{name}: {request.content_length:,} bytes is over the "
+                          f"{limit:,}-byte upload limit")
+    editor = session.editor
+    try:
+        folder = editor.resolve(f"{sub}/x{ext}").parent  # refuses a folder that leads outside
+        folder.mkdir(exist_ok=True)
+        if Path(os.path.realpath(folder)) != folder:
+            raise InputError(f"{sub}/ leaves the project folder")
+    except (EnvpaintError, OSError) as exc:
+        return _fail(400, str(exc))
+    fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=ext, dir=folder)
+    tmp = Path(tmp_name)
+    try:
+        size = 0
+        with os.fdopen(fd, "wb") as fh:
+            async for chunk in request.content.iter_chunked(1 << 20):
+                size += len(chunk)
+                if size > limit:
+                    return _fail(413, f"{name}: over the {limit:,}-byte upload limit")
+                fh.write(chunk)
+            fh.flush()
+            os.fsync(fh.fileno())
+        try:
+            await asyncio.to_thread(loader, tmp)
+        except InputError as exc:
+            return _fail(400, f"{name}: {_reason(exc)}")
+        target = _unique_link(tmp, folder, stem, ext)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return web.json_response({"path": target.relative_to(editor.folder).as_posix()},
+                             headers={"Cache-Control": "no-store"})
+
+
+def _reason(exc: InputError) -> str:
+    """The loader's message without the (temporary) file name it was given."""
+    text = str(exc)
+    prefix = f"{exc.source}: " if exc.source else ""
+    return text[len(prefix):] if prefix and text.startswith(prefix) else text
+
+
+async def export(request: web.Request, session: Session, lock: asyncio.Lock) -> web.Response:
+    from envpaint.export import environment_image
+    from envpaint.io.exr import encode_exr
+    from envpaint.io.hdr import encode_hdr
+
+    q = request.query
+    fmt, preset = q.get("format", "exr"), q.get("preset", "mitsuba")
+    half = q.get("half", "") in ("1", "true")
+    if fmt not in ("exr", "hdr"):
+        return _fail(400, "format must be exr or hdr")
+    if preset not in PRESETS:
+        return _fail(400, f"preset must be one of {', '.join(PRESETS)}")
+    try:
+        width = int(q.get("width", "2048"))
+    except ValueError:
+        return _fail(400, "width must be an integer")
+    if not EXPORT_WIDTHS[0] <= width <= EXPORT_WIDTHS[1] or width % 2:
+        return _fail(400, f"width must be an even number from {EXPORT_WIDTHS[0]} to "
+                          f"{EXPORT_WIDTHS[1]}")
+    view = session.view  # the committed design, never a preview
+
+    def render() -> bytes:
+        image = environment_image(view.basis, view.lighting.lights, width, preset=preset)
+        return encode_exr(image, half=half) if fmt == "exr" else encode_hdr(image)
+
+    try:
+        async with lock:  # one at a time: an 8192-wide map is 400 MB of pixels
+            data = await asyncio.to_thread(render)
+    except EnvpaintError as exc:
+        return _fail(400, str(exc))
+    stem = _UNSAFE.sub("_", session.editor.path.stem) or "environment"
+    return web.Response(body=data, content_type="image/x-exr" if fmt == "exr" else
+                        "image/vnd.radiance", headers={
+                            "Content-Disposition": f'attachment; filename="{stem}.{fmt}"',
+                            "Cache-Control": "no-store"})
