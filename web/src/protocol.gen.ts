@@ -165,6 +165,29 @@ export interface ObjectSettings {
   name: string;
   mesh: string;
   material: {};
+  /**
+   * Optional row-major 4x4 object-to-world matrix (16 numbers), or null for none. Left out in scene.set: an object already in the scene (same name and mesh) keeps its transform, a new mesh is scaled to unit size and stood on the origin.
+   */
+  transform?:
+    | null
+    | [
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number,
+        number
+      ];
 }
 export interface PrecomputeCancel {
   type: "precompute.cancel";
