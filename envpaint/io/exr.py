@@ -7,12 +7,19 @@ HALF or FLOAT. The writer uses lossless ZIP compression, so float32 round-trips 
 and ``half=True`` round-trips to half precision.
 
 Errors are :class:`~envpaint.errors.ImageError` with messages that start with ``EXR:``.
+Before the bindings see a file, :func:`_check_headers` reads its headers (every part's)
+and refuses deep data, sizes over :data:`MAX_SIDE` / :data:`MAX_PIXELS`, more decoded
+bytes than :data:`MAX_DECODED_BYTES` (the bindings allocate every channel of every part
+before they read a pixel), far more than the file could hold, or a file too short for
+its chunk table: a few hostile bytes cannot make the reader allocate gigabytes.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import os
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +32,18 @@ from envpaint.io.hdr import write_atomic
 MAGIC = b"\x76\x2f\x31\x01"
 HALF_MAX = 65504.0
 _FLOAT_TYPES = (np.float16, np.float32)
+MAX_SIDE = 32768
+"""Largest width or height the reader accepts (as the HDR reader)."""
+MAX_PIXELS = 16384 * 8192
+"""Most pixels the reader accepts in one part."""
+MAX_DECODED_BYTES = 2 * 2**30
+"""Most bytes of decoded channels (every channel of every part) the reader accepts."""
+MAX_RATIO = 4096
+"""Above 256 MiB decoded, a file must hold at least one byte per MAX_RATIO decoded."""
+_RATIO_FREE_BYTES = 256 * 2**20
+_TILED, _LONG_NAMES, _DEEP, _MULTIPART = 0x200, 0x400, 0x800, 0x1000
+_MAX_LINES_PER_CHUNK = 256  # DWAB and HTJ2K256; other compressions use fewer
+_MIN_CHUNK_BYTES = 16  # an offset-table entry and a chunk's smallest header
 
 Source = str | Path | None
 
@@ -36,6 +55,7 @@ def parse_exr(data: bytes, source: Source = None) -> NDArray[np.float32]:
     data = bytes(data)
     if not data.startswith(MAGIC):
         raise ImageError("EXR: not an OpenEXR file (bad magic number)", source)
+    _check_headers(data, source)
     try:
         exr = OpenEXR.File(io.BytesIO(data), separate_channels=True)
         channels = {name: ch.pixels for name, ch in exr.channels().items()}
@@ -117,3 +137,124 @@ def _to_rgb(channels: dict[str, NDArray[np.generic]], source: Source) -> NDArray
         raise ImageError(f"EXR: {int(bad.sum())} pixels hold NaN or infinite values",
                          source)
     return rgb
+
+
+# --- header checks, before the bindings allocate ------------------------------------------
+
+
+class _Header:
+    """The attributes of one part that size its pixels."""
+
+    def __init__(self) -> None:
+        self.window: tuple[int, int, int, int] | None = None
+        self.channels: list[tuple[str, int, int, int]] = []  # name, type, x/y sampling
+        self.tiles: tuple[int, int] | None = None
+        self.chunks: int | None = None
+        self.kind = b""  # the "type" attribute (multi-part files): scanlineimage, ...
+
+
+def _check_headers(data: bytes, source: Source) -> None:
+    """Refuse, before decoding, a file whose headers declare more than we will allocate."""
+    if len(data) < 8:
+        raise ImageError("EXR: truncated: the file ends inside the header", source)
+    flags = struct.unpack_from("<I", data, 4)[0]
+    if flags & 0xFF != 2:
+        raise ImageError(f"EXR: unsupported file version {flags & 0xFF} (expected 2)", source)
+    if flags & _DEEP:
+        raise ImageError("EXR: deep data is not supported (only flat images)", source)
+    pos, headers = 8, []
+    while True:
+        header, pos = _read_header(data, pos, source)
+        headers.append(header)
+        if not flags & _MULTIPART or data[pos:pos + 1] == b"\0":
+            break
+    decoded, chunks = 0, 0
+    for header in headers:
+        if header.kind.startswith(b"deep"):
+            raise ImageError("EXR: deep data is not supported (only flat images)", source)
+        if header.window is None or not header.channels:
+            raise ImageError("EXR: bad header: no dataWindow or no channels", source)
+        x0, y0, x1, y1 = header.window
+        width, height = x1 - x0 + 1, y1 - y0 + 1
+        if width < 1 or height < 1:
+            raise ImageError(f"EXR: bad header: the data window is empty ({width} x {height})",
+                             source)
+        if width > MAX_SIDE or height > MAX_SIDE or width * height > MAX_PIXELS:
+            raise ImageError(f"EXR: image too large: {width} x {height} (at most {MAX_SIDE} "
+                             f"per side and {MAX_PIXELS:,} pixels)", source)
+        for name, kind, xs, ys in header.channels:
+            if xs < 1 or ys < 1:
+                raise ImageError(f"EXR: bad header: channel {name!r} has sampling {xs} x {ys}",
+                                 source)
+            decoded += -(-width // xs) * -(-height // ys) * (2 if kind == 1 else 4)
+        if header.chunks is not None:
+            chunks += max(header.chunks, 1)
+        elif header.tiles is not None and (header.kind == b"tiledimage" or (
+                flags & _TILED and not flags & _MULTIPART)):
+            tx, ty = header.tiles
+            chunks += -(-width // max(tx, 1)) * -(-height // max(ty, 1))
+        else:
+            chunks += math.ceil(height / _MAX_LINES_PER_CHUNK)
+    if decoded > MAX_DECODED_BYTES:
+        raise ImageError(f"EXR: image too large: {decoded / 2**20:,.0f} MiB of channels "
+                         f"(at most {MAX_DECODED_BYTES >> 20:,} MiB)", source)
+    if decoded > _RATIO_FREE_BYTES and decoded > MAX_RATIO * len(data):
+        raise ImageError(f"EXR: corrupt file: {len(data):,} bytes cannot hold "
+                         f"{decoded / 2**20:,.0f} MiB of pixels", source)
+    if len(data) - pos < _MIN_CHUNK_BYTES * chunks:
+        raise ImageError(f"EXR: truncated: the header declares {chunks:,} chunks, the file "
+                         f"has {max(len(data) - pos, 0):,} bytes after the header", source)
+
+
+def _read_header(data: bytes, pos: int, source: Source) -> tuple[_Header, int]:
+    """One header's attributes from ``pos``; returns it and the offset after its end byte."""
+    header = _Header()
+    while True:
+        name, pos = _read_name(data, pos, source)
+        if not name:
+            return header, pos
+        kind, pos = _read_name(data, pos, source)
+        if pos + 4 > len(data):
+            raise ImageError("EXR: truncated: the file ends inside the header", source)
+        size = struct.unpack_from("<i", data, pos)[0]
+        pos += 4
+        if size < 0 or pos + size > len(data):
+            raise ImageError(f"EXR: bad header: attribute {_text(name)} has size {size}",
+                             source)
+        value = data[pos:pos + size]
+        pos += size
+        if name == b"dataWindow" and kind == b"box2i" and size == 16:
+            header.window = struct.unpack("<4i", value)
+        elif name == b"channels" and kind == b"chlist":
+            header.channels = _channels(value, source)
+        elif name == b"tiles" and kind == b"tiledesc" and size == 9:
+            header.tiles = struct.unpack_from("<2I", value)
+        elif name == b"chunkCount" and kind == b"int" and size == 4:
+            header.chunks = struct.unpack("<i", value)[0]
+        elif name == b"type" and kind == b"string":
+            header.kind = value.rstrip(b"\0")
+
+
+def _read_name(data: bytes, pos: int, source: Source) -> tuple[bytes, int]:
+    end = data.find(b"\0", pos, pos + 256)
+    if end < 0:
+        if len(data) - pos < 256:
+            raise ImageError("EXR: truncated: the file ends inside the header", source)
+        raise ImageError("EXR: bad header: a name longer than 255 bytes", source)
+    return data[pos:end], end + 1
+
+
+def _channels(value: bytes, source: Source) -> list[tuple[str, int, int, int]]:
+    out, pos = [], 0
+    while pos < len(value) and value[pos] != 0:
+        name, pos = _read_name(value, pos, source)
+        if pos + 16 > len(value):
+            raise ImageError("EXR: bad header: the channel list is cut short", source)
+        kind, _, xs, ys = struct.unpack_from("<iI2i", value, pos)
+        out.append((_text(name), kind, xs, ys))
+        pos += 16
+    return out
+
+
+def _text(raw: bytes) -> str:
+    return repr(raw[:40].decode("latin-1"))

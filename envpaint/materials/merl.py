@@ -76,7 +76,8 @@ def parse_merl(data: bytes, source: Source = None) -> F32:
     """
     if not isinstance(data, bytes | bytearray | memoryview):
         raise BRDFError(f"MERL: expected bytes, got {type(data).__name__}", source)
-    buf = memoryview(data).cast("B")
+    view = memoryview(data)
+    buf = view.cast("B") if view.c_contiguous else memoryview(view.tobytes())
     if len(buf) < HEADER_BYTES:
         raise BRDFError(f"MERL: truncated: {len(buf):,} bytes, expected {FILE_BYTES:,}", source)
     dims = struct.unpack_from("<3i", buf, 0)

@@ -100,8 +100,8 @@ def _valid() -> bytes:
 @pytest.mark.parametrize(("data", "message"), [
     (b"", "not an OpenEXR file"),
     (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n", "not an OpenEXR file"),
-    (b"\x76\x2f\x31\x01" + b"\x00" * 40, "corrupt or truncated"),
-    (_valid()[:20], "corrupt or truncated"),
+    (b"\x76\x2f\x31\x01" + b"\x00" * 40, "unsupported file version 0"),
+    (_valid()[:20], "truncated: the file ends inside the header"),
     (_valid()[: len(_valid()) // 2], "corrupt or truncated"),
     (_valid()[:-1], "corrupt or truncated"),
     (_exr_bytes({"Z": np.ones((2, 2), np.float32)}), r"unsupported channels \['Z'\]"),
