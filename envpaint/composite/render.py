@@ -18,16 +18,22 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.composite.plate import load_plate
 from envpaint.composite.shadow import GroundTransfer, ground_transfer, shadow_ratio
 from envpaint.composite.spec import CompositeSpec
 from envpaint.design import Design
 from envpaint.errors import InputError, ProjectError
+from envpaint.io.project import Project, resolve_path
+from envpaint.precompute.cache import ArrayCache
+from envpaint.precompute.pipeline import Progress
 from envpaint.render.camera import Camera
 
 F32 = NDArray[np.float32]
@@ -99,7 +105,7 @@ def render_composite(design: Design, camera: Camera, plate: NDArray, *,
                          f"{antialias!r})")
     scene = design.scene
     lights = design.lighting
-    vertex = design.transfer.radiance(lights, np.asarray(camera.eye, np.float64))
+    vertex = _VertexRadiance(design, lights, np.asarray(camera.eye, np.float64))
     ground_face = np.array([o.ground for o in scene.objects])[scene.face_object]
     ground = None
     with_px = without_px = np.zeros((scene.n_vertices, 3))
@@ -134,7 +140,8 @@ def render_composite(design: Design, camera: Camera, plate: NDArray, *,
         value = px.astype(np.float64)
         exact_ray = ~on_object
         if on_object.any():
-            own = _interpolate(vertex, tri[on_object], u[on_object], v[on_object])
+            corners = tri[on_object]
+            own = _interpolate(vertex.at(corners), corners, u[on_object], v[on_object])
             value[on_object] = np.maximum(own, 0.0)  # a photo holds no negative light
         shadow_ray = np.zeros(len(prim), bool)
         if shadow_catcher:
@@ -144,18 +151,44 @@ def render_composite(design: Design, camera: Camera, plate: NDArray, *,
                                  _interpolate(without_px, tri[sel], u[sel], v[sel]))
             value[sel] = value[sel] * ratio
             exact_ray &= ~shadow_ray
-        h = r1 - r0
-        per_pixel = value.reshape(h, s, camera.width, s, 3).mean(axis=(1, 3))
-        copy = exact_ray.reshape(h, s, camera.width, s).all(axis=(1, 3))
+        shape = (r1 - r0, s, camera.width, s)
+        per_pixel = _pool(value.reshape(*shape, 3), np.add) / (s * s)
+        copy = _pool(exact_ray.reshape(shape), np.logical_and)
         image[r0:r1] = np.where(copy[..., None], plate[r0:r1], per_pixel.astype(np.float32))
-        coverage[r0:r1] = on_object.reshape(h, s, camera.width, s).mean(axis=(1, 3))
-        shadow[r0:r1] = shadow_ray.reshape(h, s, camera.width, s).any(axis=(1, 3))
+        coverage[r0:r1] = _pool(on_object.reshape(shape).astype(np.float32), np.add) / (s * s)
+        shadow[r0:r1] = _pool(shadow_ray.reshape(shape), np.logical_or)
         exact[r0:r1] = copy
 
     workers = threads or design.caster.threads or (os.cpu_count() or 1)
     with ThreadPoolExecutor(max(1, workers)) as pool:
         list(pool.map(band, bands))
     return Composite(image, coverage, shadow, exact, camera)
+
+
+def plate_path(project: Project, spec: CompositeSpec) -> Path:
+    """The plate's real path: relative to the project folder, never outside it."""
+    try:
+        return resolve_path(project, spec.plate)
+    except ProjectError as exc:
+        text = str(exc)
+        if exc.source and text.startswith(exc.source + ": "):
+            text = text[len(exc.source) + 2 :]
+        raise ProjectError(f"composite.plate: {text}", exc.source) from None
+
+
+def composite_project(project: Project, spec: CompositeSpec, *, design: Design | None = None,
+                      cache: ArrayCache | None = None, progress: Progress | None = None,
+                      antialias: int | None = None) -> tuple[Composite, Design]:
+    """Load the plate, build (or reuse) the design, match the camera, composite."""
+    from envpaint.workflow import camera_from_project, design_from_project
+
+    plate = load_plate(plate_path(project, spec))
+    if design is None:
+        design = design_from_project(project, cache=cache, progress=progress)
+    camera = plate_camera(spec, camera_from_project(project), plate.shape[1], plate.shape[0])
+    result = render_composite(design, camera, plate, shadow_catcher=spec.shadow_catcher,
+                              antialias=antialias or spec.antialias)
+    return result, design
 
 
 def band_rays(camera: Camera, row0: int, row1: int) -> tuple[F64, F64]:
@@ -171,6 +204,28 @@ def band_rays(camera: Camera, row0: int, row1: int) -> tuple[F64, F64]:
     return np.broadcast_to(np.asarray(camera.eye, np.float64), d.shape), d
 
 
+class _VertexRadiance:
+    """Per-vertex outgoing radiance towards the eye, computed for the vertices the camera
+    sees only (glossy transfer costs about 0.3 ms per vertex), once, from any thread."""
+
+    def __init__(self, design: Design, lights: F64, eye: F64) -> None:
+        self._transfer, self._lights, self._eye = design.transfer, lights, eye
+        n = design.scene.n_vertices
+        self._values = np.zeros((n, 3))
+        self._done = np.zeros(n, bool)
+        self._lock = threading.Lock()
+
+    def at(self, corners: NDArray[np.int64]) -> F64:
+        """The (N, 3) radiance array, filled in at least at ``corners``."""
+        with self._lock:
+            ids = np.unique(corners)
+            need = ids[~self._done[ids]]
+            if len(need):
+                self._values[need] = self._transfer.radiance(self._lights, self._eye, need)
+                self._done[need] = True
+        return self._values
+
+
 def _scatter(ground: GroundTransfer, lights: F64, n_vertices: int
              ) -> tuple[F64, F64, NDArray[np.bool_]]:
     """The ground's per-vertex radiance with and without the object, and its shadow mask,
@@ -181,6 +236,17 @@ def _scatter(ground: GroundTransfer, lights: F64, n_vertices: int
     mask = np.zeros(n_vertices, bool)
     w[ground.ids], wo[ground.ids], mask[ground.ids] = with_object, without, ground.shadowed
     return w, wo, mask
+
+
+def _pool(rays: NDArray, combine: np.ufunc) -> NDArray:
+    """Combine the s x s rays of each pixel: (h, s, w, s, ...) -> (h, w, ...)."""
+    s = rays.shape[1]
+    out = rays[:, 0, :, 0].copy()
+    for i in range(s):
+        for j in range(s):
+            if i or j:
+                combine(out, rays[:, i, :, j], out=out)
+    return out
 
 
 def _interpolate(values: F64, tri: NDArray[np.int64], u: F64, v: F64) -> F64:
