@@ -11,6 +11,7 @@ export function srgbToLinear(c: number): number {
 /** One linear channel to sRGB encoding; clamps to [0, 1] first. */
 export function linearToSrgb(c: number): number {
   const x = Math.min(1, Math.max(0, c));
+  if (x >= 1) return 1;
   return x <= 0.0031308 ? x * 12.92 : 1.055 * Math.pow(x, 1 / 2.4) - 0.055;
 }
 

@@ -57,12 +57,12 @@ export function decodeFrame<H = Record<string, unknown>>(buffer: ArrayBuffer): D
   const infos = (header as { arrays?: Arrays }).arrays ?? {};
   const arrays: DecodedArrays = {};
   for (const [name, info] of Object.entries(infos)) {
-    arrays[name] = decodeArray(buffer, name, info);
+    arrays[name] = decodeArray(buffer, name, info, 4 + headerLength);
   }
   return { header: header as H, arrays };
 }
 
-function decodeArray(buffer: ArrayBuffer, name: string, info: ArrayInfo): DecodedArray {
+function decodeArray(buffer: ArrayBuffer, name: string, info: ArrayInfo, headerEnd: number): DecodedArray {
   const Ctor = CTORS[info.dtype];
   if (!Ctor) throw new FrameError(`array "${name}": unknown dtype "${String(info.dtype)}"`);
   if (!Array.isArray(info.shape) || info.shape.some((n) => !Number.isInteger(n) || n < 0)) {
@@ -71,6 +71,7 @@ function decodeArray(buffer: ArrayBuffer, name: string, info: ArrayInfo): Decode
   if (!Number.isInteger(info.offset) || info.offset < 0 || info.offset % 8 !== 0) {
     throw new FrameError(`array "${name}": offset ${info.offset} is not a multiple of 8`);
   }
+  if (info.offset < headerEnd) throw new FrameError(`array "${name}" at offset ${info.offset} overlaps the header (which ends at ${headerEnd})`);
   const count = info.shape.reduce((a, b) => a * b, 1);
   const end = info.offset + count * Ctor.BYTES_PER_ELEMENT;
   if (end > buffer.byteLength) {

@@ -35,6 +35,8 @@ uniform sampler2D uPhoto;
 uniform vec2 uPhotoScale;     // cover fit
 in vec3 vDir;
 in vec2 vUv;
+layout(location = 0) out highp vec4 pc_fragColor;
+#define gl_FragColor pc_fragColor
 const float PI = 3.14159265358979;
 vec3 texel(int i, int j) { return texelFetch(uEnv, ivec2(i, j), 0).rgb; }
 vec3 envLookup(vec3 d) {

@@ -1,0 +1,78 @@
+import { describe, expect, it } from "vitest";
+import { backoffMs, socketUrl, tokenFromSearch } from "../src/net/connection";
+import { fileNameFrom } from "../src/net/http";
+import { exportQuery } from "../src/ui/files";
+import { sampleWindow } from "../src/ui/image";
+import { uniqueName } from "../src/ui/scene";
+import { defaultMaterial, fieldsOf, MATERIAL_TYPES, withGgxKind } from "../src/ui/materials";
+import { toneMap } from "../src/ui/environment";
+import { toDisplay8 } from "../src/colour";
+
+describe("connection helpers", () => {
+  it("reads the token and builds the socket URL", () => {
+    expect(tokenFromSearch("?token=abc_12-3&x=1")).toBe("abc_12-3");
+    expect(tokenFromSearch("")).toBe("");
+    expect(socketUrl({ protocol: "http:", host: "127.0.0.1:8765" }, "t k")).toBe("ws://127.0.0.1:8765/ws?token=t%20k");
+  });
+
+  it("backs off from 250 ms, doubling, up to 5 s", () => {
+    expect([0, 1, 2, 3, 4, 5, 10].map(backoffMs)).toEqual([250, 500, 1000, 2000, 4000, 5000, 5000]);
+  });
+});
+
+describe("files", () => {
+  it("export query and download names", () => {
+    expect(exportQuery("exr", 2048, "blender")).toBe("/api/export?format=exr&width=2048&preset=blender");
+    expect(fileNameFrom('attachment; filename="env.exr"')).toBe("env.exr");
+    expect(fileNameFrom("attachment; filename*=UTF-8''my%20env.hdr")).toBe("my env.hdr");
+    expect(fileNameFrom(null)).toBeNull();
+  });
+
+  it("object names are unique and tame", () => {
+    expect(uniqueName("teapot.obj", [])).toBe("teapot");
+    expect(uniqueName("teapot.obj", ["teapot", "teapot-2"])).toBe("teapot-3");
+    expect(uniqueName("wéird name!.ply", [])).toBe("w_ird name_");
+  });
+});
+
+describe("reference image sampling", () => {
+  it("takes 5 x 5 around the pixel, clipped at the edges", () => {
+    expect(sampleWindow(10.7, 20.2, 100, 50)).toEqual({ x0: 8, y0: 18, w: 5, h: 5 });
+    expect(sampleWindow(0, 0, 100, 50)).toEqual({ x0: 0, y0: 0, w: 5, h: 5 });
+    expect(sampleWindow(99.9, 49.9, 100, 50)).toEqual({ x0: 97, y0: 47, w: 3, h: 3 });
+  });
+});
+
+describe("materials", () => {
+  it("every offered type has defaults whose fields are the editor's", () => {
+    for (const [type] of MATERIAL_TYPES) {
+      const m = defaultMaterial(type);
+      expect(m.type).toBe(type);
+      for (const f of fieldsOf(m)) if (f !== "kind") expect(f in m).toBe(true);
+    }
+    expect(() => defaultMaterial("chrome")).toThrow(/unknown material/);
+  });
+
+  it("phong-like defaults conserve energy (albedo + specular <= 1)", () => {
+    for (const t of ["phong", "blinn-phong", "ward"]) {
+      const m = defaultMaterial(t) as unknown as { albedo: number[]; specular: number[] };
+      m.albedo.forEach((a, k) => expect(a + m.specular[k]).toBeLessThanOrEqual(1));
+    }
+  });
+
+  it("GGX kinds carry only their own fields", () => {
+    const metal = withGgxKind(defaultMaterial("ggx"), "metal");
+    expect(Object.keys(metal).sort()).toEqual(["alpha", "f0", "kind", "type"]);
+    const diel = withGgxKind(metal, "dielectric");
+    expect(Object.keys(diel).sort()).toEqual(["albedo", "alpha", "ior", "kind", "type"]);
+  });
+});
+
+describe("environment preview", () => {
+  it("tone-maps each pixel with exposure and sRGB, row 0 first", () => {
+    const env = new Float32Array([0.5, 0.25, 0, 2, 1, 0.125]); // 1 x 2 x 3
+    const out = new Uint8ClampedArray(8);
+    toneMap(env, 2, 1, -1, out);
+    expect(Array.from(out)).toEqual([toDisplay8(0.5, -1), toDisplay8(0.25, -1), 0, 255, 255, toDisplay8(1, -1), toDisplay8(0.125, -1), 255]);
+  });
+});
