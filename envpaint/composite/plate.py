@@ -50,15 +50,17 @@ def plate_size(path: str | os.PathLike[str]) -> tuple[int, int]:
             with Image.open(path) as im:
                 return int(im.size[0]), int(im.size[1])
     except Image.DecompressionBombError as exc:
-        raise ImageError(f"plate is too large ({exc})", path) from None
+        raise ImageError(f"plate is too large: the limit is {MAX_PIXELS / 1e6:.0f} Mpx "
+                         f"({exc})", path) from None
     except FileNotFoundError:
         raise ImageError("cannot read file: no such file", path) from None
     except _PIL_ERRORS as exc:
         raise ImageError(f"cannot decode image: {exc}", path) from None
 
 
-def check_size(width: int, height: int, path: str | os.PathLike[str]) -> None:
+def check_size(width: int, height: int, source: str | os.PathLike[str]) -> None:
     """ImageError unless the size is one a composite can be made at."""
+    path = Path(source)
     if width <= 0 or height <= 0:
         raise ImageError(f"plate is {width}x{height} pixels: the image is empty", path)
     if width * height > MAX_PIXELS:

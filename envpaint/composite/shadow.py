@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from envpaint.errors import InputError
 from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.srbf import SRBFBasis
+from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 
 F32 = NDArray[np.float32]
@@ -73,7 +74,8 @@ def ground_transfer(transfer: SceneTransfer) -> GroundTransfer:
         raise InputError("composite: every ground object must have the same albedo")
     ids = np.concatenate([np.arange(scene.offsets[k], scene.offsets[k + 1]) for k in ground])
     k_dirs = len(transfer.directions)
-    shadowed = np.unpackbits(transfer.blocked[ids], axis=1, count=k_dirs).any(axis=1)
+    shadowed = np.asarray(
+        np.unpackbits(transfer.blocked[ids], axis=1, count=k_dirs).any(axis=1), dtype=bool)
     with_object = np.array(transfer.diffuse[ids], dtype=np.float32)
     without = ground_alone(transfer, ground)
     with_object[~shadowed] = without[~shadowed]  # the same transfer: no direction is blocked
@@ -87,7 +89,6 @@ def ground_alone(transfer: SceneTransfer, ground: list[int]) -> F32:
     if np.all(normals == normals[0]) and _flat(scene, ground, normals[0]):
         return unoccluded_transfer(transfer.basis, normals)
     from envpaint.precompute.diffuse import diffuse_transfer
-    from envpaint.scene import Scene
 
     alone = Scene(tuple(scene.objects[k] for k in ground))
     return diffuse_transfer(alone, transfer.basis, samples=len(transfer.directions) // 2)
@@ -116,7 +117,7 @@ def _lambert_radiance(d: F32, lights: F64, albedo: F64) -> F64:
     return (d.astype(np.float64) @ np.asarray(lights, np.float64)) * (albedo / np.pi)
 
 
-def _flat(scene: object, ground: list[int], normal: F64) -> bool:
-    points = np.concatenate([scene.objects[k].vertices for k in ground])  # type: ignore[attr-defined]
+def _flat(scene: Scene, ground: list[int], normal: F64) -> bool:
+    points = np.concatenate([scene.objects[k].vertices for k in ground])
     heights = points @ normal
     return bool(np.ptp(heights) <= 1e-9 * max(1.0, float(np.abs(heights).max())))
