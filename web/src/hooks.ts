@@ -28,7 +28,7 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
   const hooks: Hooks = {
     get state() { return store.state; },
     get revision() { return store.state?.revision ?? -1; },
-    get lightingRevision() { return store.lighting?.frame.revision ?? -1; },
+    get lightingRevision() { return store.lightsRevision; },
     get lightingFrames() { return store.lightingFrames; },
     get ready() { return isReady(); },
     get timings() { return app.timings; },

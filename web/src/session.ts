@@ -13,6 +13,7 @@ export class Session {
   private strokeReleasedAt = 0;
   private lastProject = "";
   private sentCamera = "";
+  private moved = false;
   private cameraTimer: ReturnType<typeof setTimeout> | null = null;
 
   constructor(private readonly app: App) {
@@ -25,7 +26,8 @@ export class Session {
     store.on("backdrop", (mode) => { view.background.setMode(mode); view.requestRender(); });
     store.on("photo", (canvas) => { view.background.setPhoto(canvas); view.requestRender(); });
     store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
-    view.controls.addEventListener("end", () => this.cameraSettled());
+    view.controls.addEventListener("change", () => { this.moved = true; });
+    view.controls.addEventListener("end", () => { if (this.moved) this.cameraSettled(); this.moved = false; });
   }
 
   /** Remembers the stroke.add seq so its answering frame can be timed. */
@@ -47,6 +49,14 @@ export class Session {
           this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
         }
         store.emit("state", msg);
+        return;
+      }
+      case "ack": {
+        // camera.set and project.save change the revision but keep the lights (no lighting frame)
+        const kind = this.app.conn.typeOf(msg.seq);
+        if ((kind === "camera.set" || kind === "project.save") && store.lightsRevision === (store.state?.revision ?? -1)) {
+          store.lightsRevision = msg.revision;
+        }
         return;
       }
       case "progress": return store.emit("progress", msg);
@@ -84,6 +94,7 @@ export class Session {
     const env = arrays.env ?? null;
     store.lighting = { frame, coeffs, env, arrays };
     store.lightingFrames++;
+    store.lightsRevision = frame.revision;
     if (env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
     if (view.prt) {
       try {
@@ -110,9 +121,14 @@ export class Session {
   /** Moves the view; with `send`, the project remembers it (debounced like a user's orbit). */
   applyCamera(eye: Vec3, target: Vec3, fov: number, send: boolean): void {
     this.app.view.setView(eye, target, fov);
-    const key = JSON.stringify([eye, target, fov]);
     if (send) this.cameraSettled();
-    else this.sentCamera = key;
+    else this.sentCamera = this.cameraKey();
+  }
+
+  /** The view, rounded so that float noise from the controls is no change. */
+  private cameraKey(): string {
+    const { view } = this.app;
+    return JSON.stringify([...view.eye, ...view.target, view.camera.fov].map((v) => Number(v.toFixed(6))));
   }
 
   private cameraSettled(): void {
@@ -120,7 +136,7 @@ export class Session {
     this.cameraTimer = setTimeout(() => {
       const { view, conn } = this.app;
       const eye = view.eye, target = view.target, fov = view.camera.fov;
-      const key = JSON.stringify([eye, target, fov]);
+      const key = this.cameraKey();
       if (key === this.sentCamera || view.camera.position.distanceTo(view.controls.target) === 0) return;
       if (conn.send({ type: "camera.set", eye, target, fov_y: fov }) >= 0) this.sentCamera = key;
     }, 400);

@@ -35,6 +35,8 @@ export class Store {
   scene: { frame: SceneFrame; arrays: DecodedArrays } | null = null;
   lighting: { frame: LightingFrame; coeffs: Float32Array; env: DecodedArray | null; arrays: DecodedArrays } | null = null;
   lightingFrames = 0;
+  /** The revision whose lights are shown: a lighting frame's, or a later change that kept the lights. */
+  lightsRevision = -1;
   tool: ToolId = "diffuse";
   brush: BrushSettings = { hex: "#ffffff", intensity: 1, radiusPx: 20 };
   exposure = 0;

@@ -48,6 +48,7 @@ export class Connection {
   private attempt = 0;
   private timer: ReturnType<typeof setTimeout> | null = null;
   private pending = new Map<number, Pending>();
+  private sentTypes = new Map<number, string>();
   private closed = false;
   status: ConnectionStatus = "connecting";
 
@@ -73,7 +74,14 @@ export class Connection {
     if (!this.isOpen) return -1;
     const seq = ++this.seq;
     this.ws!.send(JSON.stringify({ ...msg, seq }));
+    this.sentTypes.set(seq, msg.type);
+    if (this.sentTypes.size > 512) this.sentTypes.delete(this.sentTypes.keys().next().value!);
     return seq;
+  }
+
+  /** The type of a recent message this client sent, by seq. */
+  typeOf(seq: number): string | undefined {
+    return this.sentTypes.get(seq);
   }
 
   /** Sends and waits for the ack (or project.listing) with the same seq; an error reply rejects. */
