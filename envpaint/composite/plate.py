@@ -86,9 +86,9 @@ def load_plate(path: str | os.PathLike[str]) -> NDArray[np.float32]:
                          f"header says {width}x{height}", path)
     alpha = _alpha(path)
     if alpha is not None and float(alpha.min()) < 1.0:
-        share = float(np.mean(alpha < 1.0))
-        raise ImageError(f"plate has transparent pixels ({share:.1%} have alpha < 1): a "
-                         "background plate must be opaque; flatten it first", path)
+        clear = int(np.count_nonzero(alpha < 1.0))
+        raise ImageError(f"plate has transparent pixels ({clear} of {alpha.size} have alpha "
+                         "< 1): a background plate must be opaque; flatten it first", path)
     return rgb
 
 

@@ -182,6 +182,10 @@ def composite_project(project: Project, spec: CompositeSpec, *, design: Design |
     """Load the plate, build (or reuse) the design, match the camera, composite."""
     from envpaint.workflow import camera_from_project, design_from_project
 
+    if spec.shadow_catcher and project.scene.ground is None:
+        raise ProjectError("composite.shadow_catcher: the scene has no ground to catch the "
+                           "shadow (add scene.ground, or set shadow_catcher to false)",
+                           project.path)
     plate = load_plate(plate_path(project, spec))
     if design is None:
         design = design_from_project(project, cache=cache, progress=progress)
