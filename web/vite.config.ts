@@ -7,6 +7,7 @@ export default defineConfig({
   build: {
     outDir: "dist",
     emptyOutDir: true,
+    chunkSizeWarningLimit: 1024, // three.js alone is ~600 kB; the page is served locally
     rollupOptions: {
       input: {
         main: resolve(__dirname, "index.html"),
