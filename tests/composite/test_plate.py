@@ -52,7 +52,8 @@ def test_alpha_opaque_is_the_same_plate_and_transparent_is_refused(tmp_path):
     assert np.array_equal(load_plate(tmp_path / "rgba.png"), load_plate(tmp_path / "rgb.png"))
     rgba[5:9, 5:9, 3] = 0
     Image.fromarray(rgba).save(tmp_path / "holes.png")
-    with pytest.raises(ImageError, match=r"holes.png: plate has transparent pixels \(16 of 1200 have"):
+    with pytest.raises(ImageError, match=r"holes.png: plate has transparent pixels \(16 of "
+                       r"1200 have"):
         load_plate(tmp_path / "holes.png")
     # a palette image with a transparent colour
     pal = Image.fromarray(rgb).convert("P")
