@@ -1,0 +1,69 @@
+"""Forward render (numpy) and export benchmarks, and the machine's own limits."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from bench.common import EYE, Results, batched, fmt_s, med, times
+from envpaint.design import Design
+from envpaint.export import environment_image, save_environment
+
+
+def run_forward(results: Results, d: Design, label: str, repeats: int) -> None:
+    """One frame: d.radiance(eye) for every vertex, what the viewport shows after a solve."""
+    t = times(lambda: d.radiance(EYE), repeats, warmup=1 if repeats > 2 else 0)
+    results.add("forward", f"numpy d.radiance(eye), all {d.scene.n_vertices:,} vertices, {label}, "
+                           f"{d.basis.size} lights", t,
+                notes=f"{1 / med(t):.1f} frames/s",
+                data={"lights": d.basis.size, "label": label})
+
+
+def run_export(results: Results, d: Design, tmp: Path, widths: tuple[int, ...],
+               repeats: int) -> None:
+    path = tmp / "env.exr"
+    lights = d.lighting
+    for w in widths:
+        image = environment_image(d.basis, lights, w)
+        raster = times(lambda w=w: environment_image(d.basis, lights, w), repeats, warmup=1)
+        write = times(lambda image=image: save_environment(path, image), repeats, warmup=1)
+        size = path.stat().st_size / 2**20
+        results.add("export", f"{w}x{w // 2} EXR, {d.basis.size} lights: raster + write",
+                    [a + b for a, b in zip(raster, write, strict=True)],
+                    target_s=1.0 if w == 2048 else None,
+                    notes=f"environment_image {fmt_s(med(raster))}, save_environment "
+                          f"{fmt_s(med(write))}; {size:.1f} MiB float32 ZIP",
+                    data={"width": w, "raster": med(raster), "write": med(write)})
+
+
+def run_limits(results: Results, repeats: int) -> None:
+    """The flop rates this machine reaches on the solve's and the precompute's kernels."""
+    n = 162
+    a = np.random.default_rng(1).standard_normal((n, n))
+    spd = a @ a.T + n * np.eye(n)
+    rhs = np.random.default_rng(2).standard_normal((n, 3))
+    from envpaint.maths.blas import single_threaded
+
+    with single_threaded():
+        t = batched(lambda: scipy.linalg.cho_solve(scipy.linalg.cho_factor(spd), rhs),
+                    repeats, 50)
+    flops = n**3 / 3 + 2 * 2 * n * n * 3  # factor, then two triangular solves per RHS
+    results.add("limits", f"{n}x{n} Cholesky + 3 right-hand sides (1 BLAS thread)", t,
+                repeats=f"{repeats} x 50",
+                notes=f"{flops / med(t) / 1e9:.2f} GFLOP/s ({flops / 1e6:.2f} MFLOP)",
+                data={"flops": flops})
+    x = np.random.default_rng(3).standard_normal((4096, 512)).astype(np.float32)
+    y = np.random.default_rng(4).standard_normal((512, n)).astype(np.float32)
+    t = times(lambda: x @ y, 3 * repeats, warmup=3)
+    flops = 2 * 4096 * 512 * n
+    results.add("limits", "float32 matmul (4096, 512) @ (512, 162), all BLAS threads", t,
+                value=f"{flops / med(t) / 1e9:.1f} GFLOP/s",
+                notes=f"{fmt_s(med(t))} per product: the precompute's blocked @ lobes",
+                data={"flops": flops, "gflops": flops / med(t) / 1e9})
+    big = np.random.default_rng(5).standard_normal((1024, 1024))
+    t = times(lambda: big @ big, repeats, warmup=1)
+    flops = 2 * 1024**3
+    results.add("limits", "float64 matmul 1024^3, all BLAS threads (peak)", t,
+                value=f"{flops / med(t) / 1e9:.1f} GFLOP/s", data={"gflops": flops / med(t) / 1e9})

@@ -1,0 +1,176 @@
+"""Precompute benchmarks: envpaint.precompute.pipeline.precompute (D with visibility, the
+blocked-direction bits and the glossy tables) against scene size and against the visibility
+samples per vertex, with rays/s, peak memory and where the time goes."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from unittest import mock
+
+import numpy as np
+
+from bench.common import PeakMemory, Results, fmt_s, log, med, times
+from bench.scenes import sized_scene, split
+from envpaint.materials.brdf import GGX
+from envpaint.materials.tables import clamped_cosine
+from envpaint.maths.blas import single_threaded
+from envpaint.maths.sphere import fibonacci_sphere
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute import diffuse, pipeline
+from envpaint.precompute.diffuse import RAY_OFFSET
+from envpaint.precompute.pipeline import precompute
+from envpaint.precompute.raycast import RayCaster
+from envpaint.scene import Scene
+
+CHUNK = 4096  # vertices per chunk, as in visibility_and_transfer
+METAL = GGX(alpha=0.3, kind="metal")  # the bunny's material: the precompute builds its table
+TARGET_PER_100K = 10.0  # seconds per 100k vertices (the precompute issue's target)
+
+
+def count_rays(scene: Scene, samples: int) -> int:
+    """The rays visibility_and_transfer casts: (vertex, direction) pairs with n . w > 0."""
+    dirs = fibonacci_sphere(2 * samples)
+    return sum(int(np.count_nonzero(scene.normals[s : s + CHUNK] @ dirs.T > 0))
+               for s in range(0, scene.n_vertices, CHUNK))
+
+
+def cast_only(scene: Scene, samples: int, caster: RayCaster) -> float:
+    """Seconds of RayCaster.occluded alone over exactly the precompute's rays, chunk by chunk
+    (building each chunk's rays is not timed)."""
+    dirs = fibonacci_sphere(2 * samples)
+    offset = RAY_OFFSET * scene.extent
+    total = 0.0
+    for s in range(0, scene.n_vertices, CHUNK):
+        p, n = scene.vertices[s : s + CHUNK], scene.normals[s : s + CHUNK]
+        vi, ki = np.nonzero(n @ dirs.T > 0)
+        o, d = p[vi] + offset * n[vi], dirs[ki]
+        t = time.perf_counter()
+        caster.occluded(o, d)
+        total += time.perf_counter() - t
+    return total
+
+
+class _Split:
+    """Seconds spent in each part of one single-threaded precompute."""
+
+    def __init__(self) -> None:
+        self.build = self.cast = self.tables = 0.0
+
+
+@contextmanager
+def instrumented(split_: _Split) -> Iterator[None]:
+    """Time the BVH build and every ray query of visibility_and_transfer, and the glossy
+    tables of the pipeline, by wrapping the names those modules call."""
+
+    class TimedCaster(RayCaster):
+        def __init__(self, *args: object, **kw: object) -> None:
+            t = time.perf_counter()
+            super().__init__(*args, **kw)  # type: ignore[arg-type]
+            split_.build += time.perf_counter() - t
+
+        def occluded(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+            t = time.perf_counter()
+            out = super().occluded(origins, directions)
+            split_.cast += time.perf_counter() - t
+            return out
+
+    real_table = pipeline.build_glossy_table
+
+    def timed_table(*args: object, **kw: object) -> object:
+        t = time.perf_counter()
+        out = real_table(*args, **kw)  # type: ignore[arg-type]
+        split_.tables += time.perf_counter() - t
+        return out
+
+    with mock.patch.object(diffuse, "RayCaster", TimedCaster), \
+            mock.patch.object(pipeline, "build_glossy_table", timed_table):
+        yield
+
+
+def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) -> None:
+    """Where one core's time goes: one run with threads=1 and one BLAS thread."""
+    parts = _Split()
+    with instrumented(parts), single_threaded():
+        t = time.perf_counter()
+        precompute(scene, basis, samples=samples, cache=None, threads=1)
+        wall = time.perf_counter() - t
+    projection = wall - parts.build - parts.cast - parts.tables
+    shares = {"ray casting (Embree occluded)": parts.cast, "projection (numpy: cosines, "
+              "blocked @ lobes, exact C, bit packing)": projection,
+              "glossy tables (GGX metal, 162 lights)": parts.tables,
+              "BVH build": parts.build}
+    for what, s in shares.items():
+        results.add("precompute", f"  one core, N={scene.n_vertices:,}: {what}", [s],
+                    value=f"{100 * s / wall:.0f}% ({fmt_s(s)})",
+                    notes=f"of {fmt_s(wall)} single-threaded",
+                    data={"share": s / wall, "seconds": s, "part": what})
+
+
+def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, repeats: int,
+              *, sweep: str, bound: bool) -> np.ndarray:
+    """Rows for one (scene, K); returns D of the last run."""
+    n = scene.n_vertices
+    rays = count_rays(scene, samples)
+    clamped_cosine(basis.sharpness, np.zeros(1))  # warm the lru_cache'd 1D table
+    peaks: list[float] = []
+    out: list[np.ndarray] = []
+
+    def run() -> None:
+        out.clear()
+        with PeakMemory() as mem:
+            out.append(precompute(scene, basis, samples=samples, cache=None).diffuse)
+        peaks.append(mem.peak_bytes)
+
+    log(f"precompute N={n:,} K={samples}: {rays:,} rays, {repeats} repeats")
+    t = times(run, repeats)
+    target = TARGET_PER_100K * n / 100_000 if sweep == "size" else None
+    results.add("precompute", f"N={n:,} ({split(scene)}), K={samples}, 162 lights", t,
+                target_s=target,
+                notes=f"{rays / med(t) / 1e6:.2f} Mrays/s end to end, {rays:,} rays "
+                      f"({rays / n:.0f}/vertex); peak memory +{med(peaks) / 2**20:,.0f} MiB; "
+                      f"{med(t) * 1e5 / n:.2f} s per 100k vertices",
+                data={"sweep": sweep, "vertices": n, "samples": samples, "rays": rays,
+                      "peak_bytes": med(peaks)})
+    if bound:
+        caster = RayCaster(scene.vertices, scene.faces)
+        cast_only(scene, samples, caster)  # warm-up
+        tc = [cast_only(scene, samples, caster) for _ in range(repeats)]
+        results.add("precompute", f"  ray casting alone, same {rays:,} rays ({caster.threads} "
+                                  "threads)", tc,
+                    notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s; {100 * med(tc) / med(t):.0f}% "
+                          "of the precompute's wall time",
+                    data={"sweep": "bound", "vertices": n, "samples": samples, "rays": rays})
+    return out[0]
+
+
+def run_precompute(results: Results, quick: bool) -> None:
+    basis = SRBFBasis.icosahedral(162)
+    sizes = (10_000,) if quick else (10_000, 50_000, 100_000, 200_000)
+    ks = (64, 256) if quick else (64, 128, 256, 512, 1024)
+    k_size = sizes[min(1, len(sizes) - 1)]  # the K sweep's scene: 50k (10k in quick mode)
+    repeats = 3
+    k_scene = sized_scene(k_size, METAL)
+    by_k: dict[int, np.ndarray] = {}
+    for n in sizes:
+        scene = k_scene if n == k_size else sized_scene(n, METAL)
+        d = one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True)
+        if n == k_size:
+            by_k[256] = d
+        if n == sizes[min(2, len(sizes) - 1)]:  # 100k in full mode
+            breakdown(results, scene, basis, 256)
+    for k in ks:
+        if k not in by_k:
+            by_k[k] = one_scene(results, k_scene, basis, k, repeats, sweep="samples",
+                                bound=False)
+    ref_k = max(by_k)
+    ref = by_k[ref_k].astype(np.float64)
+    for k in sorted(by_k):
+        if k == ref_k:
+            continue
+        err = float(np.abs(by_k[k] - ref).mean() / ref.mean())
+        results.add("precompute", f"  D at K={k} against K={ref_k}, N={k_scene.n_vertices:,}",
+                    [], value=f"{100 * err:.2f}% mean abs. difference",
+                    notes="what fewer visibility samples cost in accuracy",
+                    data={"samples": k, "reference": ref_k, "error": err})

@@ -1,0 +1,470 @@
+"""The benchmark document (markdown) and its plots (matplotlib PNG), from one run's Results."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.common import Results, Row, fmt_s, med
+
+TITLES = {
+    "limits": "Machine limits",
+    "precompute": "Precompute",
+    "tables": "Glossy tables per material",
+    "solve": "Solve from scratch",
+    "stroke": "One more stroke (the painting loop)",
+    "rotation": "Rotation (section 4.3 drag)",
+    "forward": "Forward render per frame",
+    "export": "Export",
+    "peer": "Target matching and the Mitsuba 3 peer",
+}
+
+#: the paper's own figures (Okabe et al. 2007, Japanese version in /work/shared/seed)
+PAPER = {
+    "precompute_s": 120.0,  # "a few minutes" (数分間の前計算): read as >= 2 minutes
+    "solve_s": (1.0, 5.0),  # 1 to 5 s per solve at 162 L-SRBFs (162個のL-SRBFあたり1~5秒)
+    "tsai_shih_s": 24 * 3600.0,  # Tsai and Shih: 24 h for a 50,000-vertex scene
+}
+
+
+# -- helpers ---------------------------------------------------------------------------------
+def jsonable(x: Any) -> Any:
+    """Results.extra without large arrays (images), with numpy scalars as Python numbers."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist() if x.size <= 64 else f"<array {x.shape}>"
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def find(results: Results, section: str, **match: Any) -> Row | None:
+    for r in results.section(section):
+        if all(r.data.get(k) == v for k, v in match.items()) and not r.skipped:
+            return r
+    return None
+
+
+def table(rows: list[Row]) -> str:
+    head = ["measurement", "median", "runs", "target", "", "notes"]
+    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for r in rows:
+        target = f"<= {fmt_s(r.target_s)}" if r.target_s is not None else ""
+        status = r.status if r.status in ("PASS", "MISS") else ""
+        cells = [r.what, r.shown(), r.repeats if r.seconds else "", target, status, r.notes]
+        out.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+    return "\n".join(out)
+
+
+def ratio(a: float | None, b: float | None) -> str:
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)) or b == 0:
+        return "n/a"
+    r = a / b
+    return f"{r:,.0f}x" if r >= 10 else f"{r:.2f}x"
+
+
+# -- plots -----------------------------------------------------------------------------------
+def plots(results: Results, folder: Path) -> dict[str, Path]:
+    """Write the PNGs that this run has data for; returns {name: path}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    folder.mkdir(parents=True, exist_ok=True)
+    out: dict[str, Path] = {}
+    for name, fn in (("precompute", _plot_precompute), ("solve", _plot_solve),
+                     ("peer_convergence", _plot_convergence), ("peer_psnr", _plot_psnr),
+                     ("peer_maps", _plot_maps)):
+        fig = fn(results)
+        if fig is None:
+            continue
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        out[name] = path
+    return out
+
+
+def _plot_precompute(results: Results) -> Any:
+    import matplotlib.pyplot as plt
+
+    size = [r for r in results.section("precompute") if r.data.get("sweep") == "size"]
+    bound = [r for r in results.section("precompute") if r.data.get("sweep") == "bound"]
+    ks = [r for r in results.section("precompute")
+          if r.data.get("sweep") in ("samples", "size") and r.data.get("vertices") ==
+          (size[min(1, len(size) - 1)].data["vertices"] if size else None)]
+    if not size:
+        return None
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    n = [r.data["vertices"] for r in size]
+    a.plot(n, [r.median for r in size], "o-", label="precompute (wall, 2 threads)")
+    a.plot([r.data["vertices"] for r in bound], [r.median for r in bound], "s--",
+           label="ray casting alone (same rays)")
+    a.plot(n, [10.0 * v / 1e5 for v in n], ":", color="grey", label="target 10 s per 100k")
+    a.set(xlabel="scene vertices", ylabel="seconds", title="Precompute against scene size, K=256")
+    a.set_xscale("log")
+    a.set_yscale("log")
+    a.legend(fontsize=8)
+    for r in size:
+        a.annotate(f"{r.data['rays'] / r.median / 1e6:.1f} Mrays/s",
+                   (r.data["vertices"], r.median), fontsize=7, xytext=(4, -10),
+                   textcoords="offset points")
+    ks = sorted(ks, key=lambda r: r.data["samples"])
+    if ks:
+        b.plot([r.data["samples"] for r in ks], [r.median for r in ks], "o-")
+        b.set(xlabel="visibility samples per hemisphere K", ylabel="seconds",
+              title=f"Precompute against K, N={ks[0].data['vertices']:,}")
+        b.set_xscale("log", base=2)
+        errs = {r.data["samples"]: r.data["error"] for r in results.section("precompute")
+                if "error" in r.data}
+        if errs:
+            c = b.twinx()
+            c.plot(list(errs), [100 * e for e in errs.values()], "s--", color="C3")
+            c.set_ylabel("D: mean abs. difference to the largest K (%)", color="C3")
+    fig.tight_layout()
+    return fig
+
+
+def _plot_solve(results: Results) -> Any:
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in results.section("solve") if "total" in r.data]
+    if not rows:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    keys = sorted({(r.data["lights"], r.data["mode"]) for r in rows})
+    for k, (n, mode) in enumerate(keys):
+        sel = sorted((r for r in rows if (r.data["lights"], r.data["mode"]) == (n, mode)),
+                     key=lambda r: r.data["constraints"])
+        ax.plot([r.data["constraints"] for r in sel], [r.data["total"] for r in sel],
+                "o-" if mode == "prior" else "s--", color=f"C{k // 2}",
+                label=f"{n} lights, {mode}")
+    lo, hi = PAPER["solve_s"]
+    ax.axhspan(lo, hi, color="grey", alpha=0.2, label="paper: 1-5 s per solve, 162 lights")
+    ax.set(xscale="log", yscale="log", xlabel="constrained vertices", ylabel="seconds",
+           title="Constraints -> lights (rows + normal equations + solve)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _peer(results: Results) -> dict[str, Any] | None:
+    peer = results.extra.get("peer")
+    return peer if peer and peer.get("materials") else None
+
+
+def _plot_convergence(results: Results) -> Any:
+    import matplotlib.pyplot as plt
+
+    peer = _peer(results)
+    if peer is None:
+        return None
+    mats = list(peer["materials"].items())
+    fig, axes = plt.subplots(1, len(mats), figsize=(5.5 * len(mats), 4.2), squeeze=False)
+    for ax, (name, res) in zip(axes[0], mats, strict=True):
+        for k, (n, case) in enumerate(res["cases"].items()):
+            ep = case["envpaint"]
+            for j, run in enumerate(case["mitsuba"]["runs"]):
+                ax.plot(run["clock"], [100 * e for e in run["held_rmse"]], "-", color=f"C{k}",
+                        alpha=0.8, label=f"Mitsuba, N={n} (held-out)" if j == 0 else None)
+                ax.plot(run["clock"], [100 * e for e in run["target_rmse"]], ":",
+                        color=f"C{k}", alpha=0.6,
+                        label=f"Mitsuba, N={n} (painted)" if j == 0 else None)
+            ax.plot([med(ep["solve_seconds"])], [100 * ep["scores"]["held_rmse"]], "*",
+                    color=f"C{k}", markersize=14, markeredgecolor="k",
+                    label=f"envpaint, N={n} (held-out)")
+        ax.axhline(100 * res["oracle_envpaint"]["held_rmse"], color="k", ls="--", lw=0.8,
+                   label="best 162-light fit")
+        ax.axhline(100 * res["judge_floor"]["held_rmse"], color="grey", ls=":", lw=0.8,
+                   label="judge noise floor")
+        ax.set(xscale="log", yscale="log", xlabel="optimisation / solve seconds",
+               ylabel="relative RMSE (%)", title=name)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _plot_psnr(results: Results) -> Any:
+    import matplotlib.pyplot as plt
+
+    peer = _peer(results)
+    if peer is None:
+        return None
+    mats = list(peer["materials"].items())
+    fig, axes = plt.subplots(1, len(mats), figsize=(5 * len(mats), 4), squeeze=False)
+    for ax, (name, res) in zip(axes[0], mats, strict=True):
+        ns = list(res["cases"])
+        for who, style in (("envpaint", "o-"), ("mitsuba", "s--")):
+            for where, colour in (("target", "C0"), ("held", "C1")):
+                ys = [(c["envpaint"]["scores"] if who == "envpaint" else c["mitsuba"]["final"])
+                      [f"{where}_psnr"] for c in res["cases"].values()]
+                ax.plot(ns, ys, style, color=colour,
+                        label=f"{who}, {'painted' if where == 'target' else 'held-out'}")
+        ax.axhline(res["oracle_envpaint"]["held_psnr"], color="k", ls="--", lw=0.8,
+                   label="best 162-light fit")
+        ax.set(xscale="log", xlabel="painted vertices N", ylabel="PSNR (dB)", title=name)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _plot_maps(results: Results) -> Any:
+    import matplotlib.pyplot as plt
+
+    from bench.sky import sky_image
+
+    peer = _peer(results)
+    if peer is None:
+        return None
+    name, res = next(iter(peer["materials"].items()))
+    n, case = list(res["cases"].items())[-1]
+    sky = sky_image(peer["config"]["sky_width"])
+    images = [("ground truth sky", sky), (f"envpaint, N={n} ({name})", case["envpaint"]["image"]),
+              (f"Mitsuba Adam, N={n} ({name})", case["mitsuba"]["image"])]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 2.8))
+    for ax, (title, img) in zip(axes, images, strict=True):
+        shown = np.clip(np.asarray(img) / 2.0, 0, 1) ** (1 / 2.2)  # exposure -1, gamma 2.2
+        ax.imshow(shown, interpolation="nearest")
+        ax.set_title(title, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+# -- the document ----------------------------------------------------------------------------
+def markdown(results: Results, facts: dict[str, str], mode: str, elapsed: float,
+             plots_: dict[str, Path], doc: Path | None) -> str:
+    def img(name: str, alt: str) -> str:
+        if name not in plots_:
+            return ""
+        rel = os.path.relpath(plots_[name], doc.parent) if doc else str(plots_[name])
+        return f"\n![{alt}]({rel})\n"
+
+    lines = ["# envpaint benchmarks", "",
+             f"Generated by `python bench/run.py{' --quick' if mode == 'quick' else ''} "
+             f"--write` ({mode} mode); do not edit by hand. See `bench/README.md` for what each "
+             "row measures. Every figure is the median of the runs in its row, and every ratio "
+             "compares figures from this same run.", "", "## The machine", ""]
+    lines += [f"- {k}: {v}" for k, v in facts.items()]
+    loads = "; ".join(f"{label} {', '.join(f'{x:.2f}' for x in la)}"
+                      for label, la in results.loads)
+    lines += [f"- load average (1, 5, 15 min): {loads}",
+              f"- total wall time {elapsed:.0f} s; by section: " + ", ".join(
+                  f"{k} {v:.0f} s" for k, v in results.extra.get("section_seconds", {}).items()),
+              "", "The machine is shared: a load average above the core count means other work "
+              "competed for the cores, and absolute figures are then pessimistic; the ratios "
+              "are measured side by side and hold up better.", ""]
+    lines += [*headline(results), "", *biggest_costs(results), ""]
+    for section, title in TITLES.items():
+        rows = results.section(section)
+        if not rows:
+            continue
+        lines += [f"## {title}", "", table(rows), ""]
+        if section == "precompute":
+            lines.append(img("precompute", "precompute against scene size and samples"))
+        elif section == "solve":
+            lines.append(img("solve", "solve time against constraints"))
+        elif section == "peer":
+            lines += peer_tables(results)
+            lines.append(img("peer_convergence", "error against time, envpaint and Mitsuba"))
+            lines.append(img("peer_psnr", "PSNR against painted vertices"))
+            lines.append(img("peer_maps", "the ground truth and the two solutions"))
+            lines += peer_method(results)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def headline(results: Results) -> list[str]:
+    out = ["## Headline figures, against the paper and the machine", ""]
+    size = sorted((r for r in results.section("precompute") if r.data.get("sweep") == "size"),
+                  key=lambda r: r.data["vertices"])
+    bounds = {r.data["vertices"]: r for r in results.section("precompute")
+              if r.data.get("sweep") == "bound"}
+    peak = max((r.data["rays"] / r.median for r in bounds.values()), default=None)
+    for r in size:
+        n, rays = r.data["vertices"], r.data["rays"]
+        bound = rays / peak if peak else None
+        out.append(f"- **Precompute, {n:,} vertices**: {fmt_s(r.median)}; the paper's \"a few "
+                   f"minutes\" (taken as {PAPER['precompute_s']:.0f} s) is "
+                   f"{ratio(PAPER['precompute_s'], r.median)} that; Tsai and Shih's 24 h for "
+                   f"50k vertices is {ratio(PAPER['tsai_shih_s'] * n / 5e4, r.median)} it "
+                   f"(scaled to N). Ray-casting bound (these {rays:,} rays at the best measured "
+                   f"{peak / 1e6 if peak else float('nan'):.1f} Mrays/s): "
+                   f"{fmt_s(bound) if bound else 'n/a'}, {ratio(r.median, bound)} below the "
+                   "precompute.")
+    lim = find(results, "limits", flops=162**3 / 3 + 2 * 2 * 162 * 162 * 3)
+    gemm = [r for r in results.section("limits") if "gflops" in r.data]
+    for mode in ("paper", "prior"):
+        r = find(results, "solve", lights=162, constraints=1000, mode=mode)
+        if r:
+            lo, hi = PAPER["solve_s"]
+            out.append(f"- **Solve, 162 lights, 1,000 constraints, {mode}**: {fmt_s(r.median)} "
+                       f"(of which the solve {fmt_s(r.data['solve'])}); the paper's 1-5 s per "
+                       f"solve is {ratio(lo, r.median)}-{ratio(hi, r.median)} that.")
+    if lim and gemm:
+        best = max(g.data["gflops"] for g in gemm)
+        out.append(f"- **Machine limit of a 162x162 solve**: {fmt_s(lim.median)} at "
+                   f"{lim.data['flops'] / lim.median / 1e9:.2f} GFLOP/s; at this machine's "
+                   f"best measured {best:.0f} GFLOP/s the {lim.data['flops'] / 1e6:.1f} MFLOP "
+                   f"would take {fmt_s(lim.data['flops'] / best / 1e9)}: a system this small is "
+                   "bound by call overhead, not by flops.")
+    for section in ("stroke", "rotation", "export"):
+        for r in results.section(section):
+            if r.target_s is not None:
+                out.append(f"- **{r.what}**: {fmt_s(r.median)} (target {fmt_s(r.target_s)}, "
+                           f"{r.status})")
+    for r in results.section("forward"):
+        out.append(f"- **{r.what}**: {r.shown()}" + (f" ({r.notes.split(';')[0]})"
+                                                      if not r.skipped else ""))
+    peer = _peer(results)
+    if peer:
+        for name, res in peer["materials"].items():
+            for n, case in res["cases"].items():
+                ep, mi = case["envpaint"], case["mitsuba"]
+                reach = [t for t in mi["time_to_envpaint"] if t is not None]
+                out.append(
+                    f"- **Target matching, {name}, N={n}**: held-out error envpaint "
+                    f"{100 * ep['scores']['held_rmse']:.1f}% vs Mitsuba "
+                    f"{100 * mi['final']['held_rmse']:.1f}% (Mitsuba/envpaint "
+                    f"{ratio(mi['final']['held_rmse'], ep['scores']['held_rmse'])}); envpaint "
+                    f"solves in {fmt_s(med(ep['solve_seconds']))}, Mitsuba "
+                    + (f"reaches envpaint's painted error after {fmt_s(med(reach))} "
+                       f"({ratio(med(reach), med(ep['solve_seconds']))})"
+                       if len(reach) == len(mi["time_to_envpaint"]) else
+                       f"does not reach envpaint's painted error in "
+                       f"{fmt_s(med([r['total_seconds'] for r in mi['runs']]))}") + ".")
+    return out
+
+
+COSTS = {  # what would cut each candidate cost (the numbers come from the run)
+    "glossy_frame": "The glossy frame recomputes the blocked part of every vertex's glossy "
+                    "transfer (a dense vertices x 2K x lights product) for the new view. Shading "
+                    "only the vertices on screen, keeping each vertex's blocked directions as a "
+                    "short list instead of a dense 2K row, or doing it in the browser's shader "
+                    "would cut it; the designer's view needs only the visible part.",
+    "precompute_projection": "In the precompute, the numpy work around the rays (building ray "
+                             "arrays in float64, nonzero/gather, scattering hits, the exact C "
+                             "table, bit packing) costs more than Embree itself. Building rays "
+                             "in float32 inside the ray loop, or casting all 2K directions with "
+                             "a mask instead of gathering, would bring it towards the ray bound.",
+    "precompute_cast": "Ray casting is Embree's occluded query one ray at a time through "
+                       "embreex; the stream/packet API (rtcOccluded8/16 over coherent, "
+                       "direction-sorted rays) and fewer samples where K=128 suffices would "
+                       "cut it.",
+    "solve_large": "The normal equations cost m n^2 (10k constraints x 2562^2) and the "
+                   "non-negative solve needs the inverse at n^3; keeping each stroke's part "
+                   "(done) helps the painting loop, and a Cholesky update per stroke or the "
+                   "642-light basis would cut the from-scratch solve.",
+    "export_4k": "Export evaluates all lights at every pixel; a lobe at sharpness 15.9 is below "
+                 "1e-6 beyond ~70 degrees, so evaluating only nearby lobes per pixel tile, and "
+                 "OpenEXR's own threads for the write, would cut it.",
+    "mitsuba_gap": "",
+}
+
+
+def biggest_costs(results: Results) -> list[str]:
+    """The three largest single waits measured in this run, each with what would cut it."""
+    cands: list[tuple[float, str, str]] = []
+    glossy = [r for r in results.section("forward") if "GGX" in r.what and r.seconds]
+    if glossy:
+        cands.append((glossy[0].median, f"glossy forward frame: {fmt_s(glossy[0].median)} per "
+                      "frame (every view change)", COSTS["glossy_frame"]))
+    parts = {r.data["part"]: r for r in results.section("precompute") if "part" in r.data}
+    size = [r for r in results.section("precompute") if r.data.get("sweep") == "size"]
+    big = max(size, key=lambda r: r.data["vertices"]) if size else None
+    for key, label in (("projection", "precompute_projection"), ("ray casting",
+                                                                 "precompute_cast")):
+        part = next((r for p, r in parts.items() if p.startswith(key)), None)
+        if part and big:
+            share = part.data["share"]
+            cands.append((share * big.median, f"precompute {key}: {100 * share:.0f}% of one "
+                          f"core's precompute time; ~{fmt_s(share * big.median)} of the "
+                          f"{fmt_s(big.median)} at {big.data['vertices']:,} vertices (once per "
+                          "scene)", COSTS[label]))
+    solves = [r for r in results.section("solve") if "total" in r.data]
+    if solves:
+        worst = max(solves, key=lambda r: r.median)
+        cands.append((worst.median, f"solve from scratch at {worst.data['lights']} lights and "
+                      f"{worst.data['constraints']:,} constraints ({worst.data['mode']}): "
+                      f"{fmt_s(worst.median)}", COSTS["solve_large"]))
+    exports = [r for r in results.section("export") if r.seconds]
+    if exports:
+        e = max(exports, key=lambda r: r.median)
+        cands.append((e.median, f"export {e.data['width']} wide: {fmt_s(e.median)} "
+                      f"(raster {fmt_s(e.data['raster'])}, write {fmt_s(e.data['write'])})",
+                      COSTS["export_4k"]))
+    cands.sort(key=lambda c: -c[0])
+    out = ["## The three biggest costs found, and what would cut each", "",
+           "Ranked by the seconds measured in this run (the candidates are the glossy frame, "
+           "the precompute's ray casting and numpy parts, the largest solve and the largest "
+           "export).", ""]
+    for k, (_, what, fix) in enumerate(cands[:3], 1):
+        out.append(f"{k}. **{what}.** {fix}")
+    return out
+
+
+def peer_tables(results: Results) -> list[str]:
+    peer = _peer(results)
+    if peer is None:
+        return []
+    cfg = peer["config"]
+    head = ["material, N", "envpaint painted / held-out", "Mitsuba painted / held-out",
+            "held-out ratio Mitsuba/envpaint", "PSNR held-out envpaint / Mitsuba",
+            "envpaint solve", "Mitsuba to envpaint's painted error", "Mitsuba whole run"]
+    out = ["", "**Side by side** (relative RMSE as judged by Mitsuba; times from this run):", "",
+           "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for name, res in peer["materials"].items():
+        for n, case in res["cases"].items():
+            ep, mi = case["envpaint"], case["mitsuba"]
+            es, ms_ = ep["scores"], mi["final"]
+            solve_s = med(ep["solve_seconds"])
+            reach = mi["time_to_envpaint"]
+            got = [t for t in reach if t is not None]
+            reach_s = (f"{fmt_s(med(got))} ({ratio(med(got), solve_s)})"
+                       if len(got) == len(reach) else
+                       f"not reached in {len(reach) - len(got)} of {len(reach)} runs")
+            whole = med([r["total_seconds"] for r in mi["runs"]])
+            out.append(f"| {name}, {n} | {100 * es['target_rmse']:.1f}% / "
+                       f"{100 * es['held_rmse']:.1f}% | {100 * ms_['target_rmse']:.1f}% / "
+                       f"{100 * ms_['held_rmse']:.1f}% | "
+                       f"{ratio(ms_['held_rmse'], es['held_rmse'])} | "
+                       f"{es['held_psnr']:.1f} / {ms_['held_psnr']:.1f} dB | {fmt_s(solve_s)} | "
+                       f"{reach_s} | {fmt_s(whole)} ({cfg['iterations']} it, "
+                       f"{ratio(whole, solve_s)}) |")
+    out += ["", f"Settings: ground truth and envpaint's exported map {cfg['sky_width']}x"
+            f"{cfg['sky_width'] // 2}; Mitsuba's map {cfg['env_width']}x{cfg['env_width'] // 2}, "
+            f"Adam lr {cfg['lr']}, {cfg['iterations']} iterations x {cfg['spp']} spp per vertex, "
+            f"clamped at 0 after each step, {cfg['repeats']} runs (seeds) per case; target "
+            f"{cfg['target_spp']}x2 spp, judge {cfg['judge_spp']}x2 spp per vertex; "
+            f"{cfg['held_out']} held-out vertices; variant {peer['variant']}.", ""]
+    return out
+
+
+def peer_method(results: Results) -> list[str]:
+    if _peer(results) is None:
+        return []
+    return [
+        "How the comparison is made fair:",
+        "- Same target: Mitsuba's render of the bunny on its ground under the procedural sky "
+        "(`bench/sky.py`: sky gradient, a 3-degree sun, three coloured panels), read at visible "
+        "bunny vertices by tests/reference's probe rays (`direct` integrator).",
+        "- Same constraints: both get the target colours at the same N vertices, seen from the "
+        "same eye; envpaint as one stroke per vertex (radius 1 mm, so one vertex each), "
+        "Mitsuba as the loss (mean squared error over those vertices).",
+        "- Same start: envpaint's prior and Mitsuba's first map are the same constant grey "
+        "(0.5).",
+        "- Same judge: both results are rendered by Mitsuba (envpaint's exported lat-long map, "
+        "Mitsuba's optimised map) at the painted and at held-out vertices with more samples; "
+        "the judge's noise floor is its error on the ground-truth map itself.",
+        "- Time: envpaint's figure is the solve from scratch with every stroke (coverage, rows, "
+        "normal equations, solve, the map raster), its precompute shown apart; Mitsuba's is "
+        "the optimisation loop alone (render, backward, Adam step, clamp; the first iteration "
+        "includes its JIT compilation), the judging renders excluded from both.",
+        "",
+    ]
