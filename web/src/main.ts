@@ -57,6 +57,14 @@ function start(root: HTMLElement): void {
   store.on("connection", ({ status }) => {
     banner.hidden = status === "open";
     banner.textContent = status === "connecting" ? "Connecting to the envpaint engine…" : "Reconnecting to the envpaint engine…";
+    // A restarted engine has a new token: say so instead of retrying silently forever.
+    if (status === "reconnecting" && conn.attempts >= 3) {
+      fetch(`/?token=${encodeURIComponent(token)}`, { method: "HEAD" }).then((r) => {
+        if (r.status === 403 && conn.status !== "open") {
+          banner.textContent = "The envpaint engine was restarted: open the new address it printed (this page's token is no longer valid).";
+        }
+      }, () => {});
+    }
   });
   const tools = new ToolController(app, circle);
   const help = helpOverlay();
@@ -68,9 +76,9 @@ function start(root: HTMLElement): void {
     panel("Brush", "brush", brushPanel(app)),
     panel("Strokes", "strokes", strokesPanel(app)),
     panel("Environment", "environment", environmentPanel(app)),
-    panel("Scene", "scene", scene.el, false),
-    panel("Reference image", "image", image.el, false),
-    panel("Files", "files", filesPanel(app), false),
+    panel("Scene", "scene", scene.el),
+    panel("Reference image", "image", image.el),
+    panel("Files", "files", filesPanel(app)),
   );
   root.prepend(topBar(app, () => help.toggle(true)), toolStrip(app));
   root.append(sidebar, statusBar(app, () => tools.current.hint), messages.el, help.el);

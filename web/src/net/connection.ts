@@ -65,6 +65,11 @@ export class Connection {
     this.ws?.close();
   }
 
+  /** Failed attempts since the connection was last open. */
+  get attempts(): number {
+    return this.attempt;
+  }
+
   get isOpen(): boolean {
     return this.ws !== null && this.ws.readyState === WebSocket.OPEN;
   }
