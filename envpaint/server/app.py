@@ -11,6 +11,7 @@ import socket
 import sys
 import webbrowser
 from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import TextIO
 
@@ -146,8 +147,23 @@ def serve(target: str | None = None, *, port: int = 0, host: str = "127.0.0.1",
                               ready_file=ready_file, upload_limit=int(upload_mb * 2**20)))
 
 
-async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: bool,
-                 ready_file: str | None, upload_limit: int) -> int:
+@dataclass
+class Running:
+    """A server that is listening: its URL (with the token) and its session."""
+
+    url: str
+    port: int
+    access: Access
+    session: Session
+    runner: web.AppRunner
+
+    async def stop(self) -> None:
+        await self.runner.cleanup()
+
+
+async def start(editor: Editor, dist: Path, *, host: str = "127.0.0.1", port: int = 0,
+                upload_limit: int = files.DEFAULT_UPLOAD_LIMIT) -> Running:
+    """Listen on host:port (0: a free port) and serve the editor's document."""
     access = Access(secrets.token_urlsafe(24), host)
     sock = _listen(host, port)
     port = sock.getsockname()[1]
@@ -159,21 +175,28 @@ async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: b
     await web.SockSite(runner, sock).start()
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "127.0.0.1") else host
     shown = f"[{shown}]" if ":" in shown else shown
-    url = f"http://{shown}:{port}/?token={access.token}"
+    return Running(f"http://{shown}:{port}/?token={access.token}", port, access, session,
+                   runner)
+
+
+async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: bool,
+                 ready_file: str | None, upload_limit: int) -> int:
+    running = await start(editor, dist, host=host, port=port, upload_limit=upload_limit)
+    url = running.url
     _say(sys.stdout, url)  # the first line on stdout: machine-readable
     _say(sys.stderr, f"envpaint: designing {editor.path} (autosaved); Ctrl+C stops")
     if ready_file:
         write_atomic(ready_file, (url + "\n").encode())
-    if browser:
-        asyncio.get_running_loop().run_in_executor(None, webbrowser.open, url)
-    stop = asyncio.Event()
     loop = asyncio.get_running_loop()
+    if browser:
+        loop.run_in_executor(None, webbrowser.open, url)
+    stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, stop.set)
     try:
         await stop.wait()
     finally:
-        await runner.cleanup()
+        await running.stop()
     _say(sys.stderr, "envpaint: stopped")
     return 0

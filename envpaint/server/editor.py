@@ -456,6 +456,14 @@ class Editor:
         self.design.add_stroke(stroke)
         return self.lighting(preview=True, solve_ms=(time.perf_counter() - t0) * 1e3)
 
+    @property
+    def previewing(self) -> bool:
+        return self._overlay is not None
+
+    def clear_preview(self) -> None:
+        """Take the preview stroke out again (the session does it once previews stop)."""
+        self._clear_overlay()
+
     def _committed_ids(self) -> set[str]:
         return {s.id for s in self.project.strokes}
 

@@ -9,7 +9,8 @@ order of priority:
 2. the pending stroke preview: only the newest one is kept, so a preview that was
    superseded while a solve ran is never solved;
 3. the pending rotate target, then the drag's iteration towards it, ~30 ms at a time, each
-   batch answered by a lighting frame.
+   batch answered by a lighting frame;
+4. when nothing else is waiting, taking the last preview's stroke out of the design again.
 
 What the pages see of the committed design (scene frame, state, lighting) is cached in
 ``view``, so a hello is answered at once, even while a precompute runs.
@@ -124,7 +125,7 @@ class Stats:
     previews_solved: int = 0
     drag_frames: int = 0
     edits: int = 0
-    timings: dict[str, list[float]] = field(default_factory=dict)
+    timings: dict[str, list[float]] = field(default_factory=dict)  # seconds, per type
 
 
 def lighting_frame(lit: Lighting, seq: int) -> bytes:
@@ -144,7 +145,7 @@ class Session:
         self.stats = Stats()
         self.clients: set[Client] = set()  # those that said hello
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="envpaint-design")
-        self._edits: deque[tuple[Client, dict[str, Any]]] = deque()
+        self._edits: deque[tuple[Client, dict[str, Any], float]] = deque()
         self._preview: tuple[Client, dict[str, Any]] | None = None
         self._target: tuple[Client, dict[str, Any]] | None = None
         self._dragger: tuple[Client, int] | None = None
@@ -201,7 +202,7 @@ class Session:
                     msg = {**msg, "point": target[1]["point"]}
             else:
                 self._target = None
-            self._edits.append((client, msg))
+            self._edits.append((client, msg, time.perf_counter()))
         self._wake.set()
 
     def greet(self, client: Client, seq: int) -> None:
@@ -241,8 +242,7 @@ class Session:
     async def _run(self) -> None:
         while True:
             if self._edits:
-                client, msg = self._edits.popleft()
-                await self._edit(client, msg)
+                await self._edit(*self._edits.popleft())
             elif self._preview is not None:
                 client, msg = self._preview
                 self._preview = None
@@ -261,6 +261,8 @@ class Session:
                 if lit is not None:
                     self.stats.drag_frames += 1
                     client.put(lighting_frame(lit, seq), preview=True)
+            elif self.editor.previewing:  # previews stopped: back to the committed design
+                await self._call(self.editor.clear_preview)
             else:
                 self._wake.clear()
                 await self._wake.wait()
@@ -278,9 +280,8 @@ class Session:
         self.stats.previews_solved += 1
         client.put(lighting_frame(lit, msg["seq"]), preview=True)
 
-    async def _edit(self, client: Client, msg: dict[str, Any]) -> None:
+    async def _edit(self, client: Client, msg: dict[str, Any], received: float) -> None:
         kind, seq = msg["type"], msg["seq"]
-        t0 = time.perf_counter()
         if kind in PRECOMPUTING:
             self._cancel.clear()
             self._precomputing = True
@@ -315,7 +316,8 @@ class Session:
                 self._send_lighting(out.lighting, client, seq)
             else:
                 client.put(lighting_frame(out.lighting, seq))
-        self.stats.timings.setdefault(kind, []).append(time.perf_counter() - t0)
+        # from the message's arrival to its last frame queued for sending
+        self.stats.timings.setdefault(kind, []).append(time.perf_counter() - received)
 
     def _progress(self, client: Client) -> Callable[[str, float], None]:
         loop = asyncio.get_running_loop()

@@ -1,0 +1,59 @@
+"""Client messages are checked against the schema before anything happens."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from envpaint.server.protocol import ProtocolError, client_types, parse_client_message, schema
+
+from .conftest import stroke
+
+
+def test_every_client_message_of_the_schema_is_known():
+    defs = schema()["$defs"]
+    names = [r["$ref"].rsplit("/", 1)[1] for r in defs["ClientMessage"]["oneOf"]]
+    assert set(client_types()) == {defs[n]["properties"]["type"]["const"] for n in names}
+    assert "stroke.add" in client_types() and "rotate.move" in client_types()
+
+
+def test_valid_messages_pass():
+    msg = {"type": "stroke.add", "seq": 3, "stroke": stroke()}
+    assert parse_client_message(json.dumps(msg)) == msg
+    assert parse_client_message('{"type": "hello", "seq": 0}')["type"] == "hello"
+
+
+@pytest.mark.parametrize("text, words", [
+    ("not json", "not JSON"),
+    ("[1, 2]", "JSON object"),
+    ('{"type": "hello"}', "seq"),
+    ('{"type": "teleport", "seq": 1}', "unknown message type"),
+    ('{"type": "hello", "seq": 1, "extra": 1}', "extra"),
+    ('{"type": "hello", "seq": -1}', "minimum"),
+    ('{"type": "rotation.set", "seq": 1, "rotation": [NaN, 0, 0]}', "not a JSON number"),
+    ('{"type": "rotation.set", "seq": 1, "rotation": [0, 0]}', "rotation"),
+    ('{"type": "project.save", "seq": 1, "name": "../evil"}', "name"),
+    ('{"type": "project.open", "seq": 1, "name": "/etc/passwd"}', "name"),
+])
+def test_invalid_messages_give_one_line_errors(text, words):
+    with pytest.raises(ProtocolError) as info:
+        parse_client_message(text)
+    message = str(info.value)
+    assert words in message and "\n" not in message and len(message) < 400
+
+
+def test_errors_echo_a_usable_seq():
+    bad = {"type": "stroke.add", "seq": 12, "stroke": {**stroke(), "brush": "airbrush"}}
+    with pytest.raises(ProtocolError) as info:
+        parse_client_message(json.dumps(bad))
+    assert info.value.seq == 12 and "stroke.brush" in str(info.value)
+    with pytest.raises(ProtocolError) as info:
+        parse_client_message('{"type": "nope", "seq": true}')
+    assert info.value.seq is None
+
+
+def test_a_huge_stroke_is_refused_by_the_schema():
+    big = {**stroke(), "points": [[0.0, 0.0, 0.0]] * 5000}
+    with pytest.raises(ProtocolError, match=r"stroke\.points"):
+        parse_client_message(json.dumps({"type": "stroke.preview", "seq": 1, "stroke": big}))
