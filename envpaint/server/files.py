@@ -87,6 +87,7 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
     editor = session.editor
     try:
         folder = editor.resolve(f"{sub}/x{ext}").parent  # refuses a folder that leads outside
+        created = not folder.exists()
         folder.mkdir(exist_ok=True)
         if Path(os.path.realpath(folder)) != folder:
             raise InputError(f"{sub}/ leaves the project folder")
@@ -94,6 +95,7 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
         return _fail(400, str(exc))
     fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=ext, dir=folder)
     tmp = Path(tmp_name)
+    target = None
     try:
         size = 0
         with os.fdopen(fd, "wb") as fh:
@@ -112,6 +114,8 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
+            if target is None and created:
+                folder.rmdir()  # a refused first upload leaves no empty folder behind
     return web.json_response({"path": target.relative_to(editor.folder).as_posix()},
                              headers={"Cache-Control": "no-store"})
 
