@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -67,3 +70,36 @@ def run_limits(results: Results, repeats: int) -> None:
     flops = 2 * 1024**3
     results.add("limits", "float64 matmul 1024^3, all BLAS threads (peak)", t,
                 value=f"{flops / med(t) / 1e9:.1f} GFLOP/s", data={"gflops": flops / med(t) / 1e9})
+
+
+def glossy_split(results: Results, d: Design) -> None:
+    """Where one glossy frame goes: the unoccluded table lookups and the blocked part."""
+    from unittest import mock
+
+    from envpaint.materials.tables import GlossyTable
+    from envpaint.transfer import SceneTransfer
+
+    spent = {"lookup": 0.0, "blocked": 0.0}
+
+    def timed(name: str, real: Callable[..., Any]) -> Callable[..., Any]:
+        def wrapper(*args: Any, **kw: Any) -> Any:
+            t = time.perf_counter()
+            out = real(*args, **kw)
+            spent[name] += time.perf_counter() - t
+            return out
+        return wrapper
+
+    with mock.patch.object(GlossyTable, "lookup", timed("lookup", GlossyTable.lookup)), \
+            mock.patch.object(SceneTransfer, "_blocked_glossy",
+                              timed("blocked", SceneTransfer._blocked_glossy)):
+        t = time.perf_counter()
+        d.radiance(EYE)
+        wall = time.perf_counter() - t
+    parts = {"glossy table lookups (GlossyTable.lookup, scipy.ndimage)": spent["lookup"],
+             "blocked part (SceneTransfer._blocked_glossy)": spent["blocked"],
+             "the rest (frames, cosines, D @ L, products)": wall - sum(spent.values())}
+    for what, s in parts.items():
+        results.add("forward", f"  glossy frame split: {what}", [s],
+                    value=f"{100 * s / wall:.0f}% ({fmt_s(s)})",
+                    notes=f"of one {fmt_s(wall)} frame",
+                    data={"glossy_part": what, "share": s / wall})

@@ -60,10 +60,10 @@ class PeerConfig:
     materials: tuple[str, ...] = tuple(MATERIALS)
 
 
-QUICK = PeerConfig(counts=(10, 100), held_out=300, sky_width=256, target_spp=256, judge_spp=64,
-                   env_width=32, iterations=40, spp=8, lr=0.05, eval_every=10, repeats=1)
+QUICK = PeerConfig(counts=(10, 100), held_out=300, sky_width=256, target_spp=256, judge_spp=16,
+                   env_width=32, iterations=30, spp=8, lr=0.05, eval_every=10, repeats=1)
 FULL = PeerConfig(counts=(10, 100, 1000), held_out=2000, sky_width=512, target_spp=1024,
-                  judge_spp=256, env_width=64, iterations=300, spp=16, lr=0.05, eval_every=25,
+                  judge_spp=256, env_width=64, iterations=300, spp=32, lr=0.05, eval_every=20,
                   repeats=3)
 
 

@@ -102,9 +102,10 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
               "glossy tables (GGX metal, 162 lights)": parts.tables,
               "BVH build": parts.build}
     for what, s in shares.items():
-        results.add("precompute", f"  one core, N={scene.n_vertices:,}: {what}", [s],
+        results.add("precompute", f"  threads=1, N={scene.n_vertices:,}: {what}", [s],
                     value=f"{100 * s / wall:.0f}% ({fmt_s(s)})",
-                    notes=f"of {fmt_s(wall)} single-threaded",
+                    notes=f"of {fmt_s(wall)}, the precompute run single-threaded "
+                          "(one Embree thread, one BLAS thread)",
                     data={"share": s / wall, "seconds": s, "part": what})
 
 
@@ -150,7 +151,7 @@ def run_precompute(results: Results, quick: bool) -> None:
     sizes = (10_000,) if quick else (10_000, 50_000, 100_000, 200_000)
     ks = (64, 256) if quick else (64, 128, 256, 512, 1024)
     k_size = sizes[min(1, len(sizes) - 1)]  # the K sweep's scene: 50k (10k in quick mode)
-    repeats = 3
+    repeats = 2 if quick else 3
     k_scene = sized_scene(k_size, METAL)
     by_k: dict[int, np.ndarray] = {}
     for n in sizes:

@@ -93,6 +93,17 @@ def plots(results: Results, folder: Path) -> dict[str, Path]:
     return out
 
 
+def _plain(*axes: Any) -> None:
+    """Plain numbers on log axes (no 10^x mantissas)."""
+    from matplotlib.ticker import FormatStrFormatter, NullFormatter
+
+    for ax in axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                axis.set_major_formatter(FormatStrFormatter("%g"))
+                axis.set_minor_formatter(NullFormatter())
+
+
 def _plot_precompute(results: Results) -> Any:
     import matplotlib.pyplot as plt
 
@@ -129,6 +140,7 @@ def _plot_precompute(results: Results) -> Any:
             c = b.twinx()
             c.plot(list(errs), [100 * e for e in errs.values()], "s--", color="C3")
             c.set_ylabel("D: mean abs. difference to the largest K (%)", color="C3")
+    _plain(a, b)
     fig.tight_layout()
     return fig
 
@@ -152,6 +164,7 @@ def _plot_solve(results: Results) -> Any:
     ax.set(xscale="log", yscale="log", xlabel="constrained vertices", ylabel="seconds",
            title="Constraints -> lights (rows + normal equations + solve)")
     ax.legend(fontsize=8)
+    _plain(ax)
     return fig
 
 
@@ -187,6 +200,7 @@ def _plot_convergence(results: Results) -> Any:
         ax.set(xscale="log", yscale="log", xlabel="optimisation / solve seconds",
                ylabel="relative RMSE (%)", title=name)
         ax.legend(fontsize=7)
+        _plain(ax)
     fig.tight_layout()
     return fig
 
@@ -211,6 +225,7 @@ def _plot_psnr(results: Results) -> Any:
                    label="best 162-light fit")
         ax.set(xscale="log", xlabel="painted vertices N", ylabel="PSNR (dB)", title=name)
         ax.legend(fontsize=7)
+        _plain(ax)
     fig.tight_layout()
     return fig
 
@@ -343,50 +358,53 @@ def headline(results: Results) -> list[str]:
 
 
 COSTS = {  # what would cut each candidate cost (the numbers come from the run)
-    "glossy_frame": "The glossy frame recomputes the blocked part of every vertex's glossy "
-                    "transfer (a dense vertices x 2K x lights product) for the new view. Shading "
-                    "only the vertices on screen, keeping each vertex's blocked directions as a "
-                    "short list instead of a dense 2K row, or doing it in the browser's shader "
-                    "would cut it; the designer's view needs only the visible part.",
-    "precompute_projection": "In the precompute, the numpy work around the rays (building ray "
-                             "arrays in float64, nonzero/gather, scattering hits, the exact C "
-                             "table, bit packing) costs more than Embree itself. Building rays "
-                             "in float32 inside the ray loop, or casting all 2K directions with "
-                             "a mask instead of gathering, would bring it towards the ray bound.",
-    "precompute_cast": "Ray casting is Embree's occluded query one ray at a time through "
-                       "embreex; the stream/packet API (rtcOccluded8/16 over coherent, "
-                       "direction-sorted rays) and fewer samples where K=128 suffices would "
-                       "cut it.",
-    "solve_large": "The normal equations cost m n^2 (10k constraints x 2562^2) and the "
-                   "non-negative solve needs the inverse at n^3; keeping each stroke's part "
-                   "(done) helps the painting loop, and a Cholesky update per stroke or the "
-                   "642-light basis would cut the from-scratch solve.",
-    "export_4k": "Export evaluates all lights at every pixel; a lobe at sharpness 15.9 is below "
-                 "1e-6 beyond ~70 degrees, so evaluating only nearby lobes per pixel tile, and "
-                 "OpenEXR's own threads for the write, would cut it.",
-    "mitsuba_gap": "",
+    "glossy_frame": "A glossy frame recomputes, for the new view, every vertex's unoccluded glossy "
+                    "transfer (a trilinear table lookup per vertex and light, through "
+                    "scipy.ndimage's general interpolator) and its blocked part (a dense "
+                    "vertices x 2K x lights product). Shading only the vertices on screen, a "
+                    "dedicated trilinear lookup in float32, and keeping each vertex's blocked "
+                    "directions as a short list instead of a dense 2K row would cut it; the "
+                    "browser's shader is the place for the view-dependent part.",
+    "precompute_projection": "The numpy work around the rays (ray arrays built in float64, "
+                             "nonzero/gather, scattering the hits, the exact C table, bit "
+                             "packing) is memory-bound. Building rays in float32 inside the ray "
+                             "loop, or casting all 2K directions with a mask instead of "
+                             "gathering, would bring the precompute towards the ray bound.",
+    "precompute_cast": "Ray casting is Embree's occluded query over single rays through "
+                       "embreex; Embree's stream/packet queries over direction-sorted rays, "
+                       "and K=128 where its accuracy suffices, would cut it.",
+    "precompute_tables": "The glossy table is a fixed cost per material and basis, independent "
+                         "of the scene; it is cached by material, so only a new material pays "
+                         "it, and fewer cap quadrature points at low roughness would cut it.",
+    "solve_large": "The normal equations cost m n^2 (constraints x lights^2) and the "
+                   "non-negative solve up to n^3; keeping each stroke's part (done) makes the "
+                   "painting loop pay only its own rows, and a rank-k Cholesky update per stroke "
+                   "or the 642-light basis would cut the from-scratch solve.",
+    "export": "Export evaluates all lights at every pixel; a lobe at sharpness 15.9 is below "
+              "1e-6 beyond ~70 degrees, so evaluating only the nearby lobes per pixel tile, and "
+              "OpenEXR's own threads for the write, would cut it.",
 }
 
 
 def biggest_costs(results: Results) -> list[str]:
     """The three largest single waits measured in this run, each with what would cut it."""
     cands: list[tuple[float, str, str]] = []
-    glossy = [r for r in results.section("forward") if "GGX" in r.what and r.seconds]
+    glossy = [r for r in results.section("forward") if "GGX" in r.what and r.seconds
+              and "glossy_part" not in r.data]
+    split_ = [r for r in results.section("forward") if "glossy_part" in r.data]
     if glossy:
+        shares = "; ".join(f"{r.data['glossy_part'].split(' (')[0]} "
+                           f"{100 * r.data['share']:.0f}%" for r in split_)
         cands.append((glossy[0].median, f"glossy forward frame: {fmt_s(glossy[0].median)} per "
-                      "frame (every view change)", COSTS["glossy_frame"]))
-    parts = {r.data["part"]: r for r in results.section("precompute") if "part" in r.data}
-    size = [r for r in results.section("precompute") if r.data.get("sweep") == "size"]
-    big = max(size, key=lambda r: r.data["vertices"]) if size else None
+                      f"frame, at every view change ({shares})", COSTS["glossy_frame"]))
+    parts = [r for r in results.section("precompute") if "part" in r.data]
     for key, label in (("projection", "precompute_projection"), ("ray casting",
-                                                                 "precompute_cast")):
-        part = next((r for p, r in parts.items() if p.startswith(key)), None)
-        if part and big:
-            share = part.data["share"]
-            cands.append((share * big.median, f"precompute {key}: {100 * share:.0f}% of one "
-                          f"core's precompute time; ~{fmt_s(share * big.median)} of the "
-                          f"{fmt_s(big.median)} at {big.data['vertices']:,} vertices (once per "
-                          "scene)", COSTS[label]))
+                       "precompute_cast"), ("glossy tables", "precompute_tables")):
+        part = next((r for r in parts if r.data["part"].startswith(key)), None)
+        if part:
+            cands.append((part.median, f"precompute, {key}: {fmt_s(part.median)}, "
+                          f"{100 * part.data['share']:.0f}% of {part.what.split(':')[0].strip()}"
+                          " (once per scene)", COSTS[label]))
     solves = [r for r in results.section("solve") if "total" in r.data]
     if solves:
         worst = max(solves, key=lambda r: r.median)
@@ -398,12 +416,12 @@ def biggest_costs(results: Results) -> list[str]:
         e = max(exports, key=lambda r: r.median)
         cands.append((e.median, f"export {e.data['width']} wide: {fmt_s(e.median)} "
                       f"(raster {fmt_s(e.data['raster'])}, write {fmt_s(e.data['write'])})",
-                      COSTS["export_4k"]))
+                      COSTS["export"]))
     cands.sort(key=lambda c: -c[0])
     out = ["## The three biggest costs found, and what would cut each", "",
-           "Ranked by the seconds measured in this run (the candidates are the glossy frame, "
-           "the precompute's ray casting and numpy parts, the largest solve and the largest "
-           "export).", ""]
+           "Ranked by the seconds measured in this run; the candidates are the glossy frame, "
+           "the precompute's parts (ray casting, numpy projection, glossy table), the largest "
+           "solve from scratch and the largest export.", ""]
     for k, (_, what, fix) in enumerate(cands[:3], 1):
         out.append(f"{k}. **{what}.** {fix}")
     return out

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import sys
 import tempfile
 import time
+import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +35,7 @@ from envpaint.scene import default_scene
 
 SECTIONS = ("limits", "precompute", "tables", "solve", "stroke", "rotation", "forward",
             "export", "peer")
+QUICK_SKIPS = {"tables"}  # the precompute's breakdown already times the one table quick mode uses
 DEFAULT_DOC = ROOT / "docs" / "benchmarks.md"
 
 
@@ -55,50 +59,55 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
         timings[name] = time.perf_counter() - timings[name]
         results.mark_load(f"after {name}")
 
-    if section("limits"):
-        output.run_limits(results, fast)
-        done("limits")
-    if section("precompute"):
-        precompute.run_precompute(results, quick)
-        done("precompute")
-    if section("tables"):
-        tables.run_tables(results, quick)
-        done("tables")
+    def guarded(name: str, fn: Callable[[], object]) -> None:
+        """Run one section; a failure becomes a row saying so, and the run goes on."""
+        if not section(name):
+            return
+        try:
+            fn()
+        except Exception as exc:  # reported in the table and on stderr
+            traceback.print_exc()
+            results.skip(name, f"{name} section", f"failed: {type(exc).__name__}: {exc}")
+        done(name)
+
+    guarded("limits", lambda: output.run_limits(results, fast))
+    guarded("precompute", lambda: precompute.run_precompute(results, quick))
+    guarded("tables", lambda: tables.run_tables(results, quick))
 
     designs: dict[int, Design] = {}
     if only & {"solve", "stroke", "rotation", "forward", "export"}:
         for n in (162,) if quick else (162, 642, 2562):
             log(f"precomputing the {n}-light design (default_scene, cached in {tmp})")
             designs[n] = Design(default_scene(), basis_size=n, cache=cache)
-    if section("solve"):
-        solve.run_solve(results, designs, (100, 1000, 10_000))
-        done("solve")
-    if section("stroke"):
+    guarded("solve", lambda: solve.run_solve(results, designs, (100, 1000, 10_000)))
+
+    def strokes() -> None:
         for n in (162,) if quick else (162, 642):
             solve.run_stroke(results, designs[n], fast, 0.010 if n == 162 else 0.050, rng)
-        done("stroke")
-    if section("rotation"):
+
+    def rotation() -> None:
         solve.run_rotation(results, designs[162], 3 * fast, 3, 0.002, rng)
         if not quick:
             solve.run_rotation(results, designs[642], fast, 0, None, rng)
-        done("rotation")
-    if section("forward"):
+
+    def forward() -> None:
         for n, d in designs.items():
             if n <= 642:
                 output.run_forward(results, d, "Lambert bunny", fast)
         glossy = Design(default_scene(GGX(alpha=0.3, kind="metal")), basis_size=162,
                         cache=cache)
         glossy.add_stroke(solve.new_strokes(glossy, rng, 1)[0])
-        output.run_forward(results, glossy, "GGX(0.3) metal bunny", 2 if quick else 5)
+        output.run_forward(results, glossy, "GGX(0.3) metal bunny", 1 if quick else 5)
+        output.glossy_split(results, glossy)
         browser.run_browser(results, frames=30 if quick else 120)
-        done("forward")
-    if section("export"):
-        output.run_export(results, designs[162], tmp, (1024, 2048) if quick else
-                          (1024, 2048, 4096), 3 if quick else 5)
-        done("export")
-    if section("peer"):
-        peer.run_peer(results, peer.QUICK if quick else peer.FULL, cache)
-        done("peer")
+
+    guarded("stroke", strokes)
+    guarded("rotation", rotation)
+    guarded("forward", forward)
+    guarded("export", lambda: output.run_export(results, designs[162], tmp, (1024, 2048)
+                                                if quick else (1024, 2048, 4096),
+                                                2 if quick else 5))
+    guarded("peer", lambda: peer.run_peer(results, peer.QUICK if quick else peer.FULL, cache))
     return results
 
 
@@ -110,23 +119,34 @@ def main(argv: list[str] | None = None) -> int:
                     help="write the document and its plots (default docs/benchmarks.md; plots "
                          "go to bench/ beside it)")
     ap.add_argument("--json", metavar="PATH", help="write every row and sample as JSON")
+    ap.add_argument("--raw", metavar="PATH", help="also pickle the raw results (for --from-raw)")
+    ap.add_argument("--from-raw", metavar="PATH",
+                    help="write the document from a --raw pickle instead of measuring")
     ap.add_argument("--only", metavar="SECTIONS",
                     help=f"comma-separated subset of {','.join(SECTIONS)}")
     args = ap.parse_args(argv)
-    only = set(SECTIONS) if not args.only else set(args.only.split(","))
+    only = set(args.only.split(",")) if args.only else \
+        set(SECTIONS) - (QUICK_SKIPS if args.quick else set())
     if only - set(SECTIONS):
         ap.error(f"unknown sections: {', '.join(sorted(only - set(SECTIONS)))}")
-    facts = machine_facts()
-    for k, v in facts.items():
-        print(f"- {k}: {v}", flush=True)
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="envpaint-bench-") as tmp:
-        results = run(args.quick, only, Path(tmp))
+    if args.from_raw:
+        with open(args.from_raw, "rb") as f:
+            facts, mode, elapsed, results = pickle.load(f)
+    else:
+        facts = machine_facts()
+        for k, v in facts.items():
+            print(f"- {k}: {v}", flush=True)
+        start = time.perf_counter()
+        with tempfile.TemporaryDirectory(prefix="envpaint-bench-") as tmp:
+            results = run(args.quick, only, Path(tmp))
         elapsed = time.perf_counter() - start
         mode = "quick" if args.quick else "full"
-        doc = Path(args.write) if args.write else None
-        plots = report.plots(results, doc.parent / "bench") if doc else {}
-        text = report.markdown(results, facts, mode, elapsed, plots, doc)
+        if args.raw:
+            with open(args.raw, "wb") as f:
+                pickle.dump((facts, mode, elapsed, results), f)
+    doc = Path(args.write) if args.write else None
+    plots = report.plots(results, doc.parent / "bench") if doc else {}
+    text = report.markdown(results, facts, mode, elapsed, plots, doc)
     print()
     print(text)
     if doc:
