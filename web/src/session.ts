@@ -26,6 +26,14 @@ export class Session {
     store.on("backdrop", (mode) => { view.background.setMode(mode); view.requestRender(); });
     store.on("photo", (canvas) => { view.background.setPhoto(canvas); view.requestRender(); });
     store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
+    const showSelected = () => {
+      const s = store.stroke(store.selected);
+      if (s && !s.hidden) view.selectionOverlay.show(s.points, s.radius, "#7fb6ff");
+      else view.selectionOverlay.clear();
+      view.requestRender();
+    };
+    store.on("selection", showSelected);
+    store.on("state", showSelected);
     view.controls.addEventListener("change", () => { this.moved = true; });
     view.controls.addEventListener("end", () => { if (this.moved) this.cameraSettled(); this.moved = false; });
   }
