@@ -25,6 +25,7 @@ import { toolStrip, topBar } from "./ui/toolbar";
 import { Viewport } from "./view/viewport";
 
 function start(root: HTMLElement): void {
+  performance.mark("envpaint:start");
   const token = tokenFromSearch(location.search);
   const store = new Store();
   const messages = new Messages();

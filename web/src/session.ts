@@ -5,7 +5,7 @@
 import type { App } from "./app";
 import type { LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
 import type { DecodedArrays } from "./net/frames";
-import { buildPrtScene } from "./view/prtShim";
+import { buildPrtScene } from "./prt";
 
 export class Session {
   ready = false;
@@ -75,6 +75,7 @@ export class Session {
 
   private onScene(frame: SceneFrame, arrays: DecodedArrays): void {
     const { store, view, messages } = this.app;
+    performance.mark("envpaint:scene-frame");
     let prt;
     try {
       prt = buildPrtScene(frame.gpu, arrays);
@@ -82,8 +83,10 @@ export class Session {
       messages.error(`The viewport could not build the scene: ${(err as Error).message}`);
       return;
     }
+    performance.mark("envpaint:prt-built");
     store.scene = { frame, arrays };
     view.setPrt(prt);
+    performance.mark("envpaint:bvh-built");
     prt.setExposure(store.exposure);
     const lit = store.lighting;
     if (lit) {
@@ -94,6 +97,7 @@ export class Session {
 
   private onLighting(frame: LightingFrame, arrays: DecodedArrays): void {
     const { store, view, messages } = this.app;
+    if (!this.ready) performance.mark("envpaint:first-lighting-frame");
     const coeffs = arrays.coeffs?.data;
     if (!(coeffs instanceof Float32Array)) {
       messages.error("The engine sent a lighting frame without float32 coeffs.");
@@ -113,6 +117,7 @@ export class Session {
       const answersStroke = frame.seq === this.strokeSeq && this.strokeSeq >= 0;
       view.onNextRender(() => {
         if (!this.ready) {
+          performance.mark("envpaint:first-shaded-frame");
           this.ready = true;
           this.app.timings.firstShadedFrameMs = performance.now();
         }

@@ -113,6 +113,7 @@ export class Connection {
     ws.binaryType = "arraybuffer";
     this.ws = ws;
     ws.onopen = () => {
+      performance.mark("envpaint:socket-open");
       this.attempt = 0;
       this.setStatus("open", "");
       this.send({ type: "hello" });

@@ -5,7 +5,7 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { acceleratedRaycast, computeBoundsTree, disposeBoundsTree } from "three-mesh-bvh";
 import type { Vec3 } from "../protocol.gen";
-import type { PrtScene } from "./prtShim";
+import type { PrtScene } from "../prt";
 import { Background } from "./background";
 import { StrokeOverlay } from "./overlay";
 
