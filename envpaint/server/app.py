@@ -182,18 +182,18 @@ async def start(editor: Editor, dist: Path, *, host: str = "127.0.0.1", port: in
 async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: bool,
                  ready_file: str | None, upload_limit: int) -> int:
     running = await start(editor, dist, host=host, port=port, upload_limit=upload_limit)
-    url = running.url
-    _say(sys.stdout, url)  # the first line on stdout: machine-readable
-    _say(sys.stderr, f"envpaint: designing {editor.path} (autosaved); Ctrl+C stops")
-    if ready_file:
-        write_atomic(ready_file, (url + "\n").encode())
     loop = asyncio.get_running_loop()
-    if browser:
-        loop.run_in_executor(None, webbrowser.open, url)
     stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, stop.set)
+    url = running.url
+    if ready_file:
+        write_atomic(ready_file, (url + "\n").encode())
+    _say(sys.stdout, url)  # the first line on stdout: machine-readable
+    _say(sys.stderr, f"envpaint: designing {editor.path} (autosaved); Ctrl+C stops")
+    if browser:
+        loop.run_in_executor(None, webbrowser.open, url)
     try:
         await stop.wait()
     finally:
