@@ -39,6 +39,7 @@ function start(root: HTMLElement): void {
     messages.error((err as Error).message);
     return;
   }
+  view.onShaderError = (message) => messages.error(message);
   let session: Session | null = null;
   const conn = new Connection(socketUrl(location, token), {
     onMessage: (msg, arrays) => session?.handle(msg, arrays),

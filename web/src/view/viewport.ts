@@ -35,6 +35,8 @@ export class Viewport {
   private readonly raycaster = new THREE.Raycaster();
   private readonly afterRender: (() => void)[] = [];
   private sceneRadius = 1;
+  /** Told when a shader fails to compile (the view would be black or missing). */
+  onShaderError: (message: string) => void = () => {};
 
   constructor(readonly container: HTMLElement) {
     this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: false, powerPreference: "high-performance" });
@@ -47,6 +49,12 @@ export class Viewport {
     this.renderer.domElement.tabIndex = 0;
     container.prepend(this.renderer.domElement);
     this.raycaster.firstHitOnly = true;
+    this.renderer.debug.onShaderError = (gl, program, vs, fs) => {
+      const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)].filter(Boolean).join("\n").trim();
+      console.error(`envpaint: a viewport shader failed to compile\n${log}`);
+      const first = log.split("\n").find((l) => /error/i.test(l)) ?? log.split("\n")[0] ?? "";
+      this.onShaderError(`The viewport's shader failed to compile on this browser (${first.trim()}).`);
+    };
 
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
     this.controls.enableDamping = false; // damping needs a render loop
