@@ -42,6 +42,7 @@ MATERIALS: dict[str, tuple[Material, str]] = {  # name: (bunny material, brush)
 }
 STROKE_RADIUS = 1e-3  # below the bunny's smallest vertex spacing (1.1 mm): one vertex each
 START_GREY = 0.5  # envpaint's default prior; Mitsuba starts from the same constant map
+GIVEN_ERROR = 0.10  # the fixed "given error" on the painted vertices (relative RMSE)
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ class PeerConfig:
     materials: tuple[str, ...] = tuple(MATERIALS)
 
 
-QUICK = PeerConfig(counts=(10, 100), held_out=300, sky_width=256, target_spp=256, judge_spp=16,
+QUICK = PeerConfig(counts=(10, 100), held_out=300, sky_width=256, target_spp=256, judge_spp=64,
                    env_width=32, iterations=30, spp=8, lr=0.05, eval_every=10, repeats=1)
 FULL = PeerConfig(counts=(10, 100, 1000), held_out=2000, sky_width=512, target_spp=1024,
                   judge_spp=256, env_width=64, iterations=300, spp=32, lr=0.05, eval_every=20,
@@ -396,7 +397,8 @@ def one_case(results: Results, ms: Any, cfg: PeerConfig, name: str, base: Design
                        f"{1e3 * med(steady):.1f} ms per iteration (first, with JIT: "
                        f"{med(compile_s):.2f} s); {reach_note}; held-out error ratio "
                        f"Mitsuba/envpaint {final['held_rmse'] / ours.held_rmse:.2f}"),
-                data={"final": final, "time_to_envpaint": reach, "step_median": med(steady)})
+                data={"final": final, "time_to_envpaint": reach, "step_median": med(steady),
+                      "time_to_given": [r.time_to(GIVEN_ERROR) for r in runs]})
     return {"envpaint": {"solve_seconds": solve_s, "scores": ours.__dict__, "model_rmse": model,
                          "bad_strokes": bad, "image": image},
             "mitsuba": {"runs": [{"clock": r.clock, "iterations": r.iterations,
@@ -406,5 +408,6 @@ def one_case(results: Results, ms: Any, cfg: PeerConfig, name: str, base: Design
                                  for r in runs],
                         "final": final, "step_median": med(steady),
                         "first_step": med(compile_s), "time_to_envpaint": reach,
+                        "time_to_given": [r.time_to(GIVEN_ERROR) for r in runs],
                         "image": runs[-1].image}}
 

@@ -432,9 +432,13 @@ def peer_tables(results: Results) -> list[str]:
     if peer is None:
         return []
     cfg = peer["config"]
+    from bench.peer import GIVEN_ERROR
+
+    given = f"{100 * GIVEN_ERROR:.0f}%"
     head = ["material, N", "envpaint painted / held-out", "Mitsuba painted / held-out",
             "held-out ratio Mitsuba/envpaint", "PSNR held-out envpaint / Mitsuba",
-            "envpaint solve", "Mitsuba to envpaint's painted error", "Mitsuba whole run"]
+            "envpaint solve", "Mitsuba to envpaint's painted error",
+            f"time to {given} painted: envpaint / Mitsuba", "Mitsuba whole run"]
     out = ["", "**Side by side** (relative RMSE as judged by Mitsuba; times from this run):", "",
            "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for name, res in peer["materials"].items():
@@ -448,12 +452,18 @@ def peer_tables(results: Results) -> list[str]:
                        if len(got) == len(reach) else
                        f"not reached in {len(reach) - len(got)} of {len(reach)} runs")
             whole = med([r["total_seconds"] for r in mi["runs"]])
+            ep_given = fmt_s(solve_s) if es["target_rmse"] <= GIVEN_ERROR else "not reached"
+            mi_got = [t for t in mi["time_to_given"] if t is not None]
+            mi_given = (fmt_s(med(mi_got)) if len(mi_got) == len(mi["time_to_given"]) else
+                        f"not reached in {len(mi['time_to_given']) - len(mi_got)} of "
+                        f"{len(mi['time_to_given'])} runs")
             out.append(f"| {name}, {n} | {100 * es['target_rmse']:.1f}% / "
                        f"{100 * es['held_rmse']:.1f}% | {100 * ms_['target_rmse']:.1f}% / "
                        f"{100 * ms_['held_rmse']:.1f}% | "
                        f"{ratio(ms_['held_rmse'], es['held_rmse'])} | "
                        f"{es['held_psnr']:.1f} / {ms_['held_psnr']:.1f} dB | {fmt_s(solve_s)} | "
-                       f"{reach_s} | {fmt_s(whole)} ({cfg['iterations']} it, "
+                       f"{reach_s} | {ep_given} / {mi_given} | {fmt_s(whole)} "
+                       f"({cfg['iterations']} it, "
                        f"{ratio(whole, solve_s)}) |")
     out += ["", f"Settings: ground truth and envpaint's exported map {cfg['sky_width']}x"
             f"{cfg['sky_width'] // 2}; Mitsuba's map {cfg['env_width']}x{cfg['env_width'] // 2}, "

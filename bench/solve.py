@@ -58,18 +58,18 @@ def one_count(results: Results, d: Design, ids: np.ndarray, truth: np.ndarray,
     targets = np.einsum("mnc,nc->mc", rows, truth)
     front = d.transfer.front(ids)
     for mode in MODES:
-        def build(mode: str = mode) -> Contribution:
-            w = brush_weights(rows, front, "diffuse")
-            return Contribution.build(rows, targets, np.ones(m), w, mode)  # type: ignore[arg-type]
-
-        part = build()
+        parts: list[Contribution] = []
         solvers: list[LightingSolver] = []
 
-        def fresh(mode: str = mode, part: Contribution = part,
+        def build(mode: str = mode, box: list[Contribution] = parts) -> None:
+            w = brush_weights(rows, front, "diffuse")
+            box[:] = [Contribution.build(rows, targets, np.ones(m), w, mode)]  # type: ignore[arg-type]
+
+        def fresh(mode: str = mode, part: list[Contribution] = parts,
                   box: list[LightingSolver] = solvers) -> None:  # a cold solver
             s = LightingSolver(n, SolverSettings(mode))  # type: ignore[arg-type]
             s.prior = prior
-            s.add("all", part)
+            s.add("all", part[0])
             box[:] = [s]
 
         with single_threaded():  # as Design.add_stroke runs its solve

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from bench.common import Results, times
 from envpaint.materials.brdf import GGX, Material
-from envpaint.materials.tables import build_glossy_table
+from envpaint.materials.tables import GlossyTable, build_glossy_table
 from envpaint.maths.srbf import SRBFBasis
 
 
@@ -34,8 +34,10 @@ def run_tables(results: Results, quick: bool) -> None:
     for n in (162,) if quick else (162, 642, 2562):
         basis = SRBFBasis.icosahedral(n)
         for name, material in materials if n == 162 else materials[:1]:
-            t = times(lambda m=material, b=basis: build_glossy_table(m, b.sharpness), 3)
-            table = build_glossy_table(material, basis.sharpness)
+            built: list[GlossyTable] = []
+            t = times(lambda m=material, b=basis, out=built: out.append(
+                build_glossy_table(m, b.sharpness)), 3)
+            table = built[-1]
             results.add("tables", f"build_glossy_table {name}, {n} lights", t,
                         target_s=5.0 if n == 162 else None,
                         notes=f"{len(material.lobe_colours)} components, table "
