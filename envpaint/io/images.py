@@ -5,7 +5,10 @@
   from sRGB to linear on load, and ``save_image`` writes PNG as 8-bit sRGB after
   multiplying by ``2 ** exposure``.
 
-Every failure is an :class:`~envpaint.errors.ImageError` naming the file.
+Every failure is an :class:`~envpaint.errors.ImageError` naming the file. PNG and JPEG
+files are refused before decoding when they declare more than :data:`MAX_PIXELS`
+pixels (decompression bombs), and only Pillow's PNG and JPEG decoders are used, whatever
+the bytes claim to be. ``parse_image(bytes, suffix)`` decodes uploads without a file.
 """
 
 from __future__ import annotations
@@ -19,13 +22,23 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image
 
 from envpaint.errors import ImageError
-from envpaint.io.exr import load_exr, save_exr
-from envpaint.io.hdr import load_hdr, save_hdr, write_atomic
+from envpaint.io.exr import load_exr, parse_exr, save_exr
+from envpaint.io.hdr import load_hdr, parse_hdr, save_hdr, write_atomic
 
 LOAD_TYPES = (".exr", ".hdr", ".png", ".jpg", ".jpeg")
 SAVE_TYPES = (".exr", ".hdr", ".png")
 _LDR_TYPES = (".png", ".jpg", ".jpeg")
-_PIL_ERRORS = (OSError, ValueError, SyntaxError, EOFError, Image.DecompressionBombError)
+_LDR_FORMATS = ("PNG", "JPEG")
+MAX_PIXELS = 8192 * 4096
+"""Most pixels a PNG or JPEG may declare; larger ones are refused before decoding."""
+MAX_PIXELS_PER_BYTE = 2048
+"""A PNG or JPEG must hold at least one byte per this many pixels (PNG: per this many
+bytes of 8-bit samples). Real files hold far more (deflate packs at most about 1032:1,
+flat JPEGs about 64 to 200 pixels per byte): a few bytes cannot keep the decoder busy on
+a huge declared image."""
+_MIN_BITS = {"RGB": 24, "RGBA": 32, "LA": 16, "I;16": 16, "I;16B": 16, "I;16L": 16, "I": 16}
+MAX_LDR_BYTES = 256 * 2**20
+"""Largest PNG or JPEG file ``load_image`` reads."""
 
 
 def load_image(path: str | os.PathLike[str]) -> NDArray[np.float32]:
@@ -40,10 +53,29 @@ def load_image(path: str | os.PathLike[str]) -> NDArray[np.float32]:
     if suffix == ".hdr":
         return load_hdr(path)
     try:
-        data = path.read_bytes()
+        with path.open("rb") as fh:
+            data = fh.read(MAX_LDR_BYTES + 1)
     except OSError as exc:
         raise ImageError(f"cannot read file: {exc.strerror or exc}", path) from None
+    if len(data) > MAX_LDR_BYTES:
+        raise ImageError(f"file too large: over {MAX_LDR_BYTES >> 20} MiB", path)
     return _decode_ldr(data, path)
+
+
+def parse_image(data: bytes, suffix: str, source: str | os.PathLike[str] | None = None
+                ) -> NDArray[np.float32]:
+    """Decode the bytes of an image file of type ``suffix`` (".exr", "png", ...) as
+    ``load_image`` decodes the file. ``source`` is named in errors."""
+    kind = "." + suffix.lower().lstrip(".")
+    name = None if source is None else Path(source)
+    _suffix(Path("image" + kind), LOAD_TYPES, name)
+    if not isinstance(data, bytes | bytearray | memoryview):
+        raise ImageError(f"expected bytes, got {type(data).__name__}", name)
+    if kind == ".exr":
+        return parse_exr(data, name)
+    if kind == ".hdr":
+        return parse_hdr(bytes(data), name)
+    return _decode_ldr(bytes(data), name)
 
 
 def save_image(path: str | os.PathLike[str], linear_rgb: ArrayLike, *,
@@ -82,30 +114,46 @@ def to_srgb8(linear: ArrayLike, exposure: float = 0.0) -> NDArray[np.uint8]:
     return np.round(encoded * 255.0).astype(np.uint8)
 
 
+def _decode_ldr(data: bytes, path: Path | None) -> NDArray[np.float32]:
+    try:
+        with Image.open(io.BytesIO(data), formats=_LDR_FORMATS) as im:
+            width, height = im.size
+            if width * height > MAX_PIXELS:
+                raise ImageError(f"image too large: {width} x {height} pixels (at most "
+                                 f"{MAX_PIXELS:,}); refused before decoding", path)
+            bits = 8 if im.format == "JPEG" else _MIN_BITS.get(im.mode, 1)
+            if len(data) * MAX_PIXELS_PER_BYTE * 8 < width * height * bits:
+                raise ImageError(f"corrupt image: {len(data):,} bytes cannot hold "
+                                 f"{width} x {height} pixels", path)
+            im.load()
+            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                codes = np.clip(np.asarray(im), 0, 65535).astype(np.uint16)
+                return _LINEAR_16[codes][..., None].repeat(3, axis=-1)
+            return _LINEAR_8[np.asarray(im.convert("RGB"))]
+    except ImageError:
+        raise
+    except Image.DecompressionBombError:
+        raise ImageError(f"image too large: over {MAX_PIXELS:,} pixels; refused before "
+                         "decoding", path) from None
+    except Exception as exc:  # Pillow's decoders raise OSError, ValueError, SyntaxError...
+        text = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise ImageError(f"cannot decode image: {text}", path) from None
+
+
 def srgb_to_linear(encoded: ArrayLike) -> NDArray[np.float64]:
     """The sRGB decoding curve for values in [0, 1] (IEC 61966-2-1)."""
     c = np.asarray(encoded, dtype=np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def _decode_ldr(data: bytes, path: Path) -> NDArray[np.float32]:
-    try:
-        with Image.open(io.BytesIO(data)) as im:
-            im.load()
-            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
-                scale = 65535.0
-                values = np.asarray(im, dtype=np.float64)[..., None].repeat(3, axis=-1)
-            else:
-                scale = 255.0
-                values = np.asarray(im.convert("RGB"), dtype=np.float64)
-    except _PIL_ERRORS as exc:
-        raise ImageError(f"cannot decode image: {exc}", path) from None
-    return srgb_to_linear(np.clip(values / scale, 0.0, 1.0)).astype(np.float32)
+# linear float32 of every 8- and 16-bit sRGB code: decoding is one lookup per value
+_LINEAR_8 = srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
+_LINEAR_16 = srgb_to_linear(np.arange(65536) / 65535.0).astype(np.float32)
 
 
-def _suffix(path: Path, allowed: tuple[str, ...]) -> str:
+def _suffix(path: Path, allowed: tuple[str, ...], source: Path | None = None) -> str:
     suffix = path.suffix.lower()
     if suffix not in allowed:
         raise ImageError(f"unsupported image type {suffix or '(no extension)'!r}: use "
-                         f"{', '.join(allowed)}", path)
+                         f"{', '.join(allowed)}", source or path)
     return suffix

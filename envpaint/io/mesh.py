@@ -31,7 +31,8 @@ def parse_mesh(data: bytes, file_type: str, source: str | Path | None = None) ->
     except MeshError:
         raise
     except Exception as exc:  # trimesh raises many kinds; all mean "cannot read this file"
-        raise MeshError(f"cannot read {file_type.upper()} data: {exc}", source) from None
+        raise MeshError(f"cannot read {file_type.upper()} data: {_one_line(exc)}",
+                        source) from None
     return validate_mesh(loaded, source)
 
 
@@ -52,18 +53,33 @@ def validate_mesh(mesh: object, source: str | Path | None = None) -> trimesh.Tri
     """Check a loaded mesh: triangles, finite vertices, faces in range, non-zero area."""
     if not isinstance(mesh, trimesh.Trimesh):
         raise MeshError("the file holds no triangle mesh", source)
-    v = np.asarray(mesh.vertices, dtype=np.float64)
-    f = np.asarray(mesh.faces)
+    try:
+        v = np.asarray(mesh.vertices, dtype=np.float64)
+        f = np.asarray(mesh.faces)
+    except (TypeError, ValueError) as exc:
+        raise MeshError(f"unusable vertex or face data ({_one_line(exc)})", source) from None
     if len(v) == 0 or len(f) == 0:
         raise MeshError("the mesh is empty (no vertices or no faces)", source)
-    if f.ndim != 2 or f.shape[1] != 3:
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise MeshError(f"vertices must be 3D points (got shape {v.shape})", source)
+    if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
         raise MeshError("the mesh has no triangle faces", source)
     if not np.isfinite(v).all():
         raise MeshError(f"{int((~np.isfinite(v)).any(axis=1).sum())} vertices are NaN or "
                         "infinite", source)
     if f.min() < 0 or f.max() >= len(v):
         raise MeshError("a face refers to a vertex that does not exist", source)
-    mesh = trimesh.Trimesh(v, f, process=True, validate=True)
-    if len(mesh.faces) == 0 or float(mesh.area) <= 0:
+    try:
+        mesh = trimesh.Trimesh(v, f, process=True, validate=True)
+        area = float(mesh.area)
+    except Exception as exc:  # trimesh's clean-up can fail on odd data in many ways
+        raise MeshError(f"cannot process the mesh ({_one_line(exc)})", source) from None
+    if len(mesh.faces) == 0 or not area > 0:
         raise MeshError("every face of the mesh is degenerate (zero area)", source)
     return mesh
+
+
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    """An exception's text on one short line, for a message shown to the user."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 1] + "…"

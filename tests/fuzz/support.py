@@ -3,8 +3,10 @@
 A parser given any bytes must either return a valid result or raise the one envpaint
 error type it documents, whose message is one line that starts with the file's name.
 Nothing else may escape, each case must end within ``HANG_SECONDS`` (a SIGALRM stops a
-hang in Python code) and allocate at most ``MAX_CASE_BYTES`` more than it started with
-(tracemalloc sees numpy's buffers).
+hang in Python code) and must not raise the process's peak memory by more than
+``MAX_CASE_BYTES`` (``getrusage``: cheap, so every case checks it). Cases that must not
+even reserve memory (headers that declare huge sizes) use ``trace_memory=True``:
+tracemalloc sees every numpy buffer, touched or not, but slows Python code tenfold.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import os
+import resource
 import signal
 import struct
 import threading
@@ -79,15 +82,18 @@ def time_limit(seconds: float) -> Iterator[None]:
 def check_case(parse: Callable[[], Any], error: type[InputError], source: str,
                counter: CaseCounter, parser: str, *,
                valid: Callable[[Any], None] | None = None,
-               max_bytes: int = MAX_CASE_BYTES) -> Any:
+               trace_memory: bool = False, max_bytes: int = MAX_CASE_BYTES) -> Any:
     """Run one case: ``parse()`` returns (checked by ``valid``) or raises ``error`` naming
     ``source`` in a one-line message. Returns the result, or the error raised."""
     counter[parser] += 1
-    started = not tracemalloc.is_tracing()
+    started = trace_memory and not tracemalloc.is_tracing()
     if started:
         tracemalloc.start()
-    tracemalloc.reset_peak()
-    before = tracemalloc.get_traced_memory()[0]
+    if trace_memory:
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+    else:
+        before = _peak_rss()
     try:
         with time_limit(HANG_SECONDS):
             result = parse()
@@ -95,15 +101,20 @@ def check_case(parse: Callable[[], Any], error: type[InputError], source: str,
         check_message(exc, source)
         return exc
     finally:
-        peak = tracemalloc.get_traced_memory()[1]
+        grew = tracemalloc.get_traced_memory()[1] - before if trace_memory else (
+            _peak_rss() - before)
         if started:
             tracemalloc.stop()
-        grew = peak - before
         assert grew <= max_bytes, f"{parser}: the case allocated {grew / 2**20:.0f} MiB"
     if valid is not None:
         valid(result)
     counter[f"{parser} (parsed)"] += 1
     return result
+
+
+def _peak_rss() -> int:
+    """The process's peak resident memory so far, in bytes (Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 def check_message(exc: InputError, source: str) -> None:
