@@ -226,14 +226,15 @@ class Editor:
         self.revision += 1
         return result
 
-    def _restore(self, snap: Snapshot) -> None:
+    def _restore(self, snap: Snapshot, progress: Report | None = None) -> None:
         """Make the design and project equal to the snapshot (the camera stays as it is)."""
         target = snap.project
         key = scene_key(target)
         if key != scene_key(self.project):
             design = self._designs.get(key)
-            if design is None:
-                design = build_design(dataclasses.replace(target, strokes=()), cache=self.cache)
+            if design is None:  # an older scene: precompute it again (usually from the cache)
+                design = build_design(dataclasses.replace(target, strokes=()),
+                                      progress=progress, cache=self.cache)
             self._keep(key, design)
         d = self.design
         want = {s.id: s for s in target.strokes}
@@ -289,23 +290,23 @@ class Editor:
         self._change(lambda: self.design.remove_stroke(sid))
 
     # -- history -------------------------------------------------------------------------
-    def undo(self) -> bool:
+    def undo(self, progress: Report | None = None) -> bool:
         """Step back; True if the scene changed."""
         if not self.can_undo:
             raise InputError("nothing to undo")
-        return self._step(-1)
+        return self._step(-1, progress)
 
-    def redo(self) -> bool:
+    def redo(self, progress: Report | None = None) -> bool:
         if not self.can_redo:
             raise InputError("nothing to redo")
-        return self._step(+1)
+        return self._step(+1, progress)
 
-    def _step(self, by: int) -> bool:
+    def _step(self, by: int, progress: Report | None) -> bool:
         key = scene_key(self.project)
         target = self.history[self.pos + by]
 
         def apply() -> None:
-            self._restore(target)
+            self._restore(target, progress)
             self.pos += by
 
         self._change(apply, undoable=False)

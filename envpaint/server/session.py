@@ -349,9 +349,9 @@ class Session:
         elif kind == "stroke.remove":
             ed.remove_stroke(msg["id"])
         elif kind == "undo":
-            ed.undo()
+            ed.undo(progress)
         elif kind == "redo":
-            ed.redo()
+            ed.redo(progress)
         elif kind == "rotation.set":
             ed.set_rotation(msg["rotation"])
         elif kind == "prior.set":
