@@ -38,11 +38,13 @@ MAX_PIXELS = 16384 * 8192
 """Most pixels the reader accepts in one part."""
 MAX_DECODED_BYTES = 2 * 2**30
 """Most bytes of decoded channels (every channel of every part) the reader accepts."""
-MAX_RATIO = 4096
-"""Above 256 MiB decoded, a file must hold at least one byte per MAX_RATIO decoded."""
-_RATIO_FREE_BYTES = 256 * 2**20
+MAX_RATIO = 16384
+"""Above 16 MiB decoded, a file must hold at least one byte per MAX_RATIO decoded bytes
+(flat images compress up to about 7000:1 with DWAB, 2000:1 with DWAA or HTJ2K)."""
+_RATIO_FREE_BYTES = 16 * 2**20
 _TILED, _LONG_NAMES, _DEEP, _MULTIPART = 0x200, 0x400, 0x800, 0x1000
-_MAX_LINES_PER_CHUNK = 256  # DWAB and HTJ2K256; other compressions use fewer
+_LINES_PER_CHUNK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256,
+                    10: 256, 11: 32}  # by compression; others: at most 256
 _MIN_CHUNK_BYTES = 16  # an offset-table entry and a chunk's smallest header
 
 Source = str | Path | None
@@ -151,6 +153,7 @@ class _Header:
         self.tiles: tuple[int, int] | None = None
         self.chunks: int | None = None
         self.kind = b""  # the "type" attribute (multi-part files): scanlineimage, ...
+        self.compression = -1
 
 
 def _check_headers(data: bytes, source: Source) -> None:
@@ -194,7 +197,7 @@ def _check_headers(data: bytes, source: Source) -> None:
             tx, ty = header.tiles
             chunks += -(-width // max(tx, 1)) * -(-height // max(ty, 1))
         else:
-            chunks += math.ceil(height / _MAX_LINES_PER_CHUNK)
+            chunks += math.ceil(height / _LINES_PER_CHUNK.get(header.compression, 256))
     if decoded > MAX_DECODED_BYTES:
         raise ImageError(f"EXR: image too large: {decoded / 2**20:,.0f} MiB of channels "
                          f"(at most {MAX_DECODED_BYTES >> 20:,} MiB)", source)
@@ -231,6 +234,8 @@ def _read_header(data: bytes, pos: int, source: Source) -> tuple[_Header, int]:
             header.tiles = struct.unpack_from("<2I", value)
         elif name == b"chunkCount" and kind == b"int" and size == 4:
             header.chunks = struct.unpack("<i", value)[0]
+        elif name == b"compression" and kind == b"compression" and size == 1:
+            header.compression = value[0]
         elif name == b"type" and kind == b"string":
             header.kind = value.rstrip(b"\0")
 

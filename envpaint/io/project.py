@@ -541,11 +541,25 @@ def _validate_document(doc: Any, source: Any) -> None:
     if version < VERSION:
         raise ProjectError(f"version: unknown version {version} (expected {VERSION})", source)
     _check_values(doc, source)
-    try:
-        error = jsonschema.exceptions.best_match(_validator().iter_errors(_thin(doc)))
+    strokes = doc.get("strokes")
+    head = {k: v for k, v in doc.items() if k != "strokes"} if isinstance(strokes, list) else doc
+    try:  # the strokes one by one after the rest: the first bad one ends the check
+        error = jsonschema.exceptions.best_match(_validator().iter_errors(head))
+        if error is not None:
+            raise ProjectError(_describe(error), source)
+        if head is not doc:
+            for i, stroke in enumerate(strokes):
+                _check_stroke(stroke, i, source)
     except RecursionError:
         raise ProjectError("nested too deeply", source) from None
-    if error is not None:
+
+
+def _check_stroke(stroke: Any, index: int, source: Any) -> None:
+    """Raise the best schema error of ``strokes[index]``, if it has one."""
+    errors = list(_validator().descend(_thin_stroke(stroke), _STROKE_SCHEMA))
+    for error in errors:
+        error.path.extendleft(reversed(("strokes", index)))
+    if (error := jsonschema.exceptions.best_match(errors)) is not None:
         raise ProjectError(_describe(error), source)
 
 
@@ -575,11 +589,7 @@ def _stroke_text(stroke: StrokeSpec, index: int, source: Any) -> str:
     doc = _jsonable(stroke)
     where = ("strokes", index)
     _check_values(doc, source, where)
-    errors = list(_validator().descend(_thin_stroke(doc), _STROKE_SCHEMA))
-    for error in errors:
-        error.path.extendleft(reversed(where))
-    if (error := jsonschema.exceptions.best_match(errors)) is not None:
-        raise ProjectError(_describe(error), source)
+    _check_stroke(doc, index, source)
     text = _format(doc, 2)
     if cacheable:
         if len(_STROKE_TEXTS) >= _STROKE_TEXTS_MAX:
@@ -625,16 +635,9 @@ def _check_values(doc: Any, source: Any, where: tuple[Any, ...] = ()) -> None:
             stack.extend((item, (*where, i)) for i, item in enumerate(value))
 
 
-def _thin(doc: dict[str, Any]) -> dict[str, Any]:
-    """``doc`` with each stroke's points cut to the first when all are plain number
-    triples, for the schema's eyes only: jsonschema takes seconds over 100k points."""
-    strokes = doc.get("strokes")
-    if not isinstance(strokes, list):
-        return doc
-    return {**doc, "strokes": [_thin_stroke(s) for s in strokes]}
-
-
 def _thin_stroke(stroke: Any) -> Any:
+    """``stroke`` with its points cut to the first when all are plain number triples, for
+    the schema's eyes only: jsonschema takes seconds over 100k points."""
     if isinstance(stroke, dict) and _plain_points(stroke.get("points")):
         return {**stroke, "points": stroke["points"][:1]}
     return stroke
