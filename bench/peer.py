@@ -64,8 +64,8 @@ class PeerConfig:
 QUICK = PeerConfig(counts=(10, 100), held_out=300, sky_width=256, target_spp=256, judge_spp=64,
                    env_width=32, iterations=30, spp=8, lr=0.05, eval_every=10, repeats=1)
 FULL = PeerConfig(counts=(10, 100, 1000), held_out=2000, sky_width=512, target_spp=1024,
-                  judge_spp=256, env_width=64, iterations=300, spp=32, lr=0.05, eval_every=20,
-                  repeats=3)
+                  judge_spp=256, env_width=64, iterations=150, spp=32, lr=0.05, eval_every=15,
+                  repeats=2)
 
 
 # -- errors ---------------------------------------------------------------------------------

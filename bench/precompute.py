@@ -136,7 +136,8 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
                       "peak_bytes": med(peaks)})
     if bound:
         caster = RayCaster(scene.vertices, scene.faces)
-        cast_only(scene, samples, caster)  # warm-up
+        if n <= 50_000:
+            cast_only(scene, samples, caster)  # warm-up (the big scenes warm up in the first run)
         tc = [cast_only(scene, samples, caster) for _ in range(repeats)]
         results.add("precompute", f"  ray casting alone, same {rays:,} rays ({caster.threads} "
                                   "threads)", tc,
@@ -149,22 +150,21 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
 def run_precompute(results: Results, quick: bool) -> None:
     basis = SRBFBasis.icosahedral(162)
     sizes = (10_000,) if quick else (10_000, 50_000, 100_000, 200_000)
-    ks = (64, 256) if quick else (64, 128, 256, 512, 1024)
+    ks = (64, 256) if quick else (64, 128, 256, 512)
     k_size = sizes[min(1, len(sizes) - 1)]  # the K sweep's scene: 50k (10k in quick mode)
-    repeats = 2 if quick else 3
     k_scene = sized_scene(k_size, METAL)
     by_k: dict[int, np.ndarray] = {}
     for n in sizes:
+        repeats = 2 if quick or n > 50_000 else 3
         scene = k_scene if n == k_size else sized_scene(n, METAL)
         d = one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True)
         if n == k_size:
             by_k[256] = d
-        if n == sizes[min(2, len(sizes) - 1)]:  # 100k in full mode
             breakdown(results, scene, basis, 256)
     for k in ks:
         if k not in by_k:
-            by_k[k] = one_scene(results, k_scene, basis, k, repeats, sweep="samples",
-                                bound=False)
+            by_k[k] = one_scene(results, k_scene, basis, k, 2 if quick or k > 256 else 3,
+                                sweep="samples", bound=False)
     ref_k = max(by_k)
     ref = by_k[ref_k].astype(np.float64)
     for k in sorted(by_k):

@@ -99,7 +99,9 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
         glossy.add_stroke(solve.new_strokes(glossy, rng, 1)[0])
         output.run_forward(results, glossy, "GGX(0.3) metal bunny", 1 if quick else 5)
         output.glossy_split(results, glossy)
-        browser.run_browser(results, frames=30 if quick else 120)
+        # SwiftShader takes ~25 s for one glossy frame: a few of those, none in quick mode
+        browser.run_browser(results, [("Lambert bunny", designs[162], 5 if quick else 30)]
+                            + ([] if quick else [("GGX(0.3) metal bunny", glossy, 3)]))
 
     guarded("stroke", strokes)
     guarded("rotation", rotation)
