@@ -36,7 +36,7 @@ def editor(tmp_path_factory) -> Editor:
     folder = tmp_path_factory.mktemp("scene")
     (folder / "ball.ply").write_bytes(_sphere(3))
     (folder / "meshes").mkdir()
-    (folder / "meshes" / "huge.ply").write_bytes(_sphere(7))
+    (folder / "meshes" / "huge.ply").write_bytes(_sphere(6))  # 40,962 vertices
     mesh = trimesh.load(folder / "ball.ply")
     scene = SceneSpec((ObjectSpec("ball", "ball.ply", MaterialSpec.lambert((0.7, 0.7, 0.7)),
                                   fit_transform(np.asarray(mesh.vertices))),), None)
