@@ -10,8 +10,8 @@ export default defineConfig({
     chunkSizeWarningLimit: 1024, // three.js alone is ~600 kB; the page is served locally
     rollupOptions: {
       input: {
-        main: resolve(__dirname, "index.html"),
-        prt: resolve(__dirname, "harness/prt.html"),
+        main: resolve(import.meta.dirname, "index.html"),
+        prt: resolve(import.meta.dirname, "harness/prt.html"),
       },
     },
   },
