@@ -196,10 +196,12 @@ def test_undo_and_redo_restore_bit_identical_coefficients(editor, dist):
             seen = [editor.design.coefficients.copy()]
             frames = []
             sid = None
+            first = next(iter(editor.design.strokes))  # re-added at the end by an undo
             for msg in [{"type": "stroke.add", "stroke": stroke((0.2, 0.6, 1.0))},
                         {"type": "stroke.update", "changes": {"color": [1.5, 0.4, 0.1]}},
                         {"type": "prior.set", "color": [0.2, 0.25, 0.3]},
                         {"type": "rotation.set", "rotation": [0.0, 0.7, 0.0]},
+                        {"type": "stroke.remove", "id": first},
                         {"type": "stroke.update", "changes": {"hidden": True}}]:
                 if msg["type"] == "stroke.update":
                     msg = {**msg, "id": sid}
@@ -208,20 +210,22 @@ def test_undo_and_redo_restore_bit_identical_coefficients(editor, dist):
                 seen.append(editor.design.coefficients.copy())
                 frames.append(_coeffs(out["lighting"]))
             undone = []
-            for _ in range(5):
+            for _ in range(6):
                 out = await c.change({"type": "undo"})
                 undone.append((editor.design.coefficients.copy(), out))
             redone = []
-            for _ in range(5):
+            for _ in range(6):
                 out = await c.change({"type": "redo"})
                 redone.append((editor.design.coefficients.copy(), out))
             extra = await c.expect_error({"type": "redo"})
-            return seen, frames, undone, redone, extra
+            return seen, frames, undone, redone, extra, first, sid
 
-    seen, frames, undone, redone, extra = run(go())
+    seen, frames, undone, redone, extra, first, sid = run(go())
     for k, (coeffs, _) in enumerate(undone):
-        np.testing.assert_array_equal(coeffs, seen[4 - k])
-    assert undone[-1][1]["state"]["canRedo"] and undone[3][1]["state"]["rotation"] == [0, 0, 0]
+        np.testing.assert_array_equal(coeffs, seen[5 - k])
+    assert undone[-1][1]["state"]["canRedo"] and undone[4][1]["state"]["rotation"] == [0, 0, 0]
+    ids = [s["id"] for s in undone[1][1]["state"]["strokes"]]
+    assert ids[0] == first and ids[-1] == sid  # the removed stroke is back in its place
     for k, (coeffs, out) in enumerate(redone):
         np.testing.assert_array_equal(coeffs, seen[k + 1])
         np.testing.assert_array_equal(_coeffs(out["lighting"]), frames[k])
