@@ -11,7 +11,7 @@ from envpaint.composite.render import band_rays, plate_camera, render_composite
 from envpaint.composite.spec import CompositeSpec
 from envpaint.design import Design
 from envpaint.io.exr import load_exr
-from envpaint.materials.brdf import Lambert
+from envpaint.materials.brdf import GGX, Lambert
 from envpaint.precompute.diffuse import visibility_and_transfer
 from envpaint.render.camera import Camera, render_image
 from envpaint.scene import Scene, SceneObject, ground_plane
@@ -189,3 +189,39 @@ def test_tilt_and_horizon_set_the_pitch():
     # without tilt or horizon, the project's eye -> target
     keep = plate_camera(CompositeSpec("p.png"), Camera(target=(0.0, 0.45, 0.0)), 64, 48)
     assert np.allclose(keep.basis()[2], Camera().basis()[2])
+
+
+def test_glossy_object_pixels_are_the_forward_render(cache):
+    """View-dependent radiance, computed for the visible vertices only, is the same."""
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    ball.apply_translation([0, 0.5, 0])
+    obj = SceneObject.from_mesh("ball", ball, GGX(alpha=0.3))
+    scene = Scene((obj, ground_plane([obj], size=4.0, resolution=21,
+                                     material=Lambert((0.8, 0.8, 0.8)))))
+    design = Design(scene, cache=cache)
+    design.set_prior(key_lights(design.basis))
+    cam = Camera(width=120, height=90)
+    plate = gradient_plate(cam.width, cam.height)
+    out = render_composite(design, cam, plate, antialias=1)
+    colour = design.transfer.radiance(design.lighting, np.asarray(cam.eye))
+    forward = render_image(cam, design.caster, scene.faces, colour)
+    inside = out.object == 1
+    assert inside.sum() > 300
+    np.testing.assert_allclose(out.image[inside], forward[inside], rtol=1e-6, atol=1e-7)
+    assert np.ptp(forward[inside][:, 0]) > 0.1  # a highlight, not flat colour
+
+
+def test_the_render_takes_the_plates_size_and_aspect(key_design):
+    """A 16:9 plate: the image is its size, the vertical fov is kept, the horizontal widens."""
+    spec = CompositeSpec("p.png", fov_y=30.0)
+    cam = plate_camera(spec, CAMERA, 160, 90)
+    out = render_composite(key_design, cam, gradient_plate(160, 90), antialias=1)
+    assert out.image.shape == (90, 160, 3)
+    _, dirs = cam.rays()
+    dirs = dirs.reshape(90, 160, 3)
+    right, up, forward = cam.basis()
+    half_x = np.degrees(np.arctan((dirs[45, -1] @ right) / (dirs[45, -1] @ forward)))
+    half_y = np.degrees(np.arctan((dirs[0, 80] @ up) / (dirs[0, 80] @ forward)))
+    t = np.tan(np.radians(15.0))
+    assert np.isclose(half_y, np.degrees(np.arctan(t * 89 / 90)))  # pixel centres
+    assert np.isclose(half_x, np.degrees(np.arctan(t * 16 / 9 * 159 / 160)))
