@@ -1,7 +1,7 @@
 """Who may talk to the server (docs/protocol.md, "Access").
 
-Every request needs the session's token (cookie ``envpaint_token``, header
-``X-Envpaint-Token`` or ``?token=``) and a Host header naming this server (127.0.0.1:PORT
+Every request needs the session's token (cookie ``envpaint_token`` or
+``envpaint_token_PORT``, header ``X-Envpaint-Token`` or ``?token=``) and a Host header naming this server (127.0.0.1:PORT
 or localhost:PORT: a DNS-rebinding page sends its own name). Requests that a browser marks
 as coming from another origin (``Origin``, ``Sec-Fetch-Site``) are refused even with the
 cookie, which the browser would send along: another local site on another port is the same
@@ -49,8 +49,12 @@ class Access:
         self.host = host
         self.hosts: frozenset[str] = frozenset()
         self.origins: frozenset[str] = frozenset()
+        self.cookies: tuple[str, ...] = (COOKIE,)
 
     def bind(self, port: int) -> None:
+        # Cookies ignore ports: a second designer on another port would overwrite
+        # envpaint_token, so each server also sets (and prefers) one named after its port.
+        self.cookies = (f"{COOKIE}_{port}", COOKIE)
         names = {"127.0.0.1", "localhost"}
         wildcard = self.host in ("0.0.0.0", "::", "")
         if not wildcard:
@@ -60,8 +64,8 @@ class Access:
 
     def token_ok(self, request: web.Request) -> bool:
         expected = self.token.encode()
-        for given in (request.headers.get(HEADER), request.cookies.get(COOKIE),
-                      request.query.get("token")):
+        given_cookies = [request.cookies.get(name) for name in self.cookies]
+        for given in (request.headers.get(HEADER), *given_cookies, request.query.get("token")):
             if given is not None and hmac.compare_digest(given.encode("utf-8", "replace"),
                                                          expected):
                 return True

@@ -20,7 +20,7 @@ from aiohttp import WSMsgType, web
 from envpaint.errors import InputError
 from envpaint.io.atomic import write_atomic
 from envpaint.server import files
-from envpaint.server.access import COOKIE, Access, is_loopback
+from envpaint.server.access import Access, is_loopback
 from envpaint.server.document import document_path
 from envpaint.server.editor import Editor
 from envpaint.server.protocol import MAX_MESSAGE_BYTES
@@ -51,7 +51,8 @@ def make_app(session: Session, access: Access, dist: Path, *,
     async def index(request: web.Request) -> web.StreamResponse:
         response = web.FileResponse(dist_real / "index.html",
                                     headers={"Cache-Control": "no-store"})
-        response.set_cookie(COOKIE, access.token, httponly=True, samesite="Strict", path="/")
+        for name in access.cookies:
+            response.set_cookie(name, access.token, httponly=True, samesite="Strict", path="/")
         return response
 
     async def static(request: web.Request) -> web.StreamResponse:

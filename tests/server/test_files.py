@@ -3,6 +3,7 @@ a file that does not load changes nothing."""
 
 from __future__ import annotations
 
+import aiohttp
 import numpy as np
 import OpenEXR
 import pytest
@@ -11,6 +12,7 @@ from envpaint.export import environment_image
 from envpaint.io.hdr import encode_hdr, parse_hdr
 from envpaint.server.editor import Editor
 
+from .client import cookie_jar
 from .conftest import new_project, run, served
 
 TRIANGLES = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n"
@@ -208,3 +210,20 @@ def test_static_files_stay_inside_the_page_folder(editor, dist):
     for path, (status, text) in out.items():
         assert status in (403, 404), path
         assert "not for the page" not in text and "root:" not in text, path
+
+
+def test_two_designers_in_one_browser_keep_their_own_cookies(editor, dist):
+    """Cookies ignore ports: the second server's cookie must not lock the first one out."""
+    async def go():
+        async with served(editor, dist) as a, served(editor, dist) as b:
+            async with aiohttp.ClientSession(cookie_jar=cookie_jar()) as browser:
+                for srv in (a, b):
+                    async with browser.get(f"{srv.base}/?token={srv.token}") as r:
+                        assert r.status == 200
+                statuses = []
+                for srv in (a, b):
+                    async with browser.get(f"{srv.base}/assets/app.js") as r:
+                        statuses.append(r.status)
+                return statuses
+
+    assert run(go()) == [200, 200]

@@ -74,7 +74,7 @@ def test_the_page_sets_an_httponly_strict_cookie_that_then_suffices(server_proce
     async def go():
         async with aiohttp.ClientSession(cookie_jar=cookie_jar()) as http:
             async with http.get(f"{s.base}/?token={s.token}") as r:
-                cookie = r.headers.get("Set-Cookie", "")
+                cookie = "\n".join(r.headers.getall("Set-Cookie", []))
                 policy = r.headers.get("Referrer-Policy")
             async with http.get(f"{s.base}/assets/app.js") as r:
                 asset = r.status
@@ -87,6 +87,7 @@ def test_the_page_sets_an_httponly_strict_cookie_that_then_suffices(server_proce
 
     cookie, policy, asset, state = run(go())
     assert f"envpaint_token={s.token}" in cookie and "HttpOnly" in cookie
+    assert f"envpaint_token_{s.port}={s.token}" in cookie
     assert "SameSite=Strict" in cookie and policy == "no-referrer"
     assert asset == 200 and state["type"] == "state"
 
