@@ -249,7 +249,9 @@ class Editor:
             d.set_prior(snap.prior)
         d.set_rotation(np.array(target.lighting.rotation))
         d.coefficients = snap.coefficients.copy()
-        self.project = dataclasses.replace(target, camera=self.project.camera)
+        # the file and the view are not undone: an undo after "save as" stays in the new file
+        self.project = dataclasses.replace(target, camera=self.project.camera,
+                                           path=self.project.path)
 
     def _keep(self, key: tuple[Any, ...], design: Design) -> None:
         """Switch to ``design``, keeping the previous one for a quick undo (two at most)."""

@@ -299,6 +299,12 @@ def test_save_as_list_and_open(editor, dist):
             original = editor.path
             saved = await c.change({"type": "project.save", "name": "variant"}, lights=False)
             added = await c.change({"type": "stroke.add", "stroke": stroke((0.1, 1.0, 0.1))})
+            design_file = original.read_bytes()
+            await c.change({"type": "undo"})  # saved into variant.json, not design.json
+            undone_ids = [s.id for s in load_project(original.parent / "variant.json").strokes]
+            assert original.read_bytes() == design_file and editor.path.name == "variant.json"
+            assert added["ack"]["id"] not in undone_ids
+            await c.change({"type": "redo"})
             seq = await c.send({"type": "project.list"})
             listing = (await c.until(lambda m: m["type"] == "project.listing"))[-1]
             taken = await c.expect_error({"type": "project.save", "name": "design"})
