@@ -1,11 +1,12 @@
 """Who may talk to the server (docs/protocol.md, "Access").
 
 Every request needs the session's token (cookie ``envpaint_token`` or
-``envpaint_token_PORT``, header ``X-Envpaint-Token`` or ``?token=``) and a Host header naming this server (127.0.0.1:PORT
-or localhost:PORT: a DNS-rebinding page sends its own name). Requests that a browser marks
-as coming from another origin (``Origin``, ``Sec-Fetch-Site``) are refused even with the
-cookie, which the browser would send along: another local site on another port is the same
-*site* for SameSite. A WebSocket needs an ``Origin`` of this server. Everything else is 403.
+``envpaint_token_PORT``, header ``X-Envpaint-Token`` or ``?token=``) and a Host header
+naming this server (127.0.0.1:PORT or localhost:PORT: a DNS-rebinding page sends its own
+name). Requests that a browser marks as coming from another origin (``Origin``,
+``Sec-Fetch-Site``) are refused even with the cookie, which the browser would send along:
+another local site on another port is the same *site* for SameSite. A WebSocket needs an
+``Origin`` of this server. Everything else is 403.
 """
 
 from __future__ import annotations

@@ -241,31 +241,42 @@ class Session:
     # -- the scheduler -------------------------------------------------------------------
     async def _run(self) -> None:
         while True:
-            if self._edits:
-                await self._edit(*self._edits.popleft())
-            elif self._preview is not None:
-                client, msg = self._preview
-                self._preview = None
-                await self._solve_preview(client, msg)
-            elif self._target is not None:
-                client, msg = self._target
-                self._target = None
-                try:
-                    await self._call(self.editor.drag_target, msg["point"])
-                    self._dragger = (client, msg["seq"])
-                except EnvpaintError as exc:
-                    client.error(msg["seq"], exc)
-            elif self._dragger is not None and self.editor.dragging:
-                client, seq = self._dragger
-                lit = await self._call(self.editor.drag_steps)
-                if lit is not None:
-                    self.stats.drag_frames += 1
-                    client.put(lighting_frame(lit, seq), preview=True)
-            elif self.editor.previewing:  # previews stopped: back to the committed design
-                await self._call(self.editor.clear_preview)
-            else:
-                self._wake.clear()
-                await self._wake.wait()
+            try:
+                await self._next()
+            except asyncio.CancelledError:
+                raise
+            except Exception:  # a bug: keep the session alive, say so in the log
+                log.exception("envpaint session: scheduler step failed")
+                self._dragger = None
+                await asyncio.sleep(0.1)
+
+    async def _next(self) -> None:
+        """Run the most urgent piece of work, or wait for some."""
+        if self._edits:
+            await self._edit(*self._edits.popleft())
+        elif self._preview is not None:
+            client, msg = self._preview
+            self._preview = None
+            await self._solve_preview(client, msg)
+        elif self._target is not None:
+            client, msg = self._target
+            self._target = None
+            try:
+                await self._call(self.editor.drag_target, msg["point"])
+                self._dragger = (client, msg["seq"])
+            except EnvpaintError as exc:
+                client.error(msg["seq"], exc)
+        elif self._dragger is not None and self.editor.dragging:
+            client, seq = self._dragger
+            lit = await self._call(self.editor.drag_steps)
+            if lit is not None:
+                self.stats.drag_frames += 1
+                client.put(lighting_frame(lit, seq), preview=True)
+        elif self.editor.previewing:  # previews stopped: back to the committed design
+            await self._call(self.editor.clear_preview)
+        else:
+            self._wake.clear()
+            await self._wake.wait()
 
     async def _solve_preview(self, client: Client, msg: dict[str, Any]) -> None:
         try:
