@@ -19,6 +19,16 @@ export interface Hit {
   distance: number;
 }
 
+/** True on a CPU rasteriser (SwiftShader, llvmpipe), where multisampling costs more than it is worth. */
+function softwareRenderer(): boolean {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return false;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|software/i.test(name);
+}
+
 /** What the left button does: the active tool's own handling, or orbiting. */
 export type LeftButton = "tool" | "orbit";
 
@@ -39,7 +49,7 @@ export class Viewport {
   onShaderError: (message: string) => void = () => {};
 
   constructor(readonly container: HTMLElement) {
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: false, powerPreference: "high-performance" });
+    this.renderer = new THREE.WebGLRenderer({ antialias: !softwareRenderer(), preserveDrawingBuffer: false, powerPreference: "high-performance" });
     if (!this.renderer.capabilities.isWebGL2) throw new Error("This browser has no WebGL2; the designer needs it.");
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
     this.renderer.toneMapping = THREE.NoToneMapping;
