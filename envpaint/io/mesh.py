@@ -26,6 +26,9 @@ def parse_mesh(data: bytes, file_type: str, source: str | Path | None = None) ->
                         source)
     if not data:
         raise MeshError("the file is empty", source)
+    if len(data) > MAX_MESH_BYTES:
+        raise MeshError(f"the file is {len(data) / 2**20:.0f} MiB, over the "
+                        f"{MAX_MESH_BYTES >> 20} MiB limit", source)
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
     except MeshError:

@@ -542,14 +542,15 @@ def _validate_document(doc: Any, source: Any) -> None:
         raise ProjectError(f"version: unknown version {version} (expected {VERSION})", source)
     _check_values(doc, source)
     strokes = doc.get("strokes")
-    head = {k: v for k, v in doc.items() if k != "strokes"} if isinstance(strokes, list) else doc
+    if not isinstance(strokes, list):
+        strokes = []  # none, or not a list: the schema reports it with the rest
+    head = {k: v for k, v in doc.items() if k != "strokes"} if strokes else doc
     try:  # the strokes one by one after the rest: the first bad one ends the check
         error = jsonschema.exceptions.best_match(_validator().iter_errors(head))
         if error is not None:
             raise ProjectError(_describe(error), source)
-        if head is not doc:
-            for i, stroke in enumerate(strokes):
-                _check_stroke(stroke, i, source)
+        for i, stroke in enumerate(strokes):
+            _check_stroke(stroke, i, source)
     except RecursionError:
         raise ProjectError("nested too deeply", source) from None
 

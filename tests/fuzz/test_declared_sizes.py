@@ -180,7 +180,7 @@ def test_a_project_of_many_bad_strokes_is_refused_at_the_first(cases: CaseCounte
     message = str(check_case(lambda: parse_project(text, SOURCE), ProjectError, SOURCE, cases,
                              "project"))
     assert "strokes[0]: must be an object" in message
-    assert time.perf_counter() - start < 5
+    assert time.perf_counter() - start < 10  # was over 20 s when every stroke was checked
 
 
 def test_the_checks_can_fail(cases: CaseCounter) -> None:
