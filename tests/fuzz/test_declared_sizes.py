@@ -73,6 +73,15 @@ def test_exr(cases: CaseCounter, x1: int, y1: int, message: str) -> None:
     assert message in refused(lambda: parse_exr(data, SOURCE), ImageError, cases, "exr")
 
 
+def test_exr_second_part(cases: CaseCounter) -> None:
+    """The bindings allocate every part: a huge second part is refused too."""
+    seed = EXR_SEEDS[-1]  # two parts
+    key = b"dataWindow\0box2i\0"
+    at = seed.index(key, seed.index(key) + 1) + len(key) + 4
+    data = seed[:at] + struct.pack("<4i", 0, 0, 16383, 8191) + seed[at + 16:]
+    assert "cannot hold" in refused(lambda: parse_exr(data, SOURCE), ImageError, cases, "exr")
+
+
 def test_merl(cases: CaseCounter) -> None:
     data = struct.pack("<3i", 90, 90, 180) + bytes(1000)
     assert "truncated" in refused(lambda: parse_merl(data, SOURCE), BRDFError, cases, "merl")
