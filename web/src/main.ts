@@ -86,8 +86,8 @@ function start(root: HTMLElement): void {
   root.append(sidebar, statusBar(app, () => tools.current.hint), messages.el, help.el);
 
   const resetView = () => {
-    const cam = store.state?.camera;
-    if (cam) session!.applyCamera(cam.eye, cam.target, cam.fov_y, false);
+    const cam = session!.openedCamera;
+    if (cam) session!.applyCamera(cam.eye, cam.target, cam.fov, true);
   };
   installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView });
   installDrop(app, root, { mesh: (f) => scene.openMesh(f), image: (f) => image.load(f) });

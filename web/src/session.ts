@@ -12,6 +12,8 @@ export class Session {
   private strokeSeq = -1;
   private strokeReleasedAt = 0;
   private lastProject = "";
+  /** The view the project opened with (the Home key goes back to it). */
+  openedCamera: { eye: Vec3; target: Vec3; fov: number } | null = null;
   private sentCamera = "";
   private moved = false;
   private cameraTimer: ReturnType<typeof setTimeout> | null = null;
@@ -54,6 +56,7 @@ export class Session {
         const project = `${msg.project.folder}/${msg.project.name}`;
         if (project !== this.lastProject) {
           this.lastProject = project;
+          this.openedCamera = { eye: msg.camera.eye, target: msg.camera.target, fov: msg.camera.fov_y };
           this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
         }
         store.emit("state", msg);
