@@ -18,7 +18,7 @@ import atheris
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-with atheris.instrument_imports(include=["envpaint"]):
+with atheris.instrument_imports(include=["envpaint", "trimesh", "jsonschema"]):
     from envpaint.errors import ImageError, InputError, MeshError, ProjectError
     from envpaint.io.exr import parse_exr
     from envpaint.io.hdr import parse_hdr
