@@ -1,4 +1,4 @@
-"""The ``envpaint`` command line: demo, precompute, solve, render, export.
+"""The ``envpaint`` command line: serve, demo, precompute, solve, render, export, composite.
 
 Every command exits 0 on success and 2 with one line on stderr for bad input; nothing it
 writes is left half-written (all writes are atomic).
@@ -163,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ready-file", help="write the URL to this file once listening")
     s.add_argument("--max-upload-mb", type=float, default=200.0, help="upload size limit")
     s.set_defaults(fn=cmd_serve)
+    from envpaint.composite.cli import add_parser as add_composite
+
+    add_composite(sub)
     return p
 
 

@@ -6,9 +6,9 @@ browser is Debian's Chromium driven by Playwright, rendering WebGL2 with SwiftSh
 
 from __future__ import annotations
 
+import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -23,7 +23,7 @@ from envpaint.workflow import example_project_path
 
 ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = Path("/usr/bin/chromium")
-DIST = ROOT / "web" / "dist" / "index.html"
+DIST = Path(os.environ.get("ENVPAINT_WEB_DIST") or ROOT / "web" / "dist") / "index.html"
 URL = re.compile(r"http://127\.0\.0\.1:(\d+)/\?token=([A-Za-z0-9_\-]+)")
 BROWSER_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                 "--ignore-gpu-blocklist", "--disable-background-networking",
@@ -101,9 +101,12 @@ def start_server(project: Path, *, port: int = 0, timeout: float = 240.0) -> Ser
 
 
 def new_project(folder: Path) -> Path:
+    """The bundled default scene with its example strokes removed: a blank design."""
     folder.mkdir(parents=True, exist_ok=True)
     project = folder / "design.json"
-    shutil.copy(example_project_path(), project)
+    doc = json.loads(example_project_path().read_text())
+    doc["strokes"] = []
+    project.write_text(json.dumps(doc, indent=2))
     return project
 
 

@@ -1,0 +1,78 @@
+"""Editing strokes, undo/redo and the rotate tool, through the page's own controls."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .conftest import (coeffs, drag, positions, radiance, screen, state, wait_lighting_after,
+                       wait_revision_above)
+from .ui import choose_tool, set_colour
+
+SPOT = (0.0, 0.45, 0.1)
+
+
+def _paint(page, colour: str, intensity: float, centre=SPOT, half_width: float = 30.0) -> None:
+    set_colour(page, colour, intensity=intensity)
+    x, y = screen(page, centre)
+    n = len(state(page)["strokes"])
+    revision = page.evaluate("window.envpaint.revision")
+    drag(page, [(x + dx, y) for dx in np.linspace(-half_width, half_width, 5)])
+    wait_revision_above(page, revision)
+    page.wait_for_function(f"window.envpaint.state.strokes.length === {n + 1}")
+
+
+def _settled(page) -> np.ndarray:
+    """Coefficients once the lighting frame answering the latest change has arrived."""
+    page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision")
+    return coeffs(page)
+
+
+def test_recolouring_resolves_and_undo_redo_restore_exact_coefficients(page):
+    choose_tool(page, "diffuse")
+    _paint(page, "#4080ff", 1.0)
+    painted = _settled(page)
+
+    frames = page.evaluate("window.envpaint.lightingFrames")
+    set_colour(page, "#ff6020", intensity=2.0)
+    page.locator("[data-testid=stroke-recolour]").first.click()
+    wait_lighting_after(page, frames)
+    recoloured = _settled(page)
+    assert state(page)["strokes"][0]["color"][0] > state(page)["strokes"][0]["color"][2]
+    assert not np.allclose(recoloured, painted, rtol=1e-3)
+
+    revision = page.evaluate("window.envpaint.revision")
+    page.keyboard.press("Control+z")
+    wait_revision_above(page, revision)
+    assert np.array_equal(_settled(page), painted)
+
+    revision = page.evaluate("window.envpaint.revision")
+    page.keyboard.press("Control+Shift+z")
+    wait_revision_above(page, revision)
+    assert np.array_equal(_settled(page), recoloured)
+
+
+def test_a_rotate_drag_carries_the_highlight_with_the_cursor(page):
+    choose_tool(page, "specular")
+    _paint(page, "#ffffff", 6.0, centre=(-0.1, 0.5, 0.25), half_width=10.0)
+    _settled(page)
+    p = positions(page)
+    before = radiance(page)
+    grab = np.array([-0.1, 0.5, 0.25])
+    drop = np.array([0.15, 0.5, 0.2])
+    a, b = screen(page, grab), screen(page, drop)
+
+    def near(point, rad):  # mean luminance of the visible vertices around a point
+        d = np.linalg.norm(p - point, axis=1)
+        return rad[d < 0.05].sum(1).mean()
+
+    choose_tool(page, "rotate")
+    revision = page.evaluate("window.envpaint.revision")
+    drag(page, [a, *[(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
+                     for t in np.linspace(0.1, 1, 8)]], steps=3)
+    wait_revision_above(page, revision)
+    _settled(page)
+    after = radiance(page)
+    assert abs(np.array(state(page)["rotation"])).max() > 1e-3
+    # the highlight left the grab point and arrived under the cursor
+    assert near(drop, after) > 1.2 * near(drop, before)
+    assert near(grab, after) < near(grab, before)
