@@ -67,7 +67,8 @@ def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
                 arrays[f"brdf.{k}"] = brdf_volume(materials)
                 brdf.update({"array": f"brdf.{k}", "bins": list(BRDF_BINS)})
             entry.update({"components": len(obj.material.lobe_colours), "levels": levels,
-                          "glossyArray": f"glossy.{k}", "brdf": brdf,
+                          "glossyArray": f"glossy.{k}", "glossyShape": list(atlas.shape[:3]),
+                          "brdf": brdf,
                           "maxBlocked": int(ranges[lo:hi, 1].max(initial=0))})
         objects.append(entry)
     arrays.update({
