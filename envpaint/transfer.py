@@ -41,7 +41,8 @@ class SceneTransfer:
         self.scene, self.basis, self.diffuse, self.tables = scene, basis, diffuse, tables
         self.blocked = blocked  # (N, 2K / 8) packed bits over fibonacci_sphere(2K)
         self.directions = fibonacci_sphere(2 * samples)
-        self._lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
+        lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
+        self._lobes_t = np.ascontiguousarray(lobes.T, dtype=np.float32)  # (n, 2K)
 
     def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64, F64, F64]:
         """For vertices of one object: D (m, n), the glossy components A (m, n, C), and the
@@ -84,16 +85,20 @@ class SceneTransfer:
 
     def _blocked_glossy(self, ids: I64, n: F64, wo: F64, material: Material) -> F64:
         """The blocked part of the glossy integrals, (m, n, C), by quadrature."""
-        k = len(self.directions)
+        k, m = len(self.directions), len(ids)
         vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=k))
         t, b = tangent_frames(n)
         frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): rows are the local axes
-        wi = np.einsum("pij,pj->pi", frame[vi], self.directions[ki])  # blocked pairs, local
-        wo_local = np.einsum("pij,pj->pi", frame[vi], wo[vi])
+        local = (frame.reshape(-1, 3) @ self.directions.T).reshape(m, 3, k)
+        wi = local[vi, :, ki]  # the blocked pairs' directions, in the local frames
+        wo_local = np.einsum("pij,pj->pi", frame, wo)[vi]
         f = material.glossy_parts(wi, wo_local)  # (pairs, C): f cos_i, 0 below the horizon
-        dense = np.zeros((len(ids), k, f.shape[-1]))
-        dense[vi, ki] = f
-        return np.matmul(dense.transpose(0, 2, 1), self._lobes).transpose(0, 2, 1)  # (m, n, C)
+        c = f.shape[-1]
+        dense = np.zeros((k, m, c), dtype=np.float32)
+        dense[ki, vi] = f
+        # sum_k dense[k, x, p] lobes[k, j] as one float32 product: (n, k) @ (k, m C)
+        out = (self._lobes_t @ dense.reshape(k, m * c)).astype(np.float64)
+        return out.reshape(-1, m, c).transpose(1, 0, 2)  # (m, n, C)
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]

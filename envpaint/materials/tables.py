@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.ndimage
 from numpy.typing import NDArray
 
 from envpaint.cores import default_threads
@@ -92,18 +91,30 @@ class GlossyTable:
         return n_o, n_xi, n_phi
 
     def lookup(self, cos_o: F64, cos_xi: F64, cos_dphi: F64) -> F64:
-        """B (..., C) for broadcastable arrays of the three cosines."""
+        """B (..., C) for broadcastable arrays of the three cosines (trilinear, clamped)."""
         n_o, n_xi, n_phi = self.shape
         cos_o, cos_xi, cos_dphi = np.broadcast_arrays(cos_o, cos_xi, cos_dphi)
-        io = np.arccos(np.clip(cos_o, 0.0, 1.0)) * ((n_o - 1) / (np.pi / 2))
-        ix = np.arccos(np.clip(cos_xi, -1.0, 1.0)) * ((n_xi - 1) / self.theta_max)
-        ip = np.arccos(np.clip(cos_dphi, -1.0, 1.0)) * ((n_phi - 1) / np.pi)
-        coords = np.stack([io.ravel(), np.minimum(ix, n_xi - 1).ravel(), ip.ravel()])
-        out = np.empty((*cos_o.shape, len(self.values)))
-        for p, table in enumerate(self.values):
-            v = scipy.ndimage.map_coordinates(table, coords, order=1, mode="nearest")
-            out[..., p] = v.reshape(cos_o.shape)
-        return out
+        axes = (
+            (np.arccos(np.clip(cos_o, 0.0, 1.0)) * ((n_o - 1) / (np.pi / 2)), n_o),
+            (np.arccos(np.clip(cos_xi, -1.0, 1.0)) * ((n_xi - 1) / self.theta_max), n_xi),
+            (np.arccos(np.clip(cos_dphi, -1.0, 1.0)) * ((n_phi - 1) / np.pi), n_phi),
+        )
+        index = np.zeros(cos_o.size, dtype=np.int64)
+        pairs = []  # per axis: (index step to the upper corner, weights of lower and upper)
+        for (x, n), stride in zip(axes, (n_xi * n_phi, n_phi, 1), strict=True):
+            x = np.clip(x.ravel(), 0.0, n - 1)
+            i = np.minimum(x.astype(np.int64), max(n - 2, 0))
+            f = x - i
+            index += i * stride
+            pairs.append((stride, (1.0 - f, f)))
+        (so, wo), (sx, wx), (sp, wp) = pairs
+        corners = [(index + (a * so + b * sx + c * sp), wo[a] * wx[b] * wp[c])
+                   for a, b, c in np.ndindex(2, 2, 2)]
+        flat = self.values.reshape(len(self.values), -1).T  # (cells, C)
+        values = np.take(flat, np.stack([i for i, _ in corners]), axis=0)  # (8, m, C)
+        weights = np.stack([w for _, w in corners]).astype(np.float32)
+        out = (values * weights[..., None]).sum(axis=0, dtype=np.float64)
+        return out.reshape(*cos_o.shape, len(self.values))
 
     @property
     def nbytes(self) -> int:
