@@ -23,7 +23,9 @@ export type ClientMessage =
   | CameraSet
   | ProjectList
   | ProjectSave
-  | ProjectOpen;
+  | ProjectOpen
+  | HistoryList
+  | HistoryRestore;
 /**
  * Client's request counter; echoed in replies.
  */
@@ -34,7 +36,8 @@ export type Brush = "diffuse" | "specular";
  * @maxItems 3
  */
 export type Vec3 = [number, number, number];
-export type ServerMessage = SceneFrame | LightingFrame | StateMessage | Ack | ErrorMessage | Progress | ProjectListing;
+export type ServerMessage =
+  SceneFrame | LightingFrame | StateMessage | Ack | ErrorMessage | Progress | ProjectListing | HistoryListing | Confirm;
 
 /**
  * First message of a connection. The server answers with scene, state and lighting.
@@ -142,12 +145,16 @@ export interface PriorSet {
   color: Vec3;
 }
 /**
- * Change objects, materials, ground or basis. Precompute streams progress, then a new scene frame. Strokes are kept.
+ * Change objects, materials, ground or basis. Precompute streams progress, then a new scene frame. Strokes are kept. A long or large precompute is answered by confirm instead, until it is sent again with confirm: true.
  */
 export interface SceneSet {
   type: "scene.set";
   seq: Seq;
   scene: SceneSettings;
+  /**
+   * Go ahead although a confirm message warned of the precompute's time or memory.
+   */
+  confirm?: boolean;
 }
 export interface SceneSettings {
   /**
@@ -219,6 +226,29 @@ export interface ProjectOpen {
   type: "project.open";
   seq: Seq;
   name: string;
+  /**
+   * Go ahead although a confirm message warned of the precompute's time or memory.
+   */
+  confirm?: boolean;
+}
+/**
+ * List the kept versions of the project file (answered by history.listing).
+ */
+export interface HistoryList {
+  type: "history.list";
+  seq: Seq;
+}
+/**
+ * Make a kept version the design again: one undoable change (the camera stays). May precompute (progress, cancellable, confirm) if its scene differs.
+ */
+export interface HistoryRestore {
+  type: "history.restore";
+  seq: Seq;
+  version: number;
+  /**
+   * Go ahead although a confirm message warned of the precompute's time or memory.
+   */
+  confirm?: boolean;
 }
 /**
  * Binary. Geometry and light transfer for the viewport's PRT shader. 'gpu' is the shader's metadata (envpaint/server/gpu.py documents it); the arrays are named there too.
@@ -252,6 +282,10 @@ export interface LightingFrame {
   rotation: Vec3;
   solveMs?: number;
   arrays: Arrays;
+  /**
+   * true: a change's lights as soon as they are solved, before its autosave: coeffs only, no env. The ack follows, then state, then the full frame (same seq and revision) with env. If the save fails, an error and a frame of the committed lights follow instead.
+   */
+  partial?: boolean;
 }
 /**
  * The whole design but its arrays. Sent after every change, to every connected client.
@@ -313,4 +347,46 @@ export interface ProjectListing {
   type: "project.listing";
   seq: number;
   projects: string[];
+}
+/**
+ * The kept versions, newest first; notes name files of the history folder that were skipped.
+ */
+export interface HistoryListing {
+  type: "history.listing";
+  seq: number;
+  versions: VersionInfo[];
+  notes: string[];
+}
+/**
+ * A kept version: number grows with every version; time (ISO 8601, UTC) is when that content was saved; size in bytes.
+ */
+export interface VersionInfo {
+  number: number;
+  time: string;
+  strokes: number;
+  size: number;
+}
+/**
+ * The request seq (scene.set, project.open, history.restore) would precompute for long or use most of the free memory: nothing changed; send it again with confirm: true to go ahead.
+ */
+export interface Confirm {
+  type: "confirm";
+  seq: number;
+  request: string;
+  message: string;
+  estimate: Estimate;
+}
+/**
+ * A precompute's cost: seconds from the measured ray rate, bytes of peak memory (D is vertices x lights x 4 bytes, plus the rest), against the memory the machine has free. verdict: ok, confirm (ask the user first) or refuse (does not fit).
+ */
+export interface Estimate {
+  vertices: number;
+  faces: number;
+  lights: number;
+  samples: number;
+  seconds: number;
+  bytes: number;
+  available: number;
+  cached: boolean;
+  verdict: "ok" | "confirm" | "refuse";
 }

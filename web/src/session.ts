@@ -6,6 +6,15 @@ import type { App } from "./app";
 import type { LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
 import type { DecodedArrays } from "./net/frames";
 import { buildPrtScene } from "./prt";
+import type { Outgoing } from "./net/connection";
+import { confirmDialog } from "./ui/confirm";
+
+/** The server's "confirm" reply (protocol: Confirm), as far as the page uses it. */
+interface ConfirmLike {
+  seq: number;
+  message: string;
+  estimate?: { verdict?: string };
+}
 
 export class Session {
   ready = false;
@@ -72,7 +81,20 @@ export class Session {
       }
       case "progress": return store.emit("progress", msg);
       case "error": return messages.error(msg.message);
-      default: return;
+      default:
+        if ((msg as { type: string }).type === "confirm") void this.onConfirm(msg as unknown as ConfirmLike);
+        return;
+    }
+  }
+
+  /** A long or large precompute: ask, then send the same request again with confirm: true. */
+  private async onConfirm(msg: ConfirmLike): Promise<void> {
+    const { conn, messages } = this.app;
+    const original = conn.confirmableMessage(msg.seq);
+    if (!original) return; // another client's request
+    if (msg.estimate?.verdict === "refuse") return messages.error(msg.message);
+    if (await confirmDialog("Long precompute", msg.message)) {
+      conn.request({ ...original, confirm: true } as unknown as Outgoing).reply.catch(this.app.fail);
     }
   }
 
@@ -106,11 +128,13 @@ export class Session {
       messages.error("The engine sent a lighting frame without float32 coeffs.");
       return;
     }
-    const env = arrays.env ?? null;
+    // a partial frame (coeffs as soon as solved, before the autosave) has no env: keep the last
+    const partial = (frame as { partial?: boolean }).partial === true;
+    const env = arrays.env ?? store.lighting?.env ?? null;
     store.lighting = { frame, coeffs, env, arrays };
-    store.lightingFrames++;
-    store.lightsRevision = frame.revision;
-    if (env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
+    if (!partial) store.lightingFrames++; // counts frames that brought both coeffs and env
+    if (!partial) store.lightsRevision = frame.revision; // the full frame (env too) follows a partial one
+    if (arrays.env && env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
     if (view.prt) {
       try {
         view.prt.setLighting(coeffs, arrays);

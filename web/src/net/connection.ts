@@ -7,6 +7,9 @@ import { decodeFrame, type DecodedArrays } from "./frames";
 /** A client message without its seq (the connection numbers it). */
 export type Outgoing = ClientMessage extends infer T ? (T extends unknown ? Omit<T, "seq"> : never) : never;
 
+/** Requests a server may answer with "confirm" (a long or large precompute) instead of doing them. */
+const CONFIRMABLE = ["scene.set", "project.open", "history.restore"];
+
 export type ConnectionStatus = "connecting" | "open" | "reconnecting";
 
 export interface ConnectionHandlers {
@@ -49,6 +52,7 @@ export class Connection {
   private timer: ReturnType<typeof setTimeout> | null = null;
   private pending = new Map<number, Pending>();
   private sentTypes = new Map<number, string>();
+  private confirmable = new Map<number, Outgoing>();
   private closed = false;
   status: ConnectionStatus = "connecting";
 
@@ -81,7 +85,16 @@ export class Connection {
     this.ws!.send(JSON.stringify({ ...msg, seq }));
     this.sentTypes.set(seq, msg.type);
     if (this.sentTypes.size > 512) this.sentTypes.delete(this.sentTypes.keys().next().value!);
+    if (CONFIRMABLE.includes(msg.type)) {
+      this.confirmable.set(seq, msg);
+      if (this.confirmable.size > 16) this.confirmable.delete(this.confirmable.keys().next().value!);
+    }
     return seq;
+  }
+
+  /** A recent request the server may ask to confirm (scene.set, project.open, ...), by seq. */
+  confirmableMessage(seq: number): Outgoing | undefined {
+    return this.confirmable.get(seq);
   }
 
   /** The type of a recent message this client sent, by seq. */
@@ -160,9 +173,11 @@ export class Connection {
       this.handlers.onBadFrame((err as Error).message);
       return;
     }
-    if (msg.type === "ack" || msg.type === "project.listing") {
-      const p = this.pending.get(msg.seq);
-      if (p) { this.pending.delete(msg.seq); p.resolve(msg); }
+    const kind: string = msg.type;
+    if (kind === "ack" || kind === "project.listing" || kind === "history.listing" || kind === "confirm") {
+      const seq = (msg as { seq: number }).seq;
+      const p = this.pending.get(seq);
+      if (p) { this.pending.delete(seq); p.resolve(msg as Ack); }
     } else if (msg.type === "error" && msg.seq !== undefined) {
       const p = this.pending.get(msg.seq);
       if (p) { this.pending.delete(msg.seq); p.reject(new RequestError(msg.message, msg)); }

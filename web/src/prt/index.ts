@@ -14,7 +14,7 @@ import meshVert from "./mesh.vert.glsl?raw";
 import passFrag from "./pass.frag.glsl?raw";
 import passVert from "./pass.vert.glsl?raw";
 import radianceGlsl from "./radiance.glsl?raw";
-import { lightChunks } from "./chunks";
+import { lightChunks, partDefines } from "./chunks";
 import { ArrayInput, PrtMeta, PrtObjectMeta, arrayView, dataTexture, floatVolume } from "./data";
 
 export type { PrtMeta, PrtObjectMeta } from "./data";
@@ -139,7 +139,7 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
       const brdf = om.brdf;
       Object.assign(defines, {
         PRT_GLOSSY: 1, PRT_LEVELS: levels.length, PRT_BRDF: brdf.id,
-        PRT_MAX_BLOCKED: Math.max(1, om.maxBlocked),
+        PRT_MAX_BLOCKED: Math.max(1, om.maxBlocked), ...partDefines(om.components ?? 4),
       });
       const params = brdf.params.map((p) => new THREE.Vector4(p[0], p[1], p[2], p[3]));
       Object.assign(uniforms, {

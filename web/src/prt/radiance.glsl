@@ -7,7 +7,8 @@
 // B comes from the engine's glossy table (trilinear, clamped, as map_coordinates(order=1,
 // mode="nearest")), the blocked sum from the precompute's blocked ray directions, per light,
 // since the engine clamps each light's glossy transfer at zero. Mirrored step by step by
-// envpaint/server/gpu_reference.py. Defines: PRT_GLOSSY, PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED.
+// envpaint/server/gpu_reference.py. Defines: PRT_GLOSSY, PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED,
+// and PRT_PART / PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
 
 precision highp float;
 precision highp int;
@@ -99,9 +100,9 @@ vec3 glossyRadiance(vec3 n, vec3 wo, float cosO) {
 #endif
   // the vertex's blocked directions and the BRDF there, times the quadrature weight
   int bk[PRT_MAX_BLOCKED];
-  vec4 bcA[PRT_MAX_BLOCKED];
+  PRT_PART bcA[PRT_MAX_BLOCKED]; // only the material's components: float to vec4
 #if PRT_LEVELS > 1
-  vec4 bcB[PRT_MAX_BLOCKED];
+  PRT_PART bcB[PRT_MAX_BLOCKED];
 #endif
   int start = int(prtBlockRange.x);
   int count = min(int(prtBlockRange.y), PRT_MAX_BLOCKED);
@@ -110,9 +111,9 @@ vec3 glossyRadiance(vec3 n, vec3 wo, float cosO) {
     int k = int(texelFetch(prtBlocked, ivec2(e % 4096, e / 4096), 0).r);
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     bk[i] = k;
-    bcA[i] = glossyParts(la, n, w, wo) * prtQuadrature;
+    bcA[i] = (glossyParts(la, n, w, wo) * prtQuadrature).PRT_SWIZZLE;
 #if PRT_LEVELS > 1
-    bcB[i] = lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0);
+    bcB[i] = (lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0)).PRT_SWIZZLE;
 #endif
   }
   gThetaO = atan(length(cross(n, wo)), cosO);
