@@ -76,3 +76,13 @@ describe("environment preview", () => {
     expect(Array.from(out)).toEqual([toDisplay8(0.5, -1), toDisplay8(0.25, -1), 0, 255, 255, toDisplay8(1, -1), toDisplay8(0.125, -1), 255]);
   });
 });
+
+describe("kept versions", () => {
+  it("labels a version with its number, time and stroke count", async () => {
+    const { versionLabel } = await import("../src/ui/files");
+    const label = versionLabel({ number: 12, time: "2026-12-13T21:05:00Z", strokes: 1 });
+    expect(label.startsWith("#12 · ")).toBe(true);
+    expect(label.endsWith(" · 1 stroke")).toBe(true);
+    expect(versionLabel({ number: 3, time: "not a time", strokes: 4 })).toBe("#3 · not a time · 4 strokes");
+  });
+});

@@ -3,6 +3,7 @@
 import type { App } from "../app";
 import type { ProjectListing } from "../protocol.gen";
 import { saveBlob } from "../net/http";
+import type { Outgoing } from "../net/connection";
 import { button, h, icon, row, select } from "./dom";
 import { ICONS } from "./icons";
 
@@ -10,6 +11,13 @@ const NAME = /^[A-Za-z0-9][A-Za-z0-9 _.-]{0,99}$/;
 
 export function exportQuery(format: string, width: number, preset: string): string {
   return `/api/export?format=${encodeURIComponent(format)}&width=${width}&preset=${encodeURIComponent(preset)}`;
+}
+
+/** "#12 · 13 Dec 21:05 · 4 strokes" */
+export function versionLabel(v: { number: number; time: string; strokes: number }): string {
+  const t = new Date(v.time);
+  const when = Number.isNaN(t.getTime()) ? v.time : t.toLocaleString(undefined, { day: "numeric", month: "short", hour: "2-digit", minute: "2-digit" });
+  return `#${v.number} · ${when} · ${v.strokes} stroke${v.strokes === 1 ? "" : "s"}`;
 }
 
 export function filesPanel(app: App): HTMLElement {
@@ -31,6 +39,22 @@ export function filesPanel(app: App): HTMLElement {
   });
   store.on("state", (s) => { if (document.activeElement !== name && !name.value) name.value = s.project.name.replace(/\.json$/i, ""); });
   store.on("connection", ({ status }) => { if (status === "open") void refresh(); });
+
+  // kept versions of the project file (history.list / history.restore)
+  const versions = h("select", { class: "grow", "data-testid": "history-list", "aria-label": "Kept versions" }, h("option", { value: "" }, "— refresh the list —"));
+  const listVersions = () => conn.request<never>({ type: "history.list" } as unknown as Outgoing).reply.then((r: unknown) => {
+    const listing = r as { versions: { number: number; time: string; strokes: number }[]; notes: string[] };
+    versions.replaceChildren(...(listing.versions.length
+      ? listing.versions.map((v) => h("option", { value: String(v.number) }, versionLabel(v)))
+      : [h("option", { value: "" }, "no kept versions")]));
+    if (listing.notes.length) messages.info(listing.notes.join("; "));
+  }, app.fail);
+  const restore = button("Restore", "history-restore", () => {
+    const v = Number(versions.value);
+    if (!versions.value || !Number.isInteger(v)) return messages.error("Choose a kept version to restore (refresh the list first).");
+    conn.request({ type: "history.restore", version: v } as unknown as Outgoing).reply
+      .then(() => messages.info(`Restored version ${v} (undo brings the design back)`), app.fail);
+  });
 
   const format = select("export-format", [["exr", "OpenEXR (.exr)"], ["hdr", "Radiance (.hdr)"]], "exr", () => {});
   const width = select("export-width", [["1024", "1024 × 512"], ["2048", "2048 × 1024"], ["4096", "4096 × 2048"]], "2048", () => {});
@@ -59,6 +83,7 @@ export function filesPanel(app: App): HTMLElement {
   return h("div", { class: "stack" },
     h("div", { class: "inline" }, name, save),
     h("div", { class: "inline" }, list, button("↻", "project-refresh", () => void refresh(), { class: "icon-btn", title: "Refresh the list", "aria-label": "Refresh the project list" }), open),
+    h("div", { class: "inline" }, versions, button("↻", "history-refresh", () => void listVersions(), { class: "icon-btn", title: "Refresh the kept versions", "aria-label": "Refresh the kept versions" }), restore),
     h("hr"),
     row("Format", format), row("Width", width), row("Layout", preset),
     h("div", { class: "inline end" }, shot, exportButton),
