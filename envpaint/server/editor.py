@@ -9,12 +9,18 @@ Undo keeps, per history entry, the whole project (strokes, rotation, prior, scen
 exact solved coefficients: restoring an entry re-applies the difference of stroke sets and
 then puts back the cached coefficients, so an undo is bit-identical to the state it returns
 to (the solver's warm start would otherwise leave round-off differences).
+
+Every save keeps the file's previous content as a version (``keep_versions``, in
+``.envpaint-history/`` beside it, see envpaint.io.history); ``restore_version`` makes one
+of them the design again, as one undoable change. Every file a project names (meshes,
+BRDFs, the prior's image) must lie inside the project folder or one of ``allowed_roots``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -25,8 +31,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.design import Design, constant_prior
+from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import EnvpaintError, InputError, ProjectError, StrokeError
+from envpaint.io.history import DEFAULT_KEEP, History, list_versions
 from envpaint.io.project import (
     GroundSpec,
     PriorSpec,
@@ -38,11 +45,15 @@ from envpaint.io.project import (
     save_project,
 )
 from envpaint.maths.rotation import DragSolver
-from envpaint.precompute.cache import ArrayCache
+from envpaint.maths.solver import SolverSettings
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.cache import ArrayCache, cache_key
+from envpaint.scene import Scene
+from envpaint.server import limits
 from envpaint.strokes import Stroke
 from envpaint.workflow import (
-    design_from_project,
     project_with_design,
+    scene_from_project,
     stroke_from_spec,
     stroke_to_spec,
 )
@@ -59,8 +70,20 @@ DRAG_STALL = 150  # steps without a 1% improvement: the target cannot be reached
 DRAG_MAX_STEPS = 3000
 
 
+Roots = tuple[Path, ...]
+"""folders outside the project folder that its files may come from (serve --allow-folder)"""
+
+
 class Cancelled(EnvpaintError):
     """A precompute stopped by precompute.cancel."""
+
+
+class NeedsConfirmation(EnvpaintError):
+    """A scene whose precompute is long or large: the user confirms it first."""
+
+    def __init__(self, estimate: limits.Estimate) -> None:
+        super().__init__(estimate.message())
+        self.estimate = estimate
 
 
 @dataclass(frozen=True)
@@ -101,11 +124,76 @@ def scene_key(project: Project) -> tuple[Any, ...]:
     return project.scene, lit.basis, lit.samples, lit.solver
 
 
+def check_paths(project: Project, roots: Roots = ()) -> None:
+    """Refuse a project that names a file outside its folder and ``roots`` (ProjectError
+    naming the project, the field and the way to allow it)."""
+    fields = [(f"scene.objects[{i}].mesh", o.mesh) for i, o in enumerate(project.scene.objects)
+              if not o.mesh.startswith("builtin:")]
+    fields += [(f"scene.objects[{i}].material.path", o.material.path)
+               for i, o in enumerate(project.scene.objects) if o.material.path]
+    if project.lighting.prior.path:
+        fields.append(("lighting.prior.path", project.lighting.prior.path))
+    for where, text in fields:
+        try:
+            resolve_path(project, text, allowed_roots=roots)
+        except ProjectError as exc:
+            reason = str(exc).removeprefix(f"{exc.source}: ") if exc.source else str(exc)
+            raise ProjectError(f"{where}: {reason}; files must lie inside the project folder "
+                               "(or a folder given with envpaint serve --allow-folder)",
+                               project.path) from None
+
+
+def transfer_cached(scene: Scene, lights: int, samples: int, cache: ArrayCache | None) -> bool:
+    """Whether the precompute would load this scene's transfer from the cache (the key is
+    the one envpaint.precompute.pipeline.precompute uses)."""
+    from envpaint.precompute.diffuse import RAY_OFFSET
+    from envpaint.precompute.pipeline import TRANSFER_VERSION
+
+    basis = SRBFBasis.icosahedral(lights)
+    key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
+                    centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
+                    samples=samples, offset=RAY_OFFSET)
+    store = cache if cache is not None else ArrayCache()
+    return store.path(key).is_file() and store.path(key + "-vis").is_file()
+
+
+def admission(project: Project, *, confirmed: bool, cache: ArrayCache | None = None
+              ) -> Callable[[Scene], None]:
+    """A check of a loaded scene before its precompute: refuses one that does not fit in
+    memory, and one that is long or large unless ``confirmed`` (NeedsConfirmation)."""
+    lit = project.lighting
+
+    def admit(scene: Scene) -> None:
+        cached = transfer_cached(scene, lit.basis, lit.samples, cache)
+        estimate = limits.estimate(scene.n_vertices, len(scene.faces), lit.basis,
+                                   lit.samples, cached=cached)
+        if estimate.verdict == "refuse":
+            raise InputError(estimate.message(), project.path)
+        if estimate.verdict == "confirm" and not confirmed:
+            raise NeedsConfirmation(estimate)
+
+    return admit
+
+
+def prior_coefficients(project: Project, basis: SRBFBasis, roots: Roots = ()) -> F64:
+    """The project's prior on the basis (as envpaint.workflow.design_from_project sets it)."""
+    prior = project.lighting.prior
+    if prior.type == "hdri":
+        from envpaint.io.envmap import load_environment
+
+        path = resolve_path(project, prior.path or "", allowed_roots=roots)
+        dirs, solid, values = load_environment(path, prior.preset or "mitsuba")
+        return project_samples(basis, dirs, solid, values)
+    return constant_prior(basis, tuple(prior.color or (0.5, 0.5, 0.5)))  # type: ignore[arg-type]
+
+
 def build_design(project: Project, *, progress: Report | None = None,
-                 cancel: threading.Event | None = None,
-                 cache: ArrayCache | None = None) -> Design:
+                 cancel: threading.Event | None = None, cache: ArrayCache | None = None,
+                 roots: Roots = (), admit: Callable[[Scene], None] | None = None) -> Design:
     """A Design for the project (precompute or cache, prior, strokes), reporting progress
-    and stopping with Cancelled when ``cancel`` is set."""
+    and stopping with Cancelled when ``cancel`` is set. ``admit`` sees the loaded scene
+    before its precompute and may refuse it. As envpaint.workflow.design_from_project,
+    but the scene is loaded once, checked, then precomputed."""
     report = progress or (lambda _stage, _fraction: None)
 
     def check() -> None:
@@ -117,10 +205,19 @@ def build_design(project: Project, *, progress: Report | None = None,
         report("transfer", done / max(total, 1))
 
     report("scene", 0.0)
-    bare = dataclasses.replace(project, strokes=())
-    design = design_from_project(bare, cache=cache if cache is not None else ArrayCache(),
-                                 progress=on_transfer)
+    check_paths(project, roots)
+    scene = scene_from_project(project, allowed_roots=roots)
+    if admit is not None:
+        admit(scene)
     check()
+    lit = project.lighting
+    settings = SolverSettings(mode=lit.solver.mode, kappa=lit.solver.kappa,  # type: ignore[arg-type]
+                              floor=lit.solver.floor)
+    design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
+                    cache=cache if cache is not None else ArrayCache(), progress=on_transfer)
+    check()
+    design.set_prior(prior_coefficients(project, design.basis, roots))
+    design.set_rotation(np.array(lit.rotation))
     for i, spec in enumerate(project.strokes):
         design.add_stroke(stroke_from_spec(spec))
         report("strokes", (i + 1) / len(project.strokes))
@@ -153,13 +250,20 @@ def _list3(v: Any) -> list[float]:
 
 
 class Editor:
-    """The open document. ``revision`` counts applied changes (it never goes back)."""
+    """The open document. ``revision`` counts applied changes (it never goes back).
 
-    def __init__(self, project: Project, design: Design, *, cache: ArrayCache | None = None
-                 ) -> None:
+    ``on_solved``, when set, is called once a change is solved and before it is saved (the
+    session sends the new lights from it without waiting for the disk)."""
+
+    def __init__(self, project: Project, design: Design, *, cache: ArrayCache | None = None,
+                 keep_versions: int = DEFAULT_KEEP, roots: Roots = ()) -> None:
         if project.path is None:
             raise ProjectError("the document needs a file")
         self.cache = cache
+        self.keep_versions = keep_versions
+        self.roots = tuple(Path(os.path.realpath(r)) for r in roots)
+        self.on_solved: Callable[[], None] | None = None
+        self._env_lobes: tuple[SRBFBasis | None, np.ndarray] = (None, np.zeros((0, 0)))
         self.revision = 0
         self._issued: set[str] = set()
         self._next_id = 1
@@ -167,9 +271,15 @@ class Editor:
 
     @classmethod
     def open(cls, path: str | Path, *, progress: Report | None = None,
-             cache: ArrayCache | None = None) -> Editor:
+             cache: ArrayCache | None = None, keep_versions: int = DEFAULT_KEEP,
+             roots: Roots = ()) -> Editor:
+        """Load and precompute the project; one that does not fit in memory is refused
+        (the user named it, so a long precompute needs no confirmation)."""
         project = load_project(path)
-        return cls(project, build_design(project, progress=progress, cache=cache), cache=cache)
+        real = tuple(Path(os.path.realpath(r)) for r in roots)
+        design = build_design(project, progress=progress, cache=cache, roots=real,
+                              admit=admission(project, confirmed=True, cache=cache))
+        return cls(project, design, cache=cache, keep_versions=keep_versions, roots=real)
 
     def _reset(self, project: Project, design: Design) -> None:
         self.design = design
@@ -192,8 +302,14 @@ class Editor:
         return self.path.parent
 
     def resolve(self, relative: str) -> Path:
-        """A path inside the project folder (ProjectError for anything outside)."""
-        return resolve_path(self.project, relative)
+        """A path inside the project folder or an allowed folder (ProjectError otherwise)."""
+        return resolve_path(self.project, relative, allowed_roots=self.roots)
+
+    def _build(self, project: Project, progress: Report | None = None,
+               cancel: threading.Event | None = None, *, confirmed: bool = True) -> Design:
+        return build_design(project, progress=progress, cancel=cancel, cache=self.cache,
+                            roots=self.roots,
+                            admit=admission(project, confirmed=confirmed, cache=self.cache))
 
     def _snapshot(self) -> Snapshot:
         return Snapshot(self.project, self.design.coefficients.copy(),
@@ -215,7 +331,9 @@ class Editor:
         try:
             result = apply()
             self.project = project_with_design(self.project, self.design)
-            save_project(self.path, self.project)
+            if self.on_solved is not None:
+                self.on_solved()
+            save_project(self.path, self.project, keep_versions=self.keep_versions)
         except BaseException:
             self.design, self.project, self.history, self.pos, self._designs = saved
             self._restore(before)
@@ -233,9 +351,21 @@ class Editor:
         if key != scene_key(self.project):
             design = self._designs.get(key)
             if design is None:  # an older scene: precompute it again (usually from the cache)
-                design = build_design(dataclasses.replace(target, strokes=()),
-                                      progress=progress, cache=self.cache)
+                design = self._build(dataclasses.replace(target, strokes=()), progress)
             self._keep(key, design)
+        d = self.design
+        self._match_strokes(target)
+        if not np.array_equal(d.solver.prior, snap.prior):
+            d.set_prior(snap.prior)
+        d.set_rotation(np.array(target.lighting.rotation))
+        d.coefficients = snap.coefficients.copy()
+        # the file and the view are not undone: an undo after "save as" stays in the new file
+        self.project = dataclasses.replace(target, camera=self.project.camera,
+                                           path=self.project.path)
+
+    def _match_strokes(self, target: Project) -> None:
+        """Make the design's strokes those of ``target`` (in its order), re-solving only
+        for the strokes that differ."""
         d = self.design
         want = {s.id: s for s in target.strokes}
         for sid in [s for s in d.strokes if s not in want]:
@@ -245,13 +375,6 @@ class Editor:
             if current is None or stroke_to_spec(current) != spec:
                 d.add_stroke(stroke_from_spec(spec))
         d.strokes = {s.id: d.strokes[s.id] for s in target.strokes}
-        if not np.array_equal(d.solver.prior, snap.prior):
-            d.set_prior(snap.prior)
-        d.set_rotation(np.array(target.lighting.rotation))
-        d.coefficients = snap.coefficients.copy()
-        # the file and the view are not undone: an undo after "save as" stays in the new file
-        self.project = dataclasses.replace(target, camera=self.project.camera,
-                                           path=self.project.path)
 
     def _keep(self, key: tuple[Any, ...], design: Design) -> None:
         """Switch to ``design``, keeping the previous one for a quick undo (two at most)."""
@@ -399,13 +522,13 @@ class Editor:
         return list(fit_transform(np.asarray(load_mesh(self.resolve(mesh)).vertices)))
 
     def set_scene(self, settings: dict[str, Any], *, progress: Report | None = None,
-                  cancel: threading.Event | None = None) -> None:
+                  cancel: threading.Event | None = None, confirmed: bool = False) -> None:
         self._settle()
         project = self._with_scene(settings)
         key = scene_key(project)
         if key == scene_key(self.project):
             return  # nothing to do
-        design = build_design(project, progress=progress, cancel=cancel, cache=self.cache)
+        design = self._build(project, progress, cancel, confirmed=confirmed)
 
         def apply() -> None:
             self._keep(key, design)
@@ -432,15 +555,55 @@ class Editor:
         self._change(apply, undoable=False)
 
     def open_project(self, name: str, *, progress: Report | None = None,
-                     cancel: threading.Event | None = None) -> None:
+                     cancel: threading.Event | None = None, confirmed: bool = False) -> None:
         path = self._named(name)
         if not path.is_file():
             raise InputError(f"no project {path.name} in the project folder")
         self._settle()
         project = load_project(path)
-        design = build_design(project, progress=progress, cancel=cancel, cache=self.cache)
+        design = self._build(project, progress, cancel, confirmed=confirmed)
         self._reset(project, design)
         self.revision += 1
+
+    # -- kept versions -------------------------------------------------------------------
+    def versions(self) -> History:
+        """The document's kept versions, newest first (safe to call from any thread)."""
+        return list_versions(self.path)
+
+    def restore_version(self, number: int, *, progress: Report | None = None,
+                        cancel: threading.Event | None = None, confirmed: bool = False) -> None:
+        """Make kept version ``number`` the design (strokes, rotation, prior, scene and
+        lighting settings; the camera stays), as one undoable change, saved like any other:
+        the current file becomes a version in turn."""
+        self._settle()
+        found = [v for v in self.versions().versions if v.number == number]
+        if not found:
+            raise InputError(f"no kept version {number} of {self.path.name}")
+        source = found[0].path
+        try:
+            data = source.read_bytes()
+        except OSError as exc:
+            raise ProjectError(f"cannot read: {exc.strerror or exc}", source) from None
+        target = dataclasses.replace(parse_project(data, source), path=self.path)
+        check_paths(target, self.roots)
+        key = scene_key(target)
+        design = self._designs.get(key)
+        if design is None:
+            design = self._build(dataclasses.replace(target, strokes=()), progress, cancel,
+                                 confirmed=confirmed)
+        prior = prior_coefficients(target, design.basis, self.roots)
+
+        def apply() -> None:
+            if design is not self.design:
+                self._keep(key, design)
+            self._match_strokes(target)
+            if not np.array_equal(self.design.solver.prior, prior):
+                self.design.set_prior(prior)
+            self.design.set_rotation(np.array(target.lighting.rotation))
+            self.project = dataclasses.replace(target, camera=self.project.camera,
+                                               path=self.project.path)
+
+        self._change(apply)
 
     # -- previews ------------------------------------------------------------------------
     def preview(self, data: dict[str, Any], replaces: str | None = None) -> Lighting:
@@ -553,17 +716,45 @@ class Editor:
             self._drag = None
 
     # -- views ---------------------------------------------------------------------------
-    def lighting(self, *, preview: bool = False, solve_ms: float = 0.0) -> Lighting:
+    def lighting(self, *, preview: bool = False, solve_ms: float = 0.0, env: bool = True,
+                 revision: int | None = None) -> Lighting:
+        """A lighting frame of the design as it is. ``env=False``: the coefficients alone,
+        marked ``partial`` (the session sends the environment preview after the save)."""
         from envpaint.server.gpu import lighting_arrays
 
         d = self.design
         lights = d.lighting.copy()
-        arrays = {"coeffs": lights.astype(np.float32),
-                  "env": np.ascontiguousarray(d.environment(*ENV_SIZE), dtype=np.float32)}
+        arrays: dict[str, np.ndarray] = {"coeffs": lights.astype(np.float32)}
+        if env:
+            arrays["env"] = self.environment_preview(lights)
         arrays.update(lighting_arrays(d))
-        header = {"type": "lighting", "revision": self.revision, "preview": preview,
-                  "rotation": _list3(d.rotation), "solveMs": round(float(solve_ms), 3)}
+        header: dict[str, Any] = {
+            "type": "lighting", "revision": self.revision if revision is None else revision,
+            "preview": preview, "rotation": _list3(d.rotation),
+            "solveMs": round(float(solve_ms), 3)}
+        if not env:
+            header["partial"] = True
         return Lighting(header, arrays, lights)
+
+    def environment_preview(self, lights: F64) -> np.ndarray:
+        """The lat-long preview (ENV_SIZE, Mitsuba layout) of displayed lights, as
+        envpaint.export.environment_image computes it, but from the basis' lobes on the
+        preview's directions kept per basis: one (w h, n) x (n, 3) product."""
+        basis = self.design.basis
+        if self._env_lobes[0] is not basis:
+            from envpaint.io.envmap import preset_directions
+
+            w, h = ENV_SIZE
+            dirs = np.ones((w * h, 4), np.float32)  # (d, 1) @ (lam xi, -lam): lam (d.xi - 1)
+            dirs[:, :3] = preset_directions("mitsuba", w, h).reshape(-1, 3)
+            lam = basis.sharpness
+            exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
+            lobes = dirs @ exponent.astype(np.float32)
+            np.exp(lobes, out=lobes)
+            self._env_lobes = (basis, lobes)
+        out = self._env_lobes[1] @ np.asarray(lights, dtype=np.float32)
+        np.maximum(out, 0.0, out=out)
+        return out.reshape(ENV_SIZE[1], ENV_SIZE[0], 3)
 
     def state(self) -> dict[str, Any]:
         p = self.project

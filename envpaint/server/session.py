@@ -14,6 +14,10 @@ order of priority:
 
 What the pages see of the committed design (scene frame, state, lighting) is cached in
 ``view``, so a hello is answered at once, even while a precompute runs.
+
+A change's new lights go to every page as soon as they are solved, before the autosave,
+in a ``partial`` lighting frame (coefficients only); the ``ack`` still follows the save,
+then ``state``, then the full lighting frame with the environment preview.
 """
 
 from __future__ import annotations
@@ -33,17 +37,20 @@ from aiohttp import web
 
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.server.editor import Editor, Lighting, project_names
+from envpaint.server.editor import Editor, Lighting, NeedsConfirmation, project_names
 from envpaint.server.frames import encode_frame
 from envpaint.server.protocol import ProtocolError, parse_client_message
 
 log = logging.getLogger(__name__)
 
 PROGRESS_EVERY_S = 0.1
-#: messages that take the precompute path (progress, cancellable)
-PRECOMPUTING = ("scene.set", "project.open")
+#: messages that take the precompute path (progress, cancellable, may need a confirm)
+PRECOMPUTING = ("scene.set", "project.open", "history.restore")
 #: changes that leave the lights as they were
 LIGHTS_KEPT = ("camera.set", "project.save")
+#: changes whose lights are sent before their autosave (a partial lighting frame)
+EARLY_LIGHTS = ("stroke.add", "stroke.update", "stroke.remove", "undo", "redo",
+                "rotation.set", "prior.set", "rotate.end", "history.restore")
 
 
 def _json(msg: dict[str, Any]) -> str:
@@ -119,6 +126,15 @@ class Outcome:
 
 
 @dataclass
+class EarlyLights:
+    """A change's partial lighting frame: ``post`` hands it to the loop (from the worker);
+    ``sent`` says whether it went out, so a change that then fails can take it back."""
+
+    post: Callable[[Lighting], Any] = lambda _lit: None
+    sent: bool = False
+
+
+@dataclass
 class Stats:
     """Counters for tests and measurements."""
 
@@ -126,6 +142,7 @@ class Stats:
     drag_frames: int = 0
     edits: int = 0
     timings: dict[str, list[float]] = field(default_factory=dict)  # seconds, per type
+    first_lights: dict[str, list[float]] = field(default_factory=dict)  # to the early frame
 
 
 def lighting_frame(lit: Lighting, seq: int) -> bytes:
@@ -186,8 +203,9 @@ class Session:
             if self._precomputing:
                 self._cancel.set()
             client.send({"type": "ack", "seq": seq, "revision": self.editor.revision})
-        elif kind == "project.list":
-            task = asyncio.create_task(self._list_projects(client, seq))
+        elif kind in ("project.list", "history.list"):
+            lister = self._list_projects if kind == "project.list" else self._list_versions
+            task = asyncio.create_task(lister(client, seq))
             self._side_tasks.add(task)
             task.add_done_callback(self._side_tasks.discard)
         elif kind == "stroke.preview":
@@ -219,6 +237,13 @@ class Session:
     async def _list_projects(self, client: Client, seq: int) -> None:
         names = await asyncio.to_thread(project_names, self.editor.folder)
         client.send({"type": "project.listing", "seq": seq, "projects": names})
+
+    async def _list_versions(self, client: Client, seq: int) -> None:
+        history = await asyncio.to_thread(self.editor.versions)
+        versions = [{"number": v.number, "time": v.time.isoformat(timespec="milliseconds"),
+                     "strokes": v.strokes, "size": v.size} for v in history.versions]
+        client.send({"type": "history.listing", "seq": seq, "versions": versions,
+                     "notes": [n[:300] for n in history.notes]})
 
     # -- outgoing ------------------------------------------------------------------------
     def _audience(self, client: Client) -> list[Client]:
@@ -296,14 +321,20 @@ class Session:
         if kind in PRECOMPUTING:
             self._cancel.clear()
             self._precomputing = True
+        early = self._early_lights(client, seq, kind, received) if kind in EARLY_LIGHTS else None
         try:
-            out = await self._call(self._apply, msg, self._progress(client))
-        except EnvpaintError as exc:
-            client.error(seq, exc)
+            out = await self._call(self._apply, msg, self._progress(client), early)
+        except NeedsConfirmation as exc:
+            client.send({"type": "confirm", "seq": seq, "request": kind,
+                         "message": str(exc), "estimate": exc.estimate.as_json()})
             return
         except Exception as exc:
-            log.exception("%s failed", kind)
-            client.error(seq, f"internal error: {type(exc).__name__}: {exc}")
+            if not isinstance(exc, EnvpaintError):
+                log.exception("%s failed", kind)
+                exc = InputError(f"internal error: {type(exc).__name__}: {exc}")
+            client.error(seq, exc)
+            if early is not None and early.sent:  # the pages saw lights that were undone
+                self._send_lighting(self.view.lighting, client, seq)
             return
         finally:
             if kind in PRECOMPUTING:
@@ -330,6 +361,18 @@ class Session:
         # from the message's arrival to its last frame queued for sending
         self.stats.timings.setdefault(kind, []).append(time.perf_counter() - received)
 
+    def _early_lights(self, client: Client, seq: int, kind: str, received: float
+                      ) -> EarlyLights:
+        loop = asyncio.get_running_loop()
+        early = EarlyLights()
+
+        def send(lit: Lighting) -> None:  # on the loop
+            self._send_lighting(lit, client, seq)
+            self.stats.first_lights.setdefault(kind, []).append(time.perf_counter() - received)
+
+        early.post = lambda lit: loop.call_soon_threadsafe(send, lit)
+        return early
+
     def _progress(self, client: Client) -> Callable[[str, float], None]:
         loop = asyncio.get_running_loop()
         last: list[Any] = ["", 0.0]  # stage, time
@@ -346,13 +389,39 @@ class Session:
         return report
 
     # -- on the worker -------------------------------------------------------------------
-    def _apply(self, msg: dict[str, Any], progress: Callable[[str, float], None]) -> Outcome:
+    def _apply(self, msg: dict[str, Any], progress: Callable[[str, float], None],
+               early: EarlyLights | None = None) -> Outcome:
         ed = self.editor
         kind = msg["type"]
         revision, design = ed.revision, ed.design
         ack: dict[str, Any] = {"type": "ack", "seq": msg["seq"]}
         out = Outcome(ack)
         t0 = time.perf_counter()
+        if early is not None:
+            def solved() -> None:  # before the save: the new lights, unless a new scene
+                if ed.design is design:
+                    early.sent = True
+                    early.post(ed.lighting(env=False, revision=ed.revision + 1,
+                                           solve_ms=(time.perf_counter() - t0) * 1e3))
+            ed.on_solved = solved
+        try:
+            self._dispatch(ed, kind, msg, ack, out, progress)
+        finally:
+            ed.on_solved = None
+        solve_ms = (time.perf_counter() - t0) * 1e3  # the change, its solve and its save
+        ack["revision"] = ed.revision
+        if ed.revision != revision:
+            out.state = _json(ed.state())
+            if kind not in LIGHTS_KEPT:
+                out.lighting = ed.lighting(solve_ms=solve_ms)
+            if ed.design is not design:
+                header, arrays = ed.scene()
+                out.scene = encode_frame(header, arrays)
+        return out
+
+    def _dispatch(self, ed: Editor, kind: str, msg: dict[str, Any], ack: dict[str, Any],
+                  out: Outcome, progress: Callable[[str, float], None]) -> None:
+        confirmed = bool(msg.get("confirm", False))
         if kind == "stroke.add":
             ack["id"] = ed.add_stroke(msg["stroke"])
         elif kind == "stroke.update":
@@ -370,11 +439,16 @@ class Session:
         elif kind == "camera.set":
             ed.set_camera(msg["eye"], msg["target"], msg["fov_y"])
         elif kind == "scene.set":
-            ed.set_scene(msg["scene"], progress=progress, cancel=self._cancel)
+            ed.set_scene(msg["scene"], progress=progress, cancel=self._cancel,
+                         confirmed=confirmed)
         elif kind == "project.save":
             ed.save_as(msg["name"])
         elif kind == "project.open":
-            ed.open_project(msg["name"], progress=progress, cancel=self._cancel)
+            ed.open_project(msg["name"], progress=progress, cancel=self._cancel,
+                            confirmed=confirmed)
+        elif kind == "history.restore":
+            ed.restore_version(msg["version"], progress=progress, cancel=self._cancel,
+                               confirmed=confirmed)
         elif kind == "rotate.start":
             ed.drag_start(msg["point"], msg["eye"])
         elif kind == "rotate.end":
@@ -382,13 +456,3 @@ class Session:
                 out.lighting = ed.lighting()  # back to the committed lights
         else:  # the schema lists no other type
             raise InputError(f"{kind}: not handled by the server")
-        solve_ms = (time.perf_counter() - t0) * 1e3  # the change, its solve and its save
-        ack["revision"] = ed.revision
-        if ed.revision != revision:
-            out.state = _json(ed.state())
-            if kind not in LIGHTS_KEPT:
-                out.lighting = ed.lighting(solve_ms=solve_ms)
-            if ed.design is not design:
-                header, arrays = ed.scene()
-                out.scene = encode_frame(header, arrays)
-        return out

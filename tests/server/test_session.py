@@ -74,17 +74,22 @@ def test_an_added_stroke_is_saved_before_its_ack_and_reaches_every_client(editor
             on_disk = json.loads(editor.path.read_text())["strokes"]  # read at the ack
             ack = got[-1]
             rest = await a.until(lambda m: m["type"] == "lighting" and m["seq"] == seq)
-            other = await b.until(lambda m: m["type"] == "lighting")
+            other = await b.until(lambda m: m["type"] == "lighting" and not m.get("partial"))
             return before, on_disk, ack, got + rest, other
 
     before, on_disk, ack, mine, other = run(go())
     assert len(on_disk) == len(before) + 1 and on_disk[-1]["id"] == ack["id"]
-    assert [m["type"] for m in mine][-3:] == ["ack", "state", "lighting"]
-    state, lighting = mine[-2], mine[-1]
+    # the lights first (coefficients only, before the save), then ack, state, the full frame
+    assert [m["type"] for m in mine][-4:] == ["lighting", "ack", "state", "lighting"]
+    early, state, lighting = mine[-4], mine[-2], mine[-1]
+    assert early["partial"] is True and "env" not in early["_arrays"]
+    assert early["seq"] == lighting["seq"] and early["revision"] == ack["revision"]
+    np.testing.assert_array_equal(_coeffs(early), _coeffs(lighting))
     assert state["strokes"][-1]["id"] == ack["id"] and state["revision"] == ack["revision"]
     assert state["canUndo"] is True and lighting["preview"] is False
-    assert [m["type"] for m in other] == ["state", "lighting"]
-    assert other[-1]["seq"] == -1 and other[0]["revision"] == ack["revision"]
+    assert "partial" not in lighting and lighting["_arrays"]["env"].shape == (128, 256, 3)
+    assert [m["type"] for m in other] == ["lighting", "state", "lighting"]
+    assert other[-1]["seq"] == -1 and other[1]["revision"] == ack["revision"]
     np.testing.assert_array_equal(_coeffs(other[-1]), _coeffs(lighting))
     reference = _reference(editor)
     np.testing.assert_allclose(_coeffs(lighting), reference.lighting, rtol=1e-5, atol=1e-7)
