@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.design import Design
+from envpaint.errors import InputError
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable
 from envpaint.server.gpu_brdf import object_brdf
@@ -52,6 +53,9 @@ def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
                  "faceOffset": face_start, "faceCount": len(obj.faces),
                  "glossy": bool(obj.material.glossy), "ground": bool(obj.ground)}
         face_start += len(obj.faces)
+        if len(obj.material.lobe_colours) > MAX_COMPONENTS:
+            raise InputError(f"material of {obj.name!r} has {len(obj.material.lobe_colours)} "
+                             f"glossy components; the viewport shades at most {MAX_COMPONENTS}")
         a, c = _vertex_colours(obj.material, hi - lo)
         albedo[lo:hi] = a
         colours[lo:hi, : c.shape[1]] = c
@@ -103,11 +107,9 @@ def _levels(material: Material, count: int) -> tuple[list[Material], NDArray]:
     levels = material.levels()
     if levels is None:
         return [material], np.ones((count, 1))
-    if len(levels[0]) > 4:
-        from envpaint.errors import InputError
-
+    if len(levels[0]) > 4 or (np.count_nonzero(levels[1], axis=1) > 2).any():
         raise InputError(f"{type(material).__name__} has {len(levels[0])} roughness levels; "
-                         "the viewport shades at most 4")
+                         "the viewport blends at most 2 of at most 4")
     return levels[0], levels[1]
 
 

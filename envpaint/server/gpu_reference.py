@@ -16,29 +16,31 @@ from numpy.typing import NDArray
 F64 = NDArray[np.float64]
 
 
-def shade(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64, eye: F64
-          ) -> F64:
-    """Radiance (N, 3) towards ``eye`` of every vertex, for rotated coefficients (n, 3)."""
+def shade(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64, eye: F64,
+          ids: NDArray[np.int64] | None = None) -> F64:
+    """Radiance (m, 3) towards ``eye`` of vertices ``ids`` (all if None), for rotated
+    coefficients (n, 3)."""
     coeffs = np.asarray(coeffs, np.float64).reshape(meta["lights"], 3)
     eye = np.asarray(eye, np.float64)
-    out = diffuse_radiance(meta, arrays, coeffs)
+    ids = np.arange(meta["vertices"]) if ids is None else np.asarray(ids, np.int64)
+    out = diffuse_radiance(meta, arrays, coeffs, ids)
     for obj in meta["objects"]:
         if not obj["glossy"]:
             continue
         lo = obj["vertexOffset"]
-        ids = np.arange(lo, lo + obj["vertexCount"])
-        for s in range(0, len(ids), 2048):
-            part = ids[s : s + 2048]
-            out[part] += _glossy(meta, arrays, obj, part, coeffs, eye)
+        mine = np.flatnonzero((ids >= lo) & (ids < lo + obj["vertexCount"]))
+        for s in range(0, len(mine), 2048):
+            part = mine[s : s + 2048]
+            out[part] += _glossy(meta, arrays, obj, ids[part], coeffs, eye)
     return out
 
 
-def diffuse_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64) -> F64:
+def diffuse_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64,
+                     ids: NDArray[np.int64]) -> F64:
     """albedo / pi * D l, from the half-float D."""
-    info, n_vertices, n_lights = meta["diffuse"], meta["vertices"], meta["lights"]
-    texels = info["texels"]
-    d = arrays["diffuse"].view(np.float16).reshape(-1, texels * 4)[:n_vertices, :n_lights]
-    return (d.astype(np.float64) @ coeffs) * arrays["albedo"].astype(np.float64) / np.pi
+    texels, n_lights = meta["diffuse"]["texels"], meta["lights"]
+    d = arrays["diffuse"].view(np.float16).reshape(-1, texels * 4)[ids, :n_lights]
+    return (d.astype(np.float64) @ coeffs) * arrays["albedo"][ids].astype(np.float64) / np.pi
 
 
 def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, Any],
@@ -232,7 +234,7 @@ def _table(tex: np.ndarray, bins: list[int], level: int, n: F64, wi: F64, wo: F6
     if nearest:
         ih = np.clip(np.floor(fh + 0.5), 0, n_h - 1).astype(np.int64)
         jd = np.clip(np.floor(fd + 0.5), 0, n_d - 1).astype(np.int64)
-        kp = (np.clip(np.floor(fp + 0.5), -1, n_p).astype(np.int64)) % n_p
+        kp = (np.clip(np.floor(fp + 0.5), 0, n_p).astype(np.int64)) % n_p
         return tex[ih + level * n_h, jd, kp].astype(np.float64)
     return _trilinear(tex, np.clip(fp, -0.5, n_p - 0.5), fd, fh, (n_p, n_d, n_h),
                       level * n_h, wrap_x=True)
