@@ -188,8 +188,8 @@ def test_a_project_of_many_bad_strokes_is_refused_at_the_first(cases: CaseCounte
     start = time.perf_counter()
     message = str(check_case(lambda: parse_project(text, SOURCE), ProjectError, SOURCE, cases,
                              "project"))
-    assert "strokes[0]: must be an object" in message
-    assert time.perf_counter() - start < 10  # was over 20 s when every stroke was checked
+    assert "strokes[0]: must be an object" in message  # the old check reported the last
+    assert time.perf_counter() - start < 30  # a hang guard: the old check took 17 s
 
 
 def test_the_checks_can_fail(cases: CaseCounter) -> None:

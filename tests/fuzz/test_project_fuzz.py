@@ -5,6 +5,7 @@ document that parses saves and re-parses to the same project."""
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from pathlib import Path
@@ -153,25 +154,28 @@ def _slots(doc: Any, where: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
 
 
 def corrupt(doc: Any, data: st.DataObject) -> Any:
+    """``doc`` (a copy) with one to three values replaced, deleted or added. Values drawn
+    are copied too: sampled lists and dicts are shared between cases."""
+    doc = copy.deepcopy(doc)
     for _ in range(data.draw(st.integers(1, 3))):
         slots = _slots(doc)
         where = data.draw(st.sampled_from(slots))
         action = data.draw(st.sampled_from(["replace", "delete", "add"]))
         if not where:
-            doc = data.draw(WEIRD) if action == "replace" else doc
+            doc = copy.deepcopy(data.draw(WEIRD)) if action == "replace" else doc
             continue
         parent = doc
         for part in where[:-1]:
             parent = parent[part]
         key = where[-1]
         if action == "replace":
-            parent[key] = data.draw(WEIRD)
+            parent[key] = copy.deepcopy(data.draw(WEIRD))
         elif action == "delete":
             del parent[key]
         elif isinstance(parent, dict):
-            parent[data.draw(STRINGS)] = data.draw(WEIRD)
+            parent[data.draw(STRINGS)] = copy.deepcopy(data.draw(WEIRD))
         else:
-            parent.insert(key, data.draw(WEIRD))
+            parent.insert(key, copy.deepcopy(data.draw(WEIRD)))
     return doc
 
 
