@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import glob
 import os
 import secrets
 import signal
 import socket
 import sys
+import time
 import webbrowser
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import TextIO
@@ -19,6 +21,7 @@ from aiohttp import WSMsgType, web
 
 from envpaint.errors import InputError
 from envpaint.io.atomic import write_atomic
+from envpaint.io.history import DEFAULT_KEEP
 from envpaint.server import files
 from envpaint.server.access import Access, is_loopback
 from envpaint.server.document import document_path
@@ -127,25 +130,84 @@ def _listen(host: str, port: int) -> socket.socket:
     return sock
 
 
+#: test only: seconds to wait between a save's temporary file and its rename onto the
+#: document, so that a test's kill lands inside saves (tests/reliability)
+SAVE_DELAY_ENV = "ENVPAINT_TEST_SAVE_DELAY"
+#: folders (os.pathsep-separated) whose files projects may name, like --allow-folder
+ALLOW_ENV = "ENVPAINT_ALLOW_FOLDERS"
+
+
+def allowed_folders(named: Sequence[str] = ()) -> tuple[Path, ...]:
+    """The folders given with --allow-folder and $ENVPAINT_ALLOW_FOLDERS, which must exist."""
+    folders = [*named, *filter(None, os.environ.get(ALLOW_ENV, "").split(os.pathsep))]
+    out = []
+    for f in folders:
+        path = Path(os.path.realpath(os.path.expanduser(f)))
+        if not path.is_dir():
+            raise InputError("--allow-folder: not a folder", f)
+        out.append(path)
+    return tuple(out)
+
+
 def serve(target: str | None = None, *, port: int = 0, host: str = "127.0.0.1",
           browser: bool = True, folder: str | None = None, ready_file: str | None = None,
-          upload_mb: float = 200.0, progress: Callable[[int, int], None] | None = None) -> int:
+          upload_mb: float = 200.0, progress: Callable[[int, int], None] | None = None,
+          allow_folders: Sequence[str] = (), keep_versions: int = DEFAULT_KEEP) -> int:
     """Open the document, precompute it, serve it until Ctrl+C. Prints the URL (with the
     token) as the first line on stdout."""
     dist = web_dist()
     doc = document_path(target, folder)
+    roots = allowed_folders(allow_folders)
     host = "127.0.0.1" if host == "localhost" else host
     if not is_loopback(host):
         _say(sys.stderr, f"envpaint: warning: listening on {host}, not only on this machine; "
              "anyone who learns the URL's token can edit the design")
+    for root in roots:
+        _say(sys.stderr, f"envpaint: projects may use files from {root}")
+    delay = os.environ.get(SAVE_DELAY_ENV)
+    if delay:
+        _slow_saves(float(delay), doc)
 
     def report(stage: str, fraction: float) -> None:
         if progress is not None and stage == "transfer":
             progress(int(fraction * 1000), 1000)
 
-    editor = Editor.open(doc, progress=report)
+    remove_stale_temporaries(doc)
+    editor = Editor.open(doc, progress=report, roots=roots, keep_versions=keep_versions)
     return asyncio.run(_serve(editor, dist, port=port, host=host, browser=browser,
                               ready_file=ready_file, upload_limit=int(upload_mb * 2**20)))
+
+
+STALE_TEMPORARY_S = 60.0
+
+
+def remove_stale_temporaries(document: Path) -> int:
+    """Delete the temporary files an interrupted save of ``document`` left beside it
+    (``.NAME.*.tmp``, older than a minute, so never one that a live save is writing).
+    Returns how many."""
+    removed = 0
+    now = time.time()
+    for tmp in document.parent.glob(f".{glob.escape(document.name)}.*.tmp"):
+        with contextlib.suppress(OSError):
+            if tmp.is_file() and not tmp.is_symlink() and now - tmp.stat().st_mtime > \
+                    STALE_TEMPORARY_S:
+                tmp.unlink()
+                removed += 1
+    return removed
+
+
+def _slow_saves(delay: float, document: Path) -> None:
+    """Test only: every rename onto the document waits ``delay`` seconds first."""
+    real = os.replace
+    target = os.path.realpath(document)
+
+    def replace(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> None:
+        if os.path.realpath(dst) == target:
+            time.sleep(delay)
+        real(src, dst)
+
+    os.replace = replace  # type: ignore[assignment]
+    _say(sys.stderr, f"envpaint: test mode: saves wait {delay} s before their rename")
 
 
 @dataclass

@@ -24,6 +24,7 @@ from envpaint.io.envmap import PRESETS
 from envpaint.io.images import load_image
 from envpaint.io.mesh import load_mesh
 from envpaint.materials.merl import load_merl
+from envpaint.server import limits
 from envpaint.server.session import Session
 
 EXPORT_WIDTHS = (64, 8192)
@@ -106,17 +107,44 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
                 fh.write(chunk)
             fh.flush()
             os.fsync(fh.fileno())
+        estimate = None
+        if kind == "mesh":  # a mesh too large for this machine is refused before it loads
+            with open(tmp, "rb") as fh:
+                counts = limits.header_counts(fh.read(65536), ext)
+            if counts is not None:
+                estimate = await asyncio.to_thread(_mesh_estimate, session, *counts)
+                if estimate.verdict == "refuse":
+                    return _refuse(name, estimate)
         try:
-            await asyncio.to_thread(loader, tmp)
+            loaded = await asyncio.to_thread(loader, tmp)
         except InputError as exc:
             return _fail(400, f"{name}: {_reason(exc)}")
+        if kind == "mesh":
+            estimate = await asyncio.to_thread(_mesh_estimate, session, len(loaded.vertices),
+                                               len(loaded.faces))
+            if estimate.verdict == "refuse":
+                return _refuse(name, estimate)
         target = _unique_link(tmp, folder, stem, ext)
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
             if target is None and created:
                 folder.rmdir()  # a refused first upload leaves no empty folder behind
-    return web.json_response({"path": target.relative_to(editor.folder).as_posix()},
+    answer: dict[str, Any] = {"path": target.relative_to(editor.folder).as_posix()}
+    if estimate is not None:
+        answer.update(estimate=estimate.as_json(), message=f"{name}: {estimate.message()}")
+    return web.json_response(answer, headers={"Cache-Control": "no-store"})
+
+
+def _mesh_estimate(session: Session, vertices: int, faces: int) -> limits.Estimate:
+    """The precompute of this mesh alone at the document's basis and samples."""
+    lit = session.editor.project.lighting
+    return limits.estimate(vertices, faces, lit.basis, lit.samples)
+
+
+def _refuse(name: str, estimate: limits.Estimate) -> web.Response:
+    return web.json_response({"error": f"{name}: {estimate.message()}",
+                              "estimate": estimate.as_json()}, status=413,
                              headers={"Cache-Control": "no-store"})
 
 

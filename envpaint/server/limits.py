@@ -31,6 +31,10 @@ CONFIRM_MEMORY = 0.5  # of the free memory
 REFUSE_MEMORY = 0.9
 #: about half the 2K directions of a vertex lie above its horizon and cast a ray
 RAYS_PER_SAMPLE = 1.0
+#: scenes with fewer rays than this take seconds at any rate: they are not measured, and
+#: these (slow) rates stand in
+SMALL_RAYS = 2e6
+SLOW_RATES = (10e-6, 1e-6)
 
 
 def available_memory() -> int:
@@ -91,8 +95,9 @@ def estimate(vertices: int, faces: int, lights: int, samples: int, *, cached: bo
              available: int | None = None) -> Estimate:
     """The estimate for a scene of that size (``cached``: its transfer is in the cache, so
     only loading and packing remain)."""
-    per_ray, per_entry = measured_rates(lights, samples)
     rays = 0 if cached else vertices * samples * RAYS_PER_SAMPLE
+    small = rays <= SMALL_RAYS and vertices * lights <= SMALL_RAYS
+    per_ray, per_entry = SLOW_RATES if small else measured_rates(lights, samples)
     seconds = rays * per_ray + vertices * lights * per_entry
     memory = scene_bytes(vertices, faces, lights)
     if cached:
