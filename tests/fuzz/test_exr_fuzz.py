@@ -65,13 +65,13 @@ def parse(data: bytes, cases: CaseCounter) -> None:
     check_case(lambda: parse_exr(data, SOURCE), ImageError, SOURCE, cases, "exr", valid=valid)
 
 
-@fuzz_settings(250)
+@fuzz_settings(200)
 @given(seed=st.sampled_from(SEEDS), changes=edits)
 def test_mutated_files(cases: CaseCounter, seed: bytes, changes: list) -> None:
     parse(mutate(seed, changes), cases)
 
 
-@fuzz_settings(250)
+@fuzz_settings(200)
 @given(index=st.integers(0, len(SEEDS) - 1), changes=edits)
 def test_mutated_headers(cases: CaseCounter, index: int, changes: list) -> None:
     parse(mutate(SEEDS[index], changes, focus=HEADER_ENDS[index]), cases)

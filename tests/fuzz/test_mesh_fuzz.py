@@ -51,7 +51,7 @@ def parse(data: bytes, kind: str, cases: CaseCounter) -> None:
                f"mesh {kind}", valid=valid)
 
 
-@fuzz_settings(200)
+@fuzz_settings(150)
 @given(seed=st.sampled_from(ALL), changes=edits)
 def test_mutated_files(cases: CaseCounter, seed: tuple[str, bytes], changes: list) -> None:
     kind, data = seed

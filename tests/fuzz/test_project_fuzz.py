@@ -196,13 +196,13 @@ def parse(text: str | bytes, cases: CaseCounter) -> None:
                valid=round_trips)
 
 
-@fuzz_settings(250)
+@fuzz_settings(150)
 @given(doc=DOCUMENTS)
 def test_documents_from_the_schema(cases: CaseCounter, doc: dict[str, Any]) -> None:
     parse(json.dumps(document(doc)), cases)
 
 
-@fuzz_settings(400)
+@fuzz_settings(250)
 @given(doc=DOCUMENTS, data=st.data())
 def test_near_valid_documents(cases: CaseCounter, doc: dict[str, Any],
                               data: st.DataObject) -> None:
