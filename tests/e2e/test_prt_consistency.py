@@ -133,9 +133,10 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     page.evaluate("c => window.prt.setLighting(c)", coeffs.ravel().tolist())
     page.evaluate("s => window.prt.setExposure(s)", -1.0)
     eye = [0.0, 2.0, 2.6]
-    radiance = readback(page, eye)
+    # render first: the meshes rerun the radiance pass themselves for the new lights
     pixels = np.frombuffer(base64.b64decode(page.evaluate(
         "([e, t]) => window.prt.render(e, t)", [eye, TARGET])), np.uint8).reshape(512, 512, 4)
+    radiance = readback(page, eye)
     ground = design.scene.objects[1]
     start = int(design.scene.offsets[1])
     points = ground.vertices
