@@ -199,6 +199,23 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
     objects.push({ meta: om, mesh, points, pass, textures, litVersion: -1, eye: null });
   }
 
+  const sizes: [string, number, number][] = [
+    ["diffuse transfer", d.width, d.height], ["blocked directions", meta.blockedWidth, blocked.length / meta.blockedWidth],
+    ["lobes", groups, meta.directions], ["radiance", width, height], ["lights", lightsWidth, LIGHT_ROWS],
+  ];
+  let checked = false;
+  function check(renderer: THREE.WebGLRenderer): void {
+    if (checked) return;
+    if (!renderer.extensions.has("EXT_color_buffer_float")) {
+      throw new Error("This browser cannot render to float textures (EXT_color_buffer_float); the viewport needs it.");
+    }
+    const max = renderer.capabilities.maxTextureSize;
+    for (const [what, w, h] of sizes) {
+      if (w > max || h > max) throw new Error(`The scene is too large for this GPU: its ${what} texture is ${w} x ${h}, the limit is ${max}.`);
+    }
+    checked = true;
+  }
+
   const eye = new THREE.Vector3();
   function update(renderer: THREE.WebGLRenderer, camera: THREE.Camera, force: boolean): void {
     if (lightingVersion === 0) return; // no lights yet: the target holds nothing to show
@@ -210,9 +227,7 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
       if (stale) dirty++;
     }
     if (dirty === 0) return;
-    if (!renderer.extensions.has("EXT_color_buffer_float")) {
-      throw new Error("This browser cannot render to float textures (EXT_color_buffer_float); the viewport needs it.");
-    }
+    check(renderer);
     const previous = renderer.getRenderTarget();
     const autoClear = renderer.autoClear;
     const xr = renderer.xr.enabled;

@@ -8,6 +8,7 @@ import type { Vec3 } from "../protocol.gen";
 import type { PrtScene } from "../prt";
 import { Background } from "./background";
 import { StrokeOverlay } from "./overlay";
+import { GpuPacer } from "./pacer";
 
 THREE.BufferGeometry.prototype.computeBoundsTree = computeBoundsTree;
 THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
@@ -42,6 +43,8 @@ export class Viewport {
   readonly selectionOverlay = new StrokeOverlay(0.28);
   prt: PrtScene | null = null;
   private frame = 0;
+  private paceTimer: ReturnType<typeof setTimeout> | 0 = 0;
+  private readonly pacer: GpuPacer | null;
   private readonly raycaster = new THREE.Raycaster();
   private readonly afterRender: (() => void)[] = [];
   private sceneRadius = 1;
@@ -59,6 +62,8 @@ export class Viewport {
     this.renderer.domElement.tabIndex = 0;
     container.prepend(this.renderer.domElement);
     this.raycaster.firstHitOnly = true;
+    const gl = this.renderer.getContext();
+    this.pacer = gl instanceof WebGL2RenderingContext ? new GpuPacer(gl) : null;
     this.renderer.debug.onShaderError = (gl, program, vs, fs) => {
       const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)].filter(Boolean).join("\n").trim();
       console.error(`envpaint: a viewport shader failed to compile\n${log}`);
@@ -131,7 +136,12 @@ export class Viewport {
   }
 
   requestRender(): void {
-    if (this.frame) return;
+    if (this.frame || this.paceTimer) return;
+    const wait = this.pacer?.waitMs() ?? 0;
+    if (wait > 0) {
+      this.paceTimer = setTimeout(() => { this.paceTimer = 0; this.requestRender(); }, wait);
+      return;
+    }
     this.frame = requestAnimationFrame(() => {
       this.frame = 0;
       this.renderNow();
@@ -145,12 +155,14 @@ export class Viewport {
 
   renderNow(): void {
     if (this.frame) { cancelAnimationFrame(this.frame); this.frame = 0; }
+    if (this.paceTimer) { clearTimeout(this.paceTimer); this.paceTimer = 0; }
     this.updateClipping();
     this.camera.updateMatrixWorld();
     this.renderer.setRenderTarget(null);
     this.renderer.clear();
     this.background.render(this.renderer, this.camera);
     this.renderer.render(this.scene, this.camera);
+    this.pacer?.frameSubmitted();
     const callbacks = this.afterRender.splice(0);
     for (const fn of callbacks) fn();
   }
