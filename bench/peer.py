@@ -323,12 +323,13 @@ def one_material(results: Results, ms: Any, cfg: PeerConfig, cache: ArrayCache, 
                 value=f"{100 * floor.held_rmse:.2f}% rel. RMSE, {floor.held_psnr:.1f} dB",
                 notes=f"target {cfg.target_spp}x2 spp, judge {cfg.judge_spp}x2 spp, "
                       f"{len(held)} held-out vertices", data={"scores": floor.__dict__})
-    results.add("peer", f"{name}: best 162-light fit of the sky (L2 projection, >= 0)",
+    results.add("peer", f"{name}: the sky's own 162-light L2 projection (>= 0)",
                 value=f"{100 * oracle_ep.held_rmse:.2f}% rel. RMSE, {oracle_ep.held_psnr:.1f} dB",
-                notes="envpaint's representation limit", data={"scores": oracle_ep.__dict__})
+                notes="not a bound: the projection fits the sphere, a solve fits the "
+                      "rendering", data={"scores": oracle_ep.__dict__})
     results.add("peer", f"{name}: the sky box-filtered to {cfg.env_width}x{cfg.env_width // 2}",
                 value=f"{100 * oracle_mi.held_rmse:.2f}% rel. RMSE, {oracle_mi.held_psnr:.1f} dB",
-                notes="the Mitsuba map's representation limit",
+                notes="not a bound either: a box filter, not the best map at this resolution",
                 data={"scores": oracle_mi.__dict__})
 
     for n, painted in zip(cfg.counts, painted_sets, strict=True):

@@ -52,13 +52,26 @@ def find(results: Results, section: str, **match: Any) -> Row | None:
     return None
 
 
+#: wording of rows as an earlier bench/ measured and worded them, and now
+WORDING = {"envpaint's representation limit":
+           "not a bound: the projection fits the sphere, a solve fits the rendering",
+           "the Mitsuba map's representation limit":
+           "not a bound either: a box filter, not the best map at this resolution",
+           "best 162-light fit of the sky (L2 projection, >= 0)":
+           "the sky's own 162-light L2 projection (>= 0)",
+           " (no rotation gives the start colour at the end point)": " without reaching tol"}
+
+
 def table(rows: list[Row]) -> str:
     head = ["measurement", "median", "runs", "target", "", "notes"]
     out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for r in rows:
         target = f"<= {fmt_s(r.target_s)}" if r.target_s is not None else ""
         status = r.status if r.status in ("PASS", "MISS") else ""
-        cells = [r.what, r.shown(), r.repeats if r.seconds else "", target, status, r.notes]
+        notes, what = r.notes, r.what
+        for old, new in WORDING.items():
+            what, notes = what.replace(old, new), notes.replace(old, new)
+        cells = [what, r.shown(), r.repeats if r.seconds else "", target, status, notes]
         out.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
     return "\n".join(out)
 
@@ -180,7 +193,7 @@ def _plot_convergence(results: Results) -> Any:
     if peer is None:
         return None
     mats = list(peer["materials"].items())
-    fig, axes = plt.subplots(1, len(mats), figsize=(5.5 * len(mats), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(mats), figsize=(7.5 * len(mats), 4.2), squeeze=False)
     for ax, (name, res) in zip(axes[0], mats, strict=True):
         for k, (n, case) in enumerate(res["cases"].items()):
             ep = case["envpaint"]
@@ -194,12 +207,12 @@ def _plot_convergence(results: Results) -> Any:
                     color=f"C{k}", markersize=14, markeredgecolor="k",
                     label=f"envpaint, N={n} (held-out)")
         ax.axhline(100 * res["oracle_envpaint"]["held_rmse"], color="k", ls="--", lw=0.8,
-                   label="best 162-light fit")
+                   label="the sky's 162-light L2 projection")
         ax.axhline(100 * res["judge_floor"]["held_rmse"], color="grey", ls=":", lw=0.8,
                    label="judge noise floor")
         ax.set(xscale="log", yscale="log", xlabel="optimisation / solve seconds",
                ylabel="relative RMSE (%)", title=name)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         _plain(ax)
     fig.tight_layout()
     return fig
@@ -222,7 +235,7 @@ def _plot_psnr(results: Results) -> Any:
                 ax.plot(ns, ys, style, color=colour,
                         label=f"{who}, {'painted' if where == 'target' else 'held-out'}")
         ax.axhline(res["oracle_envpaint"]["held_psnr"], color="k", ls="--", lw=0.8,
-                   label="best 162-light fit")
+                   label="the sky's 162-light L2 projection")
         ax.set(xscale="log", xlabel="painted vertices N", ylabel="PSNR (dB)", title=name)
         ax.legend(fontsize=7)
         _plain(ax)
@@ -335,6 +348,8 @@ def headline(results: Results) -> list[str]:
                 out.append(f"- **{r.what}**: {fmt_s(r.median)} (target {fmt_s(r.target_s)}, "
                            f"{r.status})")
     for r in results.section("forward"):
+        if "glossy_part" in r.data:
+            continue
         out.append(f"- **{r.what}**: {r.shown()}" + (f" ({r.notes.split(';')[0]})"
                                                       if not r.skipped else ""))
     peer = _peer(results)
@@ -373,16 +388,16 @@ COSTS = {  # what would cut each candidate cost (the numbers come from the run)
     "precompute_cast": "Ray casting is Embree's occluded query over single rays through "
                        "embreex; Embree's stream/packet queries over direction-sorted rays, "
                        "and K=128 where its accuracy suffices, would cut it.",
-    "precompute_tables": "The glossy table is a fixed cost per material and basis, independent "
-                         "of the scene; it is cached by material, so only a new material pays "
-                         "it, and fewer cap quadrature points at low roughness would cut it.",
+    "precompute_tables": "The glossy table is a fixed cost per material and basis, whatever the "
+                         "scene; it is cached by material, so only a new material pays it.",
     "solve_large": "The normal equations cost m n^2 (constraints x lights^2) and the "
                    "non-negative solve up to n^3; keeping each stroke's part (done) makes the "
                    "painting loop pay only its own rows, and a rank-k Cholesky update per stroke "
                    "or the 642-light basis would cut the from-scratch solve.",
-    "export": "Export evaluates all lights at every pixel; a lobe at sharpness 15.9 is below "
-              "1e-6 beyond ~70 degrees, so evaluating only the nearby lobes per pixel tile, and "
-              "OpenEXR's own threads for the write, would cut it.",
+    "export": "The raster is one exp per pixel and light (8.4M x 162 at 4096 wide) and the "
+              "write is ZIP compression of float32. A lobe of sharpness 15.9 is below 1e-6 "
+              "beyond 82 degrees, so culling lobes per pixel tile would halve the raster, and "
+              "HALF channels (--half) or a faster EXR compression would cut the write.",
 }
 
 
@@ -390,25 +405,34 @@ def biggest_costs(results: Results) -> list[str]:
     """The three largest single waits measured in this run, each with what would cut it."""
     cands: list[tuple[float, str, str]] = []
     glossy = [r for r in results.section("forward") if "GGX" in r.what and r.seconds
-              and "glossy_part" not in r.data]
+              and "glossy_part" not in r.data and not r.data.get("browser")]
     split_ = [r for r in results.section("forward") if "glossy_part" in r.data]
     if glossy:
         shares = "; ".join(f"{r.data['glossy_part'].split(' (')[0]} "
                            f"{100 * r.data['share']:.0f}%" for r in split_)
-        cands.append((glossy[0].median, f"glossy forward frame: {fmt_s(glossy[0].median)} per "
-                      f"frame, at every view change ({shares})", COSTS["glossy_frame"]))
-    parts = [r for r in results.section("precompute") if "part" in r.data]
-    for key, label in (("projection", "precompute_projection"), ("ray casting",
-                       "precompute_cast"), ("glossy tables", "precompute_tables")):
-        part = next((r for r in parts if r.data["part"].startswith(key)), None)
-        if part:
-            cands.append((part.median, f"precompute, {key}: {fmt_s(part.median)}, "
-                          f"{100 * part.data['share']:.0f}% of {part.what.split(':')[0].strip()}"
-                          " (once per scene)", COSTS[label]))
+        cands.append((glossy[0].median, f"glossy forward frame (numpy): "
+                      f"{fmt_s(glossy[0].median)} per frame, at every view change ({shares})",
+                      COSTS["glossy_frame"]))
+    size = {r.data["vertices"]: r for r in results.section("precompute")
+            if r.data.get("sweep") == "size"}
+    bound = {r.data["vertices"]: r for r in results.section("precompute")
+             if r.data.get("sweep") == "bound"}
+    parts = {r.data["part"].split(" (")[0]: r for r in results.section("precompute")
+             if "part" in r.data}
+    at = min(size, key=lambda n: abs(n - 100_000)) if size else None
+    if at is not None and at in bound:
+        wall, cast = size[at].median, bound[at].median
+        split_note = ", ".join(f"{k} {100 * r.data['share']:.0f}%" for k, r in parts.items())
+        cands.append((cast, f"precompute, ray casting: {fmt_s(cast)} of the {fmt_s(wall)} "
+                      f"precompute of {at:,} vertices (once per scene)", COSTS["precompute_cast"]))
+        cands.append((wall - cast, f"precompute, everything but the rays: {fmt_s(wall - cast)} "
+                      f"of the {fmt_s(wall)} at {at:,} vertices (once per scene; a "
+                      f"single-threaded run splits into {split_note})",
+                      COSTS["precompute_projection"] + " " + COSTS["precompute_tables"]))
     solves = [r for r in results.section("solve") if "total" in r.data]
-    if solves:
-        worst = max(solves, key=lambda r: r.median)
-        cands.append((worst.median, f"solve from scratch at {worst.data['lights']} lights and "
+    for n in sorted({r.data["lights"] for r in solves}):
+        worst = max((r for r in solves if r.data["lights"] == n), key=lambda r: r.median)
+        cands.append((worst.median, f"solve from scratch at {n} lights and "
                       f"{worst.data['constraints']:,} constraints ({worst.data['mode']}): "
                       f"{fmt_s(worst.median)}", COSTS["solve_large"]))
     exports = [r for r in results.section("export") if r.seconds]
@@ -419,11 +443,16 @@ def biggest_costs(results: Results) -> list[str]:
                       COSTS["export"]))
     cands.sort(key=lambda c: -c[0])
     out = ["## The three biggest costs found, and what would cut each", "",
-           "Ranked by the seconds measured in this run; the candidates are the glossy frame, "
-           "the precompute's parts (ray casting, numpy projection, glossy table), the largest "
-           "solve from scratch and the largest export.", ""]
+           "Ranked by the seconds measured in this run. The candidates: the numpy glossy frame, "
+           "the precompute's ray casting and the rest of it (at the scene nearest 100k "
+           "vertices), the largest solve from scratch at each basis size, and the largest "
+           "export. The browser's glossy frame is left out: SwiftShader renders on the CPU.",
+           ""]
     for k, (_, what, fix) in enumerate(cands[:3], 1):
         out.append(f"{k}. **{what}.** {fix}")
+    rest = [what for _, what, _ in cands[3:]]
+    if rest:
+        out += ["", "Next: " + "; ".join(rest) + "."]
     return out
 
 

@@ -75,10 +75,13 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     guarded("tables", lambda: tables.run_tables(results, quick))
 
     designs: dict[int, Design] = {}
-    if only & {"solve", "stroke", "rotation", "forward", "export"}:
-        for n in (162,) if quick else (162, 642, 2562):
-            log(f"precomputing the {n}-light design (default_scene, cached in {tmp})")
-            designs[n] = Design(default_scene(), basis_size=n, cache=cache)
+    sizes = {162} if only & {"solve", "stroke", "rotation", "forward", "export"} else set()
+    if not quick:
+        sizes |= {642} if only & {"solve", "stroke", "rotation", "forward"} else set()
+        sizes |= {2562} if "solve" in only else set()
+    for n in sorted(sizes):
+        log(f"precomputing the {n}-light design (default_scene, cached in {tmp})")
+        designs[n] = Design(default_scene(), basis_size=n, cache=cache)
     guarded("solve", lambda: solve.run_solve(results, designs, (100, 1000, 10_000)))
 
     def strokes() -> None:
@@ -86,7 +89,7 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
             solve.run_stroke(results, designs[n], fast, 0.010 if n == 162 else 0.050, rng)
 
     def rotation() -> None:
-        solve.run_rotation(results, designs[162], 3 * fast, 3, 0.002, rng)
+        solve.run_rotation(results, designs[162], 3 * fast, 2 if quick else 5, 0.002, rng)
         if not quick:
             solve.run_rotation(results, designs[642], fast, 0, None, rng)
 
@@ -113,6 +116,18 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     return results
 
 
+def merge(results: Results, again: Results, facts: dict[str, str],
+          facts2: dict[str, str]) -> None:
+    """Replace the sections ``again`` measured, and say so among the machine facts."""
+    redone = {r.section for r in again.rows}
+    results.rows = [r for r in results.rows if r.section not in redone] + again.rows
+    results.loads += [(f"second run {label}", load) for label, load in again.loads]
+    results.extra.setdefault("section_seconds", {}).update(
+        {k: v for k, v in again.extra.get("section_seconds", {}).items() if k in redone})
+    facts["second run"] = (f"section(s) {', '.join(s for s in SECTIONS if s in redone)} "
+                           f"measured again on {facts2['date']} (envpaint {facts2['envpaint']})")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -124,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--raw", metavar="PATH", help="also pickle the raw results (for --from-raw)")
     ap.add_argument("--from-raw", metavar="PATH",
                     help="write the document from a --raw pickle instead of measuring")
+    ap.add_argument("--merge-raw", metavar="PATH", action="append", default=[],
+                    help="with --from-raw: take the sections measured in this later --raw "
+                         "pickle from it instead")
     ap.add_argument("--only", metavar="SECTIONS",
                     help=f"comma-separated subset of {','.join(SECTIONS)}")
     args = ap.parse_args(argv)
@@ -134,6 +152,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_raw:
         with open(args.from_raw, "rb") as f:
             facts, mode, elapsed, results = pickle.load(f)
+        for extra in args.merge_raw:
+            with open(extra, "rb") as f:
+                facts2, _, _, again = pickle.load(f)
+            merge(results, again, facts, facts2)
     else:
         facts = machine_facts()
         for k, v in facts.items():

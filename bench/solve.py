@@ -143,6 +143,14 @@ def run_stroke(results: Results, d: Design, repeats: int, target_s: float,
 
 
 # -- rotation -------------------------------------------------------------------------------
+def sky_design(d: Design) -> Design:
+    """A design over d's transfer whose lights are the bench sky (sun and panels): features
+    to drag, whatever strokes d holds."""
+    out = Design(d.scene, transfer=d.transfer)
+    out.coefficients = project_samples(d.basis, *environment_samples(sky_image(256)))
+    return out
+
+
 def drag_points(d: Design, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     cand = facing(d.scene, obj=0)
     v0 = d.scene.vertices[int(rng.choice(cand))]
@@ -151,24 +159,38 @@ def drag_points(d: Design, rng: np.random.Generator) -> tuple[np.ndarray, np.nda
     return v0, v1
 
 
-def run_rotation(results: Results, d: Design, step_repeats: int, run_repeats: int,
-                 target_s: float | None, rng: np.random.Generator) -> None:
+def run_rotation(results: Results, d: Design, step_repeats: int, drags: int,
+                 target_s: float | None, rng: np.random.Generator,
+                 max_steps: int = 2000) -> None:
+    """On the bench sky's lights: one step, then ``drags`` whole drags between random bunny
+    points 0.1 apart. A drag that does not reach tol stops at ``max_steps``; the figure is
+    the median over the drags that converged, and the row says how many did."""
     n = d.basis.size
-    v0, v1 = drag_points(d, rng)
-    drag = d.drag(v0, v1, EYE)
+    d = sky_design(d)
+    pairs = [drag_points(d, rng) for _ in range(max(drags, 1))]
+    drag = d.drag(*pairs[0], EYE)
     step: Callable[[], object] = drag.step
     t = times(step, step_repeats, warmup=2)
     results.add("rotation", f"one drag.step(), {n} lights", t, target_s=target_s,
                 notes="colour under the cursor and its analytic 3x3 Jacobian")
-    if not run_repeats:
+    if not drags:
         return
-    runs, steps = [], []
-    for _ in range(run_repeats):
+    done, stuck = [], 0
+    for v0, v1 in pairs:
         drag = d.drag(v0, v1, EYE)
         t0 = time.perf_counter()
-        steps.append(drag.run(tol=1e-3))
-        runs.append(time.perf_counter() - t0)
-    converged = "" if max(steps) < 2000 else "; hit max_steps=2000, NOT converged"
-    results.add("rotation", f"whole drag.run(tol=1e-3) to convergence, {n} lights", runs,
-                notes=f"{int(np.median(steps))} steps for a 0.1 drag{converged}",
-                data={"steps": int(np.median(steps))})
+        k = drag.run(tol=1e-3, max_steps=max_steps)
+        if k < max_steps:
+            done.append((time.perf_counter() - t0, k))
+        else:
+            stuck += 1
+    what = f"whole drag.run(tol=1e-3) to convergence, {n} lights"
+    note = (f"{len(done)} of {len(pairs)} random 0.1 drags converged" +
+            (f" (median {int(np.median([k for _, k in done]))} steps)" if done else "") +
+            (f"; {stuck} hit max_steps={max_steps} without reaching tol" if stuck else ""))
+    if done:
+        results.add("rotation", what, [s for s, _ in done], notes=note,
+                    data={"steps": int(np.median([k for _, k in done])), "stuck": stuck})
+    else:
+        results.add("rotation", what, value="none converged", notes=note,
+                    data={"stuck": stuck})
