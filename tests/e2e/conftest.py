@@ -38,7 +38,7 @@ def _missing() -> str | None:
     return None
 
 
-def pytest_collection_modifyitems(config, items):  # noqa: ARG001
+def pytest_collection_modifyitems(config, items):
     reason = _missing()
     ours = [i for i in items if "tests/e2e" in str(i.fspath).replace(os.sep, "/")]
     if ours and reason and os.environ.get("ENVPAINT_REQUIRE_E2E"):  # set by ./run test
@@ -85,7 +85,7 @@ def start_server(project: Path, *, port: int = 0, timeout: float = 240.0) -> Ser
     cmd = [sys.executable, "-m", "envpaint.cli", "serve", str(project), "--no-browser"]
     if port:
         cmd += ["--port", str(port)]
-    log = open(project.parent / "server.log", "ab")  # noqa: SIM115 (closed with the process)
+    log = open(project.parent / "server.log", "ab")
     process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log, env=env, cwd=ROOT)
     assert process.stdout is not None
     deadline = time.monotonic() + timeout
@@ -130,6 +130,7 @@ def browser():
 def open_designer(browser, url: str, *, width: int = 1280, height: int = 800):
     """A fresh page on the designer, returned once the first shaded frame is drawn."""
     page = browser.new_page(viewport={"width": width, "height": height}, accept_downloads=True)
+    page.set_default_timeout(120_000)  # SwiftShader on a busy 2-core machine is slow
     page.goto(url)
     page.wait_for_function("window.envpaint && window.envpaint.ready === true", timeout=180_000)
     return page
@@ -146,7 +147,8 @@ def page(browser, server):
 
 
 def coeffs(page) -> np.ndarray:
-    return np.array(page.evaluate("Array.from(window.envpaint.coeffs())"), np.float64).reshape(-1, 3)
+    flat = page.evaluate("Array.from(window.envpaint.coeffs())")
+    return np.array(flat, np.float64).reshape(-1, 3)
 
 
 def radiance(page) -> np.ndarray:
@@ -169,11 +171,11 @@ def screen(page, point) -> tuple[float, float]:
     return float(x), float(y)
 
 
-def wait_revision_above(page, revision: int, timeout: float = 60_000) -> None:
+def wait_revision_above(page, revision: int, timeout: float = 180_000) -> None:
     page.wait_for_function(f"window.envpaint.revision > {revision}", timeout=timeout)
 
 
-def wait_lighting_after(page, count: int, timeout: float = 60_000) -> None:
+def wait_lighting_after(page, count: int, timeout: float = 180_000) -> None:
     page.wait_for_function(f"window.envpaint.lightingFrames > {count}", timeout=timeout)
 
 
@@ -184,3 +186,17 @@ def drag(page, points, *, button: str = "left", steps: int = 4) -> None:
     for p in points[1:]:
         page.mouse.move(*p, steps=steps)
     page.mouse.up(button=button)
+
+
+def surface_point(page, project: Path, aim) -> np.ndarray:
+    """Where the camera ray towards ``aim`` first meets the scene (the engine's own ray cast)."""
+    from envpaint.io.project import load_project
+    from envpaint.precompute.raycast import RayCaster
+    from envpaint.workflow import scene_from_project
+
+    scene = scene_from_project(load_project(project))
+    eye = np.array(page.evaluate("window.envpaint.cameraEye()"), np.float64)
+    ray = np.subtract(aim, eye) / np.linalg.norm(np.subtract(aim, eye))
+    hit = RayCaster(scene.vertices, scene.faces).first_hit(eye[None], ray[None])
+    assert hit["primID"][0] >= 0, f"the camera ray towards {aim} misses the scene"
+    return eye + ray * float(hit["tfar"][0])

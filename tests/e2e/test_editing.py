@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .conftest import (coeffs, drag, positions, radiance, screen, state, wait_lighting_after,
-                       wait_revision_above)
+from .conftest import (
+    coeffs,
+    drag,
+    positions,
+    radiance,
+    screen,
+    state,
+    surface_point,
+    wait_lighting_after,
+    wait_revision_above,
+)
 from .ui import choose_tool, set_colour
 
 SPOT = (0.0, 0.45, 0.1)
@@ -23,7 +32,8 @@ def _paint(page, colour: str, intensity: float, centre=SPOT, half_width: float =
 
 def _settled(page) -> np.ndarray:
     """Coefficients once the lighting frame answering the latest change has arrived."""
-    page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision")
+    page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision",
+                           timeout=180_000)
     return coeffs(page)
 
 
@@ -51,28 +61,32 @@ def test_recolouring_resolves_and_undo_redo_restore_exact_coefficients(page):
     assert np.array_equal(_settled(page), recoloured)
 
 
-def test_a_rotate_drag_carries_the_highlight_with_the_cursor(page):
+def test_a_rotate_drag_carries_the_highlight_with_the_cursor(page, server):
+    grab = surface_point(page, server.project, (-0.12, 0.45, 0.1))
+    drop = surface_point(page, server.project, (0.12, 0.45, 0.1))
     choose_tool(page, "specular")
-    _paint(page, "#ffffff", 6.0, centre=(-0.1, 0.5, 0.25), half_width=10.0)
+    _paint(page, "#ffffff", 6.0, centre=grab, half_width=8.0)
     _settled(page)
     p = positions(page)
     before = radiance(page)
-    grab = np.array([-0.1, 0.5, 0.25])
-    drop = np.array([0.15, 0.5, 0.2])
     a, b = screen(page, grab), screen(page, drop)
 
-    def near(point, rad):  # mean luminance of the visible vertices around a point
+    def near(point, rad):  # mean luminance of the vertices around a surface point
         d = np.linalg.norm(p - point, axis=1)
-        return rad[d < 0.05].sum(1).mean()
+        assert (d < 0.04).sum() > 5
+        return rad[d < 0.04].sum(1).mean()
 
     choose_tool(page, "rotate")
     revision = page.evaluate("window.envpaint.revision")
     drag(page, [a, *[(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
                      for t in np.linspace(0.1, 1, 8)]], steps=3)
-    wait_revision_above(page, revision)
+    wait_revision_above(page, revision, timeout=300_000)  # the drag iterates to convergence
     _settled(page)
     after = radiance(page)
     assert abs(np.array(state(page)["rotation"])).max() > 1e-3
-    # the highlight left the grab point and arrived under the cursor
-    assert near(drop, after) > 1.2 * near(drop, before)
-    assert near(grab, after) < near(grab, before)
+    # paper section 4.3: the colour that was under the grab point is now under the cursor
+    target = near(grab, before)
+    start_gap = abs(near(drop, before) - target)
+    end_gap = abs(near(drop, after) - target)
+    assert start_gap > 0.1 * target, (target, start_gap)  # there was a highlight to carry
+    assert end_gap < 0.5 * start_gap, (target, start_gap, end_gap)

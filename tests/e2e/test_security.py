@@ -69,9 +69,11 @@ def test_a_broken_mesh_shows_a_message_and_keeps_the_design(page, tmp_path: Path
     strokes, lights = state(page)["strokes"], coeffs(page)
 
     broken = tmp_path / "broken.ply"
-    broken.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n")
+    broken.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                       b"end_header\n1\n")
     upload_mesh(page, broken)
-    page.wait_for_function("document.querySelector('[data-testid=message]')?.textContent.length > 0")
+    page.wait_for_function(
+        "document.querySelector('[data-testid=message]')?.textContent.length > 0")
     text = message_text(page)
     assert "broken.ply" in text
     assert "Traceback" not in text

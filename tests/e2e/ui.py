@@ -33,7 +33,8 @@ def orbit(page, *, pixels: float) -> None:
     page.mouse.move(x - pixels, y, steps=8)
     page.mouse.up(button="right")
     page.wait_for_function("e => { const n = window.envpaint.cameraEye();"
-                           " return Math.hypot(n[0]-e[0], n[1]-e[1], n[2]-e[2]) > 1e-3; }", arg=before)
+                           " return Math.hypot(n[0]-e[0], n[1]-e[1], n[2]-e[2]) > 1e-3; }",
+                           arg=before)
 
 
 def export_environment(page, folder: Path, *, fmt: str, width: int, preset: str) -> Path:
