@@ -169,7 +169,7 @@ def _plot_solve(results: Results) -> Any:
     for k, (n, mode) in enumerate(keys):
         sel = sorted((r for r in rows if (r.data["lights"], r.data["mode"]) == (n, mode)),
                      key=lambda r: r.data["constraints"])
-        ax.plot([r.data["constraints"] for r in sel], [r.data["total"] for r in sel],
+        ax.plot([r.data["constraints"] for r in sel], [r.median for r in sel],
                 "o-" if mode == "prior" else "s--", color=f"C{k // 2}",
                 label=f"{n} lights, {mode}")
     lo, hi = PAPER["solve_s"]
@@ -298,6 +298,11 @@ def markdown(results: Results, facts: dict[str, str], mode: str, elapsed: float,
         if section == "precompute":
             lines.append(img("precompute", "precompute against scene size and samples"))
         elif section == "solve":
+            lines += ["The figure is the median over runs of rows + normal equations + solve; "
+                      "the notes give each part's own median, so when load spikes hit different "
+                      "parts in different runs, the parts add up to less than the figure. "
+                      "Constraints are eye-facing vertices of `default_scene()` seen from the "
+                      "bench eye, their targets the vertices' colours under the bench sky.", ""]
             lines.append(img("solve", "solve time against constraints"))
         elif section == "peer":
             lines += peer_tables(results)

@@ -79,7 +79,8 @@ def one_count(results: Results, d: Design, ids: np.ndarray, truth: np.ndarray,
         results.add("solve", f"{n} lights, {m:,} constraints, {mode}: rows + normal "
                              "equations + solve",
                     [med(t_rows) + b + c for b, c in zip(t_build, t_solve, strict=True)],
-                    notes=f"rows {med(t_rows) * 1e3:.1f} ms (median of {len(t_rows)}), normal "
+                    notes=f"medians of the parts: rows {med(t_rows) * 1e3:.1f} ms (of "
+                          f"{len(t_rows)}), normal "
                           f"equations {med(t_build) * 1e3:.1f} ms, solve "
                           f"{med(t_solve) * 1e3:.1f} ms; {MODES[mode]}",
                     data={"lights": n, "constraints": m, "mode": mode, "rows": med(t_rows),
