@@ -43,9 +43,9 @@ export function environmentPanel(app: App): HTMLElement {
     conn.send({ type: "rotation.set", rotation: r as Vec3 });
   };
   angles.forEach((a) => a.addEventListener("change", sendRotation));
-  const reset = button("Reset", "rotation-reset", () => conn.send({ type: "rotation.set", rotation: [0, 0, 0] }), { class: "btn small" });
+  const reset = button("⟲", "rotation-reset", () => conn.send({ type: "rotation.set", rotation: [0, 0, 0] }), { class: "icon-btn small", title: "Reset the rotation", "aria-label": "Reset the rotation" });
   const showRotation = (r: Vec3) => angles.forEach((a, k) => {
-    if (document.activeElement !== a) a.value = String(Number((r[k] * DEG).toFixed(2)));
+    if (document.activeElement !== a) a.value = String(Number((r[k] * DEG).toFixed(1)));
   });
   store.on("state", (s) => showRotation(s.rotation));
   store.on("lighting", ({ frame }) => showRotation(frame.rotation)); // live while dragging

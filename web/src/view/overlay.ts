@@ -7,20 +7,25 @@ import type { Vec3 } from "../protocol.gen";
 export class StrokeOverlay {
   readonly object = new THREE.Group();
   private mesh: THREE.InstancedMesh;
+  private rim: THREE.InstancedMesh;
   private readonly geometry = new THREE.SphereGeometry(1, 16, 10);
+  private readonly rimGeometry = new THREE.SphereGeometry(1.15, 16, 10);
   private readonly material: THREE.MeshBasicMaterial;
+  // a dark back-face shell a little larger than each dot: an outline that reads on any colour
+  private readonly rimMaterial = new THREE.MeshBasicMaterial({ color: 0x000000, transparent: true, opacity: 0.45, side: THREE.BackSide, depthWrite: false, toneMapped: false });
   private readonly matrix = new THREE.Matrix4();
 
-  constructor(opacity = 0.45) {
+  constructor(opacity = 0.6) {
     this.material = new THREE.MeshBasicMaterial({ transparent: true, opacity, depthWrite: false, toneMapped: false });
-    this.mesh = this.makeMesh(256);
+    this.mesh = this.makeMesh(256, this.geometry, this.material, 11);
+    this.rim = this.makeMesh(256, this.rimGeometry, this.rimMaterial, 10);
   }
 
-  private makeMesh(capacity: number): THREE.InstancedMesh {
-    const mesh = new THREE.InstancedMesh(this.geometry, this.material, capacity);
+  private makeMesh(capacity: number, geometry: THREE.BufferGeometry, material: THREE.Material, order: number): THREE.InstancedMesh {
+    const mesh = new THREE.InstancedMesh(geometry, material, capacity);
     mesh.count = 0;
     mesh.frustumCulled = false;
-    mesh.renderOrder = 10;
+    mesh.renderOrder = order;
     mesh.raycast = () => {}; // the overlay never catches the tools' rays
     this.object.add(mesh);
     return mesh;
@@ -29,28 +34,36 @@ export class StrokeOverlay {
   /** Shows `points` as dots of `radius` in `cssColour`. */
   show(points: readonly Vec3[], radius: number, cssColour: string): void {
     if (points.length > this.mesh.instanceMatrix.count) {
-      this.object.remove(this.mesh);
-      this.mesh.dispose();
-      this.mesh = this.makeMesh(Math.max(points.length, 2 * this.mesh.instanceMatrix.count));
+      const capacity = Math.max(points.length, 2 * this.mesh.instanceMatrix.count);
+      for (const m of [this.mesh, this.rim]) { this.object.remove(m); m.dispose(); }
+      this.mesh = this.makeMesh(capacity, this.geometry, this.material, 11);
+      this.rim = this.makeMesh(capacity, this.rimGeometry, this.rimMaterial, 10);
     }
     points.forEach((p, k) => {
       this.matrix.makeScale(radius, radius, radius).setPosition(p[0], p[1], p[2]);
       this.mesh.setMatrixAt(k, this.matrix);
+      this.rim.setMatrixAt(k, this.matrix);
     });
-    this.mesh.count = points.length;
-    this.mesh.instanceMatrix.needsUpdate = true;
+    for (const m of [this.mesh, this.rim]) {
+      m.count = points.length;
+      m.instanceMatrix.needsUpdate = true;
+    }
     this.material.color.set(cssColour);
     this.object.visible = points.length > 0;
   }
 
   clear(): void {
     this.mesh.count = 0;
+    this.rim.count = 0;
     this.object.visible = false;
   }
 
   dispose(): void {
     this.mesh.dispose();
+    this.rim.dispose();
     this.geometry.dispose();
+    this.rimGeometry.dispose();
     this.material.dispose();
+    this.rimMaterial.dispose();
   }
 }

@@ -39,7 +39,7 @@ export class Viewport {
   readonly controls: OrbitControls;
   readonly scene = new THREE.Scene();
   readonly background = new Background();
-  readonly paintOverlay = new StrokeOverlay(0.5);
+  readonly paintOverlay = new StrokeOverlay(0.6);
   readonly selectionOverlay = new StrokeOverlay(0.28);
   prt: PrtScene | null = null;
   private frame = 0;
