@@ -35,6 +35,7 @@ from typing import Any
 import jsonschema
 import numpy as np
 
+from envpaint.composite.spec import CompositeSpec, composite_from_json, composite_to_json
 from envpaint.errors import ProjectError
 from envpaint.io import history
 from envpaint.io.atomic import write_atomic
@@ -319,6 +320,7 @@ class Project:
     camera: CameraSpec = field(default_factory=CameraSpec)
     lighting: LightingSpec = field(default_factory=LightingSpec)
     strokes: tuple[StrokeSpec, ...] = ()
+    composite: CompositeSpec | None = None
     path: Path | None = field(default=None, compare=False)
 
     @classmethod
@@ -489,7 +491,7 @@ def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def _parse(text: str | bytes, source: Any, path: Path | None) -> Project:
     doc = _load_json(text, source)
     _validate_document(doc, source)
-    project = _from_json(doc, path)
+    project = _from_json(doc, path, source)
     _check_project(project, source)
     return project
 
@@ -747,6 +749,8 @@ def _show(value: Any) -> str:
 
 def _check_project(project: Project, source: Any) -> None:
     """Semantic checks on a schema-valid project; raise on the first problem."""
+    if project.composite is not None:  # its checks name the field, e.g. composite.tilt
+        composite_from_json(composite_to_json(project.composite), source)
     problem = _first_problem(project)
     if problem is not None:
         where, message = problem
@@ -886,7 +890,7 @@ def _prior(doc: dict[str, Any]) -> PriorSpec:
     return (PriorSpec.hdri if doc["type"] == "hdri" else PriorSpec.constant)(**args)
 
 
-def _from_json(doc: dict[str, Any], path: Path | None) -> Project:
+def _from_json(doc: dict[str, Any], path: Path | None, source: Any = None) -> Project:
     """Build a Project from a schema-valid document, filling in defaults."""
 
     def scene(d: dict[str, Any]) -> SceneSpec:
@@ -902,6 +906,8 @@ def _from_json(doc: dict[str, Any], path: Path | None) -> Project:
         camera=_build(CameraSpec, doc.get("camera", {})),
         lighting=lighting(doc.get("lighting", {})),
         strokes=tuple(_build(StrokeSpec, s) for s in doc.get("strokes", [])),
+        composite=None if doc.get("composite") is None
+        else composite_from_json(doc["composite"], source),
         path=path,
     )
 
@@ -936,6 +942,9 @@ def _jsonable(value: Any, integer: bool = False) -> Any:
 def _to_json(project: Project) -> dict[str, Any]:
     body = _jsonable(project)
     del body["path"]
+    del body["composite"]  # written by its own module, without its unset (None) fields
+    if project.composite is not None:
+        body["composite"] = composite_to_json(project.composite)
     return {"format": FORMAT, "version": VERSION, **body}
 
 

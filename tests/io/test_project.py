@@ -16,6 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from envpaint.composite.spec import CompositeSpec
 from envpaint.errors import ProjectError
 from envpaint.io import project as mod
 from envpaint.io.project import (
@@ -38,7 +39,7 @@ from envpaint.io.project import (
 
 SPEC_CLASSES = [
     Project, SceneSpec, ObjectSpec, MaterialSpec, GroundSpec, CameraSpec,
-    LightingSpec, PriorSpec, SolverSpec, StrokeSpec,
+    LightingSpec, PriorSpec, SolverSpec, StrokeSpec, CompositeSpec,
 ]
 
 
