@@ -65,7 +65,8 @@ class Design:
     def set_prior(self, coeffs: F64) -> None:
         """The starting environment (n, 3), e.g. ``constant_prior`` or ``project_samples``."""
         self.solver.prior = np.array(coeffs, dtype=np.float64).reshape(self.basis.size, 3)
-        self.coefficients = self.solver.solve()
+        with single_threaded():
+            self.coefficients = self.solver.solve()
 
     @property
     def lighting(self) -> F64:
@@ -142,12 +143,13 @@ class Design:
             self.solver.remove(stroke_id)
 
     def _rebuild(self) -> None:
-        self.solver.clear()
-        for s in list(self.strokes.values()):
-            part = None if s.hidden else self._contribution(s)
-            if part is not None:
-                self.solver.add(s.id, part)
-        self.coefficients = self.solver.solve()
+        with single_threaded():  # small solves: two BLAS threads only contend
+            self.solver.clear()
+            for s in list(self.strokes.values()):
+                part = None if s.hidden else self._contribution(s)
+                if part is not None:
+                    self.solver.add(s.id, part)
+            self.coefficients = self.solver.solve()
 
     # -- rotation ---------------------------------------------------------------------
     def set_rotation(self, angles: F64) -> None:
