@@ -386,13 +386,17 @@ def dump_project(project: Project) -> str:
         return _dump_whole(project)  # odd values: leave every check to the schema
     head = _to_json(dataclasses.replace(project, strokes=()))
     _validate_document(head, project.path)
-    del head["strokes"]  # the last field: the strokes go after the rest of the text
     texts = [_stroke_text(s, i, project.path) for i, s in enumerate(strokes)]
     _check_project(project, project.path)
-    body = _format(head)[:-2]  # without its closing "\n}"
+    text = _format(head) + "\n"
     if not texts:
-        return body + ',\n  "strokes": []\n}\n'
-    return body + ',\n  "strokes": [\n    ' + ",\n    ".join(texts) + "\n  ]\n}\n"
+        return text
+    # the one top-level line of the strokes: deeper keys are indented further, and
+    # strings hold no raw newline
+    empty = '\n  "strokes": []'
+    if text.count(empty) != 1:  # cannot happen; never drop the strokes if it does
+        return _dump_whole(project)
+    return text.replace(empty, '\n  "strokes": [\n    ' + ",\n    ".join(texts) + "\n  ]")
 
 
 def save_project(path: str | os.PathLike[str], project: Project, *,
@@ -493,6 +497,7 @@ def _parse(text: str | bytes, source: Any, path: Path | None) -> Project:
     _validate_document(doc, source)
     project = _from_json(doc, path, source)
     _check_project(project, source)
+    _remember_valid(project.strokes)
     return project
 
 
@@ -575,8 +580,18 @@ def _dump_whole(project: Project) -> str:
 
 
 _STROKE_SCHEMA = {"$ref": "#/$defs/stroke"}
-_STROKE_TEXTS: dict[StrokeSpec, str] = {}
+_STROKE_TEXTS: dict[StrokeSpec, str | None] = {}  # None: known valid, not formatted yet
 _STROKE_TEXTS_MAX = 20_000  # about 1 KiB each; the cache starts over when it is full
+_UNKNOWN = ""  # the cache has no entry (no stroke's text is empty)
+
+
+def _remember_valid(strokes: Iterable[StrokeSpec]) -> None:
+    """Strokes of a project just parsed are valid: its first save need not check them."""
+    for stroke in strokes:
+        if _plain_stroke(stroke) and stroke not in _STROKE_TEXTS:
+            if len(_STROKE_TEXTS) >= _STROKE_TEXTS_MAX:
+                _STROKE_TEXTS.clear()
+            _STROKE_TEXTS[stroke] = None
 
 
 def _stroke_text(stroke: StrokeSpec, index: int, source: Any) -> str:
@@ -587,12 +602,13 @@ def _stroke_text(stroke: StrokeSpec, index: int, source: Any) -> str:
     the sign of a zero), while ``True == 1 == 1.0`` write differently.
     """
     cacheable = _plain_stroke(stroke)
-    if cacheable and (text := _STROKE_TEXTS.get(stroke)) is not None:
-        return text
+    known = _STROKE_TEXTS.get(stroke, _UNKNOWN) if cacheable else _UNKNOWN
+    if known is not None and known is not _UNKNOWN:
+        return known
     doc = _jsonable(stroke)
-    where = ("strokes", index)
-    _check_values(doc, source, where)
-    _check_stroke(doc, index, source)
+    if known is _UNKNOWN:  # None: valid (it was loaded), only not formatted yet
+        _check_values(doc, source, ("strokes", index))
+        _check_stroke(doc, index, source)
     text = _format(doc, 2)
     if cacheable:
         if len(_STROKE_TEXTS) >= _STROKE_TEXTS_MAX:

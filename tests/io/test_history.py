@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from envpaint.composite.spec import CompositeSpec
 from envpaint.errors import ProjectError
 from envpaint.io import atomic, history
 from envpaint.io import project as project_module
@@ -290,10 +291,25 @@ def test_an_unchanged_stroke_is_validated_once(monkeypatch: pytest.MonkeyPatch) 
     assert text == project_module._dump_whole(one_more)
 
 
+def test_strokes_just_loaded_are_not_checked_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The first autosave after opening a project does not re-validate its strokes."""
+    text = project_module._dump_whole(with_strokes(40, points=3)).replace(
+        '"id": "s', '"id": "loaded-s')  # new ids: none of these strokes is remembered yet
+    project = project_module.parse_project(text)
+    checked: list[object] = []
+    real = project_module._thin_stroke
+    monkeypatch.setattr(project_module, "_thin_stroke",
+                        lambda doc: checked.append(doc) or real(doc))
+    assert dump_project(project) == text
+    assert checked == []
+
+
 def test_stroke_by_stroke_output_is_the_whole_documents() -> None:
     odd = (stroke(0, hidden=True, rotation=(0.1, -0.0, 3.0)), stroke(1, color=(0.0, 2.5, 1e-300)),
            dataclasses.replace(stroke(2, brush="specular"), points=((1e300, -1e-300, 0.0),)))
-    for project in (Project.default(), with_strokes(3), dataclasses.replace(
+    composite = dataclasses.replace(with_strokes(2), composite=CompositeSpec(
+        "plate.png", tilt=5.0))  # a section after the strokes
+    for project in (Project.default(), with_strokes(3), composite, dataclasses.replace(
             Project.default(), strokes=odd)):
         text = dump_project(project)
         assert text == project_module._dump_whole(project)
