@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
+from PIL import Image
 from scipy.spatial import cKDTree
 
 from envpaint.io.project import load_project
@@ -52,7 +56,8 @@ def _hex(linear: np.ndarray) -> tuple[str, float]:
     return "#" + "".join(f"{round(v * 255):02x}" for v in srgb), round(intensity, 3)
 
 
-def test_a_diffuse_stroke_lists_changes_the_environment_and_reaches_its_target(page, server):
+def test_a_diffuse_stroke_lists_changes_the_environment_and_reaches_its_target(page, server,
+                                                                              tmp_path):
     before_env = np.array(page.evaluate("Array.from(window.envpaint.env())"))
     before = radiance(page)
     # a reachable target: the colour shown around the aim point now, warmer and brighter
@@ -95,6 +100,12 @@ def test_a_diffuse_stroke_lists_changes_the_environment_and_reaches_its_target(p
     error = np.linalg.norm(mean_after - painted) / np.linalg.norm(painted)
     assert error < 0.05, (mean_before, mean_after, painted)
     assert np.linalg.norm(mean_before - painted) / np.linalg.norm(painted) > 0.1  # it moved
+
+    # the README's picture of the app (ENVPAINT_SCREENSHOT=docs/designer.png refreshes it)
+    shot = Path(os.environ.get("ENVPAINT_SCREENSHOT") or tmp_path / "designer.png")
+    page.screenshot(path=str(shot))
+    with Image.open(shot) as im:
+        assert im.size == (1280, 800)
 
 
 def test_a_specular_highlight_moves_when_the_camera_orbits(page, server):
