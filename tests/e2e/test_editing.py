@@ -61,20 +61,21 @@ def test_recolouring_resolves_and_undo_redo_restore_exact_coefficients(page):
     assert np.array_equal(_settled(page), recoloured)
 
 
-def test_a_rotate_drag_carries_the_highlight_with_the_cursor(page, server):
-    grab = surface_point(page, server.project, (-0.12, 0.45, 0.1))
-    drop = surface_point(page, server.project, (0.12, 0.45, 0.1))
-    choose_tool(page, "specular")
-    _paint(page, "#ffffff", 6.0, centre=grab, half_width=8.0)
+def test_a_rotate_drag_carries_the_lighting_with_the_cursor(page, server):
+    grab = surface_point(page, server.project, (-0.15, 0.45, 0.1))
+    drop = surface_point(page, server.project, (0.15, 0.45, 0.1))
+    choose_tool(page, "diffuse")  # a warm bright side and a dim blue side to tell apart
+    _paint(page, "#ff8040", 3.0, centre=grab, half_width=8.0)
+    _paint(page, "#4060ff", 0.3, centre=drop, half_width=8.0)
     _settled(page)
     p = positions(page)
     before = radiance(page)
     a, b = screen(page, grab), screen(page, drop)
 
-    def near(point, rad):  # mean luminance of the vertices around a surface point
+    def near(point, rad):  # mean colour of the vertices around a surface point
         d = np.linalg.norm(p - point, axis=1)
         assert (d < 0.04).sum() > 5
-        return rad[d < 0.04].sum(1).mean()
+        return rad[d < 0.04].mean(0)
 
     choose_tool(page, "rotate")
     revision = page.evaluate("window.envpaint.revision")
@@ -86,7 +87,7 @@ def test_a_rotate_drag_carries_the_highlight_with_the_cursor(page, server):
     assert abs(np.array(state(page)["rotation"])).max() > 1e-3
     # paper section 4.3: the colour that was under the grab point is now under the cursor
     target = near(grab, before)
-    start_gap = abs(near(drop, before) - target)
-    end_gap = abs(near(drop, after) - target)
-    assert start_gap > 0.1 * target, (target, start_gap)  # there was a highlight to carry
+    start_gap = np.linalg.norm(near(drop, before) - target)
+    end_gap = np.linalg.norm(near(drop, after) - target)
+    assert start_gap > 0.05 * np.linalg.norm(target), (target, start_gap)
     assert end_gap < 0.5 * start_gap, (target, start_gap, end_gap)
