@@ -40,7 +40,7 @@ def test_the_browser_shades_like_the_engine(page, server):
     engine = design.radiance(np.array(camera))
     lit = engine.max(1) > 0.02 * engine.max()
     rel = np.abs(shown[lit] - engine[lit]).max(1) / engine[lit].max(1)
-    assert np.percentile(rel, 99) < 0.01 and rel.max() < 0.03, (np.percentile(rel, 99), rel.max())
+    assert rel.max() < 0.01, (np.percentile(rel, 99), rel.max())  # the issue: 1% per vertex
 
 
 def test_reload_and_restart_bring_the_design_back(browser, tmp_path):
