@@ -117,8 +117,10 @@ def server(tmp_path_factory) -> Iterator[Server]:
     s.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
+    """Per module: Playwright's sync API runs an event loop on this thread while it lives,
+    which would break the asyncio tests that xdist may run next in the same worker."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
