@@ -81,7 +81,7 @@ class Model:
         r = rng.uniform()
         if r < 0.12 and self.pos > 0:
             return {"type": "undo"}
-        if r < 0.18 and self.pos < len(self.history) - 1:
+        if r < 0.3 and self.pos < len(self.history) - 1:  # redo is possible after undos only
             return {"type": "redo"}
         if r < 0.28:
             return {"type": "rotation.set", "rotation": [float(a) for a in
