@@ -44,6 +44,7 @@ from envpaint.io.project import (
     resolve_path,
     save_project,
 )
+from envpaint.maths.blas import single_threaded
 from envpaint.maths.rotation import DragSolver
 from envpaint.maths.solver import SolverSettings
 from envpaint.maths.srbf import SRBFBasis
@@ -752,7 +753,8 @@ class Editor:
             lobes = dirs @ exponent.astype(np.float32)
             np.exp(lobes, out=lobes)
             self._env_lobes = (basis, lobes)
-        out = self._env_lobes[1] @ np.asarray(lights, dtype=np.float32)
+        with single_threaded():  # a thin product; BLAS threads would only spin afterwards
+            out = self._env_lobes[1] @ np.asarray(lights, dtype=np.float32)
         np.maximum(out, 0.0, out=out)
         return out.reshape(ENV_SIZE[1], ENV_SIZE[0], 3)
 
