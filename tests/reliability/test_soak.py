@@ -1,7 +1,8 @@
 """Soak: a scripted session of 2,000 strokes, edits, undos, redos and rotations against a
-real `envpaint serve` (a Lambertian bunny without ground, 162 lights). The server's
-resident memory stays flat after a warm-up, and the final design equals both the client's
-model of what it asked for and a fresh solve of the final project's strokes.
+real `envpaint serve` (a Lambertian ball of 2,562 vertices, or with ENVPAINT_SOAK_SCENE=bunny
+the bundled bunny without ground, 35k vertices; 162 lights). The server's resident memory
+stays flat after a warm-up, and the final design equals both the client's model of what it
+asked for and a fresh solve of the final project's strokes.
 
 ENVPAINT_SOAK_OPS (default 2000) sets the length; ENVPAINT_SOAK_REPORT names a JSON file
 for the figures.
@@ -28,7 +29,10 @@ from envpaint.workflow import design_from_project, example_project_path
 from tests.server.client import Client
 from tests.server.conftest import EYE, SURFACE, start_process
 
+from .conftest import ball_project, ball_stroke
+
 OPS = int(os.environ.get("ENVPAINT_SOAK_OPS", "2000"))
+BUNNY = os.environ.get("ENVPAINT_SOAK_SCENE", "ball") == "bunny"
 WARM_UP = OPS // 5
 MEMORY_BOUND = 64 * 2**20  # growth of the server's RSS after the warm-up
 MAX_STROKES = 40  # a design of a few dozen strokes, as an artist's is
@@ -36,6 +40,8 @@ HISTORY_LIMIT = 200  # envpaint.server.editor.HISTORY_LIMIT
 
 
 def _small_project(folder: Path) -> Path:
+    if not BUNNY:
+        return ball_project(folder, "soak.json")
     doc = json.loads(example_project_path().read_text())
     doc["scene"]["objects"][0]["material"] = {"type": "lambert", "albedo": [0.8, 0.8, 0.8]}
     doc["scene"]["ground"] = None
@@ -94,6 +100,8 @@ class Model:
                 changes["radius"] = float(rng.uniform(0.04, 0.15))
             return {"type": "stroke.update", "id": ids[rng.integers(len(ids))],
                     "changes": changes}
+        if not BUNNY:
+            return {"type": "stroke.add", "stroke": ball_stroke(rng, points=1)}
         point = np.array(SURFACE[rng.integers(len(SURFACE))]) + rng.normal(0, 0.01, 3)
         return {"type": "stroke.add", "stroke": {
             "brush": "diffuse", "color": [float(c) for c in rng.uniform(0.05, 1.0, 3)],
@@ -164,7 +172,8 @@ async def _session(base: str, token: str, pid: int, rng: np.random.Generator):
 def test_a_long_session_keeps_memory_flat_and_replays_to_the_same_design(tmp_path, dist):
     project = _small_project(tmp_path / "p")
     s = start_process([str(project)], dist=dist, home=tmp_path / "home",
-                      log=tmp_path / "log.txt")
+                      log=tmp_path / "log.txt",
+                      env=None if BUNNY else {"ENVPAINT_CACHE": str(tmp_path / "cache")})
     t0 = time.monotonic()
     try:
         model, rss, state, lighting = asyncio.run(
@@ -179,7 +188,8 @@ def test_a_long_session_keeps_memory_flat_and_replays_to_the_same_design(tmp_pat
     fresh = design_from_project(saved)
     served = lighting["_arrays"]["coeffs"]
     difference = float(np.abs(served - fresh.lighting).max() / np.abs(fresh.lighting).max())
-    figures = {"operations": OPS, "by_type": model.counts, "seconds": round(seconds, 1),
+    figures = {"scene": "bunny" if BUNNY else "ball", "operations": OPS,
+               "by_type": model.counts, "seconds": round(seconds, 1),
                "strokes_at_the_end": len(saved.strokes),
                "rss_start_mb": round(rss[0][1] / 2**20, 1),
                "rss_after_warm_up_mb": round(after_warm_up[0] / 2**20, 1),
