@@ -31,10 +31,10 @@ CONFIRM_MEMORY = 0.5  # of the free memory
 REFUSE_MEMORY = 0.9
 #: about half the 2K directions of a vertex lie above its horizon and cast a ray
 RAYS_PER_SAMPLE = 1.0
-#: scenes with fewer rays than this take seconds at any rate: they are not measured, and
-#: these (slow) rates stand in
+#: scenes with fewer rays than this take seconds at any rate, and cached scenes cast none:
+#: for those nothing is measured and these (slow) rates stand in
 SMALL_RAYS = 2e6
-SLOW_RATES = (10e-6, 1e-6)
+SLOW_RATES = (10e-6, 0.5e-6)
 
 
 def available_memory() -> int:
@@ -96,8 +96,8 @@ def estimate(vertices: int, faces: int, lights: int, samples: int, *, cached: bo
     """The estimate for a scene of that size (``cached``: its transfer is in the cache, so
     only loading and packing remain)."""
     rays = 0 if cached else vertices * samples * RAYS_PER_SAMPLE
-    small = rays <= SMALL_RAYS and vertices * lights <= SMALL_RAYS
-    per_ray, per_entry = SLOW_RATES if small else measured_rates(lights, samples)
+    quick = cached or (rays <= SMALL_RAYS and vertices * lights <= SMALL_RAYS)
+    per_ray, per_entry = SLOW_RATES if quick else measured_rates(lights, samples)
     seconds = rays * per_ray + vertices * lights * per_entry
     memory = scene_bytes(vertices, faces, lights)
     if cached:
