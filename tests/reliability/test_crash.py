@@ -3,9 +3,11 @@ fast as the acks come (saves are slowed down, so that most kills land inside one
 every restart the project parses and holds exactly the acknowledged design, give or take
 the one change that was in flight.
 
-ENVPAINT_CRASH_KILLS (default 20) sets the number of kills; ENVPAINT_CRASH_REPORT names a
-JSON file for the figures. The first server is `envpaint serve` itself; the others are
-forked from a warm launcher (forkserver.py) so that a restart takes a fraction of a second.
+ENVPAINT_CRASH_KILLS (default 20) sets the number of kills, ENVPAINT_CRASH_SAVE_DELAY the
+seconds each save waits before its rename (default 0.08; 0: saves at full speed);
+ENVPAINT_CRASH_REPORT names a JSON file for the figures. The first server is
+`envpaint serve` itself; the others are forked from a warm launcher (forkserver.py), so
+that a restart takes a fraction of a second.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from tests.server.conftest import start_process
 from .conftest import ball_project, ball_stroke
 
 KILLS = int(os.environ.get("ENVPAINT_CRASH_KILLS", "20"))
-SAVE_DELAY_S = 0.08
+SAVE_DELAY_S = float(os.environ.get("ENVPAINT_CRASH_SAVE_DELAY", "0.08"))
 HERE = Path(__file__).resolve().parent
 
 
@@ -185,8 +187,9 @@ def test_sigkill_during_autosaves_loses_no_acknowledged_stroke(tmp_path, dist):
                ENVPAINT_TEST_SAVE_DELAY=str(SAVE_DELAY_S))
     rng = np.random.default_rng(20260513)
     model = Model()
-    figures = {"kills": 0, "kills_inside_a_save": 0, "kills_during_startup": 0,
-               "acknowledged_changes": 0, "strokes_lost": 0, "restarts_that_loaded": 0}
+    figures = {"save_delay_s": SAVE_DELAY_S, "kills": 0, "kills_inside_a_save": 0,
+               "kills_during_startup": 0, "acknowledged_changes": 0, "strokes_lost": 0,
+               "restarts_that_loaded": 0}
     t0 = time.monotonic()
 
     # the first server: `envpaint serve` itself (it also fills the precompute cache)
@@ -235,7 +238,8 @@ def test_sigkill_during_autosaves_loses_no_acknowledged_stroke(tmp_path, dist):
 
     assert figures["strokes_lost"] == 0
     assert figures["kills"] >= KILLS and figures["acknowledged_changes"] >= 2 * KILLS
-    assert figures["kills_inside_a_save"] >= KILLS // 4  # the kills did land inside saves
+    if SAVE_DELAY_S >= 0.05:
+        assert figures["kills_inside_a_save"] >= KILLS // 4  # the kills did land inside saves
     # pruned to 20 after each save; a kill between a version and its pruning leaves one more
     assert 1 <= len(history.versions) <= 21
     assert all("unfinished write" in note for note in history.notes), history.notes
