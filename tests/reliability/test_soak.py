@@ -1,6 +1,6 @@
 """Soak: a scripted session of 2,000 strokes, edits, undos, redos and rotations against a
 real `envpaint serve` (a Lambertian ball of 2,562 vertices, or with ENVPAINT_SOAK_SCENE=bunny
-the bundled bunny without ground, 35k vertices; 162 lights). The server's resident memory
+the bundled bunny without ground, 29k vertices; 162 lights). The server's resident memory
 stays flat after a warm-up, and the final design equals both the client's model of what it
 asked for and a fresh solve of the final project's strokes.
 
