@@ -236,4 +236,19 @@ def test_a_non_loopback_host_warns(tmp_path, dist):
         assert run(_status(s.base, f"/?token={s.token}")) == 200
     finally:
         s.stop()
-    assert "warning" in (tmp_path / "log").read_text()
+    log = (tmp_path / "log").read_text()
+    assert "warning: listening on 0.0.0.0, not only on this machine" in log
+
+
+def test_by_default_it_listens_on_127_0_0_1_only(server_process):
+    import socket
+
+    import psutil
+
+    s = server_process
+    listening = [c.laddr for c in psutil.Process(s.process.pid).net_connections(kind="inet")
+                 if c.status == psutil.CONN_LISTEN]
+    assert [(a.ip, a.port) for a in listening] == [("127.0.0.1", s.port)]
+    with socket.socket() as other:  # another loopback address of this machine: nobody there
+        other.settimeout(5)
+        assert other.connect_ex(("127.0.0.2", s.port)) != 0
