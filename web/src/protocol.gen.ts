@@ -25,7 +25,9 @@ export type ClientMessage =
   | ProjectSave
   | ProjectOpen
   | HistoryList
-  | HistoryRestore;
+  | HistoryRestore
+  | CompositeSet
+  | PlatePick;
 /**
  * Client's request counter; echoed in replies.
  */
@@ -37,7 +39,16 @@ export type Brush = "diffuse" | "specular";
  */
 export type Vec3 = [number, number, number];
 export type ServerMessage =
-  SceneFrame | LightingFrame | StateMessage | Ack | ErrorMessage | Progress | ProjectListing | HistoryListing | Confirm;
+  | SceneFrame
+  | LightingFrame
+  | StateMessage
+  | Ack
+  | ErrorMessage
+  | Progress
+  | ProjectListing
+  | HistoryListing
+  | Confirm
+  | PlateColour;
 
 /**
  * First message of a connection. The server answers with scene, state and lighting.
@@ -251,6 +262,76 @@ export interface HistoryRestore {
   confirm?: boolean;
 }
 /**
+ * Set the project's composite settings (the plate and the camera matched to it), or remove them with null. Saved like camera.set and not an undo step; undo and history.restore keep them. The plate is loaded and checked first: a bad one is an error and changes nothing.
+ */
+export interface CompositeSet {
+  type: "composite.set";
+  seq: Seq;
+  composite: CompositeSettings | null;
+}
+/**
+ * The project file's "composite" object (docs/compositing.md): the background plate and the camera matched to it. plate is the path the upload of kind 'plate' answered, relative to the project folder; tilt and horizon may not both be given.
+ */
+export interface CompositeSettings {
+  /**
+   * The background photo (.png, .jpg, .exr, .hdr), relative to the project file's folder.
+   */
+  plate: string;
+  /**
+   * Vertical field of view of the photo, degrees; default: camera.fov_y.
+   */
+  fov_y?: number;
+  /**
+   * Camera pitch, degrees below the horizontal.
+   */
+  tilt?: number;
+  /**
+   * Row of the horizon as a fraction of the plate height from the top (0.5: a level camera); another way to give the pitch.
+   */
+  horizon?: number;
+  /**
+   * Camera position; default: camera.eye.
+   *
+   * @minItems 3
+   * @maxItems 3
+   */
+  eye?: [number, number, number];
+  /**
+   * Point looked at (its azimuth, and its pitch unless tilt or horizon is given); default: camera.target.
+   *
+   * @minItems 3
+   * @maxItems 3
+   */
+  target?: [number, number, number];
+  /**
+   * The ground darkens the photo by the object's shadow; false: the ground is not drawn.
+   */
+  shadow_catcher?: boolean;
+  /**
+   * Rays per pixel along each side.
+   */
+  antialias?: number;
+}
+/**
+ * The eyedropper on the plate: the mean linear RGB of the plate's pixels within radius of (x, y), as envpaint.composite.plate.pick_colour computes it. Answered by plate.colour.
+ */
+export interface PlatePick {
+  type: "plate.pick";
+  seq: Seq;
+  /**
+   * Column in plate pixels; pixel i is centred at i.
+   */
+  x: number;
+  /**
+   * Row in plate pixels from the top; pixel j is centred at j.
+   */
+  y: number;
+  /**
+   * Pixels.
+   */
+  radius?: number;
+}
+/**
  * Binary. Geometry and light transfer for the viewport's PRT shader. 'gpu' is the shader's metadata (envpaint/server/gpu.py documents it); the arrays are named there too.
  */
 export interface SceneFrame {
@@ -308,6 +389,7 @@ export interface StateMessage {
     target: Vec3;
     fov_y: number;
   };
+  composite: CompositeState | null;
 }
 export interface StrokeState {
   id: string;
@@ -318,6 +400,23 @@ export interface StrokeState {
   eye: Vec3;
   rotation: Vec3;
   hidden: boolean;
+}
+/**
+ * The composite as the engine renders it: the plate's size (GET /api/plate serves it for display) and the camera matched to it (envpaint.composite.render.plate_camera), which the viewport uses while the plate is shown.
+ */
+export interface CompositeState {
+  settings: CompositeSettings;
+  width: number;
+  height: number;
+  camera: {
+    eye: Vec3;
+    target: Vec3;
+    fov_y: number;
+  };
+  /**
+   * settings.shadow_catcher, and the scene has a ground to catch the shadow.
+   */
+  shadowCatcher: boolean;
 }
 /**
  * The request seq was applied and persisted (autosaved) as revision.
@@ -389,4 +488,12 @@ export interface Estimate {
   available: number;
   cached: boolean;
   verdict: "ok" | "confirm" | "refuse";
+}
+/**
+ * The answer to plate.pick: linear RGB.
+ */
+export interface PlateColour {
+  type: "plate.colour";
+  seq: number;
+  color: Vec3;
 }
