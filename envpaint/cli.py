@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from envpaint.errors import EnvpaintError
+from envpaint.io.history import DEFAULT_KEEP
 
 log = logging.getLogger("envpaint")
 
@@ -33,6 +34,17 @@ def _progress(label: str, quiet: bool) -> Callable[[int, int], None] | None:
             bar["bar"].close()
 
     return update
+
+
+def _versions(text: str) -> int:
+    """--keep-versions: a whole number of versions, 1 to 1000."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= n <= 1000:
+        raise argparse.ArgumentTypeError(f"{n} is not from 1 to 1000")
+    return n
 
 
 def _load(args: argparse.Namespace):
@@ -106,6 +118,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     return serve(args.target, port=args.port, host=args.host, browser=not args.no_browser,
                  folder=args.folder, ready_file=args.ready_file, upload_mb=args.max_upload_mb,
+                 allow_folders=args.allow_folder, keep_versions=args.keep_versions,
                  progress=_progress("precompute", args.quiet))
 
 
@@ -162,6 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--folder", help="workspace folder for a new design or a mesh's project")
     s.add_argument("--ready-file", help="write the URL to this file once listening")
     s.add_argument("--max-upload-mb", type=float, default=200.0, help="upload size limit")
+    s.add_argument("--allow-folder", action="append", default=[], metavar="DIR",
+                   help="a folder outside the project's that its meshes, BRDFs and photos may "
+                   "come from (repeatable; also $ENVPAINT_ALLOW_FOLDERS)")
+    s.add_argument("--keep-versions", type=_versions, default=DEFAULT_KEEP, metavar="N",
+                   help=f"earlier versions of the project file kept beside it (default "
+                   f"{DEFAULT_KEEP})")
     s.set_defaults(fn=cmd_serve)
     from envpaint.composite.cli import add_parser as add_composite
 

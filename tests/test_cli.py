@@ -133,3 +133,30 @@ def test_design_saves_back_into_its_project(tmp_path):
     again = design_from_project(load_project(tmp_path / "p.json"), cache=cache)
     np.testing.assert_allclose(again.rotation, design.rotation)
     np.testing.assert_allclose(again.lighting, design.lighting, rtol=1e-9, atol=1e-12)
+
+
+def test_serve_passes_allowed_folders_and_versions(tmp_path, monkeypatch):
+    import envpaint.server.app as app
+
+    seen = {}
+    monkeypatch.setattr(app, "serve", lambda target, **kw: seen.update(kw, target=target) or 0)
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["--quiet", "serve", "x.json", "--no-browser", "--allow-folder", str(a),
+                 "--allow-folder", str(b), "--keep-versions", "5"]) == 0
+    assert seen["target"] == "x.json" and seen["browser"] is False
+    assert seen["allow_folders"] == [str(a), str(b)] and seen["keep_versions"] == 5
+    assert main(["--quiet", "serve", "--no-browser"]) == 0
+    assert seen["allow_folders"] == [] and seen["keep_versions"] == 20
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "1001", "many"])
+def test_serve_refuses_bad_version_counts(value):
+    result = run("serve", "--no-browser", "--keep-versions", value)
+    assert result.returncode == 2
+    assert "--keep-versions" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_serve_refuses_a_missing_allowed_folder(tmp_path):
+    result = run("serve", "--no-browser", "--allow-folder", tmp_path / "nowhere")
+    assert result.returncode == 2 and "--allow-folder: not a folder" in result.stderr
+    assert "Traceback" not in result.stderr
