@@ -14,6 +14,11 @@ numpy model of exactly what the shader computes from them. Arrays (N vertices, n
     diffuse (rows, W, 4) u16     D as half floats, 4 lights a texel (docs/viewport.md)
     centres (n, 3) f32, directions (2K, 3) f32
     glossy.K, brdf.K             per glossy object K: the volumes of gpu_tables.py
+    shadowed (N,) u8             1 on a ground vertex the object blocks some direction of
+    groundUnoccluded (n,) f32    the flat ground's transfer row with nothing above it
+
+Meta ``ground`` is null, or {"normal", "object"} when the viewport can catch shadows (one
+flat Lambertian ground object); the shadow catcher's maths is in gpu_reference.py.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.composite.shadow import unoccluded_transfer
 from envpaint.design import Design
 from envpaint.errors import InputError
 from envpaint.materials.brdf import Material
@@ -84,11 +90,46 @@ def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
         "centres": np.ascontiguousarray(design.basis.centres, dtype=np.float32),
         "directions": np.ascontiguousarray(transfer.directions, dtype=np.float32),
     })
+    ground, arrays["shadowed"], arrays["groundUnoccluded"] = ground_arrays(design)
     meta = {"version": VERSION, "vertices": n_vertices, "faces": len(scene.faces),
             "lights": n_lights, "sharpness": float(design.basis.sharpness),
             "directions": len(transfer.directions), "diffuse": diffuse_meta,
-            "diffuseWidth": DIFFUSE_WIDTH, "blockedWidth": ROW, "objects": objects}
+            "diffuseWidth": DIFFUSE_WIDTH, "blockedWidth": ROW, "objects": objects,
+            "ground": ground}
     return meta, arrays
+
+
+def ground_arrays(design: Design) -> tuple[dict | None, NDArray[np.uint8], NDArray[np.float32]]:
+    """The shadow catcher's data: meta ``ground``, ``shadowed`` (N,) and ``groundUnoccluded``
+    (n,). The row is C(n . xi_j) rounded to half floats as D is, so that on a ground vertex
+    nothing shadows the shader's D row and this row are the same numbers (ratio 1)."""
+    scene, transfer = design.scene, design.transfer
+    shadowed = np.zeros(scene.n_vertices, np.uint8)
+    row = np.zeros(design.basis.size, np.float32)
+    k = _flat_ground(design)
+    if k is None:
+        return None, shadowed, row
+    lo, hi = int(scene.offsets[k]), int(scene.offsets[k + 1])
+    bits = np.unpackbits(transfer.blocked[lo:hi], axis=1, count=len(transfer.directions))
+    shadowed[lo:hi] = bits.any(axis=1)
+    normal = np.asarray(scene.objects[k].normals[0], np.float64)
+    row[:] = unoccluded_transfer(design.basis, normal[None])[0].astype(np.float16)
+    return {"normal": [float(v) for v in normal], "object": k}, shadowed, row
+
+
+def _flat_ground(design: Design) -> int | None:
+    """The index of the scene's one ground object if it is a flat Lambertian plane of one
+    albedo (what the viewport's shadow catcher needs), else None."""
+    ground = [k for k, o in enumerate(design.scene.objects) if o.ground]
+    if len(ground) != 1:
+        return None
+    obj = design.scene.objects[ground[0]]
+    if obj.material.glossy or obj.material.vertex_colours() is not None:
+        return None
+    normals = np.asarray(obj.normals)
+    heights = np.asarray(obj.vertices) @ normals[0]
+    flat = np.ptp(heights) <= 1e-9 * max(1.0, float(np.abs(heights).max()))
+    return ground[0] if bool(np.all(normals == normals[0])) and flat else None
 
 
 def lighting_arrays(design: Design) -> dict[str, np.ndarray]:
