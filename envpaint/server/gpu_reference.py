@@ -43,6 +43,30 @@ def diffuse_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs
     return (d.astype(np.float64) @ coeffs) * arrays["albedo"][ids].astype(np.float64) / np.pi
 
 
+def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64
+                   ) -> tuple[NDArray[np.int64], F64, F64, F64]:
+    """The viewport's shadow catcher at the ground's vertices, for rotated coefficients
+    (n, 3): (ids, with, without, ratio). ``with`` is the radiance pass's diffuse value,
+    ``without`` the same formula on ``groundUnoccluded``; ratio = clamp(with / without,
+    0, 1) where ``shadowed``, else exactly 1 (the plate). The page interpolates with,
+    without and shadowed over a fragment and divides there."""
+    ground = meta["ground"]
+    if ground is None:
+        raise ValueError("the scene has no ground the viewport can catch shadows on")
+    obj = meta["objects"][ground["object"]]
+    ids = np.arange(obj["vertexOffset"], obj["vertexOffset"] + obj["vertexCount"])
+    coeffs = np.asarray(coeffs, np.float64).reshape(meta["lights"], 3)
+    with_object = diffuse_radiance(meta, arrays, coeffs, ids)
+    row = arrays["groundUnoccluded"].astype(np.float64)
+    without = (row @ coeffs) * arrays["albedo"][ids].astype(np.float64) / np.pi
+    ratio = np.ones_like(without)
+    lit = without > 0
+    np.divide(with_object, without, out=ratio, where=lit)
+    ratio = np.clip(ratio, 0.0, 1.0)
+    ratio[arrays["shadowed"][ids] == 0] = 1.0
+    return ids, with_object, without, ratio
+
+
 def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, Any],
             ids: NDArray[np.int64], coeffs: F64, eye: F64) -> F64:
     p = arrays["positions"][ids].astype(np.float64)
