@@ -1,5 +1,6 @@
 // What every tool and panel is handed: the store, the connection, HTTP, the view, messages.
 
+import type { RGB } from "./colour";
 import type { Connection } from "./net/connection";
 import type { Http } from "./net/http";
 import type { Store } from "./store";
@@ -22,6 +23,8 @@ export interface App {
   timings: Timings;
   /** Called with the seq of a stroke.add when the stroke is released (for timings). */
   strokeReleased(seq: number): void;
+  /** The eyedropper on the background plate: mean linear RGB around plate pixel (x, y) (plate.pick). */
+  pickPlate(x: number, y: number): Promise<RGB>;
   /** Shows a failed request's reason, unless the server's own error message already did. */
   fail(err: unknown): void;
 }

@@ -14,7 +14,8 @@ import { h, panel } from "./ui/dom";
 import { environmentPanel } from "./ui/environment";
 import { filesPanel } from "./ui/files";
 import { helpOverlay } from "./ui/help";
-import { imagePanel } from "./ui/image";
+import { historyPanel } from "./ui/history";
+import { photoPanel, PlatePicks } from "./ui/photo";
 import { Messages } from "./ui/message";
 import { progressBar, ScenePanel } from "./ui/scene";
 import { installDrop } from "./ui/drop";
@@ -41,8 +42,9 @@ function start(root: HTMLElement): void {
   }
   view.onShaderError = (message) => messages.error(message);
   let session: Session | null = null;
+  let picks: PlatePicks | null = null;
   const conn = new Connection(socketUrl(location, token), {
-    onMessage: (msg, arrays) => session?.handle(msg, arrays),
+    onMessage: (msg, arrays) => { session?.handle(msg, arrays); picks?.receive(msg); },
     onStatus: (status, detail) => store.emit("connection", { status, detail }),
     onBadFrame: (message) => messages.error(message),
   });
@@ -50,9 +52,12 @@ function start(root: HTMLElement): void {
     store, conn, http: new Http(token), view, messages,
     timings: { firstShadedFrameMs: null, lastStrokeToViewMs: null },
     strokeReleased: (seq) => session?.strokeReleased(seq),
+    pickPlate: (x, y) => picks!.pick(x, y, photo.radius),
     fail: (err) => { if (!(err instanceof RequestError && err.reply)) messages.error((err as Error).message); },
   };
   session = new Session(app);
+  picks = new PlatePicks(app);
+  const photo = photoPanel(app, picks);
 
   const circle = h("div", { class: "brush-circle", "data-testid": "brush-cursor", hidden: true });
   const banner = h("div", { class: "banner", "data-testid": "connection-banner", role: "status", hidden: true });
@@ -71,16 +76,16 @@ function start(root: HTMLElement): void {
   const tools = new ToolController(app, circle);
   const help = helpOverlay();
   const scene = new ScenePanel(app);
-  const image = imagePanel(app);
-  viewEl.append(circle, banner, progressBar(app), h("div", { class: "drop-hint", "data-testid": "drop-hint" }, "Drop a mesh (OBJ, PLY, STL, GLB) or an image"));
+  viewEl.append(circle, banner, progressBar(app), h("div", { class: "drop-hint", "data-testid": "drop-hint" }, "Drop a mesh (OBJ, PLY, STL, GLB) or a photo (PNG, JPEG, EXR, HDR)"));
 
   const sidebar = h("aside", { class: "sidebar", "data-testid": "sidebar" },
     panel("Brush", "brush", brushPanel(app)),
     panel("Strokes", "strokes", strokesPanel(app)),
     panel("Environment", "environment", environmentPanel(app)),
     panel("Scene", "scene", scene.el),
-    panel("Reference image", "image", image.el),
+    panel("Photo", "photo", photo.el),
     panel("Files", "files", filesPanel(app)),
+    panel("Versions", "versions", historyPanel(app)),
   );
   root.prepend(topBar(app, () => help.toggle(true)), toolStrip(app));
   root.append(sidebar, statusBar(app, () => tools.current.hint), messages.el, help.el);
@@ -90,7 +95,7 @@ function start(root: HTMLElement): void {
     if (cam) session!.applyCamera(cam.eye, cam.target, cam.fov, true);
   };
   installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView });
-  installDrop(app, root, { mesh: (f) => scene.openMesh(f), image: (f) => image.load(f) });
+  installDrop(app, root, { mesh: (f) => scene.openMesh(f), plate: (f) => photo.load(f) });
   installHooks(app, () => session!.ready, (eye, target, fov) => session!.applyCamera(eye, target, fov, true));
   conn.start();
 }

@@ -1,19 +1,20 @@
-// Drag and drop onto the page: meshes are uploaded into the scene, images become the reference.
+// Drag and drop onto the page: meshes are uploaded into the scene, photos become the background plate.
 
 import type { App } from "../app";
+import { PLATE_EXTENSIONS } from "./photo";
 import { MESH_EXTENSIONS } from "./scene";
 
-export type DroppedKind = "mesh" | "image" | "brdf" | null;
+export type DroppedKind = "mesh" | "plate" | "brdf" | null;
 
 export function kindOf(fileName: string): DroppedKind {
   const ext = fileName.toLowerCase().replace(/^.*(\.[^.]+)$/, "$1");
   if (MESH_EXTENSIONS.includes(ext)) return "mesh";
-  if ([".png", ".jpg", ".jpeg"].includes(ext)) return "image";
+  if (PLATE_EXTENSIONS.includes(ext)) return "plate";
   if (ext === ".binary") return "brdf";
   return null;
 }
 
-export function installDrop(app: App, root: HTMLElement, on: { mesh(f: File): Promise<void>; image(f: File): Promise<void> }): void {
+export function installDrop(app: App, root: HTMLElement, on: { mesh(f: File): Promise<void>; plate(f: File): Promise<void> }): void {
   let depth = 0;
   const hasFiles = (e: DragEvent) => Array.from(e.dataTransfer?.types ?? []).includes("Files");
   root.addEventListener("dragenter", (e) => { if (hasFiles(e)) { depth++; root.classList.add("dropping"); } });
@@ -26,9 +27,9 @@ export function installDrop(app: App, root: HTMLElement, on: { mesh(f: File): Pr
     for (const f of Array.from(e.dataTransfer?.files ?? [])) {
       const kind = kindOf(f.name);
       if (kind === "mesh") void on.mesh(f);
-      else if (kind === "image") void on.image(f);
+      else if (kind === "plate") void on.plate(f);
       else if (kind === "brdf") app.messages.error(`${f.name}: a MERL BRDF belongs to an object's material — choose "Measured (MERL)" in the Scene panel and upload it there.`);
-      else app.messages.error(`${f.name}: not a file the designer opens (meshes: OBJ, PLY, STL, GLB; images: PNG, JPEG).`);
+      else app.messages.error(`${f.name}: not a file the designer opens (meshes: OBJ, PLY, STL, GLB; photos: PNG, JPEG, EXR, HDR).`);
     }
   });
 }

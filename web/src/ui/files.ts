@@ -1,9 +1,9 @@
-// Files panel: save as / open projects, export the environment map, PNG screenshot.
+// Files panel: save as / open projects, export the environment map, PNG screenshot. (Kept
+// versions are the Versions panel, ui/history.ts; the composite export is in the Photo panel.)
 
 import type { App } from "../app";
 import type { ProjectListing } from "../protocol.gen";
 import { saveBlob } from "../net/http";
-import type { Outgoing } from "../net/connection";
 import { button, h, icon, row, select } from "./dom";
 import { ICONS } from "./icons";
 
@@ -40,22 +40,6 @@ export function filesPanel(app: App): HTMLElement {
   store.on("state", (s) => { if (document.activeElement !== name && !name.value) name.value = s.project.name.replace(/\.json$/i, ""); });
   store.on("connection", ({ status }) => { if (status === "open") void refresh(); });
 
-  // kept versions of the project file (history.list / history.restore)
-  const versions = h("select", { class: "grow", "data-testid": "history-list", "aria-label": "Kept versions" }, h("option", { value: "" }, "— refresh the list —"));
-  const listVersions = () => conn.request<never>({ type: "history.list" } as unknown as Outgoing).reply.then((r: unknown) => {
-    const listing = r as { versions: { number: number; time: string; strokes: number }[]; notes: string[] };
-    versions.replaceChildren(...(listing.versions.length
-      ? listing.versions.map((v) => h("option", { value: String(v.number) }, versionLabel(v)))
-      : [h("option", { value: "" }, "no kept versions")]));
-    if (listing.notes.length) messages.info(listing.notes.join("; "));
-  }, app.fail);
-  const restore = button("Restore", "history-restore", () => {
-    const v = Number(versions.value);
-    if (!versions.value || !Number.isInteger(v)) return messages.error("Choose a kept version to restore (refresh the list first).");
-    conn.request({ type: "history.restore", version: v } as unknown as Outgoing).reply
-      .then(() => messages.info(`Restored version ${v} (undo brings the design back)`), app.fail);
-  });
-
   const format = select("export-format", [["exr", "OpenEXR (.exr)"], ["hdr", "Radiance (.hdr)"]], "exr", () => {});
   const width = select("export-width", [["1024", "1024 × 512"], ["2048", "2048 × 1024"], ["4096", "4096 × 2048"]], "2048", () => {});
   const preset = select("export-preset", [["mitsuba", "Mitsuba"], ["blender", "Blender"], ["threejs", "three.js"]], "mitsuba", () => {});
@@ -83,7 +67,6 @@ export function filesPanel(app: App): HTMLElement {
   return h("div", { class: "stack" },
     h("div", { class: "inline" }, name, save),
     h("div", { class: "inline" }, list, button("↻", "project-refresh", () => void refresh(), { class: "icon-btn", title: "Refresh the list", "aria-label": "Refresh the project list" }), open),
-    h("div", { class: "inline" }, versions, button("↻", "history-refresh", () => void listVersions(), { class: "icon-btn", title: "Refresh the kept versions", "aria-label": "Refresh the kept versions" }), restore),
     h("hr"),
     row("Format", format), row("Width", width), row("Layout", preset),
     h("div", { class: "inline end" }, shot, exportButton),

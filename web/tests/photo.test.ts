@@ -1,0 +1,87 @@
+import { describe, expect, it } from "vitest";
+import type { App } from "../src/app";
+import type { CompositeState } from "../src/protocol.gen";
+import { kindOf } from "../src/ui/drop";
+import { changedSettings, compositeQuery, isPlateFile, pitchBelow, platePixel, plateKey, PlatePicks } from "../src/ui/photo";
+import { onGround } from "../src/tools/eyedropper";
+
+describe("photo panel helpers", () => {
+  it("maps a click by fraction to the plate pixel under it (pixel i centred at i)", () => {
+    // the centre of pixel (17, 5) of a 480 x 320 plate, wherever the thumbnail is drawn
+    expect(platePixel(17.5 / 480, 5.5 / 320, 480, 320)).toEqual({ x: 17, y: 5 });
+    expect(platePixel(0, 0, 480, 320)).toEqual({ x: 0, y: 0 });
+    expect(platePixel(1, 1, 480, 320)).toEqual({ x: 479, y: 319 });
+    expect(platePixel(-0.2, 1.4, 480, 320)).toEqual({ x: 0, y: 319 });
+    // a click a hair off a centre still picks that pixel
+    expect(platePixel(100.5 / 480 + 1e-9, 200.5 / 320 - 1e-9, 480, 320)).toEqual({ x: 100, y: 200 });
+  });
+
+  it("a tilt replaces a horizon and the other way round; other fields stay", () => {
+    const base = { plate: "plates/a.png", fov_y: 40, horizon: 0.4, shadow_catcher: false };
+    expect(changedSettings(base, { tilt: 10 })).toEqual({ plate: "plates/a.png", fov_y: 40, tilt: 10, shadow_catcher: false });
+    expect(changedSettings({ plate: "p.png", tilt: 3 }, { horizon: 0.5 })).toEqual({ plate: "p.png", horizon: 0.5 });
+    expect(changedSettings(base, { fov_y: 55 })).toEqual({ ...base, fov_y: 55 });
+    expect(base.horizon).toBe(0.4); // not mutated
+  });
+
+  it("pitch below the horizontal", () => {
+    expect(pitchBelow([0, 1, 3], [0, 1, 0])).toBeCloseTo(0, 12);
+    expect(pitchBelow([0, 1, 1], [0, 0, 0])).toBeCloseTo(45, 12);
+    expect(pitchBelow([0, 0, 0], [3, Math.sqrt(3) * 2, 3 * 0 + Math.sqrt(3)])).toBeCloseTo(-45, 9);
+  });
+
+  it("the plate key changes with the path and the true size only", () => {
+    const c = (plate: string, width: number): CompositeState => ({
+      settings: { plate, fov_y: 30 }, width, height: 320, camera: { eye: [0, 1, 3], target: [0, 0, 0], fov_y: 30 }, shadowCatcher: true });
+    expect(plateKey(c("plates/a.png", 480))).toBe(plateKey({ ...c("plates/a.png", 480), settings: { plate: "plates/a.png", fov_y: 50 } }));
+    expect(plateKey(c("plates/a.png", 480))).not.toBe(plateKey(c("plates/b.png", 480)));
+    expect(plateKey(c("plates/a.png", 480))).not.toBe(plateKey(c("plates/a.png", 481)));
+    expect(plateKey(null)).toBe("");
+  });
+
+  it("composite export query, plate files, dropped kinds", () => {
+    expect(compositeQuery("zip", 0)).toBe("/api/composite?format=zip&exposure=0");
+    expect(compositeQuery("png", -1.25)).toBe("/api/composite?format=png&exposure=-1.25");
+    for (const name of ["a.PNG", "b.jpg", "c.jpeg", "d.exr", "e.HDR"]) {
+      expect(isPlateFile(name)).toBe(true);
+      expect(kindOf(name)).toBe("plate");
+    }
+    expect(isPlateFile("x.tif")).toBe(false);
+    expect(kindOf("bunny.obj")).toBe("mesh");
+    expect(kindOf("x.tif")).toBeNull();
+  });
+
+  it("vertices of a ground object", () => {
+    const meta = { objects: [{ vertexOffset: 0, vertexCount: 10, ground: false }, { vertexOffset: 10, vertexCount: 4, ground: true }] };
+    expect([0, 9, 10, 13, 14].map((k) => onGround(meta, k))).toEqual([false, false, true, true, false]);
+    expect(onGround(undefined, 0)).toBe(false);
+  });
+});
+
+describe("plate.pick requests", () => {
+  const fakeApp = () => {
+    const sent: unknown[] = [];
+    let open = true;
+    const app = { conn: { send: (m: unknown) => (open ? (sent.push(m), sent.length + 40) : -1) } } as unknown as App;
+    return { app, sent, close: () => { open = false; } };
+  };
+
+  it("resolves on the plate.colour with its seq and rejects on its error", async () => {
+    const { app, sent } = fakeApp();
+    const picks = new PlatePicks(app);
+    const a = picks.pick(3, 4, 2);
+    const b = picks.pick(5, 6, 0);
+    expect(sent).toEqual([{ type: "plate.pick", x: 3, y: 4, radius: 2 }, { type: "plate.pick", x: 5, y: 6, radius: 0 }]);
+    picks.receive({ type: "plate.colour", seq: 99, color: [9, 9, 9] }); // someone else's
+    picks.receive({ type: "plate.colour", seq: 42, color: [0.5, 0.25, 0.125] });
+    picks.receive({ type: "error", seq: 41, message: "no plate" });
+    await expect(b).resolves.toEqual([0.5, 0.25, 0.125]);
+    await expect(a).rejects.toThrow("no plate");
+  });
+
+  it("rejects at once when not connected", async () => {
+    const { app, close } = fakeApp();
+    close();
+    await expect(new PlatePicks(app).pick(1, 1, 1)).rejects.toThrow(/Not connected/);
+  });
+});
