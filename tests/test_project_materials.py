@@ -23,6 +23,7 @@ SPECS = {
     "blinn-phong": MaterialSpec.blinn_phong((0.3, 0.3, 0.3), 80.0),
     "ward": MaterialSpec.ward((0.3, 0.3, 0.3), 0.2),
     "roughplastic": MaterialSpec.roughplastic(0.3),
+    "principled": MaterialSpec.principled((0.8, 0.4, 0.2), metallic=0.5, roughness=0.4),
     "preset": MaterialSpec.preset("gold-paint"),
     "merl": MaterialSpec.merl("ggx.binary"),
 }

@@ -59,7 +59,8 @@ RGB = tuple[float, float, float]
 _GREY: RGB = (0.8, 0.8, 0.8)
 _HALF: RGB = (0.5, 0.5, 0.5)
 MATERIAL_TYPES = (
-    "lambert", "ggx", "phong", "blinn-phong", "ward", "merl", "preset", "roughplastic", "gltf",
+    "lambert", "ggx", "phong", "blinn-phong", "ward", "merl", "preset", "roughplastic",
+    "principled", "gltf",
 )
 """Every ``MaterialSpec.type``, in the order of the schema's enum."""
 MATERIAL_PRESETS = ("plastic", "rough-metal", "gold-paint", "aluminium-bronze")
@@ -78,7 +79,8 @@ class MaterialSpec:
 
     Use the constructors, one per type (two for ggx): :meth:`lambert`,
     :meth:`ggx_dielectric`, :meth:`ggx_metal`, :meth:`phong`, :meth:`blinn_phong`,
-    :meth:`ward`, :meth:`merl`, :meth:`preset`, :meth:`roughplastic`, :meth:`gltf`.
+    :meth:`ward`, :meth:`merl`, :meth:`preset`, :meth:`roughplastic`, :meth:`principled`,
+    :meth:`gltf`.
     A new type adds a constructor, its fields here, its name to :data:`MATERIAL_TYPES`
     and a ``material<Type>`` entry in the schema; validation is per type.
 
@@ -87,8 +89,8 @@ class MaterialSpec:
     type : one of :data:`MATERIAL_TYPES`
     albedo : (r, g, b) in [0, 1], linear
         Diffuse colour (lambert), the diffuse base under the coat (ggx dielectric), the
-        Lambertian part (phong, blinn-phong, ward) or Mitsuba's ``diffuse_reflectance``
-        (roughplastic).
+        Lambertian part (phong, blinn-phong, ward), Mitsuba's ``diffuse_reflectance``
+        (roughplastic) or its ``base_color`` (principled).
     alpha : float in (0, 1]
         Roughness: GGX alpha in Mitsuba's convention (ggx, roughplastic), or Ward's
         alpha, the RMS slope (ward).
@@ -98,9 +100,11 @@ class MaterialSpec:
         Index of refraction of a ggx dielectric or a roughplastic.
     f0 : (r, g, b) in [0, 1]
         Schlick F0 of a ggx metal.
-    specular : (r, g, b) in [0, 1]
+    specular : (r, g, b) in [0, 1], or a number in [0, 1] (principled)
         Weight of the glossy lobe (phong, blinn-phong, ward); ``albedo + specular <= 1``
-        per channel.
+        per channel. For principled, Mitsuba's scalar ``specular`` (0.5: IOR 1.5).
+    metallic, roughness : float in [0, 1]
+        Mitsuba's principled ``metallic`` and ``roughness`` (alpha = roughness^2).
     exponent : float > 0
         Phong / Blinn-Phong exponent.
     path : str
@@ -115,10 +119,12 @@ class MaterialSpec:
     kind: str | None = None
     ior: float | None = None
     f0: RGB | None = None
-    specular: RGB | None = None
+    specular: RGB | float | None = None
     exponent: float | None = None
     path: str | None = None
     name: str | None = None
+    metallic: float | None = None
+    roughness: float | None = None
 
     @classmethod
     def lambert(cls, albedo: RGB = _GREY) -> MaterialSpec:
@@ -170,6 +176,15 @@ class MaterialSpec:
         """Mitsuba 3's ``roughplastic`` (GGX): ``albedo`` is its ``diffuse_reflectance``,
         ``ior`` its ``int_ior`` (1.49, polypropylene, as in Mitsuba)."""
         return cls("roughplastic", albedo=albedo, alpha=alpha, ior=ior)
+
+    @classmethod
+    def principled(cls, albedo: RGB = _HALF, metallic: float = 0.0, roughness: float = 0.5,
+                   specular: float = 0.5) -> MaterialSpec:
+        """Mitsuba 3's ``principled`` BSDF with ``base_color`` = ``albedo``, ``metallic``,
+        ``roughness`` and ``specular`` (its other parameters at their defaults); the
+        defaults are Mitsuba's."""
+        return cls("principled", albedo=albedo, metallic=metallic, roughness=roughness,
+                   specular=specular)
 
     @classmethod
     def gltf(cls) -> MaterialSpec:
@@ -897,7 +912,8 @@ _MATERIAL_CONSTRUCTORS: dict[str, Callable[..., MaterialSpec]] = {
     "lambert": MaterialSpec.lambert, "phong": MaterialSpec.phong,
     "blinn-phong": MaterialSpec.blinn_phong, "ward": MaterialSpec.ward,
     "merl": MaterialSpec.merl, "preset": MaterialSpec.preset,
-    "roughplastic": MaterialSpec.roughplastic, "gltf": MaterialSpec.gltf,
+    "roughplastic": MaterialSpec.roughplastic, "principled": MaterialSpec.principled,
+    "gltf": MaterialSpec.gltf,
 }  # ggx has two constructors, chosen by kind in _material
 
 

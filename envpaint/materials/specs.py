@@ -26,7 +26,7 @@ def material_from_spec(spec: Any, resolve: Callable[[str], Path] | None = None) 
     """The Material a spec describes. Raises InputError for bad values or unknown types."""
     from envpaint.materials.analytic import BlinnPhong, Phong, Ward
     from envpaint.materials.merl import MeasuredBRDF
-    from envpaint.materials.plastic import RoughPlastic
+    from envpaint.materials.plastic import Principled, RoughPlastic
     from envpaint.materials.presets import preset
 
     kind = getattr(spec, "type", None)
@@ -48,6 +48,9 @@ def material_from_spec(spec: Any, resolve: Callable[[str], Path] | None = None) 
     if kind == "roughplastic":
         return RoughPlastic(diffuse_reflectance=albedo, alpha=float(spec.alpha),
                             int_ior=float(spec.ior or 1.49))
+    if kind == "principled":
+        return Principled(base_color=albedo, metallic=float(spec.metallic),
+                          roughness=float(spec.roughness), specular=float(spec.specular))
     if kind == "preset":
         return preset(str(spec.name))
     if kind == "merl":

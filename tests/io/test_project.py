@@ -161,6 +161,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
              ("materialMerl", MaterialSpec.merl("a.binary")),
              ("materialPreset", MaterialSpec.preset("plastic")),
              ("materialRoughplastic", MaterialSpec.roughplastic(0.1)),
+             ("materialPrincipled", MaterialSpec.principled()),
              ("materialGltf", MaterialSpec.gltf()),
              ("priorConstant", PriorSpec.constant()), ("priorHdri", PriorSpec.hdri("a.exr"))]
     checked = []
@@ -170,7 +171,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 assert mod._jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 28, checked
+    assert len(checked) == 32, checked
     assert MaterialSpec.lambert() == mod._material(defs["material"]["default"])
     assert PriorSpec() == mod._prior(defs["prior"]["default"])
 
@@ -308,6 +309,9 @@ MATERIAL_JSON = [
      {"type": "preset", "name": "aluminium-bronze"}),
     (MaterialSpec.roughplastic(0.1), "builtin:bunny",
      {"type": "roughplastic", "albedo": [0.5, 0.5, 0.5], "alpha": 0.1, "ior": 1.49}),
+    (MaterialSpec.principled((0.9, 0.5, 0.2), 1.0, 0.25), "builtin:bunny",
+     {"type": "principled", "albedo": [0.9, 0.5, 0.2], "specular": 0.5, "metallic": 1.0,
+      "roughness": 0.25}),
     (MaterialSpec.gltf(), "meshes/duck.glb", {"type": "gltf"}),
     (MaterialSpec.gltf(), "scenes/box.gltf", {"type": "gltf"}),
 ]
@@ -339,6 +343,8 @@ def test_material_round_trip(material: MaterialSpec, mesh: str, expected: dict[s
       MaterialSpec.ward((0.1, 0.2, 0.3), 1.0)),
      ({"type": "roughplastic", "alpha": 0.3},
       MaterialSpec("roughplastic", albedo=(0.5, 0.5, 0.5), alpha=0.3, ior=1.49)),
+     ({"type": "principled"}, MaterialSpec("principled", albedo=(0.5, 0.5, 0.5), metallic=0.0,
+                                           roughness=0.5, specular=0.5)),
      ({"type": "gltf"}, MaterialSpec("gltf"))],
     ids=lambda v: v["type"] if isinstance(v, dict) else "",
 )
@@ -389,6 +395,11 @@ def test_dump_refuses_bad_materials() -> None:
     assert "material.path: must use '/'" in material_error(MaterialSpec.merl("a\\b.binary"))
     assert "material.name: must be one of" in material_error(MaterialSpec.preset("chrome"))
     assert "material.ior: must be > 1" in material_error(MaterialSpec.roughplastic(0.1, ior=0.9))
+    assert "material.metallic: must be <= 1" in material_error(MaterialSpec.principled(metallic=2))
+    assert "material.specular: must be a number (got a list)" in material_error(
+        MaterialSpec("principled", specular=(0.5, 0.5, 0.5)))
+    assert "material.alpha: unknown field" in material_error(
+        MaterialSpec("principled", alpha=0.2))
     assert "material.exponent: unknown field" in material_error(
         MaterialSpec("ward", albedo=(0.1,) * 3, specular=(0.1,) * 3, alpha=0.1, exponent=3.0))
     assert "material.exponent: required field is missing" in material_error(
@@ -470,6 +481,7 @@ materials_st = st.one_of(
     st.builds(MaterialSpec.merl, st.just("brdfs/alum-bronze.binary")),
     st.builds(MaterialSpec.preset, st.sampled_from(mod.MATERIAL_PRESETS)),
     st.builds(MaterialSpec.roughplastic, st.floats(1e-4, 1), rgb01, st.floats(1.01, 4)),
+    st.builds(MaterialSpec.principled, rgb01, st.floats(0, 1), st.floats(0, 1), st.floats(0, 1)),
     st.just(MaterialSpec.gltf()),
 )
 

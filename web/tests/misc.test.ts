@@ -1,3 +1,4 @@
+import { readFileSync } from "node:fs";
 import { describe, expect, it } from "vitest";
 import { backoffMs, socketUrl, tokenFromSearch } from "../src/net/connection";
 import { fileNameFrom } from "../src/net/http";
@@ -51,6 +52,27 @@ describe("materials", () => {
       for (const f of fieldsOf(m)) if (f !== "kind") expect(f in m).toBe(true);
     }
     expect(() => defaultMaterial("chrome")).toThrow(/unknown material/);
+  });
+
+  it("every offered type's defaults are fields the project schema allows, in its ranges", () => {
+    const schema = JSON.parse(readFileSync(new URL("../../envpaint/schema/project.schema.json", import.meta.url), "utf8"));
+    const defs = schema.$defs as Record<string, { properties: Record<string, { minimum?: number; maximum?: number; exclusiveMinimum?: number }> }>;
+    const rule = (type: string) => (schema.$defs.material.allOf as { if: { properties: { type: { const: string } } }; then: { $ref: string } }[])
+      .find((r) => r.if.properties.type.const === type)!.then.$ref.split("/").pop()!;
+    for (const [type] of MATERIAL_TYPES) {
+      const m = defaultMaterial(type);
+      const props = type === "ggx" ? { ...defs.materialGgxDielectric?.properties, ...defs[rule(type)].properties } : defs[rule(type)].properties;
+      for (const [key, value] of Object.entries(m)) {
+        expect(Object.keys(props), `${type}.${key}`).toContain(key);
+        const p = props[key];
+        if (typeof value === "number") {
+          if (p.minimum !== undefined) expect(value).toBeGreaterThanOrEqual(p.minimum);
+          if (p.maximum !== undefined) expect(value).toBeLessThanOrEqual(p.maximum);
+          if (p.exclusiveMinimum !== undefined) expect(value).toBeGreaterThan(p.exclusiveMinimum);
+        }
+      }
+    }
+    expect(fieldsOf(defaultMaterial("principled"))).toEqual(["albedo", "metallic", "roughness", "specular"]);
   });
 
   it("phong-like defaults conserve energy (albedo + specular <= 1)", () => {

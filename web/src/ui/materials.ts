@@ -1,6 +1,5 @@
 // Material objects of the project format (docs/project-format.md, envpaint/schema/project.schema.json)
-// and an editor for one. Fields the user does not touch keep their exact values. (The engine's
-// restricted "principled" BSDF has no project-format type yet, so it is not offered.)
+// and an editor for one. Fields the user does not touch keep their exact values.
 
 import type { App } from "../app";
 import { hexToLinear, linearToHex, type RGB } from "../colour";
@@ -10,7 +9,7 @@ export type Material = Record<string, unknown> & { type: string };
 
 export const MATERIAL_TYPES: [string, string][] = [
   ["lambert", "Lambert"], ["ggx", "GGX"], ["phong", "Phong"], ["blinn-phong", "Blinn-Phong"], ["ward", "Ward"],
-  ["roughplastic", "Rough plastic"], ["preset", "Preset"], ["merl", "Measured (MERL)"], ["gltf", "glTF materials"],
+  ["roughplastic", "Rough plastic"], ["principled", "Principled"], ["preset", "Preset"], ["merl", "Measured (MERL)"], ["gltf", "glTF materials"],
 ];
 
 export const PRESETS = ["plastic", "rough-metal", "gold-paint", "aluminium-bronze"];
@@ -24,6 +23,7 @@ export function defaultMaterial(type: string): Material {
     case "blinn-phong": return { type, albedo: [0.5, 0.5, 0.5], specular: [0.3, 0.3, 0.3], exponent: 120 };
     case "ward": return { type, albedo: [0.5, 0.5, 0.5], specular: [0.3, 0.3, 0.3], alpha: 0.15 };
     case "roughplastic": return { type, albedo: [0.5, 0.5, 0.5], alpha: 0.1, ior: 1.49 };
+    case "principled": return { type, albedo: [0.5, 0.5, 0.5], metallic: 0, roughness: 0.5, specular: 0.5 };
     case "preset": return { type, name: "plastic" };
     case "merl": return { type, path: "" };
     case "gltf": return { type };
@@ -44,7 +44,16 @@ const NUMBERS: Record<string, NumberSpec> = {
   alpha: { min: 0.001, max: 1, step: 0.01, def: 0.2 },
   ior: { min: 1.0001, max: 4, step: 0.01, def: 1.5 },
   exponent: { min: 0.1, max: 100000, step: 1, def: 40 },
+  metallic: { min: 0, max: 1, step: 0.05, def: 0 },
+  roughness: { min: 0, max: 1, step: 0.05, def: 0.5 },
 };
+
+/** Principled's specular is one number (Mitsuba's), the analytic models' an RGB weight. */
+const SCALAR_SPECULAR: NumberSpec = { min: 0, max: 1, step: 0.05, def: 0.5 };
+
+function isColour(m: Material, field: string): boolean {
+  return COLOURS.includes(field) && !(m.type === "principled" && field === "specular");
+}
 
 const COLOURS = ["albedo", "specular", "f0"];
 
@@ -56,6 +65,7 @@ export function fieldsOf(m: Material): string[] {
     case "phong": case "blinn-phong": return ["albedo", "specular", "exponent"];
     case "ward": return ["albedo", "specular", "alpha"];
     case "roughplastic": return ["albedo", "alpha", "ior"];
+    case "principled": return ["albedo", "metallic", "roughness", "specular"];
     case "preset": return ["name"];
     case "merl": return ["path"];
     default: return [];
@@ -94,13 +104,13 @@ export function materialEditor(app: App, index: number, material: Material, mesh
         }
       });
       rows.push(row("BRDF", h("div", { class: "inline" }, pick, label, input)));
-    } else if (COLOURS.includes(field)) {
+    } else if (isColour(material, field)) {
       const value = (material[field] as RGB | undefined) ?? [0.5, 0.5, 0.5];
       const input = h("input", { type: "color", class: "colour-input", "data-testid": testid, "aria-label": `${field} of object ${index + 1}`, value: linearToHex(value) });
       input.addEventListener("change", () => onChange({ ...material, [field]: roundRgb(hexToLinear(input.value)) }));
-      rows.push(row(label(field), input, h("span", { class: "muted mono small" }, value.map((c) => c.toFixed(2)).join(" "))));
+      rows.push(row(label(field, material.type), input, h("span", { class: "muted mono small" }, value.map((c) => c.toFixed(2)).join(" "))));
     } else {
-      const spec = NUMBERS[field];
+      const spec = field === "specular" ? SCALAR_SPECULAR : NUMBERS[field];
       const input = h("input", { type: "number", class: "num", step: spec.step, min: spec.min, max: spec.max, "data-testid": testid, value: String(material[field] ?? spec.def) });
       input.addEventListener("change", () => {
         const v = Number(input.value);
@@ -113,8 +123,10 @@ export function materialEditor(app: App, index: number, material: Material, mesh
   return h("div", { class: "stack tight" }, ...rows);
 }
 
-function label(field: string): string {
-  return ({ albedo: "Albedo", specular: "Specular", f0: "F0", alpha: "Roughness α", ior: "IOR", exponent: "Exponent" } as Record<string, string>)[field] ?? field;
+function label(field: string, type = ""): string {
+  if (type === "principled" && field === "albedo") return "Base colour";
+  return ({ albedo: "Albedo", specular: "Specular", f0: "F0", alpha: "Roughness α", ior: "IOR", exponent: "Exponent",
+    metallic: "Metallic", roughness: "Roughness" } as Record<string, string>)[field] ?? field;
 }
 
 function roundRgb(c: RGB): RGB {
