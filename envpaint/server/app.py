@@ -22,7 +22,7 @@ from aiohttp import WSMsgType, web
 from envpaint.errors import InputError
 from envpaint.io.atomic import write_atomic
 from envpaint.io.history import DEFAULT_KEEP
-from envpaint.server import files
+from envpaint.server import composite, files
 from envpaint.server.access import Access, is_loopback
 from envpaint.server.document import document_path
 from envpaint.server.editor import Editor
@@ -91,10 +91,18 @@ def make_app(session: Session, access: Access, dist: Path, *,
     async def upload(request: web.Request) -> web.StreamResponse:
         return await files.upload(request, session, upload_limit)
 
+    async def plate(request: web.Request) -> web.StreamResponse:
+        return await composite.plate_endpoint(request, session)
+
+    async def composite_image(request: web.Request) -> web.StreamResponse:
+        return await composite.composite_endpoint(request, session, export_lock)
+
     app.router.add_get("/", index)
     app.router.add_get("/ws", websocket)
     app.router.add_get("/api/export", export)
     app.router.add_post("/api/upload", upload)
+    app.router.add_get("/api/plate", plate)
+    app.router.add_get("/api/composite", composite_image)
     app.router.add_get("/{path:.+}", static)
 
     async def lifecycle(app: web.Application) -> AsyncIterator[None]:

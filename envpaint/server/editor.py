@@ -18,6 +18,7 @@ BRDFs, the prior's image) must lie inside the project folder or one of ``allowed
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import os
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.composite.spec import CompositeSpec, composite_from_json
 from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import EnvpaintError, InputError, ProjectError, StrokeError
 from envpaint.io.history import DEFAULT_KEEP, History, list_versions
@@ -51,6 +53,7 @@ from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
 from envpaint.scene import Scene
 from envpaint.server import limits
+from envpaint.server.composite import CompositeJob, Plates, no_ground_error
 from envpaint.strokes import Stroke
 from envpaint.workflow import (
     project_with_design,
@@ -265,6 +268,7 @@ class Editor:
         self.roots = tuple(Path(os.path.realpath(r)) for r in roots)
         self.on_solved: Callable[[], None] | None = None
         self._env_lobes: tuple[SRBFBasis | None, np.ndarray] = (None, np.zeros((0, 0)))
+        self.plates = Plates()
         self.revision = 0
         self._issued: set[str] = set()
         self._next_id = 1
@@ -346,7 +350,8 @@ class Editor:
         return result
 
     def _restore(self, snap: Snapshot, progress: Report | None = None) -> None:
-        """Make the design and project equal to the snapshot (the camera stays as it is)."""
+        """Make the design and project equal to the snapshot (the camera and the composite
+        stay as they are)."""
         target = snap.project
         key = scene_key(target)
         if key != scene_key(self.project):
@@ -362,6 +367,7 @@ class Editor:
         d.coefficients = snap.coefficients.copy()
         # the file and the view are not undone: an undo after "save as" stays in the new file
         self.project = dataclasses.replace(target, camera=self.project.camera,
+                                           composite=self.project.composite,
                                            path=self.project.path)
 
     def _match_strokes(self, target: Project) -> None:
@@ -471,10 +477,92 @@ class Editor:
         camera = dataclasses.replace(self.project.camera, eye=(e[0], e[1], e[2]),
                                      target=(t[0], t[1], t[2]), fov_y=float(fov_y))
 
+        if self.project.composite is not None:  # the matched camera must stay defined
+            self._matched_camera(dataclasses.replace(self.project, camera=camera),
+                                 self.project.composite, (16, 16))
+
         def apply() -> None:
             self.project = dataclasses.replace(self.project, camera=camera)
 
         self._change(apply, undoable=False)
+
+    # -- compositing ---------------------------------------------------------------------
+    def resolve_plate(self, spec: CompositeSpec) -> Path:
+        """The plate's real path, inside the project folder (or an allowed folder)."""
+        try:
+            return self.resolve(spec.plate)
+        except ProjectError as exc:
+            reason = str(exc).removeprefix(f"{exc.source}: ") if exc.source else str(exc)
+            raise ProjectError(f"composite.plate: {reason}", self.path) from None
+
+    def set_composite(self, doc: dict[str, Any] | None) -> None:
+        """Set (or with None remove) the composite settings; the plate is loaded and
+        checked first. Saved, not an undo step."""
+        spec = None if doc is None else composite_from_json(doc, self.path)
+        if spec is not None:
+            if spec.shadow_catcher and self.project.scene.ground is None:
+                raise no_ground_error(self.project)
+            plate = self.plates.load(self.resolve_plate(spec))
+            self._matched_camera(self.project, spec, (plate.shape[1], plate.shape[0]))
+
+        def apply() -> None:
+            self.project = dataclasses.replace(self.project, composite=spec)
+
+        self._change(apply, undoable=False)
+
+    @staticmethod
+    def _matched_camera(project: Project, spec: CompositeSpec, size: tuple[int, int]) -> Any:
+        from envpaint.composite.render import plate_camera
+        from envpaint.workflow import camera_from_project
+
+        return plate_camera(spec, camera_from_project(project), size[0], size[1])
+
+    def composite_state(self) -> dict[str, Any] | None:
+        """The state's CompositeState; None without settings or when the plate cannot
+        be read (the settings stay in the file until the page sets others)."""
+        from envpaint.composite.spec import composite_to_json
+
+        spec = self.project.composite
+        if spec is None:
+            return None
+        try:
+            width, height = self.plates.size(self.resolve_plate(spec))
+            camera = self._matched_camera(self.project, spec, (width, height))
+        except EnvpaintError:
+            return None
+        return {"settings": composite_to_json(spec), "width": width, "height": height,
+                "camera": {"eye": _list3(camera.eye), "target": _list3(camera.target),
+                           "fov_y": float(camera.fov_y)},
+                "shadowCatcher": bool(spec.shadow_catcher
+                                      and self.project.scene.ground is not None)}
+
+    def pick_plate(self, x: float, y: float, radius: float = 2.0) -> list[float]:
+        """The eyedropper on the plate: mean linear RGB within ``radius`` pixels."""
+        from envpaint.composite.plate import pick_colour
+
+        spec = self.project.composite
+        if spec is None:
+            raise InputError("plate.pick: there is no plate (set one with composite.set)")
+        plate = self.plates.load(self.resolve_plate(spec))
+        return [float(c) for c in pick_colour(plate, x, y, radius)]
+
+    def composite_job(self) -> CompositeJob:
+        """What the composite of the committed design needs, frozen (call it on the
+        worker): a shallow copy of the Design with the committed lights as its own."""
+        spec = self.project.composite
+        if spec is None:
+            raise InputError("composite: there is no plate (set one with composite.set)")
+        if spec.shadow_catcher and self.project.scene.ground is None:
+            raise no_ground_error(self.project)
+        _ = self.design.caster  # built here, on the worker, and shared with the copy
+        frozen = copy.copy(self.design)
+        snap = self.history[self.pos]
+        frozen.coefficients = self.design.rotated(snap.coefficients,
+                                                  np.array(self.project.lighting.rotation))
+        frozen.coefficients = frozen.coefficients.copy()
+        frozen.rotation = np.zeros(3)
+        _ = frozen.scene.face_object, frozen.scene.offsets  # cached properties: built here
+        return CompositeJob(self.project, spec, self.resolve_plate(spec), frozen)
 
     # -- scene ---------------------------------------------------------------------------
     def scene_settings(self) -> dict[str, Any]:
@@ -574,7 +662,8 @@ class Editor:
     def restore_version(self, number: int, *, progress: Report | None = None,
                         cancel: threading.Event | None = None, confirmed: bool = False) -> None:
         """Make kept version ``number`` the design (strokes, rotation, prior, scene and
-        lighting settings; the camera stays), as one undoable change, saved like any other:
+        lighting settings; the camera and the composite stay), as one undoable change, saved
+        like any other:
         the current file becomes a version in turn."""
         self._settle()
         found = [v for v in self.versions().versions if v.number == number]
@@ -602,6 +691,7 @@ class Editor:
                 self.design.set_prior(prior)
             self.design.set_rotation(np.array(target.lighting.rotation))
             self.project = dataclasses.replace(target, camera=self.project.camera,
+                                               composite=self.project.composite,
                                                path=self.project.path)
 
         self._change(apply)
@@ -770,7 +860,8 @@ class Editor:
                 "rotation": list(p.lighting.rotation), "prior": self.prior_colour(),
                 "scene": self.scene_settings(),
                 "project": {"name": self.path.stem, "folder": str(self.folder)},
-                "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y}}
+                "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y},
+                "composite": self.composite_state()}
 
     def scene(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         from envpaint.server.gpu import scene_payload

@@ -19,6 +19,7 @@ from typing import Any
 
 from aiohttp import web
 
+from envpaint.composite.plate import MAX_PIXELS, check_size, load_plate, plate_size
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.io.envmap import PRESETS
 from envpaint.io.images import load_image
@@ -40,6 +41,7 @@ UPLOADS: dict[str, tuple[str, tuple[str, ...], Callable[[Path], Any]]] = {
     "mesh": ("meshes", (".obj", ".ply", ".stl", ".glb"), load_mesh),
     "brdf": ("brdfs", (".binary",), _load_brdf),
     "image": ("images", (".exr", ".hdr", ".png", ".jpg", ".jpeg"), load_image),
+    "plate": ("plates", (".png", ".jpg", ".jpeg", ".exr", ".hdr"), load_plate),
 }
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
@@ -115,6 +117,10 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
                 estimate = await asyncio.to_thread(_mesh_estimate, session, *counts)
                 if estimate.verdict == "refuse":
                     return _refuse(name, estimate)
+        if kind == "plate":  # the size from the header, before any pixel is decoded
+            refused = await asyncio.to_thread(_plate_header, tmp, name)
+            if refused is not None:
+                return refused
         try:
             loaded = await asyncio.to_thread(loader, tmp)
         except InputError as exc:
@@ -131,9 +137,27 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
             if target is None and created:
                 folder.rmdir()  # a refused first upload leaves no empty folder behind
     answer: dict[str, Any] = {"path": target.relative_to(editor.folder).as_posix()}
+    if kind == "plate":
+        answer.update(width=int(loaded.shape[1]), height=int(loaded.shape[0]))
+        editor.plates.remember(target, loaded)
     if estimate is not None:
         answer.update(estimate=estimate.as_json(), message=f"{name}: {estimate.message()}")
     return web.json_response(answer, headers={"Cache-Control": "no-store"})
+
+
+def _plate_header(tmp: Path, name: str) -> web.Response | None:
+    """A refusal for a plate whose header gives a size the engine cannot composite at
+    (413 when it has too many pixels), else None."""
+    try:
+        width, height = plate_size(tmp)
+    except InputError as exc:
+        status = 413 if "too large" in str(exc) else 400
+        return _fail(status, f"{name}: {_reason(exc)}")
+    try:
+        check_size(width, height, tmp)
+    except InputError as exc:
+        return _fail(413 if width * height > MAX_PIXELS else 400, f"{name}: {_reason(exc)}")
+    return None
 
 
 def _mesh_estimate(session: Session, vertices: int, faces: int) -> limits.Estimate:

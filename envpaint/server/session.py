@@ -47,7 +47,7 @@ PROGRESS_EVERY_S = 0.1
 #: messages that take the precompute path (progress, cancellable, may need a confirm)
 PRECOMPUTING = ("scene.set", "project.open", "history.restore")
 #: changes that leave the lights as they were
-LIGHTS_KEPT = ("camera.set", "project.save")
+LIGHTS_KEPT = ("camera.set", "project.save", "composite.set")
 #: changes whose lights are sent before their autosave (a partial lighting frame)
 EARLY_LIGHTS = ("stroke.add", "stroke.update", "stroke.remove", "undo", "redo",
                 "rotation.set", "prior.set", "rotate.end", "history.restore")
@@ -188,6 +188,11 @@ class Session:
     async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
         return await asyncio.get_running_loop().run_in_executor(self._worker, fn, *args)
 
+    async def run_on_worker(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run ``fn`` on the design's worker thread, between two of the scheduler's jobs
+        (e.g. Editor.composite_job, which hands the HTTP side a frozen design)."""
+        return await self._call(fn, *args)
+
     # -- incoming ------------------------------------------------------------------------
     def receive(self, client: Client, text: str) -> None:
         """One text frame from a page (called on the loop, never blocks)."""
@@ -208,6 +213,8 @@ class Session:
             task = asyncio.create_task(lister(client, seq))
             self._side_tasks.add(task)
             task.add_done_callback(self._side_tasks.discard)
+        elif kind == "plate.pick":  # in order with the edits, but a preview stays pending
+            self._edits.append((client, msg, time.perf_counter()))
         elif kind == "stroke.preview":
             self._preview = (client, msg)
         elif kind == "rotate.move":
@@ -438,6 +445,11 @@ class Session:
             ed.set_prior(msg["color"])
         elif kind == "camera.set":
             ed.set_camera(msg["eye"], msg["target"], msg["fov_y"])
+        elif kind == "composite.set":
+            ed.set_composite(msg["composite"])
+        elif kind == "plate.pick":
+            color = ed.pick_plate(msg["x"], msg["y"], msg.get("radius", 2.0))
+            out.reply = {"type": "plate.colour", "seq": msg["seq"], "color": color}
         elif kind == "scene.set":
             ed.set_scene(msg["scene"], progress=progress, cancel=self._cancel,
                          confirmed=confirmed)
