@@ -824,7 +824,7 @@ def _first_problem(p: Project) -> tuple[str, str] | None:
 def _material_problem(m: MaterialSpec, mesh: str) -> tuple[str, str] | None:
     """Per-type checks the schema cannot express; returns (field, message)."""
     glossy = m.type in ("phong", "blinn-phong", "ward")
-    if glossy and m.albedo is not None and m.specular is not None:
+    if glossy and m.albedo is not None and isinstance(m.specular, tuple):
         for c, (a, s) in enumerate(zip(m.albedo, m.specular, strict=True)):
             if not a + s <= 1 + _ENERGY_SLACK:
                 return (f"specular[{c}]", f"albedo[{c}] + specular[{c}] must be <= 1 to conserve "

@@ -1,4 +1,3 @@
-import { readFileSync } from "node:fs";
 import { describe, expect, it } from "vitest";
 import { backoffMs, socketUrl, tokenFromSearch } from "../src/net/connection";
 import { fileNameFrom } from "../src/net/http";
@@ -8,6 +7,7 @@ import { uniqueName } from "../src/ui/scene";
 import { defaultMaterial, fieldsOf, MATERIAL_TYPES, withGgxKind } from "../src/ui/materials";
 import { toneMap } from "../src/ui/environment";
 import { toDisplay8 } from "../src/colour";
+import projectSchemaText from "../../envpaint/schema/project.schema.json?raw";
 
 describe("connection helpers", () => {
   it("reads the token and builds the socket URL", () => {
@@ -55,7 +55,7 @@ describe("materials", () => {
   });
 
   it("every offered type's defaults are fields the project schema allows, in its ranges", () => {
-    const schema = JSON.parse(readFileSync(new URL("../../envpaint/schema/project.schema.json", import.meta.url), "utf8"));
+    const schema = JSON.parse(projectSchemaText);
     const defs = schema.$defs as Record<string, { properties: Record<string, { minimum?: number; maximum?: number; exclusiveMinimum?: number }> }>;
     const rule = (type: string) => (schema.$defs.material.allOf as { if: { properties: { type: { const: string } } }; then: { $ref: string } }[])
       .find((r) => r.if.properties.type.const === type)!.then.$ref.split("/").pop()!;
