@@ -21,6 +21,20 @@ export interface Hooks {
   renderOnce(): void;
   readbackRadiance(): Float32Array;
   vertexPositions(): Float32Array;
+  plateMode(): boolean;
+  canvasRect(): { left: number; top: number; width: number; height: number };
+  camera(): { eye: Vec3; target: Vec3; fov_y: number; aspect: number };
+  platePixelAt(clientX: number, clientY: number): { x: number; y: number } | null;
+  horizonRow(): number | null;
+  cameraLocked(): boolean;
+  groundWithout(): [number, number, number] | null;
+  readPixels(): { width: number; height: number; rgba: string };
+}
+
+function base64(bytes: Uint8Array): string {
+  let s = "";
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(s);
 }
 
 export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: Vec3, target: Vec3, fov: number) => void): Hooks {
@@ -43,6 +57,24 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
     renderOnce: () => view.renderNow(),
     readbackRadiance: () => new Float32Array(view.readbackRadiance()),
     vertexPositions: () => new Float32Array(store.scene?.arrays.positions?.data ?? []),
+    plateMode: () => view.plateMode,
+    canvasRect: () => view.canvasRect(),
+    camera: () => ({ eye: view.eye, target: view.target, fov_y: view.camera.fov, aspect: view.camera.aspect }),
+    platePixelAt: (x, y) => view.platePixelAt(x, y),
+    horizonRow: () => view.horizonRow,
+    cameraLocked: () => store.cameraLocked,
+    groundWithout: () => view.prt?.groundWithout() ?? null,
+    readPixels: () => {
+      // render and read in the same task: the drawing buffer still holds the frame
+      view.renderNow();
+      const gl = view.renderer.getContext();
+      const width = gl.drawingBufferWidth, height = gl.drawingBufferHeight;
+      const data = new Uint8Array(width * height * 4);
+      gl.readPixels(0, 0, width, height, gl.RGBA, gl.UNSIGNED_BYTE, data);
+      const rows = new Uint8Array(data.length); // top row first, as an image
+      for (let y = 0; y < height; y++) rows.set(data.subarray((height - 1 - y) * width * 4, (height - y) * width * 4), y * width * 4);
+      return { width, height, rgba: base64(rows) };
+    },
   };
   (window as unknown as { envpaint: Hooks }).envpaint = hooks;
   return hooks;

@@ -3,11 +3,12 @@
 // (state.camera in, debounced camera.set out) and the timings the tests read.
 
 import type { App } from "./app";
-import type { LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
+import type { CompositeSettings, LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
 import type { DecodedArrays } from "./net/frames";
 import { buildPrtScene } from "./prt";
 import type { Outgoing } from "./net/connection";
 import { confirmDialog } from "./ui/confirm";
+import { viewPitch, withTilt } from "./view/plateCamera";
 
 /** The server's "confirm" reply (protocol: Confirm), as far as the page uses it. */
 interface ConfirmLike {
@@ -34,7 +35,16 @@ export class Session {
       view.background.setExposure(stops);
       view.requestRender();
     });
-    store.on("backdrop", (mode) => { view.background.setMode(mode); view.requestRender(); });
+    store.on("backdrop", (mode) => view.setBackdrop(mode));
+    // store.setCameraLocked or view.setCameraLocked: either keeps the other in step
+    store.on("cameraLocked", (locked) => view.setCameraLocked(locked));
+    view.onCameraLocked = (locked) => { if (store.cameraLocked !== locked) store.setCameraLocked(locked); };
+    // Plate mode shows the composite's matched camera; leaving it goes back to the project's.
+    view.onPlateMode = (on) => {
+      const cam = store.state?.camera;
+      if (!on && cam) this.applyCamera(cam.eye, cam.target, cam.fov_y, false);
+    };
+    view.onHorizonCommit = (composite) => { app.conn.send({ type: "composite.set", composite }); };
     store.on("photo", (canvas) => { view.background.setPhoto(canvas); view.requestRender(); });
     store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
     const showSelected = () => {
@@ -67,6 +77,9 @@ export class Session {
           this.lastProject = project;
           this.openedCamera = { eye: msg.camera.eye, target: msg.camera.target, fov: msg.camera.fov_y };
           this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
+          this.app.view.setComposite(msg.composite ?? null, true);
+        } else {
+          this.app.view.setComposite(msg.composite ?? null);
         }
         store.emit("state", msg);
         return;
@@ -176,9 +189,20 @@ export class Session {
     this.cameraTimer = setTimeout(() => {
       const { view, conn } = this.app;
       const eye = view.eye, target = view.target, fov = view.camera.fov;
+      const composite = view.compositeState;
+      if (view.plateMode && composite) return this.plateCameraSettled(composite.settings, eye, target);
       const key = this.cameraKey();
       if (key === this.sentCamera || view.camera.position.distanceTo(view.controls.target) === 0) return;
       if (conn.send({ type: "camera.set", eye, target, fov_y: fov }) >= 0) this.sentCamera = key;
     }, 400);
+  }
+
+  /** In plate mode the view is the matched camera: a move changes the composite's eye and
+   * target (and its tilt, if it gives one), not the project's camera. */
+  private plateCameraSettled(settings: CompositeSettings, eye: Vec3, target: Vec3): void {
+    if (eye.every((v, k) => v === target[k])) return;
+    let next: CompositeSettings = { ...settings, eye, target };
+    if (settings.tilt !== undefined || settings.horizon !== undefined) next = withTilt(next, viewPitch(eye, target));
+    this.app.conn.send({ type: "composite.set", composite: next });
   }
 }

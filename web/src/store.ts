@@ -20,6 +20,7 @@ export interface Events {
   backdrop: BackdropMode;
   selection: string | null;
   photo: HTMLCanvasElement;
+  cameraLocked: boolean;
 }
 
 export interface BrushSettings {
@@ -42,6 +43,8 @@ export class Store {
   exposure = 0;
   backdrop: BackdropMode = "env";
   selected: string | null = null;
+  /** Orbit, pan and zoom are off (painting still works), e.g. while matching a photo. */
+  cameraLocked = false;
   private handlers = new Map<keyof Events, Handler<never>[]>();
 
   on<K extends keyof Events>(name: K, fn: Handler<Events[K]>): void {
@@ -77,6 +80,11 @@ export class Store {
   setBackdrop(mode: BackdropMode): void {
     this.backdrop = mode;
     this.emit("backdrop", mode);
+  }
+
+  setCameraLocked(locked: boolean): void {
+    this.cameraLocked = locked;
+    this.emit("cameraLocked", locked);
   }
 
   select(id: string | null): void {

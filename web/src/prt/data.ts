@@ -43,6 +43,8 @@ export interface PrtMeta {
   diffuseWidth: number;
   blockedWidth: number;
   objects: PrtObjectMeta[];
+  /** The one flat Lambertian ground that can catch the object's shadow, or null/absent. */
+  ground?: { normal: [number, number, number]; object: number } | null;
 }
 
 export function arrayView(a: ArrayInput): ArrayBufferView {

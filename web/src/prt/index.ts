@@ -24,6 +24,12 @@ export interface PrtScene {
   meshes: THREE.Mesh[];
   setLighting(coeffs: Float32Array, extra?: Record<string, ArrayInput>): void;
   setExposure(stops: number): void;
+  /** Plate mode: ground meshes show `plate` (the backdrop's texture, row 0 at the top), darkened
+   * by the object's shadow when `shadowCatcher`; null: they are shaded as any object. */
+  setPlate(plate: THREE.Texture | null, shadowCatcher: boolean): void;
+  /** The ground's radiance without the object (albedo / pi * (groundUnoccluded . L)), or null
+   * when the scene frame has no flat ground. */
+  groundWithout(): [number, number, number] | null;
   readbackRadiance(renderer: THREE.WebGLRenderer, camera: THREE.Camera): Float32Array;
   dispose(): void;
 }
@@ -88,6 +94,12 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
   const colours = get<Float32Array>("lobeColours");
   const weights = get<Float32Array>("levelWeights");
   const ranges = get<Uint32Array>("blockRange");
+  // the shadow catcher's data (meta.ground: the one flat Lambertian ground, else null)
+  const groundIndex = meta.ground && "shadowed" in arrays && "groundUnoccluded" in arrays ? meta.ground.object : -1;
+  const shadowed = groundIndex >= 0 ? get<Uint8Array>("shadowed") : null;
+  const unoccluded = groundIndex >= 0 ? get<Float32Array>("groundUnoccluded") : null;
+  if (unoccluded && unoccluded.length !== n) throw new Error(`PRT: groundUnoccluded has ${unoccluded.length} values for ${n} lights`);
+  let without: [number, number, number] | null = null;
 
   const group = new THREE.Group();
   group.name = "prt";
@@ -96,7 +108,8 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
   let exposure = 1;
 
   const passScene = new THREE.Scene();
-  for (const om of meta.objects) {
+  const viewport = new THREE.Vector4();
+  for (const [index, om] of meta.objects.entries()) {
     const v0 = om.vertexOffset, v1 = v0 + om.vertexCount;
     const geometry = new THREE.BufferGeometry();
     const attr = (a: Float32Array | Uint32Array, size: number) => new THREE.BufferAttribute(a.subarray(v0 * size, v1 * size), size);
@@ -178,23 +191,41 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
     points.frustumCulled = false;
     passScene.add(points);
 
+    const meshUniforms: Record<string, THREE.IUniform> = {
+      prtRadianceMap: { value: target.texture },
+      prtTargetWidth: { value: width },
+      prtVertexOffset: { value: v0 },
+      prtExposure: { value: exposure },
+    };
+    const meshDefines: Record<string, number> = {};
+    if (om.ground) {
+      // every ground shows the plate in plate mode; only the flat one catches the shadow
+      meshDefines.PRT_GROUND = 1;
+      const flags = index === groundIndex && shadowed ? shadowed.subarray(v0, v1) : new Uint8Array(om.vertexCount);
+      geometry.setAttribute("prtShadowed", new THREE.BufferAttribute(flags, 1, false));
+      Object.assign(meshUniforms, {
+        prtPlateMode: { value: 0 },
+        prtPlate: { value: null },
+        prtViewport: { value: viewport },
+        prtWithout: { value: new THREE.Vector3() },
+      });
+    }
     const material = new THREE.ShaderMaterial({
       name: `prt:${om.name}`,
       glslVersion: THREE.GLSL3,
-      uniforms: {
-        prtRadianceMap: { value: target.texture },
-        prtTargetWidth: { value: width },
-        prtVertexOffset: { value: v0 },
-        prtExposure: { value: exposure },
-      },
+      defines: meshDefines,
+      uniforms: meshUniforms,
       vertexShader: meshVert,
       fragmentShader: meshFrag,
       toneMapped: false,
     });
     const mesh = new THREE.Mesh(geometry, material);
     mesh.name = om.name;
-    mesh.userData.prt = { vertexOffset: v0, glossy: om.glossy, ground: om.ground };
-    mesh.onBeforeRender = (renderer, _scene, camera) => update(renderer, camera, false);
+    mesh.userData.prt = { vertexOffset: v0, glossy: om.glossy, ground: om.ground, catchesShadow: index === groundIndex };
+    mesh.onBeforeRender = (renderer, _scene, camera) => {
+      update(renderer, camera, false);
+      if (om.ground) renderer.getCurrentViewport(viewport); // the plate's screen uv
+    };
     group.add(mesh);
     objects.push({ meta: om, mesh, points, pass, textures, litVersion: -1, eye: null });
   }
@@ -259,6 +290,26 @@ export function buildPrtScene(metaIn: unknown, arrays: Record<string, ArrayInput
       for (let j = n; j < 4 * t; j++) for (let c = 0; c < 3; c++) lightsData[((2 + c) * lightsWidth + (j >> 2)) * 4 + (j & 3)] = 0;
       lightsTex.needsUpdate = true;
       lightingVersion++;
+      if (unoccluded && groundIndex >= 0) {
+        // the shader's diffuse formula on the unoccluded row: albedo / pi * sum_j row_j l_j
+        const a = meta.objects[groundIndex].vertexOffset * 3;
+        const sum = [0, 0, 0];
+        for (let j = 0; j < n; j++) for (let c = 0; c < 3; c++) sum[c] += unoccluded[j] * coeffs[3 * j + c];
+        without = [0, 1, 2].map((c) => (sum[c] * albedo[a + c]) / Math.PI) as [number, number, number];
+        const mesh = objects[groundIndex].mesh;
+        (mesh.material as THREE.ShaderMaterial).uniforms.prtWithout.value.set(...without);
+      }
+    },
+    setPlate(plate: THREE.Texture | null, shadowCatcher: boolean) {
+      for (const o of objects) {
+        if (!o.meta.ground) continue;
+        const u = (o.mesh.material as THREE.ShaderMaterial).uniforms;
+        u.prtPlate.value = plate;
+        u.prtPlateMode.value = plate === null ? 0 : shadowCatcher && o.mesh.userData.prt.catchesShadow ? 2 : 1;
+      }
+    },
+    groundWithout() {
+      return without ? [...without] : null;
     },
     setExposure(stops: number) {
       exposure = Math.pow(2, stops);

@@ -9,6 +9,9 @@ import { MoveTool } from "./move";
 import { RotateTool } from "./rotate";
 import type { Tool } from "./tool";
 
+/** The status hint's note while the camera is locked. */
+export const LOCKED_HINT = "Camera locked: orbit, pan and zoom are off (painting still works).";
+
 const orbitTool: Tool = {
   id: "orbit", leftButton: "orbit", cursor: "grab",
   hint: "Orbit: left-drag orbits, middle-drag pans, wheel zooms.",
@@ -41,14 +44,20 @@ export class ToolController {
     canvas.addEventListener("pointerleave", () => { this.lastPointer.inside = false; this.updateCircle(); });
     app.store.on("tool", (id) => this.activate(id));
     app.store.on("brush", () => this.updateCircle());
+    // the status bar reads the hint on a "tool" event: tell it the lock changed
+    app.store.on("cameraLocked", () => app.store.emit("tool", app.store.tool));
     this.activate(app.store.tool);
   }
 
+  /** The active tool; while the camera is locked its hint says so. */
   get current(): Tool {
-    return this.active;
+    if (!this.app.store.cameraLocked) return this.active;
+    const hint = this.active.leftButton === "orbit" ? LOCKED_HINT : `${this.active.hint} ${LOCKED_HINT}`;
+    return Object.assign(Object.create(this.active) as Tool, { hint });
   }
 
   private activate(id: ToolId): void {
+    if (this.tools[id] === this.active && this.app.view.renderer.domElement.style.cursor) return; // the same tool again
     if (this.dragging !== null) this.cancel();
     this.active = this.tools[id];
     this.app.view.setLeftButton(this.active.leftButton);

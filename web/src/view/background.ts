@@ -1,5 +1,7 @@
 // The viewport's backdrop: the environment map (Mitsuba lat-long layout, looked up per pixel
-// along the view ray exactly as docs/conventions.md states it), a neutral grey, or a photo.
+// along the view ray exactly as docs/conventions.md states it), a neutral grey, a photo
+// (the reference image, cover fit), or in plate mode the plate, filling the canvas exactly
+// (the canvas has its aspect). Everything times the exposure, as the exported composite.
 
 import * as THREE from "three";
 
@@ -26,13 +28,15 @@ void main() {
 const fragmentShader = /* glsl */ `
 precision highp float;
 precision highp sampler2D;
-uniform int uMode;            // 0 env, 1 grey, 2 photo
+uniform int uMode;            // 0 env, 1 grey, 2 photo, 3 plate
 uniform sampler2D uEnv;
 uniform ivec2 uEnvSize;       // (W, H)
 uniform float uExposure;      // 2^stops
 uniform vec3 uGrey;
 uniform sampler2D uPhoto;
 uniform vec2 uPhotoScale;     // cover fit
+uniform sampler2D uPlate;     // row 0 at the top (flipY false), sRGB decoded to linear
+uniform vec4 uViewport;       // device pixels: x, y, width, height
 in vec3 vDir;
 in vec2 vUv;
 layout(location = 0) out highp vec4 pc_fragColor;
@@ -58,7 +62,12 @@ vec3 envLookup(vec3 d) {
 void main() {
   vec3 c;
   if (uMode == 0 && uEnvSize.x > 0) c = envLookup(normalize(vDir)) * uExposure;
-  else if (uMode == 2) c = texture(uPhoto, (vUv - 0.5) * uPhotoScale + 0.5).rgb;
+  else if (uMode == 2) c = texture(uPhoto, (vUv - 0.5) * uPhotoScale + 0.5).rgb * uExposure;
+  else if (uMode == 3) {
+    // the very lookup the ground's shadow catcher makes (prt/mesh.frag.glsl), so the two agree
+    vec2 uv = (gl_FragCoord.xy - uViewport.xy) / uViewport.zw;
+    c = texture(uPlate, vec2(uv.x, 1.0 - uv.y)).rgb * uExposure;
+  }
   else c = uGrey;
   gl_FragColor = vec4(c, 1.0);
   #include <colorspace_fragment>
@@ -72,6 +81,8 @@ export class Background {
   private envTexture: THREE.DataTexture | null = null;
   private photo: THREE.Texture | null = null;
   private photoAspect = 1;
+  private plate: THREE.Texture | null = null;
+  private readonly viewport = new THREE.Vector4();
 
   constructor() {
     const geometry = new THREE.BufferGeometry();
@@ -91,6 +102,8 @@ export class Background {
         uGrey: { value: new THREE.Vector3(GREY, GREY, GREY) },
         uPhoto: { value: null },
         uPhotoScale: { value: new THREE.Vector2(1, 1) },
+        uPlate: { value: null },
+        uViewport: { value: this.viewport },
         uProjInv: { value: new THREE.Matrix4() },
         uCamWorld: { value: new THREE.Matrix4() },
       },
@@ -141,6 +154,28 @@ export class Background {
     this.material.uniforms.uPhoto.value = tex;
   }
 
+  /** The plate's display image (GET /api/plate), or null. */
+  setPlate(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement | null): void {
+    this.plate?.dispose();
+    this.plate = null;
+    if (image) {
+      const tex = new THREE.Texture(image);
+      tex.colorSpace = THREE.SRGBColorSpace;
+      tex.flipY = false; // an ImageBitmap ignores flipY anyway: row 0 at the top for every source
+      tex.minFilter = THREE.LinearMipmapLinearFilter;
+      tex.magFilter = THREE.LinearFilter;
+      tex.generateMipmaps = true;
+      tex.needsUpdate = true;
+      this.plate = tex;
+    }
+    this.material.uniforms.uPlate.value = this.plate;
+  }
+
+  /** The plate's texture (the ground samples it too), or null. */
+  get plateTexture(): THREE.Texture | null {
+    return this.plate;
+  }
+
   get hasPhoto(): boolean {
     return this.photo !== null;
   }
@@ -153,11 +188,13 @@ export class Background {
     this.material.uniforms.uExposure.value = Math.pow(2, stops);
   }
 
-  /** Draws the backdrop for `camera` into the current target (call before the scene). */
-  render(renderer: THREE.WebGLRenderer, camera: THREE.PerspectiveCamera): void {
+  /** Draws the backdrop for `camera` into the current target (call before the scene); with
+   * `plate`, the plate fills it. */
+  render(renderer: THREE.WebGLRenderer, camera: THREE.PerspectiveCamera, plate = false): void {
     const u = this.material.uniforms;
     const mode = this.mode === "photo" && !this.photo ? "grey" : this.mode;
-    u.uMode.value = mode === "env" ? 0 : mode === "grey" ? 1 : 2;
+    u.uMode.value = plate && this.plate ? 3 : mode === "env" ? 0 : mode === "grey" ? 1 : 2;
+    renderer.getCurrentViewport(this.viewport);
     u.uProjInv.value.copy(camera.projectionMatrixInverse);
     u.uCamWorld.value.copy(camera.matrixWorld);
     // cover fit: the photo fills the view, cropped on the longer side
@@ -170,6 +207,7 @@ export class Background {
   dispose(): void {
     this.envTexture?.dispose();
     this.photo?.dispose();
+    this.plate?.dispose();
     this.material.dispose();
   }
 }

@@ -4,11 +4,14 @@
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { acceleratedRaycast, computeBoundsTree, disposeBoundsTree } from "three-mesh-bvh";
-import type { Vec3 } from "../protocol.gen";
+import type { CompositeSettings, CompositeState, Vec3 } from "../protocol.gen";
 import type { PrtScene } from "../prt";
 import { Background } from "./background";
+import { HorizonHandle } from "./horizon";
 import { StrokeOverlay } from "./overlay";
 import { GpuPacer } from "./pacer";
+import { fitPlate, platePixel, type Rect } from "./plate";
+import { horizonFraction, pitchForHorizon, plateCamera, viewPitch, withTilt } from "./plateCamera";
 
 THREE.BufferGeometry.prototype.computeBoundsTree = computeBoundsTree;
 THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
@@ -50,6 +53,18 @@ export class Viewport {
   private sceneRadius = 1;
   /** Told when a shader fails to compile (the view would be black or missing). */
   onShaderError: (message: string) => void = () => {};
+  /** The camera lock changed (the session keeps store.cameraLocked in step). */
+  onCameraLocked: (locked: boolean) => void = () => {};
+  /** Plate mode began (true) or ended (false). */
+  onPlateMode: (on: boolean) => void = () => {};
+  /** The horizon handle was released: the settings with the new tilt, to send as composite.set. */
+  onHorizonCommit: (settings: CompositeSettings) => void = () => {};
+  private composite: CompositeState | null = null;
+  private compositeKey = "";
+  private plateImage: ImageBitmap | HTMLImageElement | HTMLCanvasElement | null = null;
+  private plateOn = false;
+  private locked = false;
+  private readonly horizon: HorizonHandle;
 
   constructor(readonly container: HTMLElement) {
     this.renderer = new THREE.WebGLRenderer({ antialias: !softwareRenderer(), preserveDrawingBuffer: false, powerPreference: "high-performance" });
@@ -78,6 +93,12 @@ export class Viewport {
     this.setLeftButton("tool");
 
     this.scene.add(this.paintOverlay.object, this.selectionOverlay.object);
+    this.horizon = new HorizonHandle(container, this.renderer.domElement);
+    this.horizon.onDrag = (f) => this.dragHorizon(f);
+    this.horizon.onRelease = (f) => {
+      const settings = this.dragHorizon(f);
+      if (settings) this.onHorizonCommit(settings);
+    };
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
   }
@@ -99,6 +120,7 @@ export class Viewport {
     }
     this.prt = prt;
     this.scene.add(prt.group);
+    this.applyPlate(false);
     const box = new THREE.Box3();
     for (const mesh of prt.meshes) {
       mesh.geometry.computeBoundsTree();
@@ -118,6 +140,106 @@ export class Viewport {
     this.controls.update();
     this.updateClipping();
     this.requestRender();
+  }
+
+  /** The plate's display image (GET /api/plate), or null to drop it. */
+  setPlate(image: ImageBitmap | HTMLImageElement | HTMLCanvasElement | null): void {
+    this.plateImage = image;
+    this.background.setPlate(image);
+    this.applyPlate(false);
+  }
+
+  /** The state's composite (null: none). In plate mode a new matched camera is applied at once;
+   * `force` applies it even when it did not change (a project was just opened). */
+  setComposite(c: CompositeState | null, force = false): void {
+    const key = c ? JSON.stringify([c.camera, c.width, c.height]) : "";
+    const changed = key !== this.compositeKey;
+    this.composite = c;
+    this.compositeKey = key;
+    this.applyPlate(changed || force);
+  }
+
+  /** Backdrop mode changed (plate mode needs "photo"). */
+  setBackdrop(mode: "env" | "grey" | "photo"): void {
+    this.background.setMode(mode);
+    this.applyPlate(false);
+  }
+
+  /** Plate mode: the photo backdrop with a composite and the plate's image. */
+  get plateMode(): boolean {
+    return this.background.mode === "photo" && this.composite !== null && this.plateImage !== null && this.background.plateTexture !== null;
+  }
+
+  get compositeState(): CompositeState | null {
+    return this.composite;
+  }
+
+  /** Locks the camera: orbit, pan and zoom do nothing, and the horizon handle hides. */
+  setCameraLocked(locked: boolean): void {
+    if (locked === this.locked) return;
+    this.locked = locked;
+    this.controls.enabled = !locked;
+    this.placeHorizon();
+    this.onCameraLocked(locked);
+  }
+
+  get cameraLocked(): boolean {
+    return this.locked;
+  }
+
+  /** The plate pixel (column, row from the top, centres at integers, true size) under a
+   * client position in plate mode, else null. */
+  platePixelAt(clientX: number, clientY: number): { x: number; y: number } | null {
+    if (!this.plateMode || !this.composite) return null;
+    return platePixel(clientX, clientY, this.canvasRect(), this.composite.width, this.composite.height);
+  }
+
+  /** The canvas' client rect (CSS pixels). */
+  canvasRect(): Rect {
+    const r = this.renderer.domElement.getBoundingClientRect();
+    return { left: r.left, top: r.top, width: r.width, height: r.height };
+  }
+
+  /** The horizon handle's row as a fraction of the canvas height, or null when it is hidden. */
+  get horizonRow(): number | null {
+    return this.horizon.row;
+  }
+
+  private applyPlate(cameraChanged: boolean): void {
+    const was = this.plateOn;
+    const on = this.plateMode;
+    this.plateOn = on;
+    this.prt?.setPlate(on ? this.background.plateTexture : null, on && this.composite!.shadowCatcher);
+    if (on !== was || (on && cameraChanged)) this.resize();
+    if (on && (cameraChanged || !was) && !this.horizon.active) {
+      const cam = this.composite!.camera;
+      this.setView(cam.eye, cam.target, cam.fov_y);
+    }
+    if (on !== was) this.onPlateMode(on);
+    this.placeHorizon();
+    this.requestRender();
+  }
+
+  /** Moves the camera to the pitch that puts the horizon at `fraction`; the settings with it. */
+  private dragHorizon(fraction: number): CompositeSettings | null {
+    if (!this.plateMode || this.locked || !this.composite) return null;
+    const base = this.composite.camera;
+    const tilt = pitchForHorizon(fraction, this.camera.fov);
+    const settings = withTilt(this.composite.settings, tilt);
+    try {
+      const cam = plateCamera(settings, base);
+      this.setView(cam.eye, cam.target, cam.fov_y);
+    } catch {
+      return null; // a camera looking straight down: keep the view
+    }
+    return settings;
+  }
+
+  private placeHorizon(): void {
+    const canvas = this.renderer.domElement;
+    const rect = { left: canvas.offsetLeft, top: canvas.offsetTop, width: canvas.clientWidth, height: canvas.clientHeight };
+    const show = this.plateOn && !this.locked;
+    this.horizon.place(rect, show ? horizonFraction(viewPitch(this.eye, this.target), this.camera.fov) : null);
   }
 
   get eye(): Vec3 {
@@ -160,18 +282,30 @@ export class Viewport {
     this.camera.updateMatrixWorld();
     this.renderer.setRenderTarget(null);
     this.renderer.clear();
-    this.background.render(this.renderer, this.camera);
+    this.background.render(this.renderer, this.camera, this.plateOn);
     this.renderer.render(this.scene, this.camera);
     this.pacer?.frameSubmitted();
+    this.placeHorizon();
     const callbacks = this.afterRender.splice(0);
     for (const fn of callbacks) fn();
   }
 
+  /** Fills the container; in plate mode, the largest rect of the plate's aspect, centred. */
   private resize(): void {
     const w = Math.max(1, this.container.clientWidth);
     const h = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, h, true);
-    this.camera.aspect = w / h;
+    const style = this.renderer.domElement.style;
+    if (this.plateOn && this.composite) {
+      const { width, height } = this.composite;
+      const r = fitPlate(w, h, width, height);
+      this.renderer.setSize(r.width, r.height, true);
+      Object.assign(style, { position: "absolute", left: `${r.left}px`, top: `${r.top}px` });
+      this.camera.aspect = width / height; // the engine's camera: exactly the plate's aspect
+    } else {
+      this.renderer.setSize(w, h, true);
+      Object.assign(style, { position: "", left: "", top: "" });
+      this.camera.aspect = w / h;
+    }
     this.camera.updateProjectionMatrix();
     this.renderNow(); // a resize clears the drawing buffer: redraw at once
   }
