@@ -431,3 +431,33 @@ def test_the_new_endpoints_need_the_token(editor, dist):
 
     assert run(go()) == [403, 403, 403]
     assert not (editor.folder / "plates" / "p.png").exists()
+
+
+def test_history_restore_keeps_it_and_project_open_reads_its_own(editor, dist):
+    other = json.loads(editor.path.read_text())
+    other["composite"] = {"plate": "plates/photo.png", "horizon": 0.3, "shadow_catcher": False}
+    other["strokes"] = []
+    (editor.folder / "other.json").write_text(json.dumps(other))
+    plain = {k: v for k, v in other.items() if k != "composite"}
+    (editor.folder / "plain.json").write_text(json.dumps(plain))
+    name = editor.path.stem
+
+    async def go():
+        async with served(editor, dist) as srv:
+            c = await srv.client()
+            _, state = await _set(c, _settings(tilt=5.0))
+            await c.send({"type": "history.list"})
+            listing = (await c.until(lambda m: m["type"] == "history.listing"))[-1]
+            oldest = listing["versions"][-1]["number"]
+            restored = await c.change({"type": "history.restore", "version": oldest})
+            opened = await c.change({"type": "project.open", "name": "other"})
+            bare = await c.change({"type": "project.open", "name": "plain"})
+            back = await c.change({"type": "project.open", "name": name})
+            return state, restored, opened, bare, back
+
+    state, restored, opened, bare, back = run(go())
+    assert "ack" in restored and restored["state"]["composite"] == state["composite"]
+    assert opened["state"]["composite"]["settings"] == {**other["composite"], "antialias": 2}
+    assert opened["state"]["composite"]["shadowCatcher"] is False
+    assert bare["state"]["composite"] is None
+    assert back["state"]["composite"] == state["composite"]
