@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 
 F32 = NDArray[np.float32]
 DISPLAY_MAX = 4096  # longest side of the display PNG
-KEEP = 3  # decoded plates kept
+KEEP = 3  # plates kept (their sizes; decoded ones within KEEP_BYTES)
+KEEP_BYTES = 1 << 30  # decoded pixels kept beyond the newest plate (a 40 Mpx plate: 480 MB)
 FORMATS = ("png", "exr", "zip")
 ENV_WIDTH = 2048
 
@@ -89,9 +90,19 @@ class Plates:
         with self._lock:
             entry = self._entries.setdefault(key, entry)
             self._entries.move_to_end(key)
-            while len(self._entries) > KEEP:
-                self._entries.popitem(last=False)
+            self._trim()
         return entry
+
+    def _trim(self) -> None:
+        """Forget the oldest plates beyond KEEP, and the oldest pixels beyond KEEP_BYTES."""
+        while len(self._entries) > KEEP:
+            self._entries.popitem(last=False)
+        total = 0
+        for entry in reversed(self._entries.values()):  # newest first; the newest stays
+            if entry.linear is not None:
+                total += entry.linear.nbytes
+                if total > KEEP_BYTES and entry is not next(reversed(self._entries.values())):
+                    entry.linear = None
 
     def size(self, path: Path) -> tuple[int, int]:
         """(width, height) from the header alone, checked."""
@@ -100,11 +111,14 @@ class Plates:
     def load(self, path: Path) -> F32:
         """The plate (H, W, 3) float32 linear RGB (the engine's load_plate), read-only."""
         _, entry = self._entry(path)
-        if entry.linear is None:
+        linear = entry.linear
+        if linear is None:
             linear = load_plate(path)
             linear.setflags(write=False)
-            entry.linear = linear
-        return entry.linear
+            with self._lock:
+                entry.linear = linear
+                self._trim()
+        return linear
 
     def remember(self, path: Path, linear: F32) -> None:
         """A plate just loaded (an upload's), so that composite.set need not decode it."""

@@ -461,3 +461,24 @@ def test_history_restore_keeps_it_and_project_open_reads_its_own(editor, dist):
     assert opened["state"]["composite"]["shadowCatcher"] is False
     assert bare["state"]["composite"] is None
     assert back["state"]["composite"] == state["composite"]
+
+
+def test_plates_are_decoded_once_per_file_version(tmp_path, monkeypatch):
+    from envpaint.server import composite
+
+    calls = []
+    real = composite.load_plate
+    monkeypatch.setattr(composite, "load_plate", lambda p: calls.append(p) or real(p))
+    path = tmp_path / "p.png"
+    path.write_bytes(png_bytes(photo()))
+    plates = composite.Plates()
+    first = plates.load(path)
+    assert plates.load(path) is first and plates.size(path) == (W, H)
+    assert plates.display(path) == plates.display(path) and len(calls) == 1
+    assert not first.flags.writeable
+    path.write_bytes(png_bytes(photo(W, H + 8, seed=9)))  # another size, so another version
+    assert plates.size(path) == (W, H + 8) and plates.load(path).shape == (H + 8, W, 3)
+    assert len(calls) == 2
+    path.unlink()
+    with pytest.raises(composite.EnvpaintError, match=r"p\.png"):
+        plates.load(path)
