@@ -21,6 +21,7 @@ import pytest
 from envpaint.io.project import load_project
 from envpaint.server.frames import encode_frame
 from envpaint.server.gpu import scene_payload
+from envpaint.server.gpu_reference import shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -163,6 +164,101 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     srgb = np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
     assert np.median(np.abs(shown - srgb)) < 2 / 255
     assert np.percentile(np.abs(shown - srgb), 90) < 4 / 255
+
+
+def srgb(linear):
+    linear = np.clip(linear, 0, 1)
+    return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
+
+
+def render_pixels(page, eye) -> np.ndarray:
+    """(512, 512, 4) RGBA8 of the display path, bottom row first."""
+    return np.frombuffer(base64.b64decode(page.evaluate(
+        "([e, t]) => window.prt.render(e, t)", [eye, TARGET])), np.uint8).reshape(512, 512, 4)
+
+
+def project(points, eye):
+    """Harness camera (35 degrees, square 512 canvas): pixel x, y in [-1, 1] and depth."""
+    eye = np.asarray(eye, np.float64)
+    forward = np.array(TARGET) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0, 1, 0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - eye
+    depth = rel @ forward
+    f = 1.0 / np.tan(np.radians(35) / 2)
+    return (rel @ right) / depth * f, (rel @ up) / depth * f, depth
+
+
+def ground_pixels(design, eye, margin: float = 0.9):
+    """Ground vertex indices (into the ground object) the harness camera sees clear of the
+    bunny's silhouette (2 px), and the pixel (row from the bottom, column) of each."""
+    points = design.scene.objects[1].vertices
+    x, y, depth = project(points, eye)
+    to_eye = np.asarray(eye) - points
+    to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
+    seen = ~design.caster.occluded(points + 1e-4 * to_eye, to_eye)  # not behind the bunny
+    bx, by, _ = project(design.scene.objects[0].vertices, eye)
+    bunny = np.zeros((516, 516), bool)
+    bc = np.clip(np.round((bx + 1) / 2 * 512 - 0.5).astype(int), -2, 513) + 2
+    br = np.clip(np.round((by + 1) / 2 * 512 - 0.5).astype(int), -2, 513) + 2
+    for dr in range(-2, 3):
+        for dc in range(-2, 3):
+            bunny[np.clip(br + dr, 0, 515), np.clip(bc + dc, 0, 515)] = True
+    col = np.round((x + 1) / 2 * 512 - 0.5).astype(int)
+    row = np.round((y + 1) / 2 * 512 - 0.5).astype(int)
+    ok = (np.abs(x) < margin) & (np.abs(y) < margin) & (depth > 0) & seen
+    ok[ok] &= ~bunny[row[ok] + 2, col[ok] + 2]
+    inside = np.flatnonzero(ok)
+    return inside, row[inside], col[inside]
+
+
+def test_shadow_catcher_pixels(page, design):
+    """Plate mode on the ground (web/src/prt/mesh.frag.glsl): a pixel at a shadowed ground
+    vertex shows plate * clamp(with / without, 0, 1) of the numpy model (gpu_reference), times
+    the exposure; where no triangle around a vertex is shadowed (few: the bunny blocks some
+    direction of 99.7% of the ground's vertices), exactly the plate; with the shadow catcher
+    off, exactly the plate everywhere."""
+    meta, arrays = scene_payload(design)
+    coeffs = np.random.default_rng(3).uniform(0.0, 1.0, (design.basis.size, 3))
+    coeffs[:40] *= 6  # some strong lights, for a clear shadow
+    page.evaluate("c => window.prt.setLighting(c)", coeffs.ravel().tolist())
+    plate8 = np.array([200, 170, 120])
+    c = plate8 / 255
+    plate = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    ids, _, without, ratio = shadow_catcher(meta, arrays, coeffs)
+    without_js = page.evaluate("p => window.prt.setPlate(p, true)", plate8.tolist())
+    assert np.allclose(without_js, without[0], rtol=1e-6)
+    start = int(design.scene.offsets[1])
+    local = ids - start
+    eye = [0.0, 2.0, 2.6]
+    inside, row, col = ground_pixels(design, eye)
+    faces = design.scene.objects[1].faces
+    near_shadow = np.zeros(len(local), bool)  # a vertex of a triangle with a shadowed corner
+    shadowed = arrays["shadowed"][ids] > 0
+    near_shadow[faces[shadowed[faces].any(axis=1)].ravel()] = True
+    for stops in (0.0, -1.0):
+        page.evaluate("s => window.prt.setExposure(s)", stops)
+        shown = render_pixels(page, eye)[row, col, :3].astype(np.float64)
+        expected = np.round(srgb(plate * ratio[inside] * 2.0 ** stops) * 255)
+        dark = shadowed[inside] & (ratio[inside].min(axis=1) < 0.9)
+        clear = ~near_shadow[inside]
+        assert dark.sum() > 30
+        diff = np.abs(shown - expected)
+        print(f"exposure {stops:+g}: {dark.sum()} shadowed pixels (ratio down to "
+              f"{ratio[inside][dark].min():.3f}): |8-bit error| median "
+              f"{np.median(diff[dark]):.1f}, max {diff[dark].max():.0f}, "
+              f"90th percentile {np.percentile(diff[dark], 90):.1f}; {clear.sum()} clear pixels, "
+              f"max error {diff[clear].max(initial=0):.0f}")
+        assert np.median(diff[dark]) <= 1.0
+        assert np.percentile(diff[dark], 90) <= 3.0
+        assert diff[clear].max(initial=0) == 0  # the plate itself
+    page.evaluate("s => window.prt.setExposure(s)", 0.0)
+    page.evaluate("p => window.prt.setPlate(p, false)", plate8.tolist())
+    off = render_pixels(page, eye)[row, col, :3].astype(np.float64)
+    assert np.abs(off - np.round(srgb(plate) * 255)).max() == 0
+    page.evaluate("() => window.prt.setPlate(null, false)")
 
 
 def test_frame_time(page, design):

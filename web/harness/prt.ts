@@ -4,6 +4,7 @@
 import * as THREE from "three";
 import { decodeFrame } from "../src/net/frames";
 import { buildPrtScene, type PrtScene } from "../src/prt";
+import { plateTexture } from "../src/view/background";
 
 type Vec3 = [number, number, number];
 
@@ -55,6 +56,22 @@ const api = {
   },
   setExposure(stops: number): void {
     prt!.setExposure(stops);
+  },
+  /** Plate mode on the ground: a plate of one sRGB 8-bit colour (null: off), with or without
+   * the shadow catcher. Returns the ground's radiance without the object (or null). */
+  setPlate(srgb8: Vec3 | null, shadowCatcher: boolean): number[] | null {
+    let tex: THREE.Texture | null = null;
+    if (srgb8) {
+      const plate = document.createElement("canvas");
+      plate.width = 64;
+      plate.height = 48;
+      const ctx = plate.getContext("2d")!;
+      ctx.fillStyle = `rgb(${srgb8.join(",")})`;
+      ctx.fillRect(0, 0, plate.width, plate.height);
+      tex = plateTexture(plate);
+    }
+    prt!.setPlate(tex, shadowCatcher);
+    return prt!.groundWithout();
   },
   /** Per-vertex linear radiance (N * 3 float32, base64) seen from `eye`. */
   readback(eye: Vec3, target: Vec3, fovY = 35): string {

@@ -73,6 +73,19 @@ void main() {
   #include <colorspace_fragment>
 }`;
 
+/** The plate's texture as the backdrop and the ground's shadow catcher sample it: sRGB,
+ * row 0 at the top (flipY false: an ImageBitmap ignores flipY anyway), mipmapped. */
+export function plateTexture(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement): THREE.Texture {
+  const tex = new THREE.Texture(image);
+  tex.colorSpace = THREE.SRGBColorSpace;
+  tex.flipY = false;
+  tex.minFilter = THREE.LinearMipmapLinearFilter;
+  tex.magFilter = THREE.LinearFilter;
+  tex.generateMipmaps = true;
+  tex.needsUpdate = true;
+  return tex;
+}
+
 export class Background {
   readonly scene = new THREE.Scene();
   readonly camera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
@@ -158,16 +171,7 @@ export class Background {
   setPlate(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement | null): void {
     this.plate?.dispose();
     this.plate = null;
-    if (image) {
-      const tex = new THREE.Texture(image);
-      tex.colorSpace = THREE.SRGBColorSpace;
-      tex.flipY = false; // an ImageBitmap ignores flipY anyway: row 0 at the top for every source
-      tex.minFilter = THREE.LinearMipmapLinearFilter;
-      tex.magFilter = THREE.LinearFilter;
-      tex.generateMipmaps = true;
-      tex.needsUpdate = true;
-      this.plate = tex;
-    }
+    if (image) this.plate = plateTexture(image);
     this.material.uniforms.uPlate.value = this.plate;
   }
 
