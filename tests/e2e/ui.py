@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 
@@ -54,3 +55,62 @@ def upload_mesh(page, path: Path) -> None:
 
 def message_text(page) -> str:
     return page.locator(testid("message")).inner_text()
+
+
+# ------------------------------------------------------------------ the Photo panel
+
+
+def load_plate_file(page, path: Path) -> None:
+    """Load a photo as the background plate through the Photo panel's file input."""
+    page.locator(testid("plate-file")).set_input_files(str(path))
+
+
+def canvas_box(page) -> dict:
+    return page.locator(testid("viewport-canvas")).bounding_box()
+
+
+def picked_colour(page) -> list[float]:
+    """The last colour picked from the plate, linear, at full precision."""
+    return json.loads(page.locator(testid("plate-picked")).get_attribute("data-linear"))
+
+
+def plate_pixel_under(box: dict, cx: float, cy: float, width: int, height: int) -> list[int]:
+    """The plate pixel (centres at integers) under client (cx, cy) over ``box`` showing a
+    width x height plate: the rule the page uses."""
+    fx, fy = (cx - box["x"]) / box["width"], (cy - box["y"]) / box["height"]
+    return [min(width - 1, max(0, round(fx * width - 0.5))),
+            min(height - 1, max(0, round(fy * height - 0.5)))]
+
+
+def pick_on_plate(page, target: str, x: int, y: int, width: int, height: int
+                  ) -> tuple[list[int], list[float]]:
+    """Click (at whole client pixels) near the centre of plate pixel (x, y) on ``target``
+    (the Photo panel's thumbnail, or the viewport canvas with the eyedropper); returns the
+    pixel under the click and the colour picked there, once the engine has answered."""
+    element = page.locator(testid(target))
+    element.scroll_into_view_if_needed()
+    box = element.bounding_box()
+    cx = round(box["x"] + (x + 0.5) / width * box["width"])
+    cy = round(box["y"] + (y + 0.5) / height * box["height"])
+    before = page.locator(testid("plate-picked")).get_attribute("data-pixel")
+    page.mouse.click(cx, cy)
+    page.wait_for_function("b => (document.querySelector('[data-testid=plate-picked]')"
+                           ".dataset.pixel ?? null) !== b", arg=before, timeout=30_000)
+    pixel = json.loads(page.locator(testid("plate-picked")).get_attribute("data-pixel"))
+    assert pixel == plate_pixel_under(box, cx, cy, width, height), (pixel, box, cx, cy)
+    return pixel, picked_colour(page)
+
+
+def export_composite(page, folder: Path, *, fmt: str) -> Path:
+    page.locator(testid("composite-format")).select_option(fmt)
+    with page.expect_download(timeout=180_000) as download:
+        page.locator(testid("composite-export")).click()
+    target = folder / download.value.suggested_filename
+    download.value.save_as(target)
+    return target
+
+
+def wait_view_current(page) -> None:
+    """Until the view shows the latest revision's lights."""
+    page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision",
+                           timeout=180_000)

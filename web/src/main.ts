@@ -52,7 +52,7 @@ function start(root: HTMLElement): void {
     store, conn, http: new Http(token), view, messages,
     timings: { firstShadedFrameMs: null, lastStrokeToViewMs: null },
     strokeReleased: (seq) => session?.strokeReleased(seq),
-    pickPlate: (x, y) => picks!.pick(x, y, photo.radius),
+    pickPlate: (x, y) => photo.pick(x, y),
     fail: (err) => { if (!(err instanceof RequestError && err.reply)) messages.error((err as Error).message); },
   };
   session = new Session(app);

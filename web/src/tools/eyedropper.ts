@@ -52,11 +52,11 @@ export class EyedropperTool implements Tool {
     return this.app.store.backdrop === "photo" && !!this.app.store.state?.composite;
   }
 
-  /** The plate pixel under a client position while the photo is shown, else null. */
+  /** The plate pixel under a client position while the photo is shown (centres at integers), else null. */
   private platePixel(clientX: number, clientY: number): { x: number; y: number } | null {
     if (!this.plateShown()) return null;
-    const view = this.app.view as unknown as { platePixelAt?(x: number, y: number): { x: number; y: number } | null };
-    return view.platePixelAt?.(clientX, clientY) ?? null;
+    const p = this.app.view.platePixelAt(clientX, clientY);
+    return p && { x: Math.round(p.x), y: Math.round(p.y) }; // the pixel under the click
   }
 }
 

@@ -6,7 +6,7 @@
 
 import type { App } from "../app";
 import type { CompositeSettings, CompositeState, ServerMessage, Vec3 } from "../protocol.gen";
-import type { RGB } from "../colour";
+import { linearToHex, type RGB } from "../colour";
 import { saveBlob } from "../net/http";
 import { applyPicked } from "../tools/eyedropper";
 import { button, filePicker, h, icon, row, select } from "./dom";
@@ -72,17 +72,11 @@ export class PlatePicks {
   }
 }
 
-/** The viewport's and store's plate API (the VIEWPORT engineer's; optional until it lands). */
-interface PlateView { setPlate?(image: HTMLCanvasElement | null): void }
-interface LockStore { cameraLocked?: boolean; setCameraLocked?(locked: boolean): void }
-const setPlate = (app: App, image: HTMLCanvasElement | null) => (app.view as unknown as PlateView).setPlate?.(image);
-const lockStore = (app: App) => app.store as unknown as LockStore;
-
 export interface PhotoPanel {
   el: HTMLElement;
   load(file: File): Promise<void>;
-  /** The eyedropper's pick radius in plate pixels. */
-  readonly radius: number;
+  /** The eyedropper on the plate: picks around plate pixel (x, y) with the panel's radius, shows it. */
+  pick(x: number, y: number): Promise<RGB>;
 }
 
 export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
@@ -90,7 +84,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   const composite = () => store.state?.composite ?? null;
 
   // ---- the plate: thumbnail, and the full image handed to the view
-  const thumb = h("canvas", { class: "ref-image", "data-testid": "plate-thumbnail", hidden: true, title: "Click to pick a colour from the photo" });
+  const thumb = h("canvas", { class: "plate-thumb", "data-testid": "plate-thumbnail", hidden: true, title: "Click to pick a colour from the photo" });
   const hint = h("p", { class: "muted small", "data-testid": "plate-empty" }, "Load a photo (PNG, JPEG, EXR, HDR) to put the model in it: it is shown behind the model, seen through a camera matched to it, and colours can be picked from it.");
   const info = h("span", { class: "muted small", "data-testid": "plate-info" });
   let shown = "";       // plateKey of the plate on screen
@@ -102,7 +96,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     const generation = ++fetching;
     if (!c) {
       shown = "";
-      setPlate(app, null);
+      app.view.setPlate(null);
       thumb.hidden = true;
       hint.hidden = false;
       info.textContent = "";
@@ -125,7 +119,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     thumb.getContext("2d")!.drawImage(bitmap, 0, 0, thumb.width, thumb.height);
     bitmap.close();
     shown = key;
-    setPlate(app, full);
+    app.view.setPlate(full);
     thumb.hidden = false;
     hint.hidden = true;
     info.textContent = `${c.settings.plate.replace(/^.*\//, "")} · ${c.width} × ${c.height}`;
@@ -185,7 +179,8 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   numberChange(tilt, -89, 89, (v) => send({ tilt: v }));
   numberChange(radius, 0, 50, () => {});
   shadow.addEventListener("change", () => send({ shadow_catcher: shadow.checked }));
-  lock.addEventListener("change", () => lockStore(app).setCameraLocked?.(lock.checked));
+  lock.addEventListener("change", () => store.setCameraLocked(lock.checked));
+  store.on("cameraLocked", (locked) => { lock.checked = locked; });
 
   // ---- export
   const format = select("composite-format", [["zip", "PNG + EXR + environment (.zip)"], ["png", "PNG (sRGB, 8-bit)"], ["exr", "EXR (linear)"]], "zip", () => {});
@@ -206,7 +201,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   const render = () => {
     const c = composite();
     for (const el of [fov, tilt, shadow, remove, exportButton]) el.disabled = c === null;
-    lock.checked = lockStore(app).cameraLocked ?? lock.checked;
+    lock.checked = store.cameraLocked;
     if (!c) return;
     if (document.activeElement !== fov) fov.value = String(Number(c.camera.fov_y.toFixed(2)));
     if (document.activeElement !== tilt) tilt.value = String(Number(pitchBelow(c.camera.eye, c.camera.target).toFixed(2)));
@@ -216,12 +211,23 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   store.on("state", (s) => { render(); void showPlate(s.composite ?? null); });
   store.on("connection", ({ status }) => { if (status === "open") shown = ""; }); // the engine may have restarted
 
+  // the last colour picked from the plate (linear; data-linear holds it at full precision)
+  const swatch = h("span", { class: "swatch" });
+  const picked = h("span", { class: "muted small", "data-testid": "plate-picked" }, "—");
+  const pick = async (x: number, y: number): Promise<RGB> => {
+    const colour = await picks.pick(x, y, Number(radius.value) || 0);
+    picked.dataset.linear = JSON.stringify(colour);
+    picked.dataset.pixel = JSON.stringify([x, y]);
+    picked.textContent = `(${x}, ${y}): ${colour.map((v) => v.toFixed(3)).join(", ")}`;
+    swatch.style.background = linearToHex(colour.map((v) => Math.min(1, v)) as RGB);
+    return colour;
+  };
   thumb.addEventListener("click", (e) => {
     const c = composite();
     if (!c) return;
     const rect = thumb.getBoundingClientRect();
     const { x, y } = platePixel((e.clientX - rect.left) / rect.width, (e.clientY - rect.top) / rect.height, c.width, c.height);
-    picks.pick(x, y, Number(radius.value) || 0).then((colour) => applyPicked(app, colour), () => {});
+    pick(x, y).then((colour) => applyPicked(app, colour), () => {});
   });
 
   const el = h("div", { class: "stack", "data-testid": "photo-panel" },
@@ -231,11 +237,12 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     row("Tilt", h("div", { class: "inline" }, tilt, h("span", { class: "muted small" }, "° below horizontal"))),
     row("Shadow", h("label", { class: "check" }, shadow, "catch the shadow on the ground")),
     row("Pick radius", h("div", { class: "inline" }, radius, h("span", { class: "muted small" }, "px of the photo"))),
+    row("Picked", h("div", { class: "inline" }, swatch, picked)),
     row("Camera", h("label", { class: "check" }, lock, "lock while painting")),
     h("div", { class: "inline end" }, remove),
     h("hr"),
     row("Composite", format),
     h("div", { class: "inline end" }, exportButton),
   );
-  return { el, load, get radius() { return Number(radius.value) || 0; } };
+  return { el, load, pick };
 }
