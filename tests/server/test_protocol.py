@@ -57,3 +57,23 @@ def test_a_huge_stroke_is_refused_by_the_schema():
     big = {**stroke(), "points": [[0.0, 0.0, 0.0]] * 5000}
     with pytest.raises(ProtocolError, match=r"stroke\.points"):
         parse_client_message(json.dumps({"type": "stroke.preview", "seq": 1, "stroke": big}))
+
+
+
+def _project_bases() -> list[int]:
+    from importlib.resources import files
+
+    doc = json.loads((files("envpaint") / "schema" / "project.schema.json").read_text())
+    return doc["$defs"]["lighting"]["properties"]["basis"]["enum"]
+
+
+@pytest.mark.parametrize("basis", [*_project_bases(), 163])
+def test_scene_set_takes_every_basis_a_project_may_have(basis):
+    scene = {"objects": [{"name": "bunny", "mesh": "builtin:bunny",
+                          "material": {"type": "lambert"}}], "ground": True, "basis": basis}
+    text = json.dumps({"type": "scene.set", "seq": 1, "scene": scene})
+    if basis in _project_bases():
+        assert parse_client_message(text)["scene"]["basis"] == basis
+    else:
+        with pytest.raises(ProtocolError, match="basis"):
+            parse_client_message(text)

@@ -174,7 +174,10 @@ export interface SceneSettings {
    */
   objects: [ObjectSettings, ...ObjectSettings[]];
   ground: boolean;
-  basis: 162 | 642;
+  /**
+   * SRBF lights; 2562 solves in seconds, not milliseconds (docs/benchmarks.md).
+   */
+  basis: 162 | 642 | 2562;
 }
 /**
  * One scene object. 'mesh' is 'builtin:bunny' or a path inside the project folder (as returned by /api/upload). 'material' is a material object of the project format (envpaint/schema/project.schema.json).
