@@ -85,9 +85,10 @@ export class Session {
         return;
       }
       case "ack": {
-        // camera.set and project.save change the revision but keep the lights (no lighting frame)
+        // camera.set, project.save and composite.set change the revision but keep the lights
+        // (no lighting frame; the server's LIGHTS_KEPT)
         const kind = this.app.conn.typeOf(msg.seq);
-        if ((kind === "camera.set" || kind === "project.save") && store.lightsRevision === (store.state?.revision ?? -1)) {
+        if ((kind === "camera.set" || kind === "project.save" || kind === "composite.set") && store.lightsRevision === (store.state?.revision ?? -1)) {
           store.lightsRevision = msg.revision;
         }
         return;
