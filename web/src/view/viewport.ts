@@ -90,6 +90,8 @@ export class Viewport {
     this.controls.enableDamping = false; // damping needs a render loop
     this.controls.zoomToCursor = true;
     this.controls.addEventListener("change", () => this.requestRender());
+    // OrbitControls stops taking the context menu while disabled (a locked camera): keep it off
+    this.renderer.domElement.addEventListener("contextmenu", (e) => e.preventDefault());
     this.setLeftButton("tool");
 
     this.scene.add(this.paintOverlay.object, this.selectionOverlay.object);
