@@ -10,7 +10,9 @@ order of priority:
    superseded while a solve ran is never solved;
 3. the pending rotate target, then the drag's iteration towards it, ~30 ms at a time, each
    batch answered by a lighting frame;
-4. when nothing else is waiting, taking the last preview's stroke out of the design again.
+4. when nothing else is waiting, taking the last preview's stroke out of the design again
+   (``preview.drop``, sent when the painting is cancelled, does it at once and sends the
+   committed lights back).
 
 What the pages see of the committed design (scene frame, state, lighting) is cached in
 ``view``, so a hello is answered at once, even while a precompute runs.
@@ -214,6 +216,9 @@ class Session:
             self._side_tasks.add(task)
             task.add_done_callback(self._side_tasks.discard)
         elif kind == "plate.pick":  # in order with the edits, but a preview stays pending
+            self._edits.append((client, msg, time.perf_counter()))
+        elif kind == "preview.drop":  # after the preview being solved, if any
+            self._preview = None
             self._edits.append((client, msg, time.perf_counter()))
         elif kind == "stroke.preview":
             self._preview = (client, msg)
@@ -447,6 +452,10 @@ class Session:
             ed.set_camera(msg["eye"], msg["target"], msg["fov_y"])
         elif kind == "composite.set":
             ed.set_composite(msg["composite"])
+        elif kind == "preview.drop":
+            if ed.previewing:
+                ed.clear_preview()
+            out.lighting = self.view.lighting  # the committed lights, as the pages last saw
         elif kind == "plate.pick":
             color = ed.pick_plate(msg["x"], msg["y"], msg.get("radius", 2.0))
             out.reply = {"type": "plate.colour", "seq": msg["seq"], "color": color}

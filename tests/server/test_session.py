@@ -170,6 +170,31 @@ def test_an_edit_drops_a_pending_preview(editor, dist):
     assert out["ack"]["id"] in [s["id"] for s in out["state"]["strokes"]]
 
 
+def test_a_dropped_preview_gives_the_committed_lights_back(editor, dist):
+    async def go():
+        async with served(editor, dist) as srv:
+            c = await srv.client()
+            committed = editor.design.coefficients.copy()
+            revision = editor.revision
+            shown = await c.send({"type": "stroke.preview", "stroke": stroke((0.9, 0.2, 0.2))})
+            await c.until(lambda m: m["type"] == "lighting" and m["seq"] == shown)
+            await c.send({"type": "stroke.preview", "stroke": stroke((0.2, 0.9, 0.9))})
+            drop = await c.send({"type": "preview.drop"})
+            got = await c.until(lambda m: m["type"] == "lighting" and m["seq"] == drop)
+            got += await c.quiet(0.5)
+            return committed, revision, drop, got, editor.previewing
+
+    committed, revision, drop, got, previewing = run(go())
+    frames = [m for m in got if m["type"] == "lighting"]
+    # the pending preview may have been solved before the drop arrived, but no preview
+    # frame comes after the drop's, which holds the committed lights
+    assert frames[-1]["seq"] == drop and frames[-1]["preview"] is False
+    np.testing.assert_array_equal(_coeffs(frames[-1]), committed.astype(np.float32))
+    assert any(m["type"] == "ack" and m["seq"] == drop for m in got)
+    assert editor.revision == revision and not previewing
+    assert not any(m["type"] == "state" for m in got)  # not an edit
+
+
 def test_a_preview_that_replaces_a_stroke_solves_the_moved_stroke(editor, dist):
     moved_to = SURFACE[2]
 

@@ -27,7 +27,8 @@ export type ClientMessage =
   | HistoryList
   | HistoryRestore
   | CompositeSet
-  | PlatePick;
+  | PlatePick
+  | PreviewDrop;
 /**
  * Client's request counter; echoed in replies.
  */
@@ -333,6 +334,13 @@ export interface PlatePick {
    * Pixels.
    */
   radius?: number;
+}
+/**
+ * The stroke being painted was cancelled (Esc): a pending preview is dropped unsolved, and the committed design's lights come back in a lighting frame (preview false) after any preview frame already sent. Answered by ack; not an edit.
+ */
+export interface PreviewDrop {
+  type: "preview.drop";
+  seq: Seq;
 }
 /**
  * Binary. Geometry and light transfer for the viewport's PRT shader. 'gpu' is the shader's metadata (envpaint/server/gpu.py documents it); the arrays are named there too.

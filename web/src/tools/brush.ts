@@ -16,7 +16,10 @@ export class BrushTool implements Tool {
   private points: Vec3[] = [];
   private radius = 0;
   private active = false;
-  private readonly preview = perFrame<StrokeInput>((stroke) => this.app.conn.send({ type: "stroke.preview", stroke }));
+  private previewed = false; // a preview of this stroke reached the engine
+  private readonly preview = perFrame<StrokeInput>((stroke) => {
+    this.previewed = this.app.conn.send({ type: "stroke.preview", stroke }) >= 0 || this.previewed;
+  });
 
   constructor(private readonly app: App, readonly id: Brush) {
     this.hint = id === "diffuse"
@@ -26,6 +29,7 @@ export class BrushTool implements Tool {
 
   down(e: PointerEvent): void {
     this.active = true;
+    this.previewed = false;
     this.points = [];
     this.radius = 0;
     this.addAt(e.clientX, e.clientY);
@@ -55,6 +59,8 @@ export class BrushTool implements Tool {
     this.active = false;
     this.points = [];
     this.preview.drop();
+    if (this.previewed) this.app.conn.send({ type: "preview.drop" }); // back to the committed lights
+    this.previewed = false;
     this.app.view.paintOverlay.clear();
     this.app.view.requestRender();
   }

@@ -13,6 +13,7 @@ interface Drag {
   startHit: Vec3;
   screen: [number, number][];
   points: Vec3[];
+  previewed: boolean; // a preview of the moved stroke reached the engine
 }
 
 export class MoveTool implements Tool {
@@ -36,7 +37,7 @@ export class MoveTool implements Tool {
     this.drag = {
       stroke, startX: e.clientX, startY: e.clientY, startHit: hit.point,
       screen: stroke.points.map((p) => this.app.view.worldToScreen(p)),
-      points: stroke.points.map((p) => [...p] as Vec3),
+      points: stroke.points.map((p) => [...p] as Vec3), previewed: false,
     };
   }
 
@@ -62,6 +63,7 @@ export class MoveTool implements Tool {
   }
 
   cancel(): void {
+    if (this.drag?.previewed) this.app.conn.send({ type: "preview.drop" }); // back to the committed lights
     this.drag = null;
     this.preview.drop();
     this.app.view.paintOverlay.clear();
@@ -81,9 +83,9 @@ export class MoveTool implements Tool {
 
   private sendPreview(d: Drag): void {
     const s = d.stroke;
-    this.app.conn.send({
+    d.previewed = this.app.conn.send({
       type: "stroke.preview", replaces: s.id,
       stroke: { brush: s.brush, color: s.color, points: d.points as [Vec3, ...Vec3[]], radius: s.radius, eye: s.eye },
-    });
+    }) >= 0 || d.previewed;
   }
 }
