@@ -7,6 +7,7 @@ takes seconds per glossy pass, so the page is loaded once).
 
 from __future__ import annotations
 
+import base64
 import io
 import zipfile
 from pathlib import Path
@@ -45,10 +46,12 @@ pytestmark = pytest.mark.slow  # a few minutes of SwiftShader
 
 W, H = 480, 320
 RADIUS = 2  # the Photo panel's default pick radius
-# plate pixels to pick: an orange card (upper left), a green patch (ground, right), the sky
-ORANGE, GREEN, SKY = (50, 60), (430, 250), (420, 40)
-# where to paint each picked colour on the bunny (world points the strokes are aimed at)
-AIMS = [(-0.12, 0.55, 0.1), (0.12, 0.35, 0.15), (0.2, 0.6, 0.0)]
+# plate pixels to pick: an orange card (upper left), the brown ground, the blue sky
+ORANGE, GROUND, SKY = (50, 60), (240, 290), (420, 40)
+# where each is painted, as the paper does: the orange on a side facing right, the ground's
+# colour under the belly (normal down), the sky's on the back (normal up); the strokes are
+# aimed at these world points
+AIMS = [(0.3, 0.2, 0.1), (-0.3, 0.2, 0.1), (-0.1, 0.6, 0.1)]
 
 
 def _plate_pixels(seed: int = 5) -> np.ndarray:
@@ -61,7 +64,7 @@ def _plate_pixels(seed: int = 5) -> np.ndarray:
     brown = np.stack([120 + 40 * (y / H), 95 + 25 * (y / H), 70 + 10 * x / W], -1)
     img = np.where(sky[..., None], blue, brown)
     img[30:95, 20:85] = (235, 140, 55)
-    img[225:280, 400:465] = (95, 165, 70)
+    img[225:280, 400:465] = (95, 165, 70)  # a green patch
     img += rng.uniform(-14, 14, img.shape)
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
 
@@ -159,7 +162,7 @@ def test_a_photo_becomes_the_plate_with_its_aspect_and_matched_camera(page, serv
 def test_b_picked_colours_paint_the_bunny_towards_them(page, server, plate_file):
     plate = load_plate(plate_file)
     picks, pixels = [], []
-    for px, py in (ORANGE, GREEN):  # on the Photo panel's thumbnail
+    for px, py in (ORANGE, GROUND):  # on the Photo panel's thumbnail
         pixel, colour = pick_on_plate(page, "plate-thumbnail", px, py, W, H)
         pixels.append(pixel)
         picks.append(colour)
@@ -184,7 +187,7 @@ def test_b_picked_colours_paint_the_bunny_towards_them(page, server, plate_file)
         point = surface_point(page, server.project, aim)
         x, y = screen(page, point)
         revision = page.evaluate("window.envpaint.revision")
-        drag(page, [(x + dx, y) for dx in np.linspace(-25, 25, 6)])
+        drag(page, [(x + dx, y) for dx in np.linspace(-20, 20, 6)])
         wait_revision_above(page, revision)
     page.wait_for_function("window.envpaint.state.strokes.length === 3")
     wait_view_current(page)
@@ -239,20 +242,24 @@ def test_c_the_exported_composite_is_the_engines(page, server, plate_file, tmp_p
 
 
 def test_d_the_viewport_in_plate_mode_agrees_with_the_exported_png(page, tmp_path):
+    # lock the camera (also hides the horizon handle), then read the drawing buffer itself
+    page.locator(sel("plate-lock")).check()
+    page.wait_for_function("window.envpaint.cameraLocked() === true")
     wait_view_current(page)
     target = export_composite(page, tmp_path, fmt="png")
-    exported = Image.open(target).convert("RGB")
-    assert exported.size == (W, H)
-    page.mouse.move(2, 2)  # no brush circle over the view
-    page.evaluate("window.envpaint.renderOnce()")
-    png = page.locator(sel("viewport-canvas")).screenshot()
-    shot = Image.open(io.BytesIO(png)).convert("RGB")
-    view = np.asarray(shot.resize((W, H), Image.Resampling.BILINEAR), np.float64)
-    diff = np.abs(view - np.asarray(exported, np.float64))
+    exported = np.asarray(Image.open(target).convert("RGB"), np.float64)
+    assert exported.shape == (H, W, 3)
+    frame = page.evaluate("window.envpaint.readPixels()")
+    rgba = np.frombuffer(base64.b64decode(frame["rgba"]), np.uint8)
+    shown = Image.fromarray(rgba.reshape(frame["height"], frame["width"], 4)[..., :3])
+    assert abs(frame["width"] * H / W - frame["height"]) <= 1, frame["width"]
+    view = np.asarray(shown.resize((W, H), Image.Resampling.BOX), np.float64)
+    diff = np.abs(view - exported)
     mad = diff.mean()
-    print(f"viewport vs exported composite: mean |sRGB difference| {mad:.2f} / 255,"
-          f" 99th percentile {np.quantile(diff.max(-1), 0.99):.0f}")
-    assert mad < 6.0, mad
+    print(f"viewport ({frame['width']} x {frame['height']}) vs exported composite: mean |sRGB "
+          f"difference| {mad:.2f} / 255, 99th percentile {np.quantile(diff.max(-1), 0.99):.0f}")
+    assert mad < 4.5, mad  # 3.1 measured (SwiftShader, a 914 x 609 canvas)
+    page.locator(sel("plate-lock")).uncheck()
 
 
 def test_e_bad_photos_get_a_message_and_change_nothing(page, server, plate_file):
@@ -265,7 +272,8 @@ def test_e_bad_photos_get_a_message_and_change_nothing(page, server, plate_file)
     clear[100:140, 200:260, 3] = 0
     for name, payload in [("corrupt.png", corrupt), ("huge.png", _huge_header_png()),
                           ("transparent.png", _png(clear, "RGBA"))]:
-        page.locator(sel("message-dismiss")).click()
+        if page.locator(sel("message-dismiss")).is_visible():
+            page.locator(sel("message-dismiss")).click()
         page.locator(sel("plate-file")).set_input_files(
             files=[{"name": name, "mimeType": "image/png", "buffer": payload}])
         page.wait_for_function("n => document.querySelector('[data-testid=message]')"
