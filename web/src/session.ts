@@ -172,8 +172,10 @@ export class Session {
     store.emit("lighting", { frame, arrays });
   }
 
-  /** Moves the view; with `send`, the project remembers it (debounced like a user's orbit). */
+  /** Moves the view; with `send`, the project remembers it (debounced like a user's orbit), and
+   * then it is a user's move, which a locked camera refuses. */
   applyCamera(eye: Vec3, target: Vec3, fov: number, send: boolean): void {
+    if (send && this.app.store.cameraLocked) return; // a user's move (Home, the setCamera hook): locked
     this.app.view.setView(eye, target, fov);
     if (send) this.cameraSettled();
     else this.sentCamera = this.cameraKey();
