@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import io
+import json
 import zipfile
 from pathlib import Path
 
@@ -128,6 +129,7 @@ def _project_pixel(cam: dict, point, box: dict) -> tuple[float, float]:
 
 
 def test_a_photo_becomes_the_plate_with_its_aspect_and_matched_camera(page, server, plate_file):
+    assert page.locator(sel("composite-export")).is_disabled()  # nothing to export yet
     revision = page.evaluate("window.envpaint.revision")
     load_plate_file(page, plate_file)
     wait_revision_above(page, revision)
@@ -288,3 +290,51 @@ def test_e_bad_photos_get_a_message_and_change_nothing(page, server, plate_file)
         assert page.locator(sel("backdrop")).input_value() == "photo"
         assert canvas_box(page) == box
     assert not list((server.project.parent / "plates").glob("corrupt*"))
+
+
+def test_f_the_controls_edit_the_settings_a_reload_shows_the_plate_and_remove_drops_it(
+        page, server):
+    strokes = state(page)["strokes"]
+
+    def settle(testid: str, value: str, check: str) -> None:
+        revision = page.evaluate("window.envpaint.revision")
+        field = page.locator(sel(testid))
+        field.fill(value)
+        field.press("Enter")
+        wait_revision_above(page, revision)
+        page.wait_for_function(f"(c => {check})(window.envpaint.state.composite)")
+
+    settle("plate-fov", "30", "c.settings.fov_y === 30 && c.camera.fov_y === 30")
+    page.wait_for_function("Math.abs(window.envpaint.camera().fov_y - 30) < 1e-6")
+    settle("plate-tilt", "12", "c.settings.tilt === 12 && c.settings.horizon === undefined")
+    cam = state(page)["composite"]["camera"]
+    d = np.subtract(cam["target"], cam["eye"])
+    assert np.degrees(np.arctan2(-d[1], np.hypot(d[0], d[2]))) == pytest.approx(12, abs=1e-6)
+    page.wait_for_function("t => Math.hypot(...window.envpaint.cameraTarget()"
+                           ".map((v, k) => v - t[k])) < 1e-5", arg=cam["target"])
+    revision = page.evaluate("window.envpaint.revision")
+    page.locator(sel("plate-shadow")).uncheck()
+    wait_revision_above(page, revision)
+    page.wait_for_function("(c => c.settings.shadow_catcher === false && !c.shadowCatcher)"
+                           "(window.envpaint.state.composite)")
+    assert state(page)["strokes"] == strokes  # composite.set is no design change
+
+    # a reload fetches the plate again and shows it through the matched camera
+    page.reload()
+    page.wait_for_function("window.envpaint && window.envpaint.ready === true", timeout=180_000)
+    page.locator(sel("plate-thumbnail")).wait_for(state="visible")
+    page.wait_for_function("window.envpaint.plateMode()")
+    assert page.locator(sel("backdrop")).input_value() == "photo"
+    assert float(page.locator(sel("plate-tilt")).input_value()) == pytest.approx(12, abs=0.01)
+    assert not page.locator(sel("plate-shadow")).is_checked()
+
+    revision = page.evaluate("window.envpaint.revision")
+    page.locator(sel("plate-remove")).click()
+    wait_revision_above(page, revision)
+    page.wait_for_function("window.envpaint.state.composite === null"
+                           " && !window.envpaint.plateMode()")
+    assert page.locator(sel("plate-thumbnail")).is_hidden()
+    assert page.locator(sel("composite-export")).is_disabled()
+    assert page.locator(sel("backdrop")).input_value() == "env"
+    assert "composite" not in json.loads(server.project.read_text())
+    assert state(page)["strokes"] == strokes
