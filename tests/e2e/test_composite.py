@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from scipy import ndimage
 
 from envpaint.composite.plate import load_plate, pick_colour
 from envpaint.io.exr import parse_exr
@@ -127,6 +128,8 @@ def _project_pixel(cam: dict, point, box: dict) -> tuple[float, float]:
 
 # ------------------------------------------------------------------------------- tests
 
+_MASKS: dict[str, np.ndarray] = {}  # the engine composite's pixel masks (test c) for test d
+
 
 def test_a_photo_becomes_the_plate_with_its_aspect_and_matched_camera(page, server, plate_file):
     assert page.locator(sel("composite-export")).is_disabled()  # nothing to export yet
@@ -229,6 +232,7 @@ def test_c_the_exported_composite_is_the_engines(page, server, plate_file, tmp_p
     # the engine's composite of the autosaved project, bit for bit
     project, spec = load_composite_project(server.project)
     result, design = composite_project(project, spec)
+    _MASKS.update(object=result.object >= 1.0, shadow=result.shadow & (result.object == 0))
     assert np.array_equal(exr, result.image)
     assert np.array_equal(png, to_srgb8(result.image))
     # outside the object and its shadow: the plate itself
@@ -258,9 +262,16 @@ def test_d_the_viewport_in_plate_mode_agrees_with_the_exported_png(page, tmp_pat
     view = np.asarray(shown.resize((W, H), Image.Resampling.BOX), np.float64)
     diff = np.abs(view - exported)
     mad = diff.mean()
+    # inside the object and the shadow (away from their edges): the shading itself
+    inner = {k: ndimage.binary_erosion(m, iterations=2) for k, m in _MASKS.items()}
+    parts = {k: diff[m].mean() for k, m in inner.items()}
     print(f"viewport ({frame['width']} x {frame['height']}) vs exported composite: mean |sRGB "
-          f"difference| {mad:.2f} / 255, 99th percentile {np.quantile(diff.max(-1), 0.99):.0f}")
+          f"difference| {mad:.2f} / 255, 99th percentile {np.quantile(diff.max(-1), 0.99):.0f};"
+          f" object {parts['object']:.2f} ({inner['object'].sum()} px), shadow"
+          f" {parts['shadow']:.2f} ({inner['shadow'].sum()} px)")
     assert mad < 4.5, mad  # 3.1 measured (SwiftShader, a 914 x 609 canvas)
+    assert inner["object"].sum() > 2000 and inner["shadow"].sum() > 2000
+    assert parts["object"] < 1.5 and parts["shadow"] < 4.5, parts  # 0.60 and 3.16 measured
     page.locator(sel("plate-lock")).uncheck()
 
 
