@@ -36,6 +36,7 @@ from .test_painting import _covered
 from .ui import (
     canvas_box,
     choose_tool,
+    drop_file,
     export_composite,
     load_plate_file,
     message_text,
@@ -338,6 +339,19 @@ def test_f_the_controls_edit_the_settings_a_reload_shows_the_plate_and_remove_dr
     assert page.locator(sel("backdrop")).input_value() == "photo"
     assert float(page.locator(sel("plate-tilt")).input_value()) == pytest.approx(12, abs=0.01)
     assert not page.locator(sel("plate-shadow")).is_checked()
+
+    # a photo dropped on the page becomes the plate; the view takes its aspect
+    square = _plate_pixels()[:, 80:400]
+    revision = page.evaluate("window.envpaint.revision")
+    drop_file(page, "square.png", _png(square), "image/png")
+    wait_revision_above(page, revision)
+    page.wait_for_function("(c => c.settings.plate.endsWith('square.png') && c.width === 320"
+                           " && c.height === 320)(window.envpaint.state.composite)")
+    page.wait_for_function("(r => Math.abs(r.width - r.height) <= 1)(window.envpaint.canvasRect())")
+    assert page.locator(sel("plate-info")).inner_text().endswith("320 × 320")
+    _, colour = pick_on_plate(page, "plate-thumbnail", 100, 200, 320, 320)
+    stored = server.project.parent / state(page)["composite"]["settings"]["plate"]
+    assert np.allclose(colour, pick_colour(load_plate(stored), 100, 200, RADIUS), rtol=0, atol=1e-7)
 
     revision = page.evaluate("window.envpaint.revision")
     page.locator(sel("plate-remove")).click()

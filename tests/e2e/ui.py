@@ -114,3 +114,16 @@ def wait_view_current(page) -> None:
     """Until the view shows the latest revision's lights."""
     page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision",
                            timeout=180_000)
+
+
+def drop_file(page, name: str, data: bytes, mime: str = "application/octet-stream") -> None:
+    """Drop a file on the page, as dragging it from the desktop does."""
+    page.evaluate("""([name, bytes, mime]) => {
+        const dt = new DataTransfer();
+        dt.items.add(new File([new Uint8Array(bytes)], name, { type: mime }));
+        const root = document.getElementById("app");
+        for (const type of ["dragenter", "dragover", "drop"]) {
+            const init = { dataTransfer: dt, bubbles: true, cancelable: true };
+            root.dispatchEvent(new DragEvent(type, init));
+        }
+    }""", [name, list(data), mime])
