@@ -87,15 +87,15 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   const thumb = h("canvas", { class: "plate-thumb", "data-testid": "plate-thumbnail", hidden: true, title: "Click to pick a colour from the photo" });
   const hint = h("p", { class: "muted small", "data-testid": "plate-empty" }, "Load a photo (PNG, JPEG, EXR, HDR) to put the model in it: it is shown behind the model, seen through a camera matched to it, and colours can be picked from it.");
   const info = h("span", { class: "muted small", "data-testid": "plate-info" });
-  let shown = "";       // plateKey of the plate on screen
-  let fetching = 0;     // generation: a later state wins over an earlier fetch
+  let wanted = "";      // plateKey of the plate shown, or being fetched
+  let fetching = 0;     // generation: a later plate wins over an earlier fetch
 
   const showPlate = async (c: CompositeState | null, force = false) => {
     const key = plateKey(c);
-    if (key === shown && !force) return;
+    if (key === wanted && !force) return;
+    wanted = key;
     const generation = ++fetching;
     if (!c) {
-      shown = "";
       app.view.setPlate(null);
       thumb.hidden = true;
       hint.hidden = false;
@@ -118,7 +118,6 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     thumb.height = Math.max(1, Math.round(thumb.width * bitmap.height / bitmap.width));
     thumb.getContext("2d")!.drawImage(bitmap, 0, 0, thumb.width, thumb.height);
     bitmap.close();
-    shown = key;
     app.view.setPlate(full);
     thumb.hidden = false;
     hint.hidden = true;
@@ -209,7 +208,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     shadow.title = c.shadowCatcher || !shadow.checked ? "" : "The scene has no ground to catch the shadow (Scene panel: Ground).";
   };
   store.on("state", (s) => { render(); void showPlate(s.composite ?? null); });
-  store.on("connection", ({ status }) => { if (status === "open") shown = ""; }); // the engine may have restarted
+  store.on("connection", ({ status }) => { if (status === "open") wanted = ""; }); // the engine may have restarted
 
   // the last colour picked from the plate (linear; data-linear holds it at full precision)
   const swatch = h("span", { class: "swatch" });
