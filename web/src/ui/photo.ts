@@ -233,7 +233,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     thumb, hint,
     h("div", { class: "inline" }, button("Load photo…", "plate-open", () => picker.click()), picker, info),
     row("Field of view", h("div", { class: "inline" }, fov, h("span", { class: "muted small" }, "° vertical"))),
-    row("Tilt", h("div", { class: "inline" }, tilt, h("span", { class: "muted small" }, "° below horizontal"))),
+    row("Tilt", h("div", { class: "inline" }, tilt, h("span", { class: "muted small" }, "° down"))),
     row("Shadow", h("label", { class: "check" }, shadow, "catch the shadow on the ground")),
     row("Pick radius", h("div", { class: "inline" }, radius, h("span", { class: "muted small" }, "px of the photo"))),
     row("Picked", h("div", { class: "inline" }, swatch, picked)),
