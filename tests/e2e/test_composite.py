@@ -363,3 +363,5 @@ def test_f_the_controls_edit_the_settings_a_reload_shows_the_plate_and_remove_dr
     assert page.locator(sel("backdrop")).input_value() == "env"
     assert "composite" not in json.loads(server.project.read_text())
     assert state(page)["strokes"] == strokes
+    # the Versions panel lists the kept versions these autosaves made
+    page.wait_for_function("document.querySelectorAll('[data-testid=version-row]').length >= 5")
