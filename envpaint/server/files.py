@@ -124,7 +124,7 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
         try:
             loaded = await asyncio.to_thread(loader, tmp)
         except InputError as exc:
-            return _fail(400, f"{name}: {_reason(exc)}")
+            return _fail(400, f"{name}: {_reason(exc, tmp, name)}")
         if kind == "mesh":
             estimate = await asyncio.to_thread(_mesh_estimate, session, len(loaded.vertices),
                                                len(loaded.faces))
@@ -152,11 +152,12 @@ def _plate_header(tmp: Path, name: str) -> web.Response | None:
         width, height = plate_size(tmp)
     except InputError as exc:
         status = 413 if "too large" in str(exc) else 400
-        return _fail(status, f"{name}: {_reason(exc)}")
+        return _fail(status, f"{name}: {_reason(exc, tmp, name)}")
     try:
         check_size(width, height, tmp)
     except InputError as exc:
-        return _fail(413 if width * height > MAX_PIXELS else 400, f"{name}: {_reason(exc)}")
+        return _fail(413 if width * height > MAX_PIXELS else 400,
+                     f"{name}: {_reason(exc, tmp, name)}")
     return None
 
 
@@ -172,11 +173,13 @@ def _refuse(name: str, estimate: limits.Estimate) -> web.Response:
                              headers={"Cache-Control": "no-store"})
 
 
-def _reason(exc: InputError) -> str:
-    """The loader's message without the (temporary) file name it was given."""
+def _reason(exc: InputError, tmp: Path, name: str) -> str:
+    """The loader's message without the temporary file's name: neither as the message's
+    source nor quoted inside it (decoders quote the path they were given)."""
     text = str(exc)
     prefix = f"{exc.source}: " if exc.source else ""
-    return text[len(prefix):] if prefix and text.startswith(prefix) else text
+    text = text[len(prefix):] if prefix and text.startswith(prefix) else text
+    return text.replace(str(tmp), name)
 
 
 async def export(request: web.Request, session: Session, lock: asyncio.Lock) -> web.Response:

@@ -253,6 +253,7 @@ def test_plate_uploads(tmp_path, dist, monkeypatch):
     clear = np.dstack([photo(), np.full((H, W), 128, np.uint8)])
     bad = {
         "corrupt": ("holiday.png", png_bytes(photo())[:300], 400, "holiday.png: "),
+        "not an image": ("notes.png", b"these are my notes, not a photo" * 40, 400, "notes.png"),
         "huge": ("huge.png", huge_header_png(100_000, 100_000), 413, "too large"),
         "transparent": ("clear.png", png_bytes(clear), 400, "transparent pixels"),
         "tiny": ("tiny.png", png_bytes(photo(7, 5)), 400, "7x5 pixels"),
@@ -269,6 +270,7 @@ def test_plate_uploads(tmp_path, dist, monkeypatch):
     for key, (name, _, code, words) in bad.items():
         assert refused[key][0] == code, (key, refused[key])
         assert words in refused[key][1]["error"] and refused[key][1]["error"].startswith(name)
+        assert ".upload-" not in refused[key][1]["error"], refused[key]  # no temporary path
     # decoded: the corrupt, the transparent and the good one; the huge, tiny and thin ones
     # were refused from their headers
     assert len(decoded) == 3

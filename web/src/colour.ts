@@ -59,17 +59,6 @@ export function toDisplay8(linear: number, exposure: number): number {
   return Math.round(linearToSrgb(linear * Math.pow(2, exposure)) * 255);
 }
 
-/** Average of 8-bit sRGB RGBA pixels (e.g. ImageData.data) decoded to linear RGB. */
-export function averageSrgb8(rgba: ArrayLike<number>): RGB {
-  const n = Math.floor(rgba.length / 4);
-  if (n === 0) throw new Error("no pixels to average");
-  const sum: RGB = [0, 0, 0];
-  for (let p = 0; p < n; p++) {
-    for (let k = 0; k < 3; k++) sum[k] += srgbToLinear(rgba[4 * p + k] / 255);
-  }
-  return sum.map((s) => s / n) as RGB;
-}
-
 /** CSS colour for a linear HDR value, normalised so the brightest channel is at most 1. */
 export function cssColour(rgb: RGB): string {
   return splitHdr(rgb).hex;

@@ -45,7 +45,6 @@ export class Session {
       if (!on && cam) this.applyCamera(cam.eye, cam.target, cam.fov_y, false);
     };
     view.onHorizonCommit = (composite) => { app.conn.send({ type: "composite.set", composite }); };
-    store.on("photo", (canvas) => { view.background.setPhoto(canvas); view.requestRender(); });
     store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
     const showSelected = () => {
       const s = store.stroke(store.selected);

@@ -19,7 +19,6 @@ export interface Events {
   exposure: number;
   backdrop: BackdropMode;
   selection: string | null;
-  photo: HTMLCanvasElement;
   cameraLocked: boolean;
 }
 

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { averageSrgb8, colourWithIntensity, hexToLinear, hexToSrgb, linearToHex, linearToSrgb, splitHdr, srgbToHex, srgbToLinear, toDisplay8 } from "../src/colour";
+import { colourWithIntensity, hexToLinear, hexToSrgb, linearToHex, linearToSrgb, splitHdr, srgbToHex, srgbToLinear, toDisplay8 } from "../src/colour";
 
 describe("sRGB transfer (IEC 61966-2-1)", () => {
   it("matches the standard's values", () => {
@@ -61,12 +61,5 @@ describe("display and sampling", () => {
     expect(toDisplay8(0.25, 2)).toBe(255);
     expect(toDisplay8(0.5, -1)).toBe(Math.round(linearToSrgb(0.25) * 255));
     expect(toDisplay8(10, 0)).toBe(255);
-  });
-
-  it("averageSrgb8 averages in linear, not in sRGB", () => {
-    const black = [0, 0, 0, 255], white = [255, 255, 255, 255];
-    const avg = averageSrgb8([...black, ...white]);
-    avg.forEach((c) => expect(c).toBeCloseTo(0.5, 12)); // an sRGB average would give 0.214
-    expect(() => averageSrgb8([])).toThrow();
   });
 });

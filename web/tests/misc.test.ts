@@ -2,7 +2,6 @@ import { describe, expect, it } from "vitest";
 import { backoffMs, socketUrl, tokenFromSearch } from "../src/net/connection";
 import { fileNameFrom } from "../src/net/http";
 import { exportQuery } from "../src/ui/files";
-import { sampleWindow } from "../src/ui/image";
 import { uniqueName } from "../src/ui/scene";
 import { defaultMaterial, fieldsOf, MATERIAL_TYPES, withGgxKind } from "../src/ui/materials";
 import { toneMap } from "../src/ui/environment";
@@ -33,14 +32,6 @@ describe("files", () => {
     expect(uniqueName("teapot.obj", [])).toBe("teapot");
     expect(uniqueName("teapot.obj", ["teapot", "teapot-2"])).toBe("teapot-3");
     expect(uniqueName("wéird name!.ply", [])).toBe("w_ird name_");
-  });
-});
-
-describe("reference image sampling", () => {
-  it("takes 5 x 5 around the pixel, clipped at the edges", () => {
-    expect(sampleWindow(10.7, 20.2, 100, 50)).toEqual({ x0: 8, y0: 18, w: 5, h: 5 });
-    expect(sampleWindow(0, 0, 100, 50)).toEqual({ x0: 0, y0: 0, w: 5, h: 5 });
-    expect(sampleWindow(99.9, 49.9, 100, 50)).toEqual({ x0: 97, y0: 47, w: 3, h: 3 });
   });
 });
 

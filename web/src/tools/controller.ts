@@ -44,8 +44,6 @@ export class ToolController {
     canvas.addEventListener("pointerleave", () => { this.lastPointer.inside = false; this.updateCircle(); });
     app.store.on("tool", (id) => this.activate(id));
     app.store.on("brush", () => this.updateCircle());
-    // the status bar reads the hint on a "tool" event: tell it the lock changed
-    app.store.on("cameraLocked", () => app.store.emit("tool", app.store.tool));
     this.activate(app.store.tool);
   }
 

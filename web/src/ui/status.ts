@@ -11,6 +11,7 @@ export function statusBar(app: App, hint: () => string): HTMLElement {
   const revision = h("span", { "data-testid": "status-revision" });
   const conn = h("span", { class: "conn", "data-testid": "status-connection" });
   store.on("tool", () => { tool.textContent = hint(); });
+  store.on("cameraLocked", () => { tool.textContent = hint(); }); // the hint says so
   store.on("scene", ({ frame, arrays }) => {
     const n = (arrays.positions?.shape[0] ?? 0).toLocaleString();
     scene.textContent = `${frame.scene.objects.length} object${frame.scene.objects.length === 1 ? "" : "s"} · ${n} vertices · ${frame.scene.basis} lights`;

@@ -1,7 +1,7 @@
 // The viewport's backdrop: the environment map (Mitsuba lat-long layout, looked up per pixel
-// along the view ray exactly as docs/conventions.md states it), a neutral grey, a photo
-// (the reference image, cover fit), or in plate mode the plate, filling the canvas exactly
-// (the canvas has its aspect). Everything times the exposure, as the exported composite.
+// along the view ray exactly as docs/conventions.md states it), a neutral grey, or in plate
+// mode (backdrop "photo" with a plate loaded) the plate, filling the canvas exactly (the
+// canvas has its aspect). Everything times the exposure, as the exported composite.
 
 import * as THREE from "three";
 
@@ -14,11 +14,9 @@ const vertexShader = /* glsl */ `
 uniform mat4 uProjInv;
 uniform mat4 uCamWorld;
 out vec3 vDir;
-out vec2 vUv;
 void main() {
   vec4 view = uProjInv * vec4(position.xy, 1.0, 1.0);
   vDir = (uCamWorld * vec4(view.xyz / view.w, 0.0)).xyz;
-  vUv = position.xy * 0.5 + 0.5;
   gl_Position = vec4(position.xy, 0.0, 1.0);
 }`;
 
@@ -28,17 +26,14 @@ void main() {
 const fragmentShader = /* glsl */ `
 precision highp float;
 precision highp sampler2D;
-uniform int uMode;            // 0 env, 1 grey, 2 photo, 3 plate
+uniform int uMode;            // 0 env, 1 grey, 3 plate
 uniform sampler2D uEnv;
 uniform ivec2 uEnvSize;       // (W, H)
 uniform float uExposure;      // 2^stops
 uniform vec3 uGrey;
-uniform sampler2D uPhoto;
-uniform vec2 uPhotoScale;     // cover fit
 uniform sampler2D uPlate;     // row 0 at the top (flipY false), sRGB decoded to linear
 uniform vec4 uViewport;       // device pixels: x, y, width, height
 in vec3 vDir;
-in vec2 vUv;
 layout(location = 0) out highp vec4 pc_fragColor;
 #define gl_FragColor pc_fragColor
 const float PI = 3.14159265358979;
@@ -62,7 +57,6 @@ vec3 envLookup(vec3 d) {
 void main() {
   vec3 c;
   if (uMode == 0 && uEnvSize.x > 0) c = envLookup(normalize(vDir)) * uExposure;
-  else if (uMode == 2) c = texture(uPhoto, (vUv - 0.5) * uPhotoScale + 0.5).rgb * uExposure;
   else if (uMode == 3) {
     // the very lookup the ground's shadow catcher makes (prt/mesh.frag.glsl), so the two agree
     vec2 uv = (gl_FragCoord.xy - uViewport.xy) / uViewport.zw;
@@ -92,8 +86,6 @@ export class Background {
   mode: BackdropMode = "env";
   private readonly material: THREE.ShaderMaterial;
   private envTexture: THREE.DataTexture | null = null;
-  private photo: THREE.Texture | null = null;
-  private photoAspect = 1;
   private plate: THREE.Texture | null = null;
   private readonly viewport = new THREE.Vector4();
 
@@ -113,8 +105,6 @@ export class Background {
         uEnvSize: { value: new THREE.Vector2(0, 0) },
         uExposure: { value: 1 },
         uGrey: { value: new THREE.Vector3(GREY, GREY, GREY) },
-        uPhoto: { value: null },
-        uPhotoScale: { value: new THREE.Vector2(1, 1) },
         uPlate: { value: null },
         uViewport: { value: this.viewport },
         uProjInv: { value: new THREE.Matrix4() },
@@ -155,18 +145,6 @@ export class Background {
     this.material.uniforms.uEnvSize.value.set(width, height);
   }
 
-  setPhoto(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement): void {
-    this.photo?.dispose();
-    const tex = new THREE.Texture(image);
-    tex.colorSpace = THREE.SRGBColorSpace;
-    tex.minFilter = THREE.LinearFilter;
-    tex.generateMipmaps = false;
-    tex.needsUpdate = true;
-    this.photo = tex;
-    this.photoAspect = image.width / image.height;
-    this.material.uniforms.uPhoto.value = tex;
-  }
-
   /** The plate's display image (GET /api/plate), or null. */
   setPlate(image: HTMLImageElement | ImageBitmap | HTMLCanvasElement | null): void {
     this.plate?.dispose();
@@ -178,10 +156,6 @@ export class Background {
   /** The plate's texture (the ground samples it too), or null. */
   get plateTexture(): THREE.Texture | null {
     return this.plate;
-  }
-
-  get hasPhoto(): boolean {
-    return this.photo !== null;
   }
 
   setMode(mode: BackdropMode): void {
@@ -196,21 +170,16 @@ export class Background {
    * `plate`, the plate fills it. */
   render(renderer: THREE.WebGLRenderer, camera: THREE.PerspectiveCamera, plate = false): void {
     const u = this.material.uniforms;
-    const mode = this.mode === "photo" && !this.photo ? "grey" : this.mode;
-    u.uMode.value = plate && this.plate ? 3 : mode === "env" ? 0 : mode === "grey" ? 1 : 2;
+    // "photo" without a plate to show (none loaded yet): the neutral grey
+    u.uMode.value = plate && this.plate ? 3 : this.mode === "env" ? 0 : 1;
     renderer.getCurrentViewport(this.viewport);
     u.uProjInv.value.copy(camera.projectionMatrixInverse);
     u.uCamWorld.value.copy(camera.matrixWorld);
-    // cover fit: the photo fills the view, cropped on the longer side
-    const view = camera.aspect;
-    if (view > this.photoAspect) u.uPhotoScale.value.set(1, this.photoAspect / view);
-    else u.uPhotoScale.value.set(view / this.photoAspect, 1);
     renderer.render(this.scene, this.camera);
   }
 
   dispose(): void {
     this.envTexture?.dispose();
-    this.photo?.dispose();
     this.plate?.dispose();
     this.material.dispose();
   }
