@@ -13,7 +13,9 @@ to (the solver's warm start would otherwise leave round-off differences).
 Every save keeps the file's previous content as a version (``keep_versions``, in
 ``.envpaint-history/`` beside it, see envpaint.io.history); ``restore_version`` makes one
 of them the design again, as one undoable change. Every file a project names (meshes,
-BRDFs, the prior's image) must lie inside the project folder or one of ``allowed_roots``.
+BRDFs, the prior's image) must lie inside the project folder or one of ``allowed_roots``;
+building a Design (those checks, the admission of large scenes, the precompute) is
+envpaint.server.building.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.composite.spec import CompositeSpec, composite_from_json
-from envpaint.design import Design, constant_prior, project_samples
+from envpaint.design import Design, constant_prior
 from envpaint.errors import EnvpaintError, InputError, ProjectError, StrokeError
 from envpaint.io.history import DEFAULT_KEEP, History, list_versions
 from envpaint.io.project import (
@@ -48,23 +50,30 @@ from envpaint.io.project import (
 )
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.rotation import DragSolver
-from envpaint.maths.solver import SolverSettings
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute.cache import ArrayCache, cache_key
-from envpaint.scene import Scene
-from envpaint.server import limits
+from envpaint.precompute.cache import ArrayCache
+from envpaint.server.building import (
+    Cancelled,
+    NeedsConfirmation,
+    Report,
+    Roots,
+    admission,
+    build_design,
+    check_paths,
+    prior_coefficients,
+    project_names,
+    scene_key,
+    transfer_cached,
+)
 from envpaint.server.composite import CompositeJob, Plates, no_ground_error
 from envpaint.strokes import Stroke
 from envpaint.workflow import (
     project_with_design,
-    scene_from_project,
     stroke_from_spec,
     stroke_to_spec,
 )
 
 F64 = NDArray[np.float64]
-Report = Callable[[str, float], None]
-"""progress(stage, fraction in [0, 1])"""
 
 PREVIEW_ID = "\0preview"  # the uncommitted stroke of a preview; no project id can be this
 ENV_SIZE = (256, 128)  # the lighting frame's lat-long preview
@@ -74,20 +83,6 @@ DRAG_STALL = 150  # steps without a 1% improvement: the target cannot be reached
 DRAG_MAX_STEPS = 3000
 
 
-Roots = tuple[Path, ...]
-"""folders outside the project folder that its files may come from (serve --allow-folder)"""
-
-
-class Cancelled(EnvpaintError):
-    """A precompute stopped by precompute.cancel."""
-
-
-class NeedsConfirmation(EnvpaintError):
-    """A scene whose precompute is long or large: the user confirms it first."""
-
-    def __init__(self, estimate: limits.Estimate) -> None:
-        super().__init__(estimate.message())
-        self.estimate = estimate
 
 
 @dataclass(frozen=True)
@@ -120,129 +115,6 @@ class Lighting:
     header: dict[str, Any]
     arrays: dict[str, np.ndarray]
     lights: F64  # the displayed coefficients in float64 (exports are made from these)
-
-
-def scene_key(project: Project) -> tuple[Any, ...]:
-    """What a Design's transfer depends on: two projects with the same key share one."""
-    lit = project.lighting
-    return project.scene, lit.basis, lit.samples, lit.solver
-
-
-def check_paths(project: Project, roots: Roots = ()) -> None:
-    """Refuse a project that names a file outside its folder and ``roots`` (ProjectError
-    naming the project, the field and the way to allow it)."""
-    fields = [(f"scene.objects[{i}].mesh", o.mesh) for i, o in enumerate(project.scene.objects)
-              if not o.mesh.startswith("builtin:")]
-    fields += [(f"scene.objects[{i}].material.path", o.material.path)
-               for i, o in enumerate(project.scene.objects) if o.material.path]
-    if project.lighting.prior.path:
-        fields.append(("lighting.prior.path", project.lighting.prior.path))
-    for where, text in fields:
-        try:
-            resolve_path(project, text, allowed_roots=roots)
-        except ProjectError as exc:
-            reason = str(exc).removeprefix(f"{exc.source}: ") if exc.source else str(exc)
-            raise ProjectError(f"{where}: {reason}; files must lie inside the project folder "
-                               "(or a folder given with envpaint serve --allow-folder)",
-                               project.path) from None
-
-
-def transfer_cached(scene: Scene, lights: int, samples: int, cache: ArrayCache | None) -> bool:
-    """Whether the precompute would load this scene's transfer from the cache (the key is
-    the one envpaint.precompute.pipeline.precompute uses)."""
-    from envpaint.precompute.diffuse import RAY_OFFSET
-    from envpaint.precompute.pipeline import TRANSFER_VERSION
-
-    basis = SRBFBasis.icosahedral(lights)
-    key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
-                    centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
-                    samples=samples, offset=RAY_OFFSET)
-    store = cache if cache is not None else ArrayCache()
-    return store.path(key).is_file() and store.path(key + "-vis").is_file()
-
-
-def admission(project: Project, *, confirmed: bool, cache: ArrayCache | None = None
-              ) -> Callable[[Scene], None]:
-    """A check of a loaded scene before its precompute: refuses one that does not fit in
-    memory, and one that is long or large unless ``confirmed`` (NeedsConfirmation)."""
-    lit = project.lighting
-
-    def admit(scene: Scene) -> None:
-        cached = transfer_cached(scene, lit.basis, lit.samples, cache)
-        estimate = limits.estimate(scene.n_vertices, len(scene.faces), lit.basis,
-                                   lit.samples, cached=cached)
-        if estimate.verdict == "refuse":
-            raise InputError(estimate.message(), project.path)
-        if estimate.verdict == "confirm" and not confirmed:
-            raise NeedsConfirmation(estimate)
-
-    return admit
-
-
-def prior_coefficients(project: Project, basis: SRBFBasis, roots: Roots = ()) -> F64:
-    """The project's prior on the basis (as envpaint.workflow.design_from_project sets it)."""
-    prior = project.lighting.prior
-    if prior.type == "hdri":
-        from envpaint.io.envmap import load_environment
-
-        path = resolve_path(project, prior.path or "", allowed_roots=roots)
-        dirs, solid, values = load_environment(path, prior.preset or "mitsuba")
-        return project_samples(basis, dirs, solid, values)
-    return constant_prior(basis, tuple(prior.color or (0.5, 0.5, 0.5)))  # type: ignore[arg-type]
-
-
-def build_design(project: Project, *, progress: Report | None = None,
-                 cancel: threading.Event | None = None, cache: ArrayCache | None = None,
-                 roots: Roots = (), admit: Callable[[Scene], None] | None = None) -> Design:
-    """A Design for the project (precompute or cache, prior, strokes), reporting progress
-    and stopping with Cancelled when ``cancel`` is set. ``admit`` sees the loaded scene
-    before its precompute and may refuse it. As envpaint.workflow.design_from_project,
-    but the scene is loaded once, checked, then precomputed."""
-    report = progress or (lambda _stage, _fraction: None)
-
-    def check() -> None:
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("precompute cancelled; the scene is unchanged")
-
-    def on_transfer(done: int, total: int) -> None:
-        check()
-        report("transfer", done / max(total, 1))
-
-    report("scene", 0.0)
-    check_paths(project, roots)
-    scene = scene_from_project(project, allowed_roots=roots)
-    if admit is not None:
-        admit(scene)
-    check()
-    lit = project.lighting
-    settings = SolverSettings(mode=lit.solver.mode, kappa=lit.solver.kappa,  # type: ignore[arg-type]
-                              floor=lit.solver.floor)
-    design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
-                    cache=cache if cache is not None else ArrayCache(), progress=on_transfer)
-    check()
-    design.set_prior(prior_coefficients(project, design.basis, roots))
-    design.set_rotation(np.array(lit.rotation))
-    for i, spec in enumerate(project.strokes):
-        design.add_stroke(stroke_from_spec(spec))
-        report("strokes", (i + 1) / len(project.strokes))
-        check()
-    return design
-
-
-def project_names(folder: Path) -> list[str]:
-    """Names (without .json) of the envpaint projects in a folder."""
-    names = []
-    for path in sorted(folder.glob("*.json")):
-        if path.name.startswith(".") or path.is_symlink() or not path.is_file():
-            continue
-        try:
-            with open(path, "rb") as f:
-                head = f.read(512)
-        except OSError:
-            continue
-        if b'"envpaint-project"' in head:
-            names.append(path.stem)
-    return names
 
 
 def _vec(v: Any) -> F64:
@@ -871,5 +743,5 @@ class Editor:
                  "gpu": meta}, arrays)
 
 
-__all__ = ["Cancelled", "Editor", "Lighting", "Snapshot", "build_design",
-           "project_names", "scene_key"]
+__all__ = ["Cancelled", "Editor", "Lighting", "NeedsConfirmation", "Snapshot", "build_design",
+           "project_names", "scene_key", "transfer_cached"]
