@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import os
 import zipfile
 from pathlib import Path
 
@@ -254,6 +255,8 @@ def test_d_the_viewport_in_plate_mode_agrees_with_the_exported_png(page, tmp_pat
     page.wait_for_function("window.envpaint.cameraLocked() === true")
     wait_view_current(page)
     target = export_composite(page, tmp_path, fmt="png")
+    if shot := os.environ.get("ENVPAINT_COMPOSITE_SCREENSHOT"):  # docs/designer-composite.png
+        page.screenshot(path=shot)
     exported = np.asarray(Image.open(target).convert("RGB"), np.float64)
     assert exported.shape == (H, W, 3)
     frame = page.evaluate("window.envpaint.readPixels()")
