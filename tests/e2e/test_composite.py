@@ -351,7 +351,9 @@ def test_f_the_controls_edit_the_settings_a_reload_shows_the_plate_and_remove_dr
     page.wait_for_function("(c => c.settings.plate.endsWith('square.png') && c.width === 320"
                            " && c.height === 320)(window.envpaint.state.composite)")
     page.wait_for_function("(r => Math.abs(r.width - r.height) <= 1)(window.envpaint.canvasRect())")
-    assert page.locator(sel("plate-info")).inner_text().endswith("320 × 320")
+    # the panel's caption follows once the new plate's image has loaded
+    page.wait_for_function("document.querySelector('[data-testid=plate-info]')"
+                           ".textContent.endsWith('320 × 320')")
     _, colour = pick_on_plate(page, "plate-thumbnail", 100, 200, 320, 320)
     stored = server.project.parent / state(page)["composite"]["settings"]["plate"]
     assert np.allclose(colour, pick_colour(load_plate(stored), 100, 200, RADIUS), rtol=0, atol=1e-7)
