@@ -289,8 +289,8 @@ def test_e_bad_photos_get_a_message_and_change_nothing(page, server, plate_file)
     clear[100:140, 200:260, 3] = 0
     for name, payload in [("corrupt.png", corrupt), ("huge.png", _huge_header_png()),
                           ("transparent.png", _png(clear, "RGBA"))]:
-        if page.locator(sel("message-dismiss")).is_visible():
-            page.locator(sel("message-dismiss")).click()
+        # dismiss the last message (a DOM click: it may be hiding itself right now)
+        page.evaluate("document.querySelector('[data-testid=message-dismiss]')?.click()")
         page.locator(sel("plate-file")).set_input_files(
             files=[{"name": name, "mimeType": "image/png", "buffer": payload}])
         page.wait_for_function("n => document.querySelector('[data-testid=message]')"
