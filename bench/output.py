@@ -41,6 +41,25 @@ def run_export(results: Results, d: Design, tmp: Path, widths: tuple[int, ...],
                     data={"width": w, "raster": med(raster), "write": med(write)})
 
 
+def run_composite(results: Results, d: Design, sizes: tuple[tuple[int, int], ...],
+                  repeats: int) -> None:
+    """envpaint composite / the designer's Export composite: the differential render at the
+    plate's size (Embree primary rays, per-vertex PRT, the ground's shadow ratio)."""
+    from envpaint.composite.render import render_composite
+    from envpaint.render.camera import Camera
+
+    for (w, h), aa in [(s, a) for s in sizes for a in (1, 2)]:
+        camera = Camera(EYE, (0.0, 0.45, 0.0), (0.0, 1.0, 0.0), 40.0, w, h)
+        plate = np.full((h, w, 3), 0.4, np.float32)
+        t = times(lambda camera=camera, plate=plate, aa=aa: render_composite(
+            d, camera, plate, antialias=aa), repeats, warmup=1)
+        rays = w * h * aa * aa
+        results.add("composite", f"{w}x{h} composite, {aa}x{aa} rays per pixel, "
+                                 f"{d.basis.size} lights", t,
+                    notes=f"{rays / med(t) / 1e6:.2f} Mrays/s with shading",
+                    data={"width": w, "height": h, "antialias": aa})
+
+
 def run_limits(results: Results, repeats: int) -> None:
     """The flop rates this machine reaches on the solve's and the precompute's kernels."""
     n = 162

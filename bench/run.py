@@ -34,7 +34,7 @@ from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import default_scene
 
 SECTIONS = ("limits", "precompute", "tables", "solve", "stroke", "rotation", "forward",
-            "export", "peer")
+            "export", "composite", "peer")
 QUICK_SKIPS = {"tables"}  # the precompute's breakdown already times the one table quick mode uses
 DEFAULT_DOC = ROOT / "docs" / "benchmarks.md"
 
@@ -75,7 +75,8 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     guarded("tables", lambda: tables.run_tables(results, quick))
 
     designs: dict[int, Design] = {}
-    sizes = {162} if only & {"solve", "stroke", "rotation", "forward", "export"} else set()
+    sizes = {162} if only & {"solve", "stroke", "rotation", "forward", "export",
+                             "composite"} else set()
     if not quick:
         sizes |= {642} if only & {"solve", "stroke", "rotation", "forward"} else set()
         sizes |= {2562} if "solve" in only else set()
@@ -112,6 +113,9 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     guarded("export", lambda: output.run_export(results, designs[162], tmp, (1024, 2048)
                                                 if quick else (1024, 2048, 4096),
                                                 2 if quick else 5))
+    guarded("composite", lambda: output.run_composite(
+        results, designs[162], ((480, 320),) if quick else ((960, 540), (1920, 1080)),
+        2 if quick else 3))
     guarded("peer", lambda: peer.run_peer(results, peer.QUICK if quick else peer.FULL, cache))
     return results
 

@@ -42,7 +42,7 @@ def rows(run: dict[str, Any], section: str) -> list[dict[str, Any]]:
 def test_every_section_and_expected_row_is_present(run: dict[str, Any]) -> None:
     sections = {r["section"] for r in run["json"]["rows"]}
     assert sections == {"limits", "precompute", "solve", "stroke", "rotation", "forward",
-                        "export", "peer"}  # quick mode leaves out the per-material tables
+                        "export", "composite", "peer"}  # quick mode: no per-material tables
     pre = rows(run, "precompute")
     assert {r["data"].get("sweep") for r in pre} >= {"size", "samples", "bound"}
     parts = [r["data"]["part"] for r in pre if "part" in r["data"]]
@@ -53,6 +53,8 @@ def test_every_section_and_expected_row_is_present(run: dict[str, Any]) -> None:
              for r in rows(run, "solve")}
     assert solve == {(162, m, mode) for m in (100, 1000, 10_000) for mode in ("paper", "prior")}
     assert {r["data"]["width"] for r in rows(run, "export")} == {1024, 2048}
+    assert {(r["data"]["width"], r["data"]["antialias"]) for r in rows(run, "composite")} == {
+        (480, 1), (480, 2)}
     what = [r["what"] for r in rows(run, "rotation")]
     assert any("drag.step" in w for w in what) and any("drag.run" in w for w in what)
     forward = [r["what"] for r in rows(run, "forward")]
