@@ -311,6 +311,26 @@ def test_f_the_controls_edit_the_settings_a_reload_shows_the_plate_and_remove_dr
         page, server):
     strokes = state(page)["strokes"]
 
+    # the horizon handle sits on the matched camera's horizon; dragging it sets the tilt
+    handle, box = page.locator(sel("horizon-handle")), canvas_box(page)
+    handle.wait_for(state="visible")
+    cam = state(page)["composite"]["camera"]
+    d = np.subtract(cam["target"], cam["eye"])
+    half = np.tan(np.radians(cam["fov_y"]) / 2)
+    row = 0.5 - np.tan(np.arctan2(-d[1], np.hypot(d[0], d[2]))) / (2 * half)
+    assert page.evaluate("window.envpaint.horizonRow()") == pytest.approx(row, abs=1e-6)
+    line = handle.bounding_box()
+    assert abs(line["y"] + line["height"] / 2 - (box["y"] + row * box["height"])) <= 1.5
+    x = box["x"] + 0.7 * box["width"]
+    revision = page.evaluate("window.envpaint.revision")
+    drag(page, [(x, line["y"] + line["height"] / 2), (x, box["y"] + 0.40 * box["height"])])
+    wait_revision_above(page, revision)
+    tilt = state(page)["composite"]["settings"]["tilt"]
+    px = 1 / box["height"]  # a CSS pixel of the drag, as a fraction of the canvas
+    lo, hi = (np.degrees(np.arctan((1 - 2 * f) * half)) for f in (0.40 + px, 0.40 - px))
+    assert lo <= tilt <= hi, (tilt, lo, hi)
+    assert state(page)["strokes"] == strokes
+
     def settle(testid: str, value: str, check: str) -> None:
         revision = page.evaluate("window.envpaint.revision")
         field = page.locator(sel(testid))

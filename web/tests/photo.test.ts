@@ -2,18 +2,18 @@ import { describe, expect, it } from "vitest";
 import type { App } from "../src/app";
 import type { CompositeState } from "../src/protocol.gen";
 import { kindOf } from "../src/ui/drop";
-import { changedSettings, compositeQuery, isPlateFile, pitchBelow, platePixel, plateKey, PlatePicks } from "../src/ui/photo";
+import { changedSettings, compositeQuery, isPlateFile, pitchBelow, pixelAtFraction, plateKey, PlatePicks } from "../src/ui/photo";
 import { onGround } from "../src/tools/eyedropper";
 
 describe("photo panel helpers", () => {
   it("maps a click by fraction to the plate pixel under it (pixel i centred at i)", () => {
     // the centre of pixel (17, 5) of a 480 x 320 plate, wherever the thumbnail is drawn
-    expect(platePixel(17.5 / 480, 5.5 / 320, 480, 320)).toEqual({ x: 17, y: 5 });
-    expect(platePixel(0, 0, 480, 320)).toEqual({ x: 0, y: 0 });
-    expect(platePixel(1, 1, 480, 320)).toEqual({ x: 479, y: 319 });
-    expect(platePixel(-0.2, 1.4, 480, 320)).toEqual({ x: 0, y: 319 });
+    expect(pixelAtFraction(17.5 / 480, 5.5 / 320, 480, 320)).toEqual({ x: 17, y: 5 });
+    expect(pixelAtFraction(0, 0, 480, 320)).toEqual({ x: 0, y: 0 });
+    expect(pixelAtFraction(1, 1, 480, 320)).toEqual({ x: 479, y: 319 });
+    expect(pixelAtFraction(-0.2, 1.4, 480, 320)).toEqual({ x: 0, y: 319 });
     // a click a hair off a centre still picks that pixel
-    expect(platePixel(100.5 / 480 + 1e-9, 200.5 / 320 - 1e-9, 480, 320)).toEqual({ x: 100, y: 200 });
+    expect(pixelAtFraction(100.5 / 480 + 1e-9, 200.5 / 320 - 1e-9, 480, 320)).toEqual({ x: 100, y: 200 });
   });
 
   it("a tilt replaces a horizon and the other way round; other fields stay", () => {

@@ -18,7 +18,7 @@ const DEG = 180 / Math.PI;
 const THUMB_WIDTH = 256;
 
 /** The plate pixel (column, row; pixel i centred at i) under a point at fractions (fx, fy) of the plate. */
-export function platePixel(fx: number, fy: number, width: number, height: number): { x: number; y: number } {
+export function pixelAtFraction(fx: number, fy: number, width: number, height: number): { x: number; y: number } {
   const clamp = (v: number, n: number) => Math.min(n - 1, Math.max(0, v));
   return { x: clamp(Math.round(fx * width - 0.5), width), y: clamp(Math.round(fy * height - 0.5), height) };
 }
@@ -225,7 +225,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     const c = composite();
     if (!c) return;
     const rect = thumb.getBoundingClientRect();
-    const { x, y } = platePixel((e.clientX - rect.left) / rect.width, (e.clientY - rect.top) / rect.height, c.width, c.height);
+    const { x, y } = pixelAtFraction((e.clientX - rect.left) / rect.width, (e.clientY - rect.top) / rect.height, c.width, c.height);
     pick(x, y).then((colour) => applyPicked(app, colour), () => {});
   });
 

@@ -15,14 +15,14 @@ export class HorizonHandle {
 
   constructor(container: HTMLElement, private readonly canvas: HTMLCanvasElement) {
     const line = document.createElement("div");
-    line.style.cssText = "position:absolute;left:0;right:0;top:50%;border-top:1px dashed rgba(255,214,102,0.9);box-shadow:0 0 2px rgba(0,0,0,0.8);pointer-events:none";
+    line.className = "horizon-line";
     const label = document.createElement("span");
     label.textContent = "horizon";
-    label.style.cssText = "position:absolute;left:6px;bottom:calc(50% + 2px);font:11px sans-serif;color:rgba(255,214,102,0.95);text-shadow:0 0 2px #000;pointer-events:none";
+    label.className = "horizon-label";
     this.el = document.createElement("div");
     this.el.dataset.testid = "horizon-handle";
     this.el.title = "Drag to set the camera's tilt (the horizon of the photo)";
-    this.el.style.cssText = "position:absolute;height:13px;margin-top:-6px;cursor:ns-resize;touch-action:none;z-index:2";
+    this.el.className = "horizon-handle";
     this.el.hidden = true;
     this.el.append(line, label);
     container.append(this.el);
