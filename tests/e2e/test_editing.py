@@ -91,3 +91,31 @@ def test_a_rotate_drag_carries_the_lighting_with_the_cursor(page, server):
     end_gap = np.linalg.norm(near(drop, after) - target)
     assert start_gap > 0.05 * np.linalg.norm(target), (target, start_gap)  # a gap to close
     assert end_gap < 0.75 * start_gap, (target, start_gap, end_gap)  # measured: 0.64
+
+
+def test_escape_while_painting_brings_the_committed_lights_back(page):
+    choose_tool(page, "diffuse")
+    committed = _settled(page)
+    strokes = state(page)["strokes"]
+    set_colour(page, "#ff2000", intensity=4.0)
+    x, y = screen(page, SPOT)
+    page.mouse.move(x - 30, y)
+    page.mouse.down()
+    page.mouse.move(x + 30, y, steps=6)
+    for _ in range(600):  # the live preview arrives: the view shows the stroke's lights
+        if not np.allclose(coeffs(page), committed, rtol=1e-3):
+            break
+        page.wait_for_timeout(100)
+    else:
+        raise AssertionError("no preview of the stroke reached the page")
+    page.keyboard.press("Escape")
+    page.mouse.up()
+    for _ in range(600):  # preview.drop: the engine sends the committed lights back
+        if np.array_equal(coeffs(page), committed):
+            break
+        page.wait_for_timeout(100)
+    else:
+        raise AssertionError("the cancelled stroke's lights stayed on screen")
+    page.wait_for_timeout(500)
+    assert np.array_equal(coeffs(page), committed)
+    assert state(page)["strokes"] == strokes  # nothing was recorded
