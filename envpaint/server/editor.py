@@ -429,9 +429,8 @@ class Editor:
         _ = self.design.caster  # built here, on the worker, and shared with the copy
         frozen = copy.copy(self.design)
         snap = self.history[self.pos]
-        frozen.coefficients = self.design.rotated(snap.coefficients,
-                                                  np.array(self.project.lighting.rotation))
-        frozen.coefficients = frozen.coefficients.copy()
+        frozen.coefficients = self.design.rotated(  # its own array: the worker goes on
+            snap.coefficients, np.array(self.project.lighting.rotation)).copy()
         frozen.rotation = np.zeros(3)
         _ = frozen.scene.face_object, frozen.scene.offsets  # cached properties: built here
         return CompositeJob(self.project, spec, self.resolve_plate(spec), frozen)

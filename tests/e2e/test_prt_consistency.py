@@ -135,23 +135,11 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     page.evaluate("s => window.prt.setExposure(s)", -1.0)
     eye = [0.0, 2.0, 2.6]
     # render first: the meshes rerun the radiance pass themselves for the new lights
-    pixels = np.frombuffer(base64.b64decode(page.evaluate(
-        "([e, t]) => window.prt.render(e, t)", [eye, TARGET])), np.uint8).reshape(512, 512, 4)
+    pixels = render_pixels(page, eye)
     radiance = readback(page, eye)
-    ground = design.scene.objects[1]
     start = int(design.scene.offsets[1])
-    points = ground.vertices
-    # project with the harness camera (35 degree vertical field of view, square canvas)
-    forward = np.array(TARGET) - eye
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, [0, 1, 0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    rel = points - eye
-    depth = rel @ forward
-    f = 1.0 / np.tan(np.radians(35) / 2)
-    x = (rel @ right) / depth * f
-    y = (rel @ up) / depth * f
+    points = design.scene.objects[1].vertices
+    x, y, _ = project(points, eye)
     to_eye = eye - points
     to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
     seen = ~design.caster.occluded(points + 1e-4 * to_eye, to_eye)  # not behind the bunny
@@ -160,10 +148,9 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     col = np.round((x[inside] + 1) / 2 * 512 - 0.5).astype(int)
     row = np.round((y[inside] + 1) / 2 * 512 - 0.5).astype(int)  # readPixels: bottom row first
     shown = pixels[row, col, :3] / 255.0
-    linear = np.clip(radiance[start:][inside] * 0.5, 0, 1)
-    srgb = np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
-    assert np.median(np.abs(shown - srgb)) < 2 / 255
-    assert np.percentile(np.abs(shown - srgb), 90) < 4 / 255
+    expected = srgb(radiance[start:][inside] * 0.5)
+    assert np.median(np.abs(shown - expected)) < 2 / 255
+    assert np.percentile(np.abs(shown - expected), 90) < 4 / 255
 
 
 def srgb(linear):

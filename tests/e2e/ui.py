@@ -42,10 +42,15 @@ def export_environment(page, folder: Path, *, fmt: str, width: int, preset: str)
     page.locator(testid("export-format")).select_option(fmt)
     page.locator(testid("export-width")).select_option(str(width))
     page.locator(testid("export-preset")).select_option(preset)
-    with page.expect_download(timeout=120_000) as download:
-        page.locator(testid("export-button")).click()
-    target = folder / download.value.suggested_filename
-    download.value.save_as(target)
+    return download(page, "export-button", folder, timeout=120_000)
+
+
+def download(page, button: str, folder: Path, *, timeout: float) -> Path:
+    """Click the button, save the file it downloads into ``folder`` under its own name."""
+    with page.expect_download(timeout=timeout) as started:
+        page.locator(testid(button)).click()
+    target = folder / started.value.suggested_filename
+    started.value.save_as(target)
     return target
 
 
@@ -103,11 +108,7 @@ def pick_on_plate(page, target: str, x: int, y: int, width: int, height: int
 
 def export_composite(page, folder: Path, *, fmt: str) -> Path:
     page.locator(testid("composite-format")).select_option(fmt)
-    with page.expect_download(timeout=180_000) as download:
-        page.locator(testid("composite-export")).click()
-    target = folder / download.value.suggested_filename
-    download.value.save_as(target)
-    return target
+    return download(page, "composite-export", folder, timeout=180_000)
 
 
 def wait_view_current(page) -> None:

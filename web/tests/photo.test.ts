@@ -2,7 +2,8 @@ import { describe, expect, it } from "vitest";
 import type { App } from "../src/app";
 import type { CompositeState } from "../src/protocol.gen";
 import { kindOf } from "../src/ui/drop";
-import { changedSettings, compositeQuery, isPlateFile, pitchBelow, pixelAtFraction, plateKey, PlatePicks } from "../src/ui/photo";
+import { changedSettings, compositeQuery, isPlateFile, pixelAtFraction, plateKey, PlatePicks } from "../src/ui/photo";
+import { viewPitch } from "../src/view/plateCamera";
 import { onGround } from "../src/tools/eyedropper";
 
 describe("photo panel helpers", () => {
@@ -25,9 +26,9 @@ describe("photo panel helpers", () => {
   });
 
   it("pitch below the horizontal", () => {
-    expect(pitchBelow([0, 1, 3], [0, 1, 0])).toBeCloseTo(0, 12);
-    expect(pitchBelow([0, 1, 1], [0, 0, 0])).toBeCloseTo(45, 12);
-    expect(pitchBelow([0, 0, 0], [3, Math.sqrt(3) * 2, 3 * 0 + Math.sqrt(3)])).toBeCloseTo(-45, 9);
+    expect(viewPitch([0, 1, 3], [0, 1, 0])).toBeCloseTo(0, 12);
+    expect(viewPitch([0, 1, 1], [0, 0, 0])).toBeCloseTo(45, 12);
+    expect(viewPitch([0, 0, 0], [3, Math.sqrt(3) * 2, 3 * 0 + Math.sqrt(3)])).toBeCloseTo(-45, 9);
   });
 
   it("the plate key changes with the path and the true size only", () => {

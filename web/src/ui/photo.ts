@@ -5,16 +5,16 @@
 // "Export composite" downloads what `envpaint composite` renders.
 
 import type { App } from "../app";
-import type { CompositeSettings, CompositeState, ServerMessage, Vec3 } from "../protocol.gen";
+import type { CompositeSettings, CompositeState, ServerMessage } from "../protocol.gen";
 import { linearToHex, type RGB } from "../colour";
 import { saveBlob } from "../net/http";
 import { applyPicked } from "../tools/eyedropper";
+import { viewPitch } from "../view/plateCamera";
 import { button, filePicker, h, icon, row, select } from "./dom";
 import { ICONS } from "./icons";
 import { prefixed } from "./materials";
 
 export const PLATE_EXTENSIONS = [".png", ".jpg", ".jpeg", ".exr", ".hdr"];
-const DEG = 180 / Math.PI;
 const THUMB_WIDTH = 256;
 
 /** The plate pixel (column, row; pixel i centred at i) under a point at fractions (fx, fy) of the plate. */
@@ -29,12 +29,6 @@ export function changedSettings(base: CompositeSettings, change: Partial<Composi
   if (change.tilt !== undefined) delete next.horizon;
   if (change.horizon !== undefined) delete next.tilt;
   return next;
-}
-
-/** Pitch below the horizontal (degrees) of a camera looking from eye to target. */
-export function pitchBelow(eye: Vec3, target: Vec3): number {
-  const d = [target[0] - eye[0], target[1] - eye[1], target[2] - eye[2]];
-  return Math.atan2(-d[1], Math.hypot(d[0], d[2])) * DEG;
 }
 
 /** What identifies the shown plate: its path and true size (a new upload of another size differs). */
@@ -203,7 +197,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     lock.checked = store.cameraLocked;
     if (!c) return;
     if (document.activeElement !== fov) fov.value = String(Number(c.camera.fov_y.toFixed(2)));
-    if (document.activeElement !== tilt) tilt.value = String(Number(pitchBelow(c.camera.eye, c.camera.target).toFixed(2)));
+    if (document.activeElement !== tilt) tilt.value = String(Number(viewPitch(c.camera.eye, c.camera.target).toFixed(2)));
     shadow.checked = c.settings.shadow_catcher !== false;
     shadow.title = c.shadowCatcher || !shadow.checked ? "" : "The scene has no ground to catch the shadow (Scene panel: Ground).";
   };

@@ -61,7 +61,6 @@ export class Viewport {
   onHorizonCommit: (settings: CompositeSettings) => void = () => {};
   private composite: CompositeState | null = null;
   private compositeKey = "";
-  private plateImage: ImageBitmap | HTMLImageElement | HTMLCanvasElement | null = null;
   private plateOn = false;
   private locked = false;
   private readonly horizon: HorizonHandle;
@@ -146,7 +145,6 @@ export class Viewport {
 
   /** The plate's display image (GET /api/plate), or null to drop it. */
   setPlate(image: ImageBitmap | HTMLImageElement | HTMLCanvasElement | null): void {
-    this.plateImage = image;
     this.background.setPlate(image);
     this.applyPlate(false);
   }
@@ -169,7 +167,7 @@ export class Viewport {
 
   /** Plate mode: the photo backdrop with a composite and the plate's image. */
   get plateMode(): boolean {
-    return this.background.mode === "photo" && this.composite !== null && this.plateImage !== null && this.background.plateTexture !== null;
+    return this.background.mode === "photo" && this.composite !== null && this.background.plateTexture !== null;
   }
 
   get compositeState(): CompositeState | null {
