@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -19,9 +20,13 @@ def test_the_schema_is_a_valid_json_schema():
     jsonschema.Draft202012Validator.check_schema(json.loads(SCHEMA.read_text()))
 
 
-@pytest.mark.skipif(not (ROOT / "web" / "node_modules").exists() or not shutil.which("node"),
-                    reason="web/node_modules not installed (./run test installs it)")
 def test_generated_typescript_is_up_to_date():
+    """The generator's check mode; ./run test also runs it before the build, which only checks."""
+    if not (ROOT / "web" / "node_modules").exists() or not shutil.which("node"):
+        reason = "web/node_modules not installed (./run test installs it)"
+        if os.environ.get("ENVPAINT_REQUIRE_E2E"):  # set by ./run test
+            pytest.fail(reason)
+        pytest.skip(reason)
     result = subprocess.run(["node", "scripts/gen-protocol.mjs", "--check"], cwd=ROOT / "web",
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
