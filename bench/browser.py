@@ -4,7 +4,7 @@
 The page is ``web/dist/harness/prt.html`` (``npm run build`` in ``web/``; the environment
 variable ENVPAINT_WEB_DIST points at another build), served from a local HTTP server
 (module scripts do not load from file://) together with the design's 'scene' frame
-(``envpaint.server.gpu.scene_payload``, encoded as the server sends it). The page's hook is
+(``envpaint.viewport.scene_payload``, encoded as the server sends it). The page's hook is
 ``window.prt`` (web/harness/prt.ts): ``load(url)``, ``setLighting(coeffs)`` and
 ``time(eye, target, frames)``, which renders that many frames, the eye moving a little each
 time so the glossy pass reruns, each finished with gl.finish() and a pixel read, and returns
@@ -88,7 +88,7 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
 
 def scene_frame(design: Any) -> bytes:
     from envpaint.server.frames import encode_frame
-    from envpaint.server.gpu import scene_payload
+    from envpaint.viewport.payload import scene_payload
 
     meta, arrays = scene_payload(design)
     return encode_frame({"type": "scene", "gpu": meta}, arrays)

@@ -682,7 +682,7 @@ class Editor:
                  revision: int | None = None) -> Lighting:
         """A lighting frame of the design as it is. ``env=False``: the coefficients alone,
         marked ``partial`` (the session sends the environment preview after the save)."""
-        from envpaint.server.gpu import lighting_arrays
+        from envpaint.viewport.payload import lighting_arrays
 
         d = self.design
         lights = d.lighting.copy()
@@ -735,7 +735,7 @@ class Editor:
                 "composite": self.composite_state()}
 
     def scene(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        from envpaint.server.gpu import scene_payload
+        from envpaint.viewport.payload import scene_payload
 
         meta, arrays = scene_payload(self.design)
         return ({"type": "scene", "revision": self.revision, "scene": self.scene_settings(),

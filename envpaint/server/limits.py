@@ -128,7 +128,7 @@ def _measure(lights: int, samples: int) -> tuple[float, float]:
     from envpaint.maths.srbf import SRBFBasis
     from envpaint.precompute.diffuse import visibility_and_transfer
     from envpaint.scene import Scene, SceneObject
-    from envpaint.server.gpu import scene_payload
+    from envpaint.viewport.payload import scene_payload
     from envpaint.transfer import SceneTransfer
 
     sphere = trimesh.creation.icosphere(subdivisions=4)

@@ -1,7 +1,7 @@
 """The browser's PRT shading (web/src/prt, in headless Chromium on SwiftShader) against the
 engine's forward render, SceneTransfer.radiance, per vertex, read back from a float target.
 
-The page is web/dist/harness/prt.html; the scene frame (envpaint/server/gpu.py, in the
+The page is web/dist/harness/prt.html; the scene frame (envpaint/viewport/payload.py, in the
 binary frame format of docs/protocol.md) is served next to it by a small HTTP server.
 """
 
@@ -20,8 +20,8 @@ import pytest
 
 from envpaint.io.project import load_project
 from envpaint.server.frames import encode_frame
-from envpaint.server.gpu import scene_payload
-from envpaint.server.gpu_reference import shadow_catcher
+from envpaint.viewport.payload import scene_payload
+from envpaint.viewport.shader_model import shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -203,7 +203,7 @@ def ground_pixels(design, eye, margin: float = 0.9):
 
 def test_shadow_catcher_pixels(page, design):
     """Plate mode on the ground (web/src/prt/mesh.frag.glsl): a pixel at a shadowed ground
-    vertex shows plate * clamp(with / without, 0, 1) of the numpy model (gpu_reference), times
+    vertex shows plate * clamp(with / without, 0, 1) of the numpy model (shader_model), times
     the exposure; where no triangle around a vertex is shadowed (few: the bunny blocks some
     direction of 99.7% of the ground's vertices), exactly the plate; with the shadow catcher
     off, exactly the plate everywhere."""

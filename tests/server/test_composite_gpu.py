@@ -1,5 +1,5 @@
-"""The viewport's shadow catcher data (gpu.py: shadowed, groundUnoccluded, meta ground) and
-its numpy model (gpu_reference.shadow_catcher) against the engine's GroundTransfer."""
+"""The viewport's shadow catcher data (payload.py: shadowed, groundUnoccluded, meta ground) and
+its numpy model (shader_model.shadow_catcher) against the engine's GroundTransfer."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from envpaint.composite.shadow import ground_transfer, shadow_ratio
 from envpaint.design import Design
 from envpaint.io.project import load_project
 from envpaint.scene import Scene
-from envpaint.server.gpu import scene_payload
-from envpaint.server.gpu_reference import shadow_catcher
+from envpaint.viewport.payload import scene_payload
+from envpaint.viewport.shader_model import shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
 
 

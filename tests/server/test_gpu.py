@@ -1,5 +1,5 @@
-"""The viewport's PRT data (envpaint/server/gpu.py) and the numpy model of its shader
-(gpu_reference.py) against the engine's forward render, SceneTransfer.radiance."""
+"""The viewport's PRT data (envpaint/viewport/payload.py) and the numpy model of its shader
+(shader_model.py) against the engine's forward render, SceneTransfer.radiance."""
 
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from envpaint.materials.gltf import GltfPBR
 from envpaint.materials.merl import MeasuredBRDF, tabulate
 from envpaint.materials.plastic import Principled, RoughPlastic
 from envpaint.scene import default_scene
-from envpaint.server.gpu import lighting_arrays, scene_payload
-from envpaint.server.gpu_reference import shade
+from envpaint.viewport.payload import lighting_arrays, scene_payload
+from envpaint.viewport.shader_model import shade
 from envpaint.workflow import design_from_project, example_project_path
 
 EYES = (np.array([0.0, 1.2, 3.2]), np.array([2.5, 0.6, -1.8]))

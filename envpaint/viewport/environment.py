@@ -1,0 +1,41 @@
+"""The environment panel's lat-long preview of the displayed lights.
+
+The same raster as envpaint.export.environment_image (the Mitsuba layout, negative values
+clamped), but the lobes on the preview's directions are kept per basis, so each frame is
+one thin (w h, n) x (n, 3) product.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.io.envmap import preset_directions
+from envpaint.maths.blas import single_threaded
+from envpaint.maths.srbf import SRBFBasis
+
+ENV_SIZE = (256, 128)  # (width, height) of the lighting frame's preview
+
+
+class EnvironmentPreview:
+    """``preview(basis, lights)``: (h, w, 3) float32; not thread-safe (one per document)."""
+
+    def __init__(self, size: tuple[int, int] = ENV_SIZE) -> None:
+        self.size = size
+        self._basis: SRBFBasis | None = None
+        self._lobes = np.zeros((0, 0), np.float32)
+
+    def __call__(self, basis: SRBFBasis, lights: NDArray[np.float64]) -> NDArray[np.float32]:
+        w, h = self.size
+        if self._basis is not basis:
+            dirs = np.ones((w * h, 4), np.float32)  # (d, 1) @ (lam xi, -lam): lam (d.xi - 1)
+            dirs[:, :3] = preset_directions("mitsuba", w, h).reshape(-1, 3)
+            lam = basis.sharpness
+            exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
+            lobes = dirs @ exponent.astype(np.float32)
+            np.exp(lobes, out=lobes)
+            self._basis, self._lobes = basis, lobes
+        with single_threaded():  # a thin product; BLAS threads would only spin afterwards
+            out = self._lobes @ np.asarray(lights, dtype=np.float32)
+        np.maximum(out, 0.0, out=out)
+        return out.reshape(h, w, 3)
