@@ -22,6 +22,7 @@ from scipy import ndimage
 from envpaint.composite.plate import load_plate, pick_colour
 from envpaint.io.exr import parse_exr
 from envpaint.io.images import to_srgb8
+from tests.tolerance import close
 
 from .conftest import (
     coeffs,
@@ -231,12 +232,18 @@ def test_c_the_exported_composite_is_the_engines(page, server, plate_file, tmp_p
         env = parse_exr(z.read(f"{stem}-environment.exr"))
     assert png.shape == (H, W, 3) and exr.shape == (H, W, 3)
 
-    # the engine's composite of the autosaved project, bit for bit
+    # the engine's composite of the autosaved project. The server's live design and this
+    # re-solve of the saved project sum the same float64 terms in orders that may differ
+    # (threaded BLAS, incremental stroke sums), so a computed pixel may differ by rounding:
+    # float32 output, ~1e-7 relative, bounded here at 1e-5; an 8-bit value may then flip by
+    # one code where it sits on a rounding edge (at most 0.1 % of them). A wrong light, view
+    # or exposure moves pixels by percents.
     project, spec = load_composite_project(server.project)
     result, design = composite_project(project, spec)
     _MASKS.update(object=result.object >= 1.0, shadow=result.shadow & (result.object == 0))
-    assert np.array_equal(exr, result.image)
-    assert np.array_equal(png, to_srgb8(result.image))
+    close(exr, result.image, rtol=1e-5, atol=1e-7)
+    codes = np.abs(png.astype(np.int16) - to_srgb8(result.image).astype(np.int16))
+    assert codes.max() <= 1 and (codes > 0).mean() <= 1e-3, (codes.max(), (codes > 0).mean())
     # outside the object and its shadow: the plate itself
     plate = load_plate(plate_file)
     exact = result.plate_exact
