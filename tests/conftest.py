@@ -13,14 +13,6 @@ from envpaint.scene import default_scene
 EYE = np.array([0.0, 1.2, 3.2])
 
 
-def close(actual, expected, *, rtol: float, atol: float = 0.0) -> None:
-    """assert_allclose that also rejects NaN in either argument."""
-    actual, expected = np.asarray(actual), np.asarray(expected)
-    assert np.isfinite(actual).all(), "actual has NaN/inf"
-    assert np.isfinite(expected).all(), "expected has NaN/inf"
-    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol)
-
-
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory) -> ArrayCache:
     return ArrayCache(tmp_path_factory.mktemp("cache"))

@@ -11,6 +11,7 @@ import pytest
 from envpaint.cli import main
 from envpaint.io.exr import load_exr
 from envpaint.workflow import example_project_path
+from tests.tolerance import close
 
 
 @pytest.fixture(autouse=True)
@@ -131,8 +132,8 @@ def test_design_saves_back_into_its_project(tmp_path):
     design.set_rotation(np.array([0.0, 0.4, 0.0]))
     save_project(tmp_path / "p.json", project_with_design(project, design))
     again = design_from_project(load_project(tmp_path / "p.json"), cache=cache)
-    np.testing.assert_allclose(again.rotation, design.rotation)
-    np.testing.assert_allclose(again.lighting, design.lighting, rtol=1e-9, atol=1e-12)
+    close(again.rotation, design.rotation, rtol=1e-7)
+    close(again.lighting, design.lighting, rtol=1e-9, atol=1e-12)
 
 
 def test_serve_passes_allowed_folders_and_versions(tmp_path, monkeypatch):

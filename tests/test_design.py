@@ -10,6 +10,7 @@ from envpaint.io.envmap import load_environment
 from envpaint.maths.solver import Contribution, brush_weights
 from envpaint.strokes import Stroke
 from tests.conftest import EYE
+from tests.tolerance import close, exact
 
 
 def visible_vertices(design, obj=0, count=400, seed=0):
@@ -48,11 +49,11 @@ def test_stroke_edit_and_delete_resolve(lambert_design):
     assert recoloured[:, 2].sum() > first[:, 2].sum()
     d.update_stroke("s", brush="specular")
     again = d.update_stroke("s", brush="diffuse", color=np.array([1.0, 0.2, 0.1]))
-    np.testing.assert_allclose(again, first, rtol=1e-10, atol=1e-12)
+    close(again, first, rtol=1e-10, atol=1e-12)
     hidden = d.update_stroke("s", hidden=True)
-    np.testing.assert_allclose(hidden, prior, rtol=1e-12)
+    close(hidden, prior, rtol=1e-12)
     d.update_stroke("s", hidden=False)
-    np.testing.assert_allclose(d.remove_stroke("s"), prior, rtol=1e-12)
+    close(d.remove_stroke("s"), prior, rtol=1e-12)
     with pytest.raises(StrokeError):
         d.remove_stroke("s")
 
@@ -63,9 +64,9 @@ def test_rotation_is_always_projected_from_the_unrotated_coefficients(lambert_de
     for angles in ([0.3, 0.2, -0.1], [1.0, -2.0, 0.5], [0.3, 0.2, -0.1]):
         d.set_rotation(np.array(angles))
     once = d.rotated(d.coefficients, np.array([0.3, 0.2, -0.1]))
-    np.testing.assert_array_equal(d.lighting, once)
+    exact(d.lighting, once)
     d.set_rotation(np.zeros(3))
-    np.testing.assert_array_equal(d.lighting, d.coefficients)
+    exact(d.lighting, d.coefficients)
 
 
 def test_rotation_turns_the_environment(lambert_design):
@@ -88,7 +89,7 @@ def test_a_stroke_painted_under_a_rotation_constrains_the_rotated_result(lambert
     d.add_stroke(s)
     ids, w = d.constraints(s)
     shown = (d.radiance(EYE, ids) * w[:, None]).sum(0) / w.sum()
-    np.testing.assert_allclose(shown, [1.2, 0.4, 0.2], rtol=0.05)
+    close(shown, [1.2, 0.4, 0.2], rtol=0.05)
 
 
 @pytest.mark.parametrize("preset", ["mitsuba", "blender", "threejs"])
@@ -114,10 +115,10 @@ def test_drag_jacobian_matches_finite_differences(glossy_design):
     drag = d.drag(p0, p1, EYE)
     j = np.array([0.2, -0.4, 0.1])
     colour, jac = drag.evaluate(j)
-    np.testing.assert_allclose(colour, d.colour_at(d.nearest_vertex(p1), EYE, j), rtol=1e-9)
+    close(colour, d.colour_at(d.nearest_vertex(p1), EYE, j), rtol=1e-9)
     h = 1e-5
     for k in range(3):
         e = np.zeros(3)
         e[k] = h
         fd = (drag.evaluate(j + e)[0] - drag.evaluate(j - e)[0]) / (2 * h)
-        np.testing.assert_allclose(jac[:, k], fd, rtol=1e-5, atol=1e-9)
+        close(jac[:, k], fd, rtol=1e-5, atol=1e-9)

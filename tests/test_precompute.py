@@ -11,6 +11,7 @@ from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, decode, encode
 from envpaint.precompute.diffuse import diffuse_transfer
 from envpaint.scene import Scene, SceneObject, ground_plane
+from tests.tolerance import close, exact
 
 
 def small_scene() -> Scene:
@@ -72,14 +73,14 @@ def test_unoccluded_vertex_gets_exact_transfer():
     basis = SRBFBasis.icosahedral(162)
     d = diffuse_transfer(plane, basis, samples=64)
     exact = clamped_cosine(basis.sharpness, plane.normals @ basis.centres.T)
-    np.testing.assert_allclose(d, exact, rtol=1e-5, atol=1e-7)
+    close(d, exact, rtol=1e-5, atol=1e-7)
 
 
 def test_cache_round_trip_and_corruption(tmp_path):
     cache = ArrayCache(tmp_path)
     a = np.random.default_rng(1).normal(size=(50, 7)).astype(np.float32)
     cache.put("k", a)
-    np.testing.assert_array_equal(cache.get("k"), a)
+    exact(cache.get("k"), a)
     raw = cache.path("k").read_bytes()
     for broken in (raw[:-3], raw[:40], b"junk" + raw, raw[:-1] + bytes([raw[-1] ^ 1])):
         with pytest.raises(CacheError):
@@ -101,7 +102,7 @@ def test_precompute_is_cached_by_content(tmp_path, monkeypatch):
     first = pipeline.precompute(scene, basis, samples=64, cache=cache)
     second = pipeline.precompute(small_scene(), basis, samples=64, cache=cache)
     assert len(calls) == 1
-    np.testing.assert_array_equal(first.diffuse, second.diffuse)
-    np.testing.assert_array_equal(first.blocked, second.blocked)
+    exact(first.diffuse, second.diffuse)
+    exact(first.blocked, second.blocked)
     pipeline.precompute(scene, basis, samples=128, cache=cache)  # other settings: a miss
     assert len(calls) == 2

@@ -14,6 +14,7 @@ from envpaint.errors import ImageError
 from envpaint.io.exr import save_exr
 from envpaint.io.hdr import save_hdr
 from envpaint.io.images import srgb_to_linear
+from tests.tolerance import close
 
 
 def _rgb8(w=40, h=30, seed=0):
@@ -25,13 +26,12 @@ def test_png_and_jpeg_are_linearised_at_their_own_size(tmp_path):
     Image.fromarray(rgb).save(tmp_path / "a.png")
     plate = load_plate(tmp_path / "a.png")
     assert plate.shape == (20, 48, 3) and plate.dtype == np.float32
-    np.testing.assert_allclose(plate, srgb_to_linear(rgb / 255.0), rtol=1e-6)
+    close(plate, srgb_to_linear(rgb / 255.0), rtol=1e-6)
     smooth = np.repeat(np.linspace(0, 255, 48, dtype=np.uint8)[None, :, None], 20, 0)
     Image.fromarray(np.repeat(smooth, 3, axis=2)).save(tmp_path / "b.jpg", quality=98)
     jpeg = load_plate(tmp_path / "b.jpg")
     assert jpeg.shape == (20, 48, 3)
-    np.testing.assert_allclose(jpeg[10], srgb_to_linear(smooth[10] / 255.0).repeat(3, 1),
-                               atol=0.02)
+    close(jpeg[10], srgb_to_linear(smooth[10] / 255.0).repeat(3, 1), rtol=0, atol=0.02)
 
 
 def test_exr_and_hdr_are_linear(tmp_path):

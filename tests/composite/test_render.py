@@ -16,6 +16,7 @@ from envpaint.precompute.diffuse import visibility_and_transfer
 from envpaint.render.camera import Camera, render_image
 from envpaint.scene import Scene, SceneObject, ground_plane
 from tests.composite.conftest import gradient_plate, key_lights, small_camera
+from tests.tolerance import close
 
 CAMERA = small_camera()
 
@@ -118,7 +119,7 @@ def test_shadow_ratio_matches_a_hand_computation(key_design, result, plate, hits
         without = bary @ (d_alone[tri - offset].astype(np.float64) @ lights)
         row, col = divmod(int(pixel), CAMERA.width)
         expected = plate[row, col] * (with_object / without)
-        np.testing.assert_allclose(result.image[row, col], expected, rtol=2e-6)
+        close(result.image[row, col], expected, rtol=2e-6)
         checked.append(with_object / without)
     ratios = np.array(checked)
     assert ratios.min() < 0.5  # the darkest pixels really are in a shadow
@@ -141,7 +142,7 @@ def test_object_pixels_are_the_forward_render(key_design, result):
                            key_design.transfer.radiance(key_design.lighting, eye))
     inside = result.object == 1
     assert inside.mean() > 0.05
-    np.testing.assert_allclose(result.image[inside], forward[inside], rtol=1e-6, atol=1e-7)
+    close(result.image[inside], forward[inside], rtol=1e-6, atol=1e-7)
 
 
 def test_band_rays_are_the_camera_rays():
@@ -161,7 +162,7 @@ def test_antialiased_pixels_average_their_rays(key_design, plate):
     coarse = render_composite(key_design, CAMERA, plate, antialias=2)
     mean = fine.image.reshape(CAMERA.height, 2, CAMERA.width, 2, 3).astype(np.float64)
     mean = mean.mean(axis=(1, 3))
-    np.testing.assert_allclose(coarse.image, mean, rtol=1e-5, atol=1e-7)
+    close(coarse.image, mean, rtol=1e-5, atol=1e-7)
     edge = (coarse.object > 0) & (coarse.object < 1)
     assert edge.sum() > 20  # the outline is blended
 
@@ -207,7 +208,7 @@ def test_glossy_object_pixels_are_the_forward_render(cache):
     forward = render_image(cam, design.caster, scene.faces, colour)
     inside = out.object == 1
     assert inside.sum() > 300
-    np.testing.assert_allclose(out.image[inside], forward[inside], rtol=1e-6, atol=1e-7)
+    close(out.image[inside], forward[inside], rtol=1e-6, atol=1e-7)
     assert np.ptp(forward[inside][:, 0]) > 0.1  # a highlight, not flat colour
 
 

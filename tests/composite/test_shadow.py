@@ -19,6 +19,7 @@ from envpaint.precompute.diffuse import visibility_and_transfer
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 from tests.composite.conftest import key_lights
+from tests.tolerance import close, exact
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +53,7 @@ def test_radiance_with_and_without(lambert_transfer, ground):
     with_object, without = ground.radiance(lights)
     eye = np.array([0.0, 1.2, 3.2])
     engine = lambert_transfer.radiance(lights, eye, ground.ids)
-    np.testing.assert_allclose(with_object, engine, rtol=1e-12, atol=1e-15)
+    close(with_object, engine, rtol=1e-12, atol=1e-15)
     assert (with_object <= without * (1 + 1e-12)).all()
     clear = ~ground.shadowed
     assert np.array_equal(with_object[clear], without[clear])
@@ -63,8 +64,7 @@ def test_radiance_with_and_without(lambert_transfer, ground):
 def test_shadow_ratio_rules():
     with_object = np.array([[0.5, 0.0, 2.0], [0.0, 1.0, 3.0]])
     without = np.array([[1.0, 0.0, 1.0], [2.0, -1.0, 3.0]])
-    np.testing.assert_array_equal(shadow_ratio(with_object, without),
-                                  [[0.5, 1.0, 1.0], [0.0, 1.0, 1.0]])
+    exact(shadow_ratio(with_object, without), [[0.5, 1.0, 1.0], [0.0, 1.0, 1.0]])
     x = np.array([[0.123456789, 7.0, 1e-30]])
     assert np.array_equal(shadow_ratio(x, x), np.ones_like(x))  # exactly 1
 

@@ -7,6 +7,7 @@ import OpenEXR
 
 from envpaint.io.project import load_project
 from envpaint.workflow import design_from_project
+from tests.tolerance import close
 
 from .conftest import coeffs, drag, open_designer, radiance, screen, start_server, state
 from .ui import choose_tool, export_environment, set_colour
@@ -36,7 +37,7 @@ def test_the_browser_shades_like_the_engine(page, server):
     shown = radiance(page)
     camera = page.evaluate("window.envpaint.cameraEye()")
     design = design_from_project(load_project(server.project))
-    np.testing.assert_allclose(design.lighting, coeffs(page), rtol=1e-5, atol=1e-6)
+    close(design.lighting, coeffs(page), rtol=1e-5, atol=1e-6)
     engine = design.radiance(np.array(camera))
     lit = engine.max(1) > 0.02 * engine.max()
     rel = np.abs(shown[lit] - engine[lit]).max(1) / engine[lit].max(1)
@@ -63,7 +64,7 @@ def test_reload_and_restart_bring_the_design_back(browser, tmp_path):
     try:
         page = open_designer(browser, server.url)
         assert state(page)["strokes"] == strokes
-        np.testing.assert_allclose(coeffs(page), lights, rtol=1e-4, atol=1e-6)
+        close(coeffs(page), lights, rtol=1e-4, atol=1e-6)
         page.close()
     finally:
         server.stop()

@@ -23,6 +23,7 @@ from envpaint.io.envmap import (
 from envpaint.io.exr import save_exr
 from envpaint.io.hdr import save_hdr
 from envpaint.maths.sphere import sample_equirect
+from tests.tolerance import close
 
 W, H = 64, 32
 
@@ -49,9 +50,7 @@ def _off_the_cap(d: np.ndarray, height: int) -> np.ndarray:
 
 
 def _close(actual: np.ndarray, expected: np.ndarray, *, atol: float) -> None:
-    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
-    assert np.isfinite(actual).all() and np.isfinite(expected).all()
-    np.testing.assert_allclose(actual, expected, rtol=0, atol=atol)
+    close(np.asarray(actual, float), np.asarray(expected, float), rtol=0, atol=atol)
 
 
 def _bilinear_texture(texture: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -308,8 +307,7 @@ def test_load_environment_gives_world_quadrature(tmp_path: Path, preset: str) ->
     _close(values, field(dirs), atol=1e-6)
     integral = omega @ values
     # ∫(d·a)² = 4π|a|²/3, ∫(1 + y) = 4π, ∫2 = 8π; the cell rule is second order
-    np.testing.assert_allclose(integral, [4 * np.pi / 3 * a @ a, 4 * np.pi, 8 * np.pi],
-                               rtol=1e-3)
+    close(integral, [4 * np.pi / 3 * a @ a, 4 * np.pi, 8 * np.pi], rtol=1e-3)
 
 
 def test_load_environment_reads_hdr_and_checks_the_preset(tmp_path: Path) -> None:

@@ -24,7 +24,8 @@ from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import glossy_table
 from envpaint.scene import Scene, SceneObject, default_scene
 from envpaint.strokes import Stroke
-from tests.conftest import EYE, close
+from tests.conftest import EYE
+from tests.tolerance import close
 
 WHITE = (1.0, 1.0, 1.0)
 BLACK = (0.0, 0.0, 0.0)

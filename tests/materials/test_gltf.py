@@ -10,6 +10,7 @@ from envpaint.materials.brdf import GGX
 from envpaint.materials.gltf import GltfPBR, load_gltf_meshes
 from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import Scene, SceneObject
+from tests.tolerance import close
 
 EYE = np.array([0.0, 0.5, 3.0])
 
@@ -61,7 +62,7 @@ def test_metallic_gltf_equals_ggx_metal(tmp_path):
     a.coefficients = b.coefficients = lights
     ra, rb = a.radiance(EYE), b.radiance(EYE)
     seen = np.sum((EYE - mesh.vertices) * a.scene.normals, axis=1) > 0.2
-    np.testing.assert_allclose(ra[seen], rb[seen], rtol=1e-5, atol=1e-7)
+    close(ra[seen], rb[seen], rtol=1e-5, atol=1e-7)
 
 
 def directional_albedo(material, cos_o: float) -> np.ndarray:
@@ -95,7 +96,7 @@ def test_gltf_furnace_matches_the_directional_albedo(tmp_path):
     lobe = GltfPBR(base=np.ones((1, 3)), metallic=np.zeros(1), roughness=np.full(1, 0.5))
     for i in np.flatnonzero(cos_o > 0.2)[::25]:
         expected = directional_albedo(lobe, cos_o[i])
-        np.testing.assert_allclose(r[i], expected, rtol=0.02, err_msg=f"cos_o {cos_o[i]:.2f}")
+        close(r[i], expected, rtol=0.02, err_msg=f"cos_o {cos_o[i]:.2f}")
 
 
 @pytest.mark.parametrize("values", [[0.1, 0.1], [0.1, 0.9, 0.5, 0.3]])
@@ -105,7 +106,7 @@ def test_roughness_levels_interpolate(values):
     mats, w = m.levels()
     assert np.allclose(w.sum(axis=1), 1)
     levels = np.array([x.roughness for x in mats])
-    np.testing.assert_allclose(w @ levels, np.clip(values, levels[0], levels[-1]), rtol=1e-12)
+    close(w @ levels, np.clip(values, levels[0], levels[-1]), rtol=1e-12)
 
 
 def test_bad_gltf_values():

@@ -32,7 +32,8 @@ from envpaint.materials.merl import (
     tabulate,
 )
 from envpaint.scene import default_scene
-from tests.conftest import EYE, close
+from tests.conftest import EYE
+from tests.tolerance import close, exact
 
 METAL = GGX(alpha=0.3, kind="metal")
 
@@ -80,7 +81,7 @@ def test_file_layout_is_merls(ggx_table, ggx_file):
     offset = 12 + 8 * (c * 1_458_000 + k + 180 * j + 16200 * i)
     (raw,) = struct.unpack_from("<d", ggx_file, offset)
     assert raw * (1.66 / 1500) == pytest.approx(float(ggx_table[c, i, j, k]), rel=1e-7)
-    np.testing.assert_array_equal(SCALES, [1 / 1500, 1.15 / 1500, 1.66 / 1500])
+    exact(SCALES, [1 / 1500, 1.15 / 1500, 1.66 / 1500])
 
 
 def test_encode_parse_round_trip(tmp_path):
@@ -229,9 +230,9 @@ def test_fast_float32_coordinates_match_float64():
 
 def test_bin_centres_follow_merls_index_convention():
     th, td, pd = bin_centres()
-    np.testing.assert_array_equal(np.floor(np.sqrt(th / (np.pi / 2)) * 90), np.arange(90))
-    np.testing.assert_array_equal(np.floor(td / (np.pi / 2) * 90), np.arange(90))
-    np.testing.assert_array_equal(np.floor(pd / np.pi * 180), np.arange(180))
+    exact(np.floor(np.sqrt(th / (np.pi / 2)) * 90), np.arange(90))
+    exact(np.floor(td / (np.pi / 2) * 90), np.arange(90))
+    exact(np.floor(pd / np.pi * 180), np.arange(180))
 
 
 # -- the material --------------------------------------------------------------------------
@@ -282,7 +283,7 @@ def test_glossy_parts_contract(measured):
     rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     close(measured.lookup(a @ rz.T, b @ rz.T), measured.lookup(a, b), rtol=1e-4, atol=1e-6)
     assert measured.albedo == (0.0, 0.0, 0.0)
-    np.testing.assert_array_equal(measured.lobe_colours, np.eye(3))
+    exact(measured.lobe_colours, np.eye(3))
     close(measured.brdf_cos(a, b), measured.glossy_parts(a, b), rtol=1e-15)
 
 
@@ -298,7 +299,7 @@ def test_key_hashes_the_content(ggx_table, measured):
 
 def test_table_is_held_once(measured, ggx_table):
     assert np.shares_memory(measured.table, measured._padded)
-    np.testing.assert_array_equal(measured.table, ggx_table)
+    exact(measured.table, ggx_table)
     assert measured.nbytes < 26 * 2**20  # (91, 91, 182, 4) float32: 24.1 MB
     with pytest.raises(ValueError, match="read-only"):
         measured.table[0, 0, 0, 0] = 1.0

@@ -4,7 +4,7 @@ import numpy as np
 
 from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
 from envpaint.maths.srbf import product_integral, product_integral_slope
-from tests.conftest import close
+from tests.tolerance import close
 
 
 def test_euler_derivatives_match_finite_differences():

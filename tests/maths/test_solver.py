@@ -6,7 +6,7 @@ import scipy.optimize
 
 from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
-from tests.conftest import close
+from tests.tolerance import close
 
 
 def _random_qp(rng, n=40, m=60):

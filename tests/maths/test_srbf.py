@@ -12,7 +12,7 @@ from envpaint.maths.srbf import (
     product_integral,
     product_lobe,
 )
-from tests.conftest import close
+from tests.tolerance import close
 
 DIRS = fibonacci_sphere(200_000)
 W = 4 * np.pi / len(DIRS)

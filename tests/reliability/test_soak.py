@@ -28,6 +28,7 @@ from envpaint.io.project import load_project
 from envpaint.workflow import design_from_project, example_project_path
 from tests.server.client import Client
 from tests.server.conftest import EYE, SURFACE, start_process
+from tests.tolerance import close
 
 from .conftest import ball_project, ball_stroke
 
@@ -206,8 +207,7 @@ def test_a_long_session_keeps_memory_flat_and_replays_to_the_same_design(tmp_pat
                  for p in saved.strokes) == model.doc.strokes
     assert tuple(saved.lighting.rotation) == model.doc.rotation
     # a fresh solve of the saved strokes gives the served lights (float32 frames)
-    np.testing.assert_allclose(served, fresh.lighting, rtol=1e-4,
-                               atol=1e-5 * float(np.abs(fresh.lighting).max()))
+    close(served, fresh.lighting, rtol=1e-4, atol=1e-5 * float(np.abs(fresh.lighting).max()))
     assert growth <= MEMORY_BOUND, figures
     assert min(model.counts.get(k, 0) for k in ("stroke.add", "stroke.update", "stroke.remove",
                                                 "undo", "redo", "rotation.set")) >= OPS // 50

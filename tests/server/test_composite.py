@@ -25,6 +25,7 @@ from envpaint.io.images import load_image, to_srgb8
 from envpaint.server import files
 from envpaint.server.editor import Editor
 from envpaint.workflow import camera_from_project
+from tests.tolerance import exact
 
 from .conftest import new_project, run, served, stroke
 
@@ -102,7 +103,7 @@ def test_composite_set_saves_keeps_the_design_and_matches_the_camera(editor, dis
 
     before, after, ack, state, orbited = run(go())
     assert ack["type"] == "ack"
-    np.testing.assert_array_equal(before[0], after[0])
+    exact(before[0], after[0])
     assert before[1] == after[1] and before[2] == after[2]  # strokes kept, no undo step
     comp = state["composite"]
     assert comp["settings"] == _settings(shadow_catcher=True)
@@ -141,7 +142,7 @@ def test_bad_composites_are_refused_and_change_nothing(editor, dist, tmp_path):
         assert "\n" not in msg["message"] and "Traceback" not in msg["message"]
     assert "clear.png" in out["transparent"]["message"]
     assert editor.path.read_bytes() == file and editor.revision == revision
-    np.testing.assert_array_equal(editor.design.coefficients, coeffs)
+    exact(editor.design.coefficients, coeffs)
     assert editor.project.composite == composite_from_json(_settings())
 
 
@@ -296,7 +297,7 @@ def test_upload_then_composite_set(tmp_path, dist):
     assert answer == {"path": "plates/sky.exr", "width": W, "height": H}
     assert state["composite"]["width"] == W
     assert (status, kind) == (200, "image/png")
-    np.testing.assert_array_equal(np.asarray(Image.open(io.BytesIO(data))), to_srgb8(exr))
+    exact(np.asarray(Image.open(io.BytesIO(data))), to_srgb8(exr))
 
 
 def test_plate_display_png(editor, dist):
@@ -320,7 +321,7 @@ def test_plate_display_png(editor, dist):
             return small, state, big
 
     small, state, big = run(go())
-    np.testing.assert_array_equal(small, photo())  # a PNG plate: its own sRGB pixels
+    exact(small, photo())  # a PNG plate: its own sRGB pixels
     assert (state["composite"]["width"], state["composite"]["height"]) == (4200, 600)
     assert big.shape == (585, 4096, 3)  # longest side 4096, the aspect kept
     assert abs(float(big.mean()) - float(wide.mean())) < 1.0
@@ -356,26 +357,23 @@ def test_composite_downloads_are_the_engines(editor, dist, tmp_path):
     assert status == 200 and f'filename="{stem}-composite.exr"' in disposition
     image = _read_exr(data, tmp_path)
     assert image.dtype == np.float32 and image.shape == (H, W, 3)
-    np.testing.assert_array_equal(image, expected)  # bit for bit
+    exact(image, expected)  # bit for bit
     assert (image != plate).any(axis=2).mean() > 0.05  # the bunny and its shadow are in it
     status, disposition, data = got["png"]
     assert status == 200 and f"{stem}-composite.png" in disposition
-    np.testing.assert_array_equal(np.asarray(Image.open(io.BytesIO(data))),
-                                  to_srgb8(expected, 1.0))
+    exact(np.asarray(Image.open(io.BytesIO(data))), to_srgb8(expected, 1.0))
     status, disposition, data = got["zip"]
     assert status == 200 and f"{stem}-composite.zip" in disposition
     with zipfile.ZipFile(io.BytesIO(data)) as z:
         names = sorted(z.namelist())
         assert names == sorted(f"{stem}-{n}" for n in
                                ("composite.png", "composite.exr", "environment.exr"))
-        np.testing.assert_array_equal(_read_exr(z.read(f"{stem}-composite.exr"), tmp_path),
-                                      expected)
+        exact(_read_exr(z.read(f"{stem}-composite.exr"), tmp_path), expected)
         env = _read_exr(z.read(f"{stem}-environment.exr"), tmp_path, "env.exr")
         png = np.asarray(Image.open(io.BytesIO(z.read(f"{stem}-composite.png"))))
-    np.testing.assert_array_equal(png, to_srgb8(expected, 1.0))
+    exact(png, to_srgb8(expected, 1.0))
     assert env.shape == (1024, 2048, 3)
-    np.testing.assert_array_equal(env, environment_image(editor.design.basis,
-                                                         editor.design.lighting, 2048))
+    exact(env, environment_image(editor.design.basis, editor.design.lighting, 2048))
     assert wrong[0] == 400 and b"format" in wrong[2]
 
 
@@ -416,7 +414,7 @@ def test_edits_go_on_while_a_composite_renders(editor, dist):
     plate = load_plate(editor.folder / spec.plate)
     camera = plate_camera(spec, camera_from_project(editor.project), 480, 320)
     expected = render_composite(frozen, camera, plate, antialias=3).image
-    np.testing.assert_array_equal(_read_exr(body, editor.folder, "race.exr"), expected)
+    exact(_read_exr(body, editor.folder, "race.exr"), expected)
 
 
 def test_the_new_endpoints_need_the_token(editor, dist):

@@ -13,6 +13,7 @@ from envpaint.scene import Scene
 from envpaint.viewport.payload import scene_payload
 from envpaint.viewport.shader_model import shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
+from tests.tolerance import close, exact
 
 
 @pytest.fixture(scope="module")
@@ -30,15 +31,14 @@ def test_ground_meta_and_mask(example):
     ground = ground_transfer(design.transfer)
     k = meta["ground"]["object"]
     assert design.scene.objects[k].ground and meta["objects"][k]["ground"]
-    np.testing.assert_array_equal(meta["ground"]["normal"], design.scene.objects[k].normals[0])
+    exact(meta["ground"]["normal"], design.scene.objects[k].normals[0])
     expected = np.zeros(design.scene.n_vertices, np.uint8)
     expected[ground.ids] = ground.shadowed
     assert arrays["shadowed"].dtype == np.uint8 and arrays["groundUnoccluded"].dtype == np.float32
-    np.testing.assert_array_equal(arrays["shadowed"], expected)
+    exact(arrays["shadowed"], expected)
     assert arrays["groundUnoccluded"].shape == (design.basis.size,)
     # the row is the engine's 'without' transfer, to half-float precision
-    np.testing.assert_allclose(arrays["groundUnoccluded"], ground.without_object[0],
-                               rtol=1e-3, atol=1e-7)
+    close(arrays["groundUnoccluded"], ground.without_object[0], rtol=1e-3, atol=1e-7)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -49,7 +49,7 @@ def test_model_matches_engine(example, seed):
     lights = random_lights(design.basis.size, seed)
     ids, w, wo, ratio = shadow_catcher(meta, arrays, lights)
     ground = ground_transfer(design.transfer)
-    np.testing.assert_array_equal(ids, ground.ids)
+    exact(ids, ground.ids)
     e_w, e_wo = ground.radiance(lights)
     e_ratio = shadow_ratio(e_w, e_wo)
     assert np.abs(w / e_w - 1).max() < 5e-4

@@ -4,13 +4,13 @@ a file that does not load changes nothing."""
 from __future__ import annotations
 
 import aiohttp
-import numpy as np
 import OpenEXR
 import pytest
 
 from envpaint.export import environment_image
 from envpaint.io.hdr import encode_hdr, parse_hdr
 from envpaint.server.editor import Editor
+from tests.tolerance import close, exact
 
 from .client import cookie_jar
 from .conftest import new_project, run, served
@@ -106,7 +106,7 @@ def test_a_broken_upload_leaves_the_design_untouched(editor, dist):
     assert status == 400
     assert {k: v for k, v in state.items() if k != "_t"} == {
         k: v for k, v in state2.items() if k != "_t"}
-    np.testing.assert_array_equal(lighting["_arrays"]["coeffs"], lighting2["_arrays"]["coeffs"])
+    exact(lighting["_arrays"]["coeffs"], lighting2["_arrays"]["coeffs"])
 
 
 def test_a_meshes_folder_that_leads_outside_is_refused(tmp_path, dist, outside):
@@ -186,10 +186,10 @@ def test_export_is_the_committed_environment_as_exr_and_hdr(editor, dist, tmp_pa
     with OpenEXR.File(str(path)) as f:
         pixels = f.channels()["RGB"].pixels
     assert pixels.shape == (128, 256, 3)
-    np.testing.assert_allclose(pixels, expected, rtol=1e-6, atol=1e-7)
+    close(pixels, expected, rtol=1e-6, atol=1e-7)
     status, disposition, data = got["hdr"]
     assert status == 200 and ".hdr" in disposition
-    np.testing.assert_array_equal(parse_hdr(data), parse_hdr(encode_hdr(expected)))
+    exact(parse_hdr(data), parse_hdr(encode_hdr(expected)))
     assert bad == [400] * 5
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from envpaint.server.frames import FrameError, decode_frame, encode_frame
+from tests.tolerance import exact
 
 
 def _arrays(rng):
@@ -49,7 +50,7 @@ def test_round_trip_and_big_endian_input():
     assert header["seq"] == 7
     for name, a in arrays.items():
         assert back[name].shape == a.shape
-        np.testing.assert_array_equal(back[name], a)
+        exact(back[name], a)
     assert back["big"].dtype.byteorder in "<="
 
 

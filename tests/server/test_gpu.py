@@ -20,6 +20,7 @@ from envpaint.scene import default_scene
 from envpaint.viewport.payload import lighting_arrays, scene_payload
 from envpaint.viewport.shader_model import shade
 from envpaint.workflow import design_from_project, example_project_path
+from tests.tolerance import close, exact
 
 EYES = (np.array([0.0, 1.2, 3.2]), np.array([2.5, 0.6, -1.8]))
 
@@ -52,7 +53,7 @@ def test_payload_layout(example):
         assert a.dtype.name in ("float32", "uint32", "int32", "uint16", "uint8"), name
     n = scene.n_vertices
     assert arrays["positions"].shape == (n, 3) and arrays["normals"].shape == (n, 3)
-    np.testing.assert_array_equal(arrays["indices"], scene.faces)
+    exact(arrays["indices"], scene.faces)
     assert arrays["indices"].dtype == np.uint32
     assert [o["name"] for o in meta["objects"]] == [o.name for o in scene.objects]
     assert sum(o["vertexCount"] for o in meta["objects"]) == n
@@ -75,7 +76,7 @@ def test_blocked_runs_are_the_precompute_bits(example):
     start, count = arrays["blockRange"].astype(np.int64).T
     bunny = meta["objects"][0]
     for v in range(0, bunny["vertexCount"], 97):
-        np.testing.assert_array_equal(flat[start[v] : start[v] + count[v]], np.flatnonzero(bits[v]))
+        exact(flat[start[v] : start[v] + count[v]], np.flatnonzero(bits[v]))
     ground = slice(meta["objects"][1]["vertexOffset"], None)
     assert (count[ground] == 0).all()  # a Lambertian object needs none: D holds its shadows
     assert bunny["maxBlocked"] == count.max() > 0
@@ -85,10 +86,10 @@ def test_diffuse_transfer_as_half_floats(example):
     design, meta, arrays = example
     texels = meta["diffuse"]["texels"]
     d = arrays["diffuse"].view(np.float16).reshape(-1, texels * 4)[: meta["vertices"]]
-    exact = design.transfer.diffuse
+    full = design.transfer.diffuse
     assert (d[:, meta["lights"] :] == 0).all()
-    err = np.abs(d[:, : meta["lights"]].astype(np.float64) - exact)
-    assert (err <= 2.0**-11 * np.abs(exact) + 6e-8).all()  # half-float rounding, subnormals
+    err = np.abs(d[:, : meta["lights"]].astype(np.float64) - full)
+    assert (err <= 2.0**-11 * np.abs(full) + 6e-8).all()  # half-float rounding, subnormals
 
 
 @pytest.mark.parametrize("eye", EYES, ids=["front", "back"])
@@ -122,7 +123,7 @@ def test_unclamped_glossy_sum_would_not_do(example):
     diffuse = (d @ coeffs) * albedo / np.pi
     engine = transfer.radiance(coeffs, eye, ids)
     mix = lambda g: diffuse + np.einsum("mjp,jc,mpc->mc", g, coeffs, colours)  # noqa: E731
-    np.testing.assert_allclose(mix(clamped), engine, rtol=1e-9)
+    close(mix(clamped), engine, rtol=1e-9)
     err, _ = relative_error(mix(unclamped), engine)
     assert np.percentile(err, 99) > 0.05  # measured: p99 about 20%, max over 10x
 

@@ -13,6 +13,7 @@ from envpaint.io.project import load_project
 from envpaint.precompute.cache import ArrayCache
 from envpaint.server.editor import Editor
 from tests.reliability.conftest import ball_project, ball_stroke
+from tests.tolerance import close
 
 from .conftest import run, served
 
@@ -75,8 +76,8 @@ def test_a_restored_version_gives_the_same_lights_as_when_it_was_saved(editor, d
     first, restored = run(go())
     assert restored["state"]["rotation"] == first["state"]["rotation"]
     assert restored["state"]["prior"] == pytest.approx(first["state"]["prior"])
-    np.testing.assert_allclose(restored["lighting"]["_arrays"]["coeffs"],
-                               first["lighting"]["_arrays"]["coeffs"], rtol=1e-4, atol=1e-6)
+    close(restored["lighting"]["_arrays"]["coeffs"],
+          first["lighting"]["_arrays"]["coeffs"], rtol=1e-4, atol=1e-6)
 
 
 def test_a_broken_or_foreign_version_is_skipped_or_refused(editor, dist, tmp_path):

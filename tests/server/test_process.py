@@ -13,6 +13,7 @@ import numpy as np
 import trimesh
 
 from envpaint.io.project import load_project
+from tests.tolerance import close
 
 from .client import Client, cookie_jar
 from .conftest import SURFACE, new_project, run, serve_command, start_process, stroke
@@ -175,8 +176,7 @@ def test_a_restart_brings_back_the_same_design(tmp_path, dist):
         again.stop()
     for key in ("strokes", "rotation", "prior", "scene", "camera"):
         assert state2[key] == state[key], key
-    np.testing.assert_allclose(lighting2["_arrays"]["coeffs"], lighting["_arrays"]["coeffs"],
-                               rtol=1e-5, atol=1e-7)
+    close(lighting2["_arrays"]["coeffs"], lighting["_arrays"]["coeffs"], rtol=1e-5, atol=1e-7)
     assert len(load_project(project).strokes) == len(state["strokes"])
 
 

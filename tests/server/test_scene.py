@@ -21,6 +21,7 @@ from envpaint.io.project import (
 from envpaint.precompute.cache import ArrayCache
 from envpaint.server.document import fit_transform
 from envpaint.server.editor import Editor
+from tests.tolerance import exact
 
 from .conftest import EYE, run, served
 
@@ -89,8 +90,8 @@ def test_scene_set_streams_progress_keeps_strokes_and_undoes_exactly(editor, dis
     assert load_project(editor.path).scene.objects[0].mesh == mesh
     assert not np.array_equal(after, before)
     assert "scene" in undo and undo["scene"]["gpu"]["vertices"] == 642
-    np.testing.assert_array_equal(undone, before)
-    np.testing.assert_array_equal(redone, after)
+    exact(undone, before)
+    exact(redone, after)
     assert redo["scene"]["gpu"]["vertices"] == 2562
     assert unchanged["revision"] == redo["ack"]["revision"]  # the same scene: nothing to do
 

@@ -16,6 +16,7 @@ from envpaint.io.project import load_project
 from envpaint.server.editor import Editor
 from envpaint.strokes import Stroke
 from envpaint.workflow import design_from_project, stroke_from_spec
+from tests.tolerance import close, exact
 
 from .conftest import EYE, SURFACE, new_project, run, served, stroke
 
@@ -53,14 +54,14 @@ def test_hello_gets_scene_state_lighting_matching_the_engine(editor, dist):
     scene, state, lighting = run(go())
     d = editor.design
     positions = scene["_arrays"]["positions"]
-    np.testing.assert_array_equal(positions, d.scene.vertices.astype(np.float32))
+    exact(positions, d.scene.vertices.astype(np.float32))
     assert scene["scene"]["basis"] == d.basis.size and scene["scene"]["ground"] is True
     assert [s["id"] for s in state["strokes"]] == [s.id for s in editor.project.strokes]
     assert state["project"]["name"] == "design" and state["revision"] == editor.revision
-    np.testing.assert_array_equal(_coeffs(lighting), d.lighting.astype(np.float32))
+    exact(_coeffs(lighting), d.lighting.astype(np.float32))
     env = lighting["_arrays"]["env"]
     assert env.shape == (128, 256, 3)
-    np.testing.assert_allclose(env, d.environment(256, 128), rtol=1e-5, atol=1e-6)
+    close(env, d.environment(256, 128), rtol=1e-5, atol=1e-6)
     assert lighting["preview"] is False
 
 
@@ -84,15 +85,15 @@ def test_an_added_stroke_is_saved_before_its_ack_and_reaches_every_client(editor
     early, state, lighting = mine[-4], mine[-2], mine[-1]
     assert early["partial"] is True and "env" not in early["_arrays"]
     assert early["seq"] == lighting["seq"] and early["revision"] == ack["revision"]
-    np.testing.assert_array_equal(_coeffs(early), _coeffs(lighting))
+    exact(_coeffs(early), _coeffs(lighting))
     assert state["strokes"][-1]["id"] == ack["id"] and state["revision"] == ack["revision"]
     assert state["canUndo"] is True and lighting["preview"] is False
     assert "partial" not in lighting and lighting["_arrays"]["env"].shape == (128, 256, 3)
     assert [m["type"] for m in other] == ["lighting", "state", "lighting"]
     assert other[-1]["seq"] == -1 and other[1]["revision"] == ack["revision"]
-    np.testing.assert_array_equal(_coeffs(other[-1]), _coeffs(lighting))
+    exact(_coeffs(other[-1]), _coeffs(lighting))
     reference = _reference(editor)
-    np.testing.assert_allclose(_coeffs(lighting), reference.lighting, rtol=1e-5, atol=1e-7)
+    close(_coeffs(lighting), reference.lighting, rtol=1e-5, atol=1e-7)
 
 
 def test_bad_messages_are_errors_that_change_nothing(editor, dist):
@@ -148,10 +149,9 @@ def test_previews_are_coalesced_and_never_recorded(editor, dist):
     last = stroke((0.1 + 0.04 * 19, 0.4, 0.8))
     extra = Stroke("probe", "diffuse", last["color"], last["points"], last["radius"], EYE,
                    editor.design.rotation.copy())
-    np.testing.assert_allclose(_coeffs(frames[-1]), _reference(editor, extra).lighting,
-                               rtol=1e-5, atol=1e-7)
+    close(_coeffs(frames[-1]), _reference(editor, extra).lighting, rtol=1e-5, atol=1e-7)
     assert not np.allclose(_coeffs(frames[-1]), committed, rtol=1e-3)  # the stroke mattered
-    np.testing.assert_array_equal(_coeffs(after), committed.astype(np.float32))
+    exact(_coeffs(after), committed.astype(np.float32))
     assert [s.id for s in load_project(editor.path).strokes] == list(editor.design.strokes)
 
 
@@ -189,7 +189,7 @@ def test_a_dropped_preview_gives_the_committed_lights_back(editor, dist):
     # the pending preview may have been solved before the drop arrived, but no preview
     # frame comes after the drop's, which holds the committed lights
     assert frames[-1]["seq"] == drop and frames[-1]["preview"] is False
-    np.testing.assert_array_equal(_coeffs(frames[-1]), committed.astype(np.float32))
+    exact(_coeffs(frames[-1]), committed.astype(np.float32))
     assert any(m["type"] == "ack" and m["seq"] == drop for m in got)
     assert editor.revision == revision and not previewing
     assert not any(m["type"] == "state" for m in got)  # not an edit
@@ -213,9 +213,8 @@ def test_a_preview_that_replaces_a_stroke_solves_the_moved_stroke(editor, dist):
     sid, committed, frame, state, after = run(go())
     spec = next(s for s in load_project(editor.path).strokes if s.id == sid)
     moved = dataclasses.replace(stroke_from_spec(spec), points=np.array([moved_to]))
-    np.testing.assert_allclose(_coeffs(frame), _reference(editor, moved, without=sid).lighting,
-                               rtol=1e-5, atol=1e-7)
-    np.testing.assert_array_equal(_coeffs(after), committed.astype(np.float32))
+    close(_coeffs(frame), _reference(editor, moved, without=sid).lighting, rtol=1e-5, atol=1e-7)
+    exact(_coeffs(after), committed.astype(np.float32))
     assert next(s for s in state["strokes"] if s["id"] == sid)["points"] == [stroke()["points"][0]]
 
 
@@ -252,13 +251,13 @@ def test_undo_and_redo_restore_bit_identical_coefficients(editor, dist):
 
     seen, frames, undone, redone, extra, first, sid = run(go())
     for k, (coeffs, _) in enumerate(undone):
-        np.testing.assert_array_equal(coeffs, seen[5 - k])
+        exact(coeffs, seen[5 - k])
     assert undone[-1][1]["state"]["canRedo"] and undone[4][1]["state"]["rotation"] == [0, 0, 0]
     ids = [s["id"] for s in undone[1][1]["state"]["strokes"]]
     assert ids[0] == first and ids[-1] == sid  # the removed stroke is back in its place
     for k, (coeffs, out) in enumerate(redone):
-        np.testing.assert_array_equal(coeffs, seen[k + 1])
-        np.testing.assert_array_equal(_coeffs(out["lighting"]), frames[k])
+        exact(coeffs, seen[k + 1])
+        exact(_coeffs(out["lighting"]), frames[k])
     assert not redone[-1][1]["state"]["canRedo"] and "redo" in extra["message"]
     assert redone[-1][1]["state"]["rotation"] == [0.0, 0.7, 0.0]
     saved = load_project(editor.path)

@@ -1,0 +1,34 @@
+"""The one way tests compare arrays: numpy's comparisons, but NaN or inf on either side fails.
+
+``np.testing.assert_allclose`` and ``assert_array_equal`` count NaN == NaN as a match, so two
+engine outputs that both went NaN would pass. Direct use of those is banned by ruff (TID251,
+pyproject.toml); compare with ``close`` (a tolerance) or ``exact`` (bit for bit) instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+
+def _finite(name: str, a: np.ndarray, err_msg: str) -> None:
+    if a.dtype.kind in "fc" and not np.isfinite(a).all():
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        raise AssertionError(f"{name} has {bad} NaN/inf value(s) of {np.size(a)} {err_msg}")
+
+
+def close(actual: npt.ArrayLike, expected: npt.ArrayLike, *, rtol: float, atol: float = 0.0,
+          err_msg: str = "") -> None:
+    """|actual - expected| <= atol + rtol * |expected| everywhere, and both sides finite."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    _finite("actual", actual, err_msg)
+    _finite("expected", expected, err_msg)
+    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol, err_msg=err_msg)
+
+
+def exact(actual: npt.ArrayLike, expected: npt.ArrayLike, err_msg: str = "") -> None:
+    """Equal value for value (same shape, any dtype), and both sides finite."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    _finite("actual", actual, err_msg)
+    _finite("expected", expected, err_msg)
+    np.testing.assert_array_equal(actual, expected, err_msg=err_msg)
