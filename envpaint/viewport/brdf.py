@@ -4,7 +4,7 @@ Each engine material type has a GLSL twin of its ``glossy_parts``, written from 
 formulas and fed the parameters below, so the blocked glossy integrals, which the engine
 clamps per light and which cancel against the unoccluded ones in occluded places, are
 computed from the same numbers. A measured BRDF sends its table; a material type the shader
-does not know is sampled on the MERL grid instead (gpu_tables.brdf_bins), less exactly.
+does not know is sampled on the MERL grid instead (tables.brdf_bins), less exactly.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Data for the viewport's PRT shader (web/src/prt): geometry and transfer, packed for WebGL2.
 
 ``scene_payload(design)`` gives the 'scene' frame's ``gpu`` meta and its binary arrays; the
-layout and the shading are described in docs/viewport.md, and ``gpu_reference.py`` is a
+layout and the shading are described in docs/viewport.md, and ``shader_model.py`` is a
 numpy model of exactly what the shader computes from them. Arrays (N vertices, n lights,
 2K quadrature directions):
 
@@ -13,12 +13,12 @@ numpy model of exactly what the shader computes from them. Arrays (N vertices, n
     blocked (rows, 4096) u16     indices into ``directions`` of blocked rays, glossy only
     diffuse (rows, W, 4) u16     D as half floats, 4 lights a texel (docs/viewport.md)
     centres (n, 3) f32, directions (2K, 3) f32
-    glossy.K, brdf.K             per glossy object K: the volumes of gpu_tables.py
+    glossy.K, brdf.K             per glossy object K: the volumes of tables.py
     shadowed (N,) u8             1 on a ground vertex the object blocks some direction of
     groundUnoccluded (n,) f32    the flat ground's transfer row with nothing above it
 
 Meta ``ground`` is null, or {"normal", "object"} when the viewport can catch shadows (one
-flat Lambertian ground object); the shadow catcher's maths is in gpu_reference.py.
+flat Lambertian ground object); the shadow catcher's maths is in shader_model.py.
 """
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ from envpaint.design import Design
 from envpaint.errors import InputError
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable
-from envpaint.server.gpu_brdf import object_brdf
-from envpaint.server.gpu_tables import BRDF_BINS, MAX_COMPONENTS, brdf_volume, glossy_atlas
+from envpaint.viewport.brdf import object_brdf
+from envpaint.viewport.tables import BRDF_BINS, MAX_COMPONENTS, brdf_volume, glossy_atlas
 
 #: texels per row of the data textures (WebGL2 guarantees 2048; every desktop has 4096+)
 ROW = 4096

@@ -1,4 +1,5 @@
-"""A numpy model of the viewport shader (web/src/prt/prt.glsl), from the packed arrays alone.
+"""A numpy model of the viewport shader (web/src/prt/radiance.glsl and brdf.glsl;
+the shadow catcher: mesh.frag.glsl), from the packed arrays alone.
 
 It computes what the GLSL does, step by step and in the same order, so comparing it with the
 engine's ``SceneTransfer.radiance`` measures the packing and tabulation error, and comparing
