@@ -129,6 +129,17 @@ class SceneTransfer:
                 out[part] = value
         return out
 
+    def radiance_parts(self, coeffs: F64, eye: F64, ids: I64) -> tuple[F64, F64]:
+        """The diffuse and the glossy part (m, 3) each of ``radiance`` at a few vertices."""
+        ids = np.asarray(ids, np.int64)
+        diffuse, glossy = np.zeros((len(ids), 3)), np.zeros((len(ids), 3))
+        coeffs = np.asarray(coeffs, dtype=np.float64)
+        for _, sel in self._by_object(ids):
+            d, parts, albedo, colours = self._parts(ids[sel], eye)
+            diffuse[sel] = (d @ coeffs) * (albedo / np.pi)
+            glossy[sel] = np.sum(np.matmul(parts.transpose(0, 2, 1), coeffs) * colours, axis=1)
+        return diffuse, glossy
+
     def front(self, ids: I64) -> NDArray[np.bool_]:
         """(m, n) True where light j is above vertex x's tangent plane."""
         return (self.scene.normals[np.asarray(ids)] @ self.basis.centres.T) > 0
