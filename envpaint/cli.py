@@ -48,7 +48,7 @@ def _versions(text: str) -> int:
 
 
 def _load(args: argparse.Namespace):
-    from envpaint.io.project import load_project
+    from envpaint.project import load_project
     from envpaint.workflow import design_from_project, example_project_path
 
     project = load_project(args.project or example_project_path())

@@ -10,12 +10,12 @@ import numpy as np
 
 from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import ProjectError
-from envpaint.io.project import Project, StrokeSpec, resolve_path
 from envpaint.materials.brdf import Lambert
 from envpaint.materials.specs import material_from_spec
 from envpaint.maths.solver import SolverSettings
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress
+from envpaint.project import Project, StrokeSpec, resolve_path
 from envpaint.render.camera import Camera
 from envpaint.scene import Scene, ground_plane, load_gltf_objects, load_object
 from envpaint.strokes import Stroke

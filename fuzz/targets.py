@@ -24,8 +24,8 @@ with atheris.instrument_imports(include=["envpaint", "trimesh", "jsonschema"]):
     from envpaint.io.hdr import parse_hdr
     from envpaint.io.images import parse_image
     from envpaint.io.mesh import MESH_TYPES, parse_mesh
-    from envpaint.io.project import parse_project
     from envpaint.materials.merl import BRDFError, parse_merl
+    from envpaint.project import parse_project
 
 SOURCE = "fuzzed-file"
 _IMAGE_TYPES = ("png", "jpg")
@@ -56,7 +56,7 @@ TARGETS: dict[str, tuple[Callable[[bytes], object], type[InputError]]] = {
 
 def seeds(parser: str) -> list[bytes]:
     """Valid files to start from (the ones the Hypothesis fuzzers mutate)."""
-    from envpaint.io.project import Project, dump_project
+    from envpaint.project import Project, dump_project
     from tests.fuzz import (
         test_exr_fuzz,
         test_hdr_fuzz,

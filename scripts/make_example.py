@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envpaint.io.project import MaterialSpec, Project, StrokeSpec, save_project
+from envpaint.project import MaterialSpec, Project, StrokeSpec, save_project
 from envpaint.scene import default_scene
 
 EYE = (0.0, 1.2, 3.2)

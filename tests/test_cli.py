@@ -121,8 +121,8 @@ def test_help():
 
 def test_design_saves_back_into_its_project(tmp_path):
     """project -> design -> edited -> project file -> design gives the same lights."""
-    from envpaint.io.project import load_project, save_project
     from envpaint.precompute.cache import ArrayCache
+    from envpaint.project import load_project, save_project
     from envpaint.workflow import design_from_project, project_with_design
 
     cache = ArrayCache(tmp_path / "c")

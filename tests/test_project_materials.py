@@ -8,10 +8,10 @@ import pytest
 import trimesh
 
 from envpaint.errors import InputError
-from envpaint.io.project import MaterialSpec, ObjectSpec, Project, save_project
 from envpaint.materials.brdf import GGX
 from envpaint.materials.merl import save_merl, tabulate
 from envpaint.precompute.cache import ArrayCache
+from envpaint.project import MaterialSpec, ObjectSpec, Project, save_project
 from envpaint.workflow import design_from_project
 from tests.conftest import EYE
 from tests.materials.test_gltf import sphere_glb
@@ -44,7 +44,7 @@ def _project(folder, obj: ObjectSpec):
     project = dataclasses.replace(base, scene=scene)
     path = folder / f"{obj.material.type}.json"
     save_project(path, project)
-    from envpaint.io.project import load_project
+    from envpaint.project import load_project
 
     return load_project(path)
 

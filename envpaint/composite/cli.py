@@ -49,8 +49,9 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from envpaint.composite.output import EnvRequest, check_targets, write_composite
     from envpaint.composite.render import composite_project, plate_path
-    from envpaint.composite.spec import MAX_ANTIALIAS, load_composite_project
+    from envpaint.composite.spec import load_composite_project
     from envpaint.errors import InputError
+    from envpaint.project import MAX_ANTIALIAS
 
     start = time.perf_counter()
     project, spec = load_composite_project(args.project)

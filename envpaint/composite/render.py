@@ -28,12 +28,11 @@ from numpy.typing import NDArray
 
 from envpaint.composite.plate import load_plate
 from envpaint.composite.shadow import GroundTransfer, ground_transfer, shadow_ratio
-from envpaint.composite.spec import CompositeSpec
 from envpaint.design import Design
 from envpaint.errors import InputError, ProjectError
-from envpaint.io.project import Project, resolve_path
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress
+from envpaint.project import CompositeSpec, Project, resolve_path
 from envpaint.render.camera import Camera
 
 F32 = NDArray[np.float32]

@@ -12,10 +12,9 @@ Savers of one file (threads or processes) take turns through a lock file in its 
 folder, so versions are never lost to a race. A failure of the history never blocks the
 save itself: it is logged and the file is saved.
 
-``list_versions(path)`` lists the versions, newest first, with their time, number of
-strokes and size; files it cannot read are skipped, each with a note.
-``restore_version(path, version)`` validates a version and saves it as the current
-project, keeping the current one in the history.
+``kept_files(path)`` lists the version files, newest first, with a note for each other
+file in the folder; ``kept_file(path, number)`` finds one. This module knows nothing of
+what the files hold: ``envpaint.project.versions`` reads them as projects.
 """
 
 from __future__ import annotations
@@ -24,20 +23,15 @@ import contextlib
 import dataclasses
 import datetime as dt
 import errno
-import json
 import logging
 import os
 import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from envpaint.errors import InputError, ProjectError
+from envpaint.errors import InputError
 from envpaint.io.atomic import fsync_folder, write_atomic, write_new
-
-if TYPE_CHECKING:
-    from envpaint.io.project import Project
 
 try:
     import fcntl
@@ -53,23 +47,13 @@ log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
-class Version:
-    """One kept version: ``number`` grows with every version of the file; ``time`` is
-    when that content was saved (UTC); ``size`` is in bytes."""
+class KeptFile:
+    """One kept version file: ``number`` grows with every version of the file; ``time``
+    is when that content was saved (UTC)."""
 
     path: Path
     number: int
     time: dt.datetime
-    strokes: int
-    size: int
-
-
-@dataclasses.dataclass(frozen=True)
-class History:
-    """The versions of a file, newest first, and one note per file that was skipped."""
-
-    versions: tuple[Version, ...]
-    notes: tuple[str, ...]
 
 
 def history_folder(path: str | os.PathLike[str]) -> Path:
@@ -99,18 +83,18 @@ def save_with_history(path: str | os.PathLike[str], data: bytes, *, keep: int = 
             log.warning("%s: cannot prune old versions: %s", folder, exc.strerror or exc)
 
 
-def list_versions(path: str | os.PathLike[str]) -> History:
-    """The kept versions of ``path``, newest first. Files in the history folder that are
-    not complete project files are left out, each with a note saying why."""
+def kept_files(path: str | os.PathLike[str]) -> tuple[tuple[KeptFile, ...], tuple[str, ...]]:
+    """The version files of ``path``, newest first, and a note for each other file in its
+    history folder (an unfinished write, a stray file, a folder that cannot be listed)."""
     folder = history_folder(path)
-    versions: list[Version] = []
+    kept: list[KeptFile] = []
     notes: list[str] = []
     try:
         names = sorted(os.listdir(folder))
     except FileNotFoundError:
-        return History((), ())
+        return (), ()
     except OSError as exc:
-        return History((), (f"{folder}: cannot list: {exc.strerror or exc}",))
+        return (), (f"{folder}: cannot list: {exc.strerror or exc}",)
     for name in names:
         if name == LOCK_NAME:
             continue
@@ -120,39 +104,18 @@ def list_versions(path: str | os.PathLike[str]) -> History:
                    else "not a version file")
             notes.append(f"{folder / name}: skipped: {why}")
             continue
-        try:
-            versions.append(_read_version(folder / name, match))
-        except (OSError, ValueError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-            notes.append(f"{folder / name}: skipped: {reason}")
-    versions.sort(key=lambda v: v.number, reverse=True)
-    return History(tuple(versions), tuple(notes))
+        when = dt.datetime.strptime(match.group(1), "%Y%m%dT%H%M%S.%fZ").replace(
+            tzinfo=dt.timezone.utc)
+        kept.append(KeptFile(folder / name, int(match.group(2)), when))
+    kept.sort(key=lambda v: v.number, reverse=True)
+    return tuple(kept), tuple(notes)
 
 
-def restore_version(path: str | os.PathLike[str], version: Version | int, *,
-                    keep: int = DEFAULT_KEEP) -> Project:
-    """Make a kept version (a :class:`Version` or its number) the current project.
-
-    The version is read and validated (a ProjectError names it if it is not a valid
-    project), then saved atomically over ``path``, whose current content is kept in the
-    history like at any save. Returns the restored project.
-    """
-    from envpaint.io.project import parse_project, save_project
-
-    path = Path(path)
-    number = version.number if isinstance(version, Version) else version
+def kept_file(path: str | os.PathLike[str], number: int) -> Path | None:
+    """The kept version ``number`` of ``path``, or None if there is none."""
     folder = history_folder(path)
     found = [folder / n for n in _version_names(folder) if _number(n) == number]
-    if not found:
-        raise ProjectError(f"no kept version number {number!r} in {folder}", path)
-    source = found[0]
-    try:
-        data = source.read_bytes()
-    except OSError as exc:
-        raise ProjectError(f"cannot read: {exc.strerror or exc}", source) from None
-    project = dataclasses.replace(parse_project(data, source), path=path)
-    save_project(path, project, keep_versions=keep)
-    return project
+    return found[0] if found else None
 
 
 # --- internals -----------------------------------------------------------------------
@@ -235,22 +198,3 @@ def _version_names(folder: Path) -> list[str]:
 
 def _number(name: str) -> int:
     return int(name.rsplit("-", 1)[1].split(".", 1)[0])
-
-
-def _read_version(path: Path, match: re.Match[str]) -> Version:
-    """A listing entry; ValueError if the file is not a complete project file."""
-    from envpaint.io.project import FORMAT
-
-    data = path.read_bytes()
-    try:
-        doc = json.loads(data)
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise ValueError(f"not a complete JSON file ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ValueError("not an envpaint project")
-    strokes = doc.get("strokes", [])
-    if not isinstance(strokes, list):
-        raise ValueError("its strokes are not a list")
-    when = dt.datetime.strptime(match.group(1), "%Y%m%dT%H%M%S.%fZ").replace(
-        tzinfo=dt.timezone.utc)
-    return Version(path, int(match.group(2)), when, len(strokes), len(data))

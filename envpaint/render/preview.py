@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.design import Design
-from envpaint.io.project import Project
+from envpaint.project import Project
 from envpaint.render.camera import Camera, render_image
 
 F64 = NDArray[np.float64]

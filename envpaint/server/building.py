@@ -20,10 +20,10 @@ from numpy.typing import NDArray
 
 from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import EnvpaintError, InputError, ProjectError
-from envpaint.io.project import Project, resolve_path
 from envpaint.maths.solver import SolverSettings
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
+from envpaint.project import Project, resolve_path
 from envpaint.scene import Scene
 from envpaint.server import limits
 from envpaint.workflow import scene_from_project, stroke_from_spec

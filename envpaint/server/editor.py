@@ -34,24 +34,27 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.composite.spec import CompositeSpec, composite_from_json
 from envpaint.design import Design, constant_prior
 from envpaint.errors import EnvpaintError, InputError, ProjectError, StrokeError
-from envpaint.io.history import DEFAULT_KEEP, History, list_versions
-from envpaint.io.project import (
+from envpaint.io.history import DEFAULT_KEEP
+from envpaint.maths.blas import single_threaded
+from envpaint.maths.rotation import DragSolver
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.cache import ArrayCache
+from envpaint.project import (
+    CompositeSpec,
     GroundSpec,
+    History,
     PriorSpec,
     Project,
+    composite_from_json,
     dump_project,
+    list_versions,
     load_project,
     parse_project,
     resolve_path,
     save_project,
 )
-from envpaint.maths.blas import single_threaded
-from envpaint.maths.rotation import DragSolver
-from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute.cache import ArrayCache
 from envpaint.server.building import (
     Cancelled,
     NeedsConfirmation,
@@ -392,7 +395,7 @@ class Editor:
     def composite_state(self) -> dict[str, Any] | None:
         """The state's CompositeState; None without settings or when the plate cannot
         be read (the settings stay in the file until the page sets others)."""
-        from envpaint.composite.spec import composite_to_json
+        from envpaint.project import composite_to_json
 
         spec = self.project.composite
         if spec is None:

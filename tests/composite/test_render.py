@@ -8,11 +8,11 @@ import trimesh
 
 from envpaint.composite.output import write_composite
 from envpaint.composite.render import band_rays, plate_camera, render_composite
-from envpaint.composite.spec import CompositeSpec
 from envpaint.design import Design
 from envpaint.io.exr import load_exr
 from envpaint.materials.brdf import GGX, Lambert
 from envpaint.precompute.diffuse import visibility_and_transfer
+from envpaint.project import CompositeSpec
 from envpaint.render.camera import Camera, render_image
 from envpaint.scene import Scene, SceneObject, ground_plane
 from tests.composite.conftest import gradient_plate, key_lights, small_camera

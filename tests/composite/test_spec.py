@@ -7,16 +7,9 @@ import json
 import jsonschema
 import pytest
 
-from envpaint.composite.spec import (
-    COMPOSITE_SCHEMA,
-    CompositeSpec,
-    composite_from_json,
-    composite_settings,
-    composite_to_json,
-    load_composite_project,
-)
+from envpaint.composite.spec import composite_settings, load_composite_project
 from envpaint.errors import ProjectError
-from envpaint.io.project import project_schema
+from envpaint.project import CompositeSpec, composite_from_json, composite_to_json, project_schema
 from envpaint.workflow import example_project_path
 
 FULL = {"plate": "photos/street.jpg", "fov_y": 35.5, "tilt": 8.0, "eye": [0, 1.5, 4],
@@ -39,7 +32,7 @@ BAD = {
     "empty plate": ({"plate": ""}, "composite.plate"),
     "backslash": ({"plate": "a\\b.png"}, "composite.plate"),
     "unknown key": ({"plate": "a.png", "fov": 40}, "composite.fov: unknown field"),
-    "fov zero": ({"plate": "a.png", "fov_y": 0}, "composite.fov_y: must be between 0 and 180"),
+    "fov zero": ({"plate": "a.png", "fov_y": 0}, "composite.fov_y: must be > 0 .got 0."),
     "fov negative": ({"plate": "a.png", "fov_y": -10}, "composite.fov_y"),
     "fov 180": ({"plate": "a.png", "fov_y": 180}, "composite.fov_y"),
     "fov huge": ({"plate": "a.png", "fov_y": 1e9}, "composite.fov_y"),
@@ -48,7 +41,7 @@ BAD = {
     "fov NaN": ({"plate": "a.png", "fov_y": float("nan")}, "composite.fov_y: must be a finite"),
     "tilt 90": ({"plate": "a.png", "tilt": 90}, "composite.tilt"),
     "tilt and horizon": ({"plate": "a.png", "tilt": 5, "horizon": 0.4}, "not both"),
-    "eye short": ({"plate": "a.png", "eye": [0, 1]}, "composite.eye: must be three"),
+    "eye short": ({"plate": "a.png", "eye": [0, 1]}, "composite.eye: must have exactly 3 items"),
     "eye is target": ({"plate": "a.png", "eye": [0, 1, 2], "target": [0, 1, 2]},
                       "composite.target: must differ"),
     "catcher text": ({"plate": "a.png", "shadow_catcher": "yes"}, "composite.shadow_catcher"),
@@ -67,18 +60,14 @@ def test_bad_settings_name_the_field(doc, message):
 def test_schema_agrees_with_the_checks():
     """Every setting the checks accept the schema accepts; what the schema can say
     (types, ranges, unknown keys, a missing plate) it refuses too."""
-    validator = jsonschema.Draft202012Validator(COMPOSITE_SCHEMA)
-    jsonschema.Draft202012Validator.check_schema(COMPOSITE_SCHEMA)
+    composite_schema = project_schema()["$defs"]["composite"]  # the one definition
+    validator = jsonschema.Draft202012Validator(composite_schema)
     assert validator.is_valid(FULL)
     assert validator.is_valid({"plate": "a.png", "horizon": 0.3})
     beyond_schema = {"backslash", "tilt and horizon", "eye is target", "fov NaN"}
     for name, (doc, _) in BAD.items():
         if name not in beyond_schema:
             assert not validator.is_valid(doc), name
-    # once envpaint.io.project carries the key, its schema holds this very definition
-    schema = project_schema()
-    if "composite" in schema["properties"]:
-        assert schema["$defs"]["composite"] == COMPOSITE_SCHEMA
 
 
 def _project(tmp_path, composite):

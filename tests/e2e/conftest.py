@@ -192,8 +192,8 @@ def drag(page, points, *, button: str = "left", steps: int = 4) -> None:
 
 def surface_point(page, project: Path, aim) -> np.ndarray:
     """Where the camera ray towards ``aim`` first meets the scene (the engine's own ray cast)."""
-    from envpaint.io.project import load_project
     from envpaint.precompute.raycast import RayCaster
+    from envpaint.project import load_project
     from envpaint.workflow import scene_from_project
 
     scene = scene_from_project(load_project(project))

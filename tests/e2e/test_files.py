@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import OpenEXR
 
-from envpaint.io.project import load_project
+from envpaint.project import load_project
 from envpaint.workflow import design_from_project
 from tests.tolerance import close
 

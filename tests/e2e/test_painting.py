@@ -9,8 +9,8 @@ import numpy as np
 from PIL import Image
 from scipy.spatial import cKDTree
 
-from envpaint.io.project import load_project
 from envpaint.precompute.raycast import RayCaster
+from envpaint.project import load_project
 from envpaint.strokes import Stroke, coverage
 from envpaint.workflow import scene_from_project
 

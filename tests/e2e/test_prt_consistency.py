@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from envpaint.io.project import load_project
+from envpaint.project import load_project
 from envpaint.server.frames import encode_frame
 from envpaint.viewport.payload import scene_payload
 from envpaint.viewport.shader_model import shadow_catcher

@@ -25,8 +25,8 @@ from envpaint.io.exr import parse_exr
 from envpaint.io.hdr import parse_hdr
 from envpaint.io.images import parse_image
 from envpaint.io.mesh import parse_mesh
-from envpaint.io.project import parse_project
 from envpaint.materials.merl import BRDFError, parse_merl
+from envpaint.project import parse_project
 from tests.fuzz.support import CaseCounter, check_case
 from tests.fuzz.test_exr_fuzz import SEEDS as EXR_SEEDS
 from tests.fuzz.test_images_fuzz import JPEGS, PNGS, jpeg_with_size, png_with_size

@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from envpaint.errors import ProjectError
-from envpaint.io.project import (
+from envpaint.project import (
     FORMAT,
     VERSION,
     Project,

@@ -16,12 +16,25 @@ from pathlib import Path
 
 import pytest
 
-from envpaint.composite.spec import CompositeSpec
 from envpaint.errors import ProjectError
 from envpaint.io import atomic, history
-from envpaint.io import project as project_module
-from envpaint.io.history import history_folder, list_versions, restore_version
-from envpaint.io.project import Project, StrokeSpec, dump_project, load_project, save_project
+from envpaint.io.history import history_folder
+from envpaint.project import (
+    STROKE_TEXTS,
+    CompositeSpec,
+    History,
+    Project,
+    StrokeSpec,
+    StrokeTexts,
+    dump_project,
+    list_versions,
+    load_project,
+    parse_project,
+    restore_version,
+    save_project,
+)
+from envpaint.project import dump as project_dump
+from envpaint.project import schema as project_schema
 
 
 def stroke(i: int, points: int = 2, **changes: object) -> StrokeSpec:
@@ -41,7 +54,7 @@ def test_without_keep_versions_no_history_is_written(tmp_path: Path) -> None:
     save_project(path, with_strokes(1))
     save_project(path, with_strokes(2))
     assert not (tmp_path / history.FOLDER).exists()
-    assert list_versions(path) == history.History((), ())
+    assert list_versions(path) == History((), ())
 
 
 def test_each_save_keeps_the_previous_content_pruned_to_n(tmp_path: Path) -> None:
@@ -200,7 +213,7 @@ def test_stale_temporary_files_are_pruned(tmp_path: Path) -> None:
 CRASH = textwrap.dedent("""
     import dataclasses, os, sys
     from envpaint.io import atomic
-    from envpaint.io.project import Project, StrokeSpec, save_project
+    from envpaint.project import Project, StrokeSpec, save_project
 
     def crash(src, dst):  # the power goes out after the temp file is written
         assert os.path.getsize(src) > 0
@@ -278,30 +291,42 @@ def test_an_unchanged_stroke_is_validated_once(monkeypatch: pytest.MonkeyPatch) 
     project = with_strokes(50, points=5)
     dump_project(project)
     checked: list[dict[str, object]] = []
-    real = project_module._thin_stroke
+    real = project_schema._thin_stroke
 
     def counting(doc: dict[str, object]) -> object:  # runs once per stroke checked
         checked.append(doc)
         return real(doc)
 
-    monkeypatch.setattr(project_module, "_thin_stroke", counting)
+    monkeypatch.setattr(project_schema, "_thin_stroke", counting)
     one_more = dataclasses.replace(project, strokes=(*project.strokes, stroke(99, 5)))
     text = dump_project(one_more)
     assert len(checked) == 1 and checked[0]["id"] == "s99"
-    assert text == project_module._dump_whole(one_more)
+    assert text == project_dump._dump_whole(one_more)
 
 
 def test_strokes_just_loaded_are_not_checked_again(monkeypatch: pytest.MonkeyPatch) -> None:
     """The first autosave after opening a project does not re-validate its strokes."""
-    text = project_module._dump_whole(with_strokes(40, points=3)).replace(
+    text = project_dump._dump_whole(with_strokes(40, points=3)).replace(
         '"id": "s', '"id": "loaded-s')  # new ids: none of these strokes is remembered yet
-    project = project_module.parse_project(text)
+    project = parse_project(text)
+    STROKE_TEXTS.remember_valid(project.strokes)  # what a document does when it opens a file
     checked: list[object] = []
-    real = project_module._thin_stroke
-    monkeypatch.setattr(project_module, "_thin_stroke",
+    real = project_schema._thin_stroke
+    monkeypatch.setattr(project_schema, "_thin_stroke",
                         lambda doc: checked.append(doc) or real(doc))
     assert dump_project(project) == text
     assert checked == []
+
+
+def test_parsing_remembers_nothing() -> None:
+    """parse_project is pure: only the caller puts strokes in a memo."""
+    text = project_dump._dump_whole(with_strokes(3)).replace('"id": "s', '"id": "pure-s')
+    before = len(STROKE_TEXTS)
+    project = parse_project(text)
+    assert len(STROKE_TEXTS) == before and not any(s in STROKE_TEXTS for s in project.strokes)
+    own = StrokeTexts()
+    own.remember_valid(project.strokes)
+    assert all(s in own for s in project.strokes) and len(STROKE_TEXTS) == before
 
 
 def test_stroke_by_stroke_output_is_the_whole_documents() -> None:
@@ -312,8 +337,8 @@ def test_stroke_by_stroke_output_is_the_whole_documents() -> None:
     for project in (Project.default(), with_strokes(3), composite, dataclasses.replace(
             Project.default(), strokes=odd)):
         text = dump_project(project)
-        assert text == project_module._dump_whole(project)
-        assert json.loads(text)["strokes"] == json.loads(project_module._dump_whole(project))[
+        assert text == project_dump._dump_whole(project)
+        assert json.loads(text)["strokes"] == json.loads(project_dump._dump_whole(project))[
             "strokes"]
 
 

@@ -16,11 +16,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from envpaint.composite.spec import CompositeSpec
+import envpaint.project as mod
 from envpaint.errors import ProjectError
-from envpaint.io import project as mod
-from envpaint.io.project import (
+from envpaint.project import (
     CameraSpec,
+    CompositeSpec,
     GroundSpec,
     LightingSpec,
     MaterialSpec,
@@ -30,6 +30,7 @@ from envpaint.io.project import (
     SceneSpec,
     SolverSpec,
     StrokeSpec,
+    codec,
     dump_project,
     load_project,
     parse_project,
@@ -168,12 +169,12 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
     for name, instance in cases:
         for key, prop in defs[name]["properties"].items():
             if (default := default_of(prop)) is not ...:
-                assert mod._jsonable(getattr(instance, key)) == default, (name, key)
+                assert codec.jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
     assert len(checked) == 32, checked
-    assert MaterialSpec.lambert() == mod._material(defs["material"]["default"])
-    assert PriorSpec() == mod._prior(defs["prior"]["default"])
+    assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
+    assert PriorSpec() == codec._prior(defs["prior"]["default"])
 
 
 def material_dispatch() -> dict[str, str]:
@@ -188,7 +189,7 @@ def test_material_schema_enum_lists_every_type() -> None:
     enum = published_schema()["$defs"]["material"]["properties"]["type"]["enum"]
     assert enum == list(mod.MATERIAL_TYPES)
     assert list(material_dispatch()) == enum  # each type has one rule, in the enum's order
-    assert set(mod._MATERIAL_CONSTRUCTORS) == set(enum) - {"ggx"}
+    assert set(codec._MATERIAL_CONSTRUCTORS) == set(enum) - {"ggx"}
 
 
 def test_material_preset_names_agree() -> None:
@@ -206,7 +207,7 @@ def test_each_material_type_schema_matches_its_constructor() -> None:
     for kind, name in material_dispatch().items():
         if kind == "ggx":
             continue  # split by kind: checked below
-        schema, constructor = defs[name], mod._MATERIAL_CONSTRUCTORS[kind]
+        schema, constructor = defs[name], codec._MATERIAL_CONSTRUCTORS[kind]
         params = inspect.signature(constructor).parameters
         assert set(schema["properties"]) == {"type", *params}, kind
         assert schema["properties"]["type"] == {"const": kind}

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
-from envpaint.io.project import MaterialSpec, ObjectSpec, Project, SceneSpec, save_project
 from envpaint.server.document import fit_transform
+
+from envpaint.project import MaterialSpec, ObjectSpec, Project, SceneSpec, save_project
 
 EYE = [0.0, 1.2, 3.2]
 CENTRE, RADIUS = np.array([0.0, 0.5, 0.0]), 0.5  # the ball after its fit transform

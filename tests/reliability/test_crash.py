@@ -25,8 +25,8 @@ from pathlib import Path
 import aiohttp
 import numpy as np
 
-from envpaint.io.history import history_folder, list_versions
-from envpaint.io.project import load_project
+from envpaint.io.history import history_folder
+from envpaint.project import list_versions, load_project
 from tests.server.client import Client
 from tests.server.conftest import start_process
 

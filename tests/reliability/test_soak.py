@@ -24,7 +24,7 @@ import numpy as np
 import psutil
 import pytest
 
-from envpaint.io.project import load_project
+from envpaint.project import load_project
 from envpaint.workflow import design_from_project, example_project_path
 from tests.server.client import Client
 from tests.server.conftest import EYE, SURFACE, start_process

@@ -14,16 +14,16 @@ import zlib
 
 import numpy as np
 import pytest
+from envpaint.server.editor import Editor
 from PIL import Image
 
 from envpaint.composite.plate import load_plate, pick_colour
 from envpaint.composite.render import plate_camera, render_composite
-from envpaint.composite.spec import composite_from_json
 from envpaint.export import environment_image
 from envpaint.io.exr import encode_exr
 from envpaint.io.images import load_image, to_srgb8
+from envpaint.project import composite_from_json
 from envpaint.server import files
-from envpaint.server.editor import Editor
 from envpaint.workflow import camera_from_project
 from tests.tolerance import exact
 

@@ -8,7 +8,7 @@ import pytest
 
 from envpaint.composite.shadow import ground_transfer, shadow_ratio
 from envpaint.design import Design
-from envpaint.io.project import load_project
+from envpaint.project import load_project
 from envpaint.scene import Scene
 from envpaint.viewport.payload import scene_payload
 from envpaint.viewport.shader_model import shadow_catcher

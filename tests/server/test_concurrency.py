@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 import pytest
-
-from envpaint.io.project import load_project
-from envpaint.precompute.cache import ArrayCache
 from envpaint.server.editor import Editor
+
+from envpaint.precompute.cache import ArrayCache
+from envpaint.project import load_project
 from tests.reliability.conftest import ball_project, ball_stroke
 
 from .conftest import run, served

@@ -10,12 +10,12 @@ import pytest
 
 from envpaint.design import Design
 from envpaint.errors import InputError
-from envpaint.io.project import load_project
 from envpaint.materials.analytic import BlinnPhong, Phong, Ward
 from envpaint.materials.brdf import GGX, Material
 from envpaint.materials.gltf import GltfPBR
 from envpaint.materials.merl import MeasuredBRDF, tabulate
 from envpaint.materials.plastic import Principled, RoughPlastic
+from envpaint.project import load_project
 from envpaint.scene import default_scene
 from envpaint.viewport.payload import lighting_arrays, scene_payload
 from envpaint.viewport.shader_model import shade

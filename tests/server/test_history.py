@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
-
-from envpaint.io.history import history_folder, list_versions
-from envpaint.io.project import load_project
-from envpaint.precompute.cache import ArrayCache
 from envpaint.server.editor import Editor
+
+from envpaint.io.history import history_folder
+from envpaint.precompute.cache import ArrayCache
+from envpaint.project import list_versions, load_project
 from tests.reliability.conftest import ball_project, ball_stroke
 from tests.tolerance import close
 

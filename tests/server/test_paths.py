@@ -10,12 +10,12 @@ import os
 import subprocess
 
 import pytest
+from envpaint.server.editor import Editor
 
 from envpaint.errors import ProjectError
-from envpaint.io.project import load_project, save_project
 from envpaint.precompute.cache import ArrayCache
+from envpaint.project import load_project, save_project
 from envpaint.server.app import allowed_folders, remove_stale_temporaries
-from envpaint.server.editor import Editor
 from tests.reliability.conftest import ball_project
 
 from .conftest import run, serve_command, served

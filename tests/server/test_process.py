@@ -12,7 +12,7 @@ import aiohttp
 import numpy as np
 import trimesh
 
-from envpaint.io.project import load_project
+from envpaint.project import load_project
 from tests.tolerance import close
 
 from .client import Client, cookie_jar

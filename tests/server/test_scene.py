@@ -8,8 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 import trimesh
+from envpaint.server.document import fit_transform
+from envpaint.server.editor import Editor
 
-from envpaint.io.project import (
+from envpaint.precompute.cache import ArrayCache
+from envpaint.project import (
     GroundSpec,
     MaterialSpec,
     ObjectSpec,
@@ -18,9 +21,6 @@ from envpaint.io.project import (
     load_project,
     save_project,
 )
-from envpaint.precompute.cache import ArrayCache
-from envpaint.server.document import fit_transform
-from envpaint.server.editor import Editor
 from tests.tolerance import exact
 
 from .conftest import EYE, run, served

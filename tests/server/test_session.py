@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 import pytest
-
-from envpaint.io.project import load_project
 from envpaint.server.editor import Editor
+
+from envpaint.project import load_project
 from envpaint.strokes import Stroke
 from envpaint.workflow import design_from_project, stroke_from_spec
 from tests.tolerance import close, exact
