@@ -34,13 +34,10 @@ ACCESS: web.AppKey[Access] = web.AppKey("access", Access)
 
 
 def web_dist() -> Path:
-    """The built page: $ENVPAINT_WEB_DIST, else web/dist in the repository."""
-    env = os.environ.get("ENVPAINT_WEB_DIST")
-    dist = Path(env) if env else Path(__file__).resolve().parents[2] / "web" / "dist"
-    if not (dist / "index.html").is_file():
-        raise InputError("the designer's page is not built: run ./run (it builds web/dist)",
-                         dist / "index.html")
-    return dist
+    """The built page: $ENVPAINT_WEB_DIST, the package's copy, or web/dist (server/page.py)."""
+    from envpaint.server.page import built_page
+
+    return built_page()
 
 
 def make_app(session: Session, access: Access, dist: Path, *,
