@@ -102,7 +102,13 @@ def test_fig3_diffuse_brush_gives_a_wider_environment_than_specular(plastic_tran
                                     [0.03, 0.03, 0]])
 def test_fig5_drag_keeps_the_colour_under_the_cursor(glossy_design, offset):
     """A highlight painted with the specular brush, dragged 0.04 (4% of the bunny's height)
-    in five directions: the colour under the cursor stays within 2% of the start."""
+    in five directions: the colour under the cursor becomes the start's, to the drag's
+    tolerance where a rotation can give it, and to within 2% where none can.
+
+    Not every cursor point can show the start colour: at (0, -0.04, 0) the brightest that
+    any rotation makes it is 98.8% of the start (found by maximising over rotations), so
+    1.2% is the floor there. The drag then circles that floor without settling (1.2% to
+    2.1% over 8000 steps) and keeps its best step: 1.2%. 2% is that floor with margin."""
     d = glossy_design
     v0 = d.scene.vertices[d.nearest_vertex([-0.25, 0.48, 0.28])]
     d.add_stroke(Stroke("hi", "specular", [3, 2.5, 1.5], [v0], 0.05, EYE))
@@ -111,11 +117,14 @@ def test_fig5_drag_keeps_the_colour_under_the_cursor(glossy_design, offset):
     v1 = d.scene.vertices[d.nearest_vertex(v0 + np.array(offset))]
     before = d.colour_at(d.nearest_vertex(v1), EYE)
     drag = d.drag(v0, v1, EYE)
-    drag.run(tol=1e-3)
+    tol, max_steps = 1e-3, 2000
+    converged = drag.run(tol=tol, max_steps=max_steps) < max_steps
     d.set_rotation(drag.angles)
     after = d.colour_at(d.nearest_vertex(v1), EYE)
     assert np.any(np.abs(drag.angles) > 1e-3), "the environment did not rotate"
-    assert np.abs(after - start).max() <= 0.02 * np.abs(start).max(), (start, before, after)
+    # run stops at |dI| < tol |I_v0| (2-norms); colour_at is the colour the drag models
+    bound = tol * np.linalg.norm(start) if converged else 0.02 * np.abs(start).max()
+    assert np.abs(after - start).max() <= bound, (converged, start, before, after)
     assert np.abs(after - start).max() < np.abs(before - start).max()
 
 

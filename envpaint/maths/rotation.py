@@ -72,8 +72,18 @@ class DragSolver:
         return float(np.linalg.norm(d_i)) / max(float(np.linalg.norm(self.target)), 1e-12)
 
     def run(self, *, tol: float = 1e-3, max_steps: int = 2000) -> int:
-        """Step until the relative colour error is below ``tol``. Returns the steps taken."""
+        """Step until the relative colour error is below ``tol``. Returns the steps taken.
+
+        Where no rotation gives v1 the colour of v0 the steps circle the nearest colour that
+        one can, without settling; after ``max_steps`` the angles are the best ones seen.
+        """
+        best = (np.inf, self.angles)
         for k in range(max_steps):
-            if self.step() < tol:
+            before = self.angles
+            error = self.step()  # the error at ``before``
+            if error < tol:
                 return k + 1
+            if error < best[0]:
+                best = (error, before)
+        self.angles = best[1]
         return max_steps

@@ -37,3 +37,20 @@ def test_drag_converges_to_a_reachable_target():
     steps = solver.run(tol=1e-4)
     assert steps < 400
     close(m @ solver.angles, [1.0, 0.5, 0.2], rtol=2e-4)
+
+
+def test_drag_to_an_unreachable_colour_keeps_its_best_step():
+    """I(J) = (sin J0, 0, 0) never reaches 1.5: the steps circle the peak at J0 = pi/2
+    without settling, so ``run`` must leave the best angles seen, not the last ones."""
+    errors: dict[float, float] = {}
+
+    def evaluate(j):
+        colour = np.array([np.sin(j[0]), 0.0, 0.0])
+        errors[float(j[0])] = abs(1.5 - colour[0]) / 1.5
+        return colour, np.diag([np.cos(j[0]), 0.0, 0.0])
+
+    solver = DragSolver(evaluate, np.array([1.5, 0.0, 0.0]), np.array([1.2, 0.0, 0.0]))
+    assert solver.run(tol=1e-3, max_steps=300) == 300
+    best = min(errors.values())
+    assert best < 1 / 3 + 1e-3  # a step came near the peak, sin J0 = 1
+    assert abs(1.5 - np.sin(solver.angles[0])) / 1.5 == best

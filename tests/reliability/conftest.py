@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from envpaint.server.document import fit_transform
 
+from envpaint.document import fit_transform
 from envpaint.project import MaterialSpec, ObjectSpec, Project, SceneSpec, save_project
 
 EYE = [0.0, 1.2, 3.2]

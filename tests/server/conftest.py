@@ -20,8 +20,8 @@ from pathlib import Path
 import aiohttp
 import pytest
 
+from envpaint.document import Document
 from envpaint.server.app import Running, start
-from envpaint.server.editor import Editor
 from envpaint.workflow import example_project_path
 
 from .client import Client, cookie_jar
@@ -87,7 +87,7 @@ class Served:
 
 
 @asynccontextmanager
-async def served(editor: Editor, dist: Path, **options) -> AsyncIterator[Served]:
+async def served(editor: Document, dist: Path, **options) -> AsyncIterator[Served]:
     running = await start(editor, dist, **options)
     http = aiohttp.ClientSession(cookie_jar=cookie_jar())
     try:

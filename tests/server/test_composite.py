@@ -14,11 +14,11 @@ import zlib
 
 import numpy as np
 import pytest
-from envpaint.server.editor import Editor
 from PIL import Image
 
 from envpaint.composite.plate import load_plate, pick_colour
 from envpaint.composite.render import plate_camera, render_composite
+from envpaint.document import Document
 from envpaint.export import environment_image
 from envpaint.io.exr import encode_exr
 from envpaint.io.images import load_image, to_srgb8
@@ -54,7 +54,7 @@ def huge_header_png(width: int, height: int) -> bytes:
 
 
 @pytest.fixture(scope="module")
-def editor(tmp_path_factory) -> Editor:
+def editor(tmp_path_factory) -> Document:
     folder = tmp_path_factory.mktemp("composite") / "project"
     path = new_project(folder)
     (folder / "plates").mkdir()
@@ -64,7 +64,7 @@ def editor(tmp_path_factory) -> Editor:
     clear[3, 4, 3] = 0
     (folder / "plates" / "clear.png").write_bytes(png_bytes(clear))
     (folder.parent / "outside.png").write_bytes(png_bytes(photo()))
-    return Editor.open(path)
+    return Document.open(path)
 
 
 def _settings(**extra):
@@ -80,7 +80,7 @@ async def _set(client, composite):
     return got[-1], state[-1]
 
 
-def _expected_camera(editor: Editor, settings: dict) -> dict:
+def _expected_camera(editor: Document, settings: dict) -> dict:
     spec = composite_from_json(settings)
     cam = plate_camera(spec, camera_from_project(editor.project), W, H)
     return {"eye": list(cam.eye), "target": list(cam.target), "fov_y": cam.fov_y}
@@ -152,7 +152,7 @@ def test_a_shadow_catcher_needs_a_ground(tmp_path, dist):
     doc["scene"]["ground"] = None
     path.write_text(json.dumps(doc))
     (tmp_path / "flat" / "p.png").write_bytes(png_bytes(photo()))
-    ed = Editor.open(path)
+    ed = Document.open(path)
 
     async def go():
         async with served(ed, dist) as srv:
@@ -185,7 +185,7 @@ def test_undo_redo_and_restart_keep_the_composite(editor, dist):
         assert s["composite"] == state["composite"]
     assert len(states[0]["strokes"]) == len(state["strokes"]) - 1  # the undo did undo
 
-    reopened = Editor.open(editor.path)
+    reopened = Document.open(editor.path)
 
     async def again():
         async with served(reopened, dist) as srv:
@@ -214,7 +214,7 @@ def test_plate_pick_is_the_engines_eyedropper(editor, dist):
 
 
 def test_plate_pick_without_a_plate_is_an_error(tmp_path, dist):
-    ed = Editor.open(new_project(tmp_path / "bare"))
+    ed = Document.open(new_project(tmp_path / "bare"))
 
     async def go():
         async with served(ed, dist) as srv:
@@ -242,7 +242,7 @@ async def _upload(srv, name: str, body: bytes):
 
 
 def test_plate_uploads(tmp_path, dist, monkeypatch):
-    ed = Editor.open(new_project(tmp_path / "up"))
+    ed = Document.open(new_project(tmp_path / "up"))
     decoded = []
     real_loader = files.UPLOADS["plate"][2]
 
@@ -281,7 +281,7 @@ def test_plate_uploads(tmp_path, dist, monkeypatch):
 
 
 def test_upload_then_composite_set(tmp_path, dist):
-    ed = Editor.open(new_project(tmp_path / "flow"))
+    ed = Document.open(new_project(tmp_path / "flow"))
     exr = np.random.default_rng(5).uniform(0, 4, (H, W, 3)).astype(np.float32)
 
     async def go():
@@ -464,7 +464,8 @@ def test_history_restore_keeps_it_and_project_open_reads_its_own(editor, dist):
 
 
 def test_plates_are_decoded_once_per_file_version(tmp_path, monkeypatch):
-    from envpaint.server import composite
+    from envpaint.document import plates as composite
+    from envpaint.errors import EnvpaintError
 
     calls = []
     real = composite.load_plate
@@ -480,5 +481,5 @@ def test_plates_are_decoded_once_per_file_version(tmp_path, monkeypatch):
     assert plates.size(path) == (W, H + 8) and plates.load(path).shape == (H + 8, W, 3)
     assert len(calls) == 2
     path.unlink()
-    with pytest.raises(composite.EnvpaintError, match=r"p\.png"):
+    with pytest.raises(EnvpaintError, match=r"p\.png"):
         plates.load(path)

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 import pytest
-from envpaint.server.editor import Editor
 
+from envpaint.document import Document
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import load_project
 from tests.reliability.conftest import ball_project, ball_stroke
@@ -21,8 +21,8 @@ from .conftest import run, served
 
 
 @pytest.fixture(scope="module")
-def editor(tmp_path_factory) -> Editor:
-    return Editor.open(ball_project(tmp_path_factory.mktemp("tabs")),
+def editor(tmp_path_factory) -> Document:
+    return Document.open(ball_project(tmp_path_factory.mktemp("tabs")),
                        cache=ArrayCache(tmp_path_factory.mktemp("cache")))
 
 

@@ -7,9 +7,9 @@ import aiohttp
 import OpenEXR
 import pytest
 
+from envpaint.document import Document
 from envpaint.export import environment_image
 from envpaint.io.hdr import encode_hdr, parse_hdr
-from envpaint.server.editor import Editor
 from tests.tolerance import close, exact
 
 from .client import cookie_jar
@@ -20,8 +20,8 @@ BROKEN_PLY = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_he
 
 
 @pytest.fixture(scope="module")
-def editor(tmp_path_factory) -> Editor:
-    return Editor.open(new_project(tmp_path_factory.mktemp("files") / "project"))
+def editor(tmp_path_factory) -> Document:
+    return Document.open(new_project(tmp_path_factory.mktemp("files") / "project"))
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +110,7 @@ def test_a_broken_upload_leaves_the_design_untouched(editor, dist):
 
 
 def test_a_meshes_folder_that_leads_outside_is_refused(tmp_path, dist, outside):
-    ed = Editor.open(new_project(tmp_path / "p"))
+    ed = Document.open(new_project(tmp_path / "p"))
     (tmp_path / "p" / "meshes").symlink_to(outside, target_is_directory=True)
 
     async def go():

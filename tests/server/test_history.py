@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 import pytest
-from envpaint.server.editor import Editor
 
+from envpaint.document import Document
 from envpaint.io.history import history_folder
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import list_versions, load_project
@@ -19,8 +19,8 @@ from .conftest import run, served
 
 
 @pytest.fixture
-def editor(tmp_path) -> Editor:
-    return Editor.open(ball_project(tmp_path / "p"), cache=ArrayCache(tmp_path / "cache"),
+def editor(tmp_path) -> Document:
+    return Document.open(ball_project(tmp_path / "p"), cache=ArrayCache(tmp_path / "cache"),
                        keep_versions=5)
 
 

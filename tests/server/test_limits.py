@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 import trimesh
 
+from envpaint.document import Document
 from envpaint.precompute.cache import ArrayCache
 from envpaint.server import limits
-from envpaint.server.editor import Editor, transfer_cached
+from envpaint.server.building import transfer_cached
 from tests.reliability.conftest import ball_project
 
 from .conftest import run, served
@@ -63,8 +64,8 @@ def test_header_counts_read_ply_and_binary_stl_without_decoding():
 
 
 @pytest.fixture
-def editor(tmp_path) -> Editor:
-    return Editor.open(ball_project(tmp_path / "p"), cache=ArrayCache(tmp_path / "cache"))
+def editor(tmp_path) -> Document:
+    return Document.open(ball_project(tmp_path / "p"), cache=ArrayCache(tmp_path / "cache"))
 
 
 def test_a_five_million_vertex_upload_is_refused_with_its_estimate(editor, dist, monkeypatch):

@@ -10,8 +10,8 @@ import os
 import subprocess
 
 import pytest
-from envpaint.server.editor import Editor
 
+from envpaint.document import Document
 from envpaint.errors import ProjectError
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import load_project, save_project
@@ -66,7 +66,7 @@ def test_projects_naming_files_outside_their_folder_are_refused_at_load(layout, 
     for name, (edit, field) in cases.items():
         path = project.parent / f"{_variant(project, name, edit)}.json"
         with pytest.raises(ProjectError) as caught:
-            Editor.open(path, cache=ArrayCache(tmp_path / "cache"))
+            Document.open(path, cache=ArrayCache(tmp_path / "cache"))
         message = str(caught.value)
         assert field in message and "--allow-folder" in message, (name, message)
         assert len(message.splitlines()) == 1 and str(path) in message
@@ -75,12 +75,12 @@ def test_projects_naming_files_outside_their_folder_are_refused_at_load(layout, 
 def test_an_allowed_folder_lets_its_files_in_and_no_other(layout, tmp_path):
     project, outside = layout
     path = project.parent / f"{_variant(project, 'dotdot', _mesh('../outside/ball.ply'))}.json"
-    editor = Editor.open(path, cache=ArrayCache(tmp_path / "cache"), roots=(outside,))
+    editor = Document.open(path, cache=ArrayCache(tmp_path / "cache"), roots=(outside,))
     assert editor.design.scene.n_vertices == 2562
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     with pytest.raises(ProjectError, match="leaves the project folder"):
-        Editor.open(path, cache=ArrayCache(tmp_path / "cache"), roots=(elsewhere,))
+        Document.open(path, cache=ArrayCache(tmp_path / "cache"), roots=(elsewhere,))
     os.environ["ENVPAINT_ALLOW_FOLDERS"] = str(outside)
     try:
         assert allowed_folders([str(elsewhere)]) == (elsewhere.resolve(), outside.resolve())
@@ -91,7 +91,7 @@ def test_an_allowed_folder_lets_its_files_in_and_no_other(layout, tmp_path):
 def test_project_open_refuses_a_project_that_leads_outside(layout, tmp_path, dist):
     project, _ = layout
     name = _variant(project, "sneaky", _mesh("../outside/ball.ply"))
-    editor = Editor.open(project, cache=ArrayCache(tmp_path / "cache"))
+    editor = Document.open(project, cache=ArrayCache(tmp_path / "cache"))
 
     async def go():
         async with served(editor, dist) as srv:

@@ -8,9 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 import trimesh
-from envpaint.server.document import fit_transform
-from envpaint.server.editor import Editor
 
+from envpaint.document import Document, fit_transform
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import (
     GroundSpec,
@@ -33,7 +32,7 @@ def _sphere(subdivisions: int) -> bytes:
 
 
 @pytest.fixture(scope="module")
-def editor(tmp_path_factory) -> Editor:
+def editor(tmp_path_factory) -> Document:
     folder = tmp_path_factory.mktemp("scene")
     (folder / "ball.ply").write_bytes(_sphere(3))
     (folder / "meshes").mkdir()
@@ -43,7 +42,7 @@ def editor(tmp_path_factory) -> Editor:
                                   fit_transform(np.asarray(mesh.vertices))),), None)
     path = folder / "balls.json"
     save_project(path, dataclasses.replace(Project(scene=scene), path=path))
-    return Editor.open(path, cache=ArrayCache(tmp_path_factory.mktemp("cache")))
+    return Document.open(path, cache=ArrayCache(tmp_path_factory.mktemp("cache")))
 
 
 def _ball_stroke(colour):

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 import pytest
-from envpaint.server.editor import Editor
 
+from envpaint.document import Document
 from envpaint.project import load_project
 from envpaint.strokes import Stroke
 from envpaint.workflow import design_from_project, stroke_from_spec
@@ -22,15 +22,15 @@ from .conftest import EYE, SURFACE, new_project, run, served, stroke
 
 
 @pytest.fixture(scope="module")
-def editor(tmp_path_factory) -> Editor:
-    return Editor.open(new_project(tmp_path_factory.mktemp("session")))
+def editor(tmp_path_factory) -> Document:
+    return Document.open(new_project(tmp_path_factory.mktemp("session")))
 
 
 def _coeffs(lighting) -> np.ndarray:
     return lighting["_arrays"]["coeffs"]
 
 
-def _reference(editor: Editor, extra: Stroke | None = None, without: str | None = None):
+def _reference(editor: Document, extra: Stroke | None = None, without: str | None = None):
     """The engine's own solve of the saved project (plus or minus a stroke)."""
     project = load_project(editor.path)
     design = design_from_project(dataclasses.replace(
