@@ -35,3 +35,12 @@ def test_finite_arrays_are_compared_as_numpy_does():
         exact([1.0, 2.0], [1.0, np.nextafter(2.0, 3.0)])
     with pytest.raises(AssertionError):
         exact(np.zeros(3), np.zeros(4))  # shapes must match
+
+
+def test_a_bound_per_element():
+    bound = np.array([0.2, 0.0])
+    close([1.0, 2.0], [1.1, 2.0], rtol=0, atol=bound)
+    with pytest.raises(AssertionError, match="1 of 2 elements beyond their bound"):
+        close([1.0, 2.0], [1.1, 2.01], rtol=0, atol=bound)
+    with pytest.raises(AssertionError, match="NaN/inf"):
+        close([1.0, np.nan], [1.0, np.nan], rtol=0, atol=bound)

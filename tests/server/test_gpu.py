@@ -123,7 +123,16 @@ def test_unclamped_glossy_sum_would_not_do(example):
     diffuse = (d @ coeffs) * albedo / np.pi
     engine = transfer.radiance(coeffs, eye, ids)
     mix = lambda g: diffuse + np.einsum("mjp,jc,mpc->mc", g, coeffs, colours)  # noqa: E731
-    close(mix(clamped), engine, rtol=1e-9)
+    # The engine sums the blocked part in 2048-vertex chunks, here in one: the float32 sums
+    # (K non-negative terms each) run in another order and differ by at most 2 gamma_K B,
+    # gamma_K = K u / (1 - K u), u = 2^-24 (Higham, Accuracy and Stability, sec. 3.1); the
+    # clamp is 1-Lipschitz and L, colours >= 0 carry that to 2 gamma_K (B L colours); the
+    # float64 mix of n C + 2 terms adds 2 gamma (same form, u = 2^-53) of their sum.
+    # Measured on the example: 4.9e-7 relative at most, 0.5% of this bound.
+    k, parts = len(transfer.directions), np.einsum("mjp,jc,mpc->mc", blocked, coeffs, colours)
+    gamma32, gamma64 = k * 2.0**-24 / (1 - k * 2.0**-24), (clamped[0].size + 2) * 2.0**-53
+    bound = 2 * gamma32 * parts + 2 * gamma64 * (np.abs(diffuse) + mix(clamped) - diffuse)
+    close(mix(clamped), engine, rtol=0, atol=bound)
     err, _ = relative_error(mix(unclamped), engine)
     assert np.percentile(err, 99) > 0.05  # measured: p99 about 20%, max over 10x
 
