@@ -1,7 +1,8 @@
-"""The ``envpaint`` command line: serve, demo, precompute, solve, render, export, composite.
+"""The envpaint command line: serve, demo, precompute, solve, render, export, composite.
 
-Every command exits 0 on success and 2 with one line on stderr for bad input; nothing it
-writes is left half-written (all writes are atomic).
+Every command exits 0 on success and 2 with one line on stderr for bad input; every
+argument is checked before any work (envpaint.cliargs), and nothing a command writes is
+left half-written (all writes are atomic).
 """
 
 from __future__ import annotations
@@ -12,39 +13,30 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from envpaint import cliargs
+from envpaint.cliargs import Parser, finite, whole
 from envpaint.errors import EnvpaintError
+from envpaint.io.envmap import PRESETS
 from envpaint.io.history import DEFAULT_KEEP
+from envpaint.io.images import LOAD_TYPES, SAVE_TYPES
+from envpaint.precompute.progress import Progress, progress_bar
 
 log = logging.getLogger("envpaint")
 
-
-def _progress(label: str, quiet: bool) -> Callable[[int, int], None] | None:
-    if quiet:
-        return None
-    from tqdm import tqdm
-
-    bar: dict[str, tqdm] = {}
-
-    def update(done: int, total: int) -> None:
-        if "bar" not in bar:
-            bar["bar"] = tqdm(total=total, desc=label, unit="vtx", file=sys.stderr, leave=False)
-        bar["bar"].n = done
-        bar["bar"].refresh()
-        if done >= total:
-            bar["bar"].close()
-
-    return update
+DESCRIPTION = ("Paint colours onto a 3D model and get the HDR environment map that lights it "
+               "that way (the Illumination Brush).")
+EPILOG = ("bench and test are not envpaint commands: the benchmarks run with ./run bench "
+          "(bench/run.py) and the tests with ./run test. ./run alone opens the designer "
+          "(envpaint serve) and ./run demo is envpaint demo. Exit status: 0, or 2 with one "
+          "line on stderr for bad input.")
+ENV_WIDTH = whole(2, 16384)
+WIDTH_HELP = "lat-long width in pixels, 2 to 16384; height = W/2 (default 2048)"
+PRESET_HELP = "orientation: mitsuba (also threejs, glTF; Y-up) or blender (Z-up)"
 
 
-def _versions(text: str) -> int:
-    """--keep-versions: a whole number of versions, 1 to 1000."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= n <= 1000:
-        raise argparse.ArgumentTypeError(f"{n} is not from 1 to 1000")
-    return n
+def _progress(args: argparse.Namespace, unit: str | None = "vertices") -> Progress | None:
+    return progress_bar("precompute", enabled=not args.quiet and sys.stderr.isatty(),
+                        unit=unit)
 
 
 def _load(args: argparse.Namespace):
@@ -52,7 +44,7 @@ def _load(args: argparse.Namespace):
     from envpaint.workflow import design_from_project, example_project_path
 
     project = load_project(args.project or example_project_path())
-    design = design_from_project(project, progress=_progress("precompute", args.quiet))
+    design = design_from_project(project, progress=_progress(args))
     return project, design
 
 
@@ -70,6 +62,12 @@ def _write_env(design, out: Path, width: int, preset: str, half: bool) -> Path:
     return save_environment(out, image, half=half)
 
 
+def check_solve(args: argparse.Namespace) -> None:
+    if args.half and Path(args.output).suffix.lower() != ".exr":
+        raise cliargs.Usage("--half applies to an .exr output only")
+    cliargs.writable_file(args.output)
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     _, design = _load(args)
     path = _write_env(design, Path(args.output), args.width, args.preset, args.half)
@@ -77,16 +75,35 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_render(args: argparse.Namespace) -> None:
+    if args.env_preset is not None and args.env is None:
+        raise cliargs.Usage(f"--env-preset {args.env_preset} applies to --env, which is not given")
+    if args.exposure is not None and Path(args.output).suffix.lower() != ".png":
+        raise cliargs.Usage("--exposure applies to a .png output only")
+    cliargs.writable_file(args.output)
+    if args.env is not None:
+        from envpaint.io.images import load_image
+
+        args.env_image = load_image(args.env)  # a bad file is refused before the precompute
+
+
 def cmd_render(args: argparse.Namespace) -> int:
-    from envpaint.io.images import load_image, save_image
+    from envpaint.io.images import save_image
     from envpaint.render.preview import render_project
 
     project, design = _load(args)
-    env = load_image(args.env) if args.env else None
-    image = render_project(project, design, environment=env, env_preset=args.env_preset)
-    save_image(args.output, image, exposure=args.exposure)
+    env = getattr(args, "env_image", None)
+    image = render_project(project, design, environment=env,
+                           env_preset=args.env_preset or "mitsuba")
+    save_image(args.output, image, exposure=args.exposure or 0.0)
     print(f"render ({image.shape[1]}x{image.shape[0]}): {args.output}")
     return 0
+
+
+def check_export(args: argparse.Namespace) -> None:
+    if args.half and "exr" not in args.formats:
+        raise cliargs.Usage("--half applies to the exr format, which --formats leaves out")
+    cliargs.writable_folder(args.output)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -95,8 +112,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     project, design = _load(args)
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    for fmt in args.formats:
+    cliargs.make_folder(out)
+    for fmt in dict.fromkeys(args.formats):
         path = _write_env(design, out / f"env.{fmt}", args.width, args.preset, args.half)
         print(f"environment map: {path}")
     preview = out / "preview.png"
@@ -105,12 +122,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
-    args.project = None
-    args.formats = ["exr"]
-    args.half = False
-    args.preset = "mitsuba"
-    return cmd_export(args)
+def check_serve(args: argparse.Namespace) -> None:
+    if args.ready_file is not None:
+        cliargs.writable_file(args.ready_file)
+    if args.folder is not None:
+        cliargs.writable_folder(args.folder)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -119,69 +135,103 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return serve(args.target, port=args.port, host=args.host, browser=not args.no_browser,
                  folder=args.folder, ready_file=args.ready_file, upload_mb=args.max_upload_mb,
                  allow_folders=args.allow_folder, keep_versions=args.keep_versions,
-                 progress=_progress("precompute", args.quiet))
+                 progress=_progress(args, unit=None))
+
+
+def _env_options(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--width", type=ENV_WIDTH, default=2048, metavar="W", help=WIDTH_HELP)
+    s.add_argument("--preset", default="mitsuba", choices=PRESETS, help=PRESET_HELP)
+    s.add_argument("--half", action="store_true", help="half-float EXR (smaller file)")
+
+
+def _add_commands(sub: argparse._SubParsersAction) -> None:
+    def command(name: str, help_: str, fn: Callable, check: Callable | None = None,
+                project: str | None = "required") -> argparse.ArgumentParser:
+        s = sub.add_parser(name, help=help_, description=help_[0].upper() + help_[1:] + ".")
+        if project is not None:
+            s.add_argument("project", nargs="?" if project == "optional" else None,
+                           type=cliargs.readable_file, metavar="PROJECT.json",
+                           help="project file" + (" (default: the bundled example)"
+                                                  if project == "optional" else ""))
+        s.set_defaults(fn=fn, check=check, parser=s)
+        return s
+
+    command("precompute", "precompute and cache the scene's light transfer", cmd_precompute)
+    s = command("solve", "solve the strokes and write the environment map", cmd_solve,
+                check_solve)
+    s.add_argument("-o", "--output", required=True, metavar="OUT",
+                   type=cliargs.suffixes((".exr", ".hdr")), help="OUT.exr or OUT.hdr")
+    _env_options(s)
+    s = command("render", "render the project's camera view", cmd_render, check_render)
+    s.add_argument("-o", "--output", required=True, metavar="OUT",
+                   type=cliargs.suffixes(SAVE_TYPES), help="OUT.png, OUT.exr or OUT.hdr")
+    s.add_argument("--env", metavar="ENV", type=cliargs.suffixes(LOAD_TYPES),
+                   help="light with this lat-long image (.exr, .hdr, .png, .jpg) instead of "
+                   "the design's lights")
+    s.add_argument("--env-preset", choices=PRESETS,
+                   help="orientation of --env: mitsuba (default), threejs or blender")
+    s.add_argument("--exposure", type=finite, metavar="STOPS",
+                   help="exposure in stops (.png output only; default 0)")
+    s = command("export", "write env.exr, env.hdr and preview.png into a folder", cmd_export,
+                check_export)
+    _export_options(s, default=None)
+    s.add_argument("--formats", nargs="+", default=["exr", "hdr"], choices=["exr", "hdr"],
+                   help="environment map formats to write (default: exr hdr)")
+    _env_options(s)
+    s = command("demo", "solve the bundled example and write env.exr and preview.png",
+                cmd_export, check_export, project=None)
+    _export_options(s, default="envpaint-demo")
+    s.add_argument("--width", type=ENV_WIDTH, default=2048, metavar="W", help=WIDTH_HELP)
+    s.set_defaults(project=None, formats=["exr"], half=False, preset="mitsuba")
+    _add_serve(sub)
+
+
+def _export_options(s: argparse.ArgumentParser, default: str | None) -> None:
+    """-o DIR (required when there is no default) and --exposure."""
+    s.add_argument("-o", "--output", required=default is None, default=default, metavar="DIR",
+                   help="output folder, made if needed" +
+                   (f" (default {default})" if default else ""))
+    s.add_argument("--exposure", type=finite, default=0.0, metavar="STOPS",
+                   help="exposure of preview.png in stops (default 0)")
+
+
+def _add_serve(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser("serve", help="open the designer (a local web page) on a design",
+                       description="Open the designer in the browser. With no argument: the "
+                       "workspace's last design ($ENVPAINT_HOME/untitled.json, by default "
+                       "~/.local/share/envpaint/untitled.json); with a PROJECT.json: that "
+                       "file, autosaved in place; with a mesh: a new project <stem>.json "
+                       "beside it.")
+    s.add_argument("target", nargs="?", metavar="PROJECT.json | MESH",
+                   help="project file, or a mesh (.obj, .ply, .stl, .glb) to start a design on")
+    s.add_argument("--port", type=cliargs.port, default=0,
+                   help="port, 0 to 65535 (default 0: a free one)")
+    s.add_argument("--host", type=cliargs.host, default="127.0.0.1",
+                   help="address to listen on (default: 127.0.0.1, this machine only)")
+    s.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    s.add_argument("--folder", metavar="DIR",
+                   help="workspace folder for a new design or a mesh's project")
+    s.add_argument("--ready-file", metavar="FILE",
+                   help="write the URL to this file once listening")
+    s.add_argument("--max-upload-mb", type=cliargs.positive_megabytes, default=200.0,
+                   metavar="MB", help="largest upload in MiB, more than 0 (default 200)")
+    s.add_argument("--allow-folder", action="append", default=[], metavar="DIR",
+                   type=cliargs.folder,
+                   help="a folder outside the project's that its meshes, BRDFs and photos may "
+                   "come from (repeatable; also $ENVPAINT_ALLOW_FOLDERS)")
+    s.add_argument("--keep-versions", type=whole(1, 1000), default=DEFAULT_KEEP, metavar="N",
+                   help=f"earlier versions of the project file kept beside it, 1 to 1000 "
+                   f"(default {DEFAULT_KEEP})")
+    s.set_defaults(fn=cmd_serve, check=check_serve, parser=s)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="envpaint", description=__doc__.splitlines()[0])
+    p = Parser(prog="envpaint", description=DESCRIPTION, epilog=EPILOG)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = p.add_subparsers(dest="command", required=True)
-
-    def project_cmd(name: str, help_: str, fn: Callable, optional: bool = False):
-        s = sub.add_parser(name, help=help_, description=help_)
-        s.add_argument("project", nargs="?" if optional else None,
-                       help="project file (.json)" + (" (default: the bundled example)"
-                                                      if optional else ""))
-        s.set_defaults(fn=fn)
-        return s
-
-    def env_options(s: argparse.ArgumentParser) -> None:
-        s.add_argument("--width", type=int, default=2048, help="lat-long width (height = w/2)")
-        s.add_argument("--preset", default="mitsuba",
-                       help="orientation: mitsuba (also three.js, glTF; Y-up) or blender (Z-up)")
-        s.add_argument("--half", action="store_true", help="half-float EXR")
-
-    project_cmd("precompute", "precompute and cache the scene's light transfer", cmd_precompute)
-    s = project_cmd("solve", "solve the strokes and write the environment map", cmd_solve)
-    s.add_argument("-o", "--output", required=True, help="OUT.exr or OUT.hdr")
-    env_options(s)
-    s = project_cmd("render", "render the project's camera view", cmd_render)
-    s.add_argument("-o", "--output", required=True, help="OUT.png or OUT.exr")
-    s.add_argument("--env", help="light with this lat-long .exr/.hdr instead of the design")
-    s.add_argument("--env-preset", default="mitsuba", help="orientation of --env")
-    s.add_argument("--exposure", type=float, default=0.0, help="stops (PNG only)")
-    s = project_cmd("export", "write env.exr/env.hdr and preview.png to a folder", cmd_export)
-    s.add_argument("-o", "--output", required=True, help="output folder")
-    s.add_argument("--formats", nargs="+", default=["exr", "hdr"], choices=["exr", "hdr"])
-    s.add_argument("--exposure", type=float, default=0.0)
-    env_options(s)
-    s = sub.add_parser("demo", help="solve the bundled example and write env.exr + preview.png")
-    s.add_argument("-o", "--output", default="envpaint-demo", help="output folder")
-    s.add_argument("--width", type=int, default=2048)
-    s.add_argument("--exposure", type=float, default=0.0)
-    s.set_defaults(fn=cmd_demo)
-    s = sub.add_parser("serve", help="open the designer (a local web page) on a design",
-                       description="Open the designer in the browser. With no argument: the "
-                       "workspace's last design ($ENVPAINT_HOME/untitled.json); with a "
-                       "PROJECT.json: that file, autosaved in place; with a mesh: a new "
-                       "project <stem>.json beside it.")
-    s.add_argument("target", nargs="?", metavar="PROJECT.json | MESH",
-                   help="project file, or a mesh (.obj, .ply, .stl, .glb) to start a design on")
-    s.add_argument("--port", type=int, default=0, help="port (default: a free one)")
-    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default: "
-                   "127.0.0.1, this machine only)")
-    s.add_argument("--no-browser", action="store_true", help="do not open a browser")
-    s.add_argument("--folder", help="workspace folder for a new design or a mesh's project")
-    s.add_argument("--ready-file", help="write the URL to this file once listening")
-    s.add_argument("--max-upload-mb", type=float, default=200.0, help="upload size limit")
-    s.add_argument("--allow-folder", action="append", default=[], metavar="DIR",
-                   help="a folder outside the project's that its meshes, BRDFs and photos may "
-                   "come from (repeatable; also $ENVPAINT_ALLOW_FOLDERS)")
-    s.add_argument("--keep-versions", type=_versions, default=DEFAULT_KEEP, metavar="N",
-                   help=f"earlier versions of the project file kept beside it (default "
-                   f"{DEFAULT_KEEP})")
-    s.set_defaults(fn=cmd_serve)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           title="commands")
+    _add_commands(sub)
     from envpaint.composite.cli import add_parser as add_composite
 
     add_composite(sub)
@@ -189,15 +239,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named by the subcommand's parser, whose --help lists what it knows
+        getattr(args, "parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
                         format="envpaint: %(message)s")
     try:
+        if args.check is not None:
+            args.check(args)
         return int(args.fn(args))
+    except cliargs.Usage as exc:
+        command: Parser = args.parser
+        command.error(str(exc))
     except EnvpaintError as exc:
         if args.debug:
             raise
-        print(f"envpaint: error: {exc}", file=sys.stderr)
+        print(f"envpaint: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("envpaint: interrupted", file=sys.stderr)
@@ -205,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         if args.debug:
             raise
-        print(f"envpaint: error: {exc}", file=sys.stderr)
+        print(f"envpaint: error: {cliargs.os_error_message(exc)}", file=sys.stderr)
         return 2
 
 

@@ -10,29 +10,52 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
+from envpaint import cliargs
+from envpaint.cliargs import Parser, finite, whole
+from envpaint.composite.output import ENV_TYPES, IMAGE_TYPES
 from envpaint.errors import EnvpaintError
+from envpaint.io.envmap import PRESETS
+from envpaint.precompute.progress import progress_bar
+from envpaint.project import MAX_ANTIALIAS
 
 HELP = "composite the design into its background photo (the project's \"composite\" settings)"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``composite`` subcommand; its handler is ``args.fn`` (= :func:`run`)."""
-    s = subparsers.add_parser("composite", help=HELP, description=HELP)
-    s.add_argument("project", help="project file (.json) with a \"composite\" object")
+    s = subparsers.add_parser("composite", help=HELP, description=HELP[0].upper() + HELP[1:])
+    s.add_argument("project", type=cliargs.readable_file, metavar="PROJECT.json",
+                   help="project file with a \"composite\" object")
     s.add_argument("-o", "--output", action="append", required=True, metavar="OUT",
+                   type=cliargs.suffixes(IMAGE_TYPES),
                    help="OUT.png (8-bit sRGB) or OUT.exr (linear float); may be repeated")
-    s.add_argument("--env", help="also write the environment map that lights it (.exr/.hdr)")
-    s.add_argument("--env-width", type=int, default=2048, help="lat-long width (height = w/2)")
-    s.add_argument("--preset", default="mitsuba",
-                   help="environment orientation: mitsuba (also three.js, glTF) or blender")
-    s.add_argument("--exposure", type=float, default=0.0, help="stops (PNG only)")
-    s.add_argument("--antialias", type=int, default=None,
-                   help="rays per pixel along each side (default: the project's, else 2)")
-    s.set_defaults(fn=run)
+    s.add_argument("--env", metavar="ENV", type=cliargs.suffixes(ENV_TYPES),
+                   help="also write the environment map that lights it (.exr or .hdr)")
+    s.add_argument("--env-width", type=whole(2, 16384), metavar="W",
+                   help="width of --env in pixels, 2 to 16384; height = W/2 (default 2048)")
+    s.add_argument("--preset", choices=PRESETS,
+                   help="orientation of --env: mitsuba (default; also three.js, glTF) or "
+                   "blender")
+    s.add_argument("--exposure", type=finite, metavar="STOPS",
+                   help="exposure in stops of the .png outputs (default 0)")
+    s.add_argument("--antialias", type=whole(1, MAX_ANTIALIAS), default=None, metavar="N",
+                   help=f"rays per pixel along each side, 1 to {MAX_ANTIALIAS} (default: the "
+                   "project's, else 2)")
+    s.set_defaults(fn=run, check=check, parser=s)
     return s
+
+
+def check(args: argparse.Namespace) -> None:
+    """Options that only make sense with others; raises cliargs.Usage."""
+    for name in ("env_width", "preset"):
+        if getattr(args, name) is not None and args.env is None:
+            raise cliargs.Usage(f"--{name.replace('_', '-')} applies to --env, which is not "
+                                "given")
+    if args.exposure is not None and not any(o.lower().endswith(".png") for o in args.output):
+        raise cliargs.Usage("--exposure applies to .png outputs, and none is given")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,17 +73,17 @@ def _run(args: argparse.Namespace) -> int:
     from envpaint.composite.output import EnvRequest, check_targets, write_composite
     from envpaint.composite.render import composite_project, plate_path
     from envpaint.composite.spec import load_composite_project
-    from envpaint.errors import InputError
-    from envpaint.project import MAX_ANTIALIAS
 
     start = time.perf_counter()
     project, spec = load_composite_project(args.project)
-    if args.antialias is not None and not 1 <= args.antialias <= MAX_ANTIALIAS:
-        raise InputError(f"--antialias must be from 1 to {MAX_ANTIALIAS} (got {args.antialias})")
-    env = None if args.env is None else EnvRequest(Path(args.env), args.env_width, args.preset)
+    env = None if args.env is None else EnvRequest(Path(args.env), args.env_width or 2048,
+                                                   args.preset or "mitsuba")
     plate = plate_path(project, spec)
     outputs = check_targets(args.output, env, keep=(plate, Path(args.project)))
-    progress = None if getattr(args, "quiet", False) else _progress()
+    for target in [*outputs, *([env.path] if env else [])]:
+        cliargs.writable_file(target)
+    progress = progress_bar("precompute", enabled=not getattr(args, "quiet", False)
+                            and sys.stderr.isatty())
     result, design = composite_project(project, spec, progress=progress,
                                        antialias=args.antialias)
     env_image = None
@@ -69,7 +92,8 @@ def _run(args: argparse.Namespace) -> int:
 
         env_image = environment_image(design.basis, design.lighting, env.width,
                                       preset=env.preset)
-    write_composite(outputs, result.image, exposure=args.exposure, env=env, env_image=env_image)
+    write_composite(outputs, result.image, exposure=args.exposure or 0.0, env=env,
+                    env_image=env_image)
     h, w = result.image.shape[:2]
     names = ", ".join(str(p) for p in outputs)
     sys.stdout.write(f"composite ({w}x{h}, {result.object.mean():.1%} object, "
@@ -81,34 +105,19 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress() -> Callable[[int, int], None] | None:
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    bar: list[tqdm] = []
-
-    def update(done: int, total: int) -> None:
-        if not bar:
-            bar.append(tqdm(total=total, desc="precompute", unit="vtx", file=sys.stderr,
-                            leave=False))
-        bar[0].n = done
-        bar[0].refresh()
-        if done >= total:
-            bar[0].close()
-
-    return update
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Standalone entry point, until ``envpaint.cli`` registers the subcommand."""
-    parser = argparse.ArgumentParser(prog="envpaint")
+    parser = Parser(prog="envpaint")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     add_parser(parser.add_subparsers(dest="command", required=True))
     argv = list(sys.argv[1:] if argv is None else argv)
     flags = [a for a in argv if a in ("--quiet", "--debug")]
     args = parser.parse_args([*flags, "composite", *(a for a in argv if a not in flags)])
+    try:
+        check(args)
+    except cliargs.Usage as exc:
+        args.parser.error(str(exc))
     return int(args.fn(args))
 
 

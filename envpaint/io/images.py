@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from PIL import Image
+from PIL import Image, UnidentifiedImageError
 
 from envpaint.errors import ImageError
 from envpaint.io.exr import load_exr, parse_exr, save_exr
@@ -132,6 +132,8 @@ def _decode_ldr(data: bytes, path: Path | None) -> NDArray[np.float32]:
             return _LINEAR_8[np.asarray(im.convert("RGB"))]
     except ImageError:
         raise
+    except UnidentifiedImageError:  # its message names the BytesIO object, not the file
+        raise ImageError("cannot decode image: not a PNG or JPEG file", path) from None
     except Image.DecompressionBombError:
         raise ImageError(f"image too large: over {MAX_PIXELS:,} pixels; refused before "
                          "decoding", path) from None

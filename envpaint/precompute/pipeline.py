@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache, cache_key
 from envpaint.precompute.diffuse import RAY_OFFSET, visibility_and_transfer
+from envpaint.precompute.progress import Progress
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 
 log = logging.getLogger(__name__)
-Progress = Callable[[int, int], None]
 
 #: bump when the meaning of a cached array changes
 TRANSFER_VERSION = 3
@@ -23,7 +22,11 @@ TRANSFER_VERSION = 3
 def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
                cache: ArrayCache | None = None, progress: Progress | None = None,
                threads: int | None = None) -> SceneTransfer:
-    """The scene's transfer; loaded from ``cache`` when the same geometry was seen before."""
+    """The scene's transfer; loaded from ``cache`` when the same geometry was seen before.
+
+    ``progress(done, total)`` counts vertices: ``(0, total)`` before the first ray, then
+    after each chunk; a cache hit is one ``(total, total)`` (envpaint.precompute.progress).
+    """
     key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
                     centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
                     samples=samples, offset=RAY_OFFSET)
@@ -31,6 +34,8 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
     blocked = cache.get(key + "-vis") if cache else None
     if (diffuse is None or blocked is None or diffuse.shape != (scene.n_vertices, basis.size)
             or len(blocked) != scene.n_vertices):
+        if progress is not None:
+            progress(0, scene.n_vertices)
         diffuse, blocked = visibility_and_transfer(scene, basis, samples=samples,
                                                    progress=progress, threads=threads)
         if cache:

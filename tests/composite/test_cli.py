@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -148,7 +149,7 @@ BAD = {  # name: (edit, extra CLI args, what the message must name, what it must
     "no settings": (_no_composite, [], "project.json", 'add a "composite"'),
     "no ground": (_no_ground, [], "project.json",
                   "composite.shadow_catcher: the scene has no ground"),
-    "output type": (None, ["-o", "{}/out.jpg"], "out.jpg", "use .png or .exr"),
+    "output type": (None, ["-o", "{}/out.jpg"], "out.jpg", "must end in .png or .exr"),
     "output folder": (None, ["-o", "{}/missing/out.png"], "out.png", "folder does not exist"),
     "output is the plate": (None, ["-o", "{}/plate.png"], "plate.png", "refusing to overwrite"),
     "env type": (None, ["-o", "{}/ok.png", "--env", "{}/env.png"], "env.png", ".exr or .hdr"),
@@ -165,10 +166,13 @@ def test_bad_input(project, capsys, case):
     args = [a.format(folder) for a in extra] or ["-o", str(folder / "out.png"), "--env",
                                                  str(folder / "env.exr")]
     before = {p: p.read_bytes() for p in folder.iterdir() if p.is_file()}
-    rc = main(["--quiet", str(project), *args])
+    try:
+        rc = main(["--quiet", str(project), *args])
+    except SystemExit as exc:  # refused while parsing the command line
+        rc = exc.code
     err = capsys.readouterr().err
     assert rc == 2
-    assert err.startswith("envpaint: error: ") and err.count("\n") == 1, err
+    assert re.match(r"envpaint( composite)?: error: ", err) and err.count("\n") == 1, err
     assert names in err and says in err, err
     after = {p: p.read_bytes() for p in folder.iterdir() if p.is_file()}
     assert after == before  # nothing written, nothing overwritten, no temporary file left
