@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 
@@ -128,3 +129,14 @@ def drop_file(page, name: str, data: bytes, mime: str = "application/octet-strea
             root.dispatchEvent(new DragEvent(type, init));
         }
     }""", [name, list(data), mime])
+
+
+def idle_view(page, seconds: float) -> None:
+    """Wait until the view has drawn no frame for ``seconds`` (no input meanwhile)."""
+    drawn = page.evaluate("window.envpaint.frames().frames")
+    while True:
+        time.sleep(seconds)
+        now = page.evaluate("window.envpaint.frames().frames")
+        if now == drawn:
+            return
+        drawn = now

@@ -2,6 +2,7 @@
 
 import type { App } from "./app";
 import type { StateMessage, Vec3 } from "./protocol.gen";
+import type { GpuPacer } from "./view/pacer";
 
 export interface Hooks {
   readonly state: StateMessage | null;
@@ -11,6 +12,14 @@ export interface Hooks {
   readonly ready: boolean;
   readonly timings: App["timings"];
   readonly tool: string;
+  readonly exposure: number;
+  /** Frames the view drew; the exposure and the stroke trail's dots the last one showed;
+   * when it was drawn (performance.now()). */
+  frames(): { frames: number; exposure: number; trail: number; at: number };
+  /** The dots of the stroke being painted now (drawn or not). */
+  trail(): number;
+  /** How the view paces itself: its probe, a frame in flight, the last frame's GPU time, the rest left (ms). */
+  pacer(): GpuPacer["state"] | null;
   coeffs(): Float32Array;
   env(): Float32Array;
   envShape(): number[];
@@ -47,6 +56,10 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
     get ready() { return isReady(); },
     get timings() { return app.timings; },
     get tool() { return store.tool; },
+    get exposure() { return store.exposure; },
+    frames: () => ({ ...view.drawn }),
+    trail: () => view.paintOverlay.count,
+    pacer: () => view.pacer?.state ?? null,
     coeffs: () => new Float32Array(store.lighting?.coeffs ?? []),
     env: () => new Float32Array(store.lighting?.env?.data ?? []),
     envShape: () => [...(store.lighting?.env?.shape ?? [])],
@@ -57,11 +70,11 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
     renderOnce: () => view.renderNow(),
     readbackRadiance: () => new Float32Array(view.readbackRadiance()),
     vertexPositions: () => new Float32Array(store.scene?.arrays.positions?.data ?? []),
-    plateMode: () => view.plateMode,
+    plateMode: () => view.plate.active,
     canvasRect: () => view.canvasRect(),
     camera: () => ({ eye: view.eye, target: view.target, fov_y: view.camera.fov, aspect: view.camera.aspect }),
     platePixelAt: (x, y) => view.platePixelAt(x, y),
-    horizonRow: () => view.horizonRow,
+    horizonRow: () => view.plate.horizonRow,
     cameraLocked: () => store.cameraLocked,
     groundWithout: () => view.prt?.groundWithout() ?? null,
     readPixels: () => {

@@ -35,16 +35,16 @@ export class Session {
       view.background.setExposure(stops);
       view.requestRender();
     });
-    store.on("backdrop", (mode) => view.setBackdrop(mode));
+    store.on("backdrop", (mode) => view.plate.setBackdrop(mode));
     // store.setCameraLocked or view.setCameraLocked: either keeps the other in step
     store.on("cameraLocked", (locked) => view.setCameraLocked(locked));
     view.onCameraLocked = (locked) => { if (store.cameraLocked !== locked) store.setCameraLocked(locked); };
     // Plate mode shows the composite's matched camera; leaving it goes back to the project's.
-    view.onPlateMode = (on) => {
+    view.plate.onChange = (on) => {
       const cam = store.state?.camera;
       if (!on && cam) this.applyCamera(cam.eye, cam.target, cam.fov_y, false);
     };
-    view.onHorizonCommit = (composite) => { app.conn.send({ type: "composite.set", composite }); };
+    view.plate.onHorizonCommit = (composite) => { app.conn.send({ type: "composite.set", composite }); };
     store.on("connection", ({ status }) => { if (status === "open") this.lastProject = ""; });
     const showSelected = () => {
       const s = store.stroke(store.selected);
@@ -76,9 +76,9 @@ export class Session {
           this.lastProject = project;
           this.openedCamera = { eye: msg.camera.eye, target: msg.camera.target, fov: msg.camera.fov_y };
           this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
-          this.app.view.setComposite(msg.composite ?? null, true);
+          this.app.view.plate.setComposite(msg.composite ?? null, true);
         } else {
-          this.app.view.setComposite(msg.composite ?? null);
+          this.app.view.plate.setComposite(msg.composite ?? null);
         }
         store.emit("state", msg);
         return;
@@ -128,7 +128,7 @@ export class Session {
     prt.setExposure(store.exposure);
     const lit = store.lighting;
     if (lit) {
-      try { prt.setLighting(lit.coeffs, lit.arrays); } catch { /* a new basis: wait for its lighting frame */ }
+      try { prt.setLighting(lit.coeffs); } catch { /* a new basis: wait for its lighting frame */ }
     }
     store.emit("scene", { frame, arrays });
   }
@@ -150,7 +150,7 @@ export class Session {
     if (arrays.env && env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
     if (view.prt) {
       try {
-        view.prt.setLighting(coeffs, arrays);
+        view.prt.setLighting(coeffs);
       } catch (err) {
         messages.error(`The viewport could not apply the lighting: ${(err as Error).message}`);
       }
@@ -191,8 +191,8 @@ export class Session {
     this.cameraTimer = setTimeout(() => {
       const { view, conn } = this.app;
       const eye = view.eye, target = view.target, fov = view.camera.fov;
-      const composite = view.compositeState;
-      if (view.plateMode && composite) return this.plateCameraSettled(composite.settings, eye, target);
+      const composite = view.plate.compositeState;
+      if (view.plate.active && composite) return this.plateCameraSettled(composite.settings, eye, target);
       const key = this.cameraKey();
       if (key === this.sentCamera || view.camera.position.distanceTo(view.controls.target) === 0) return;
       if (conn.send({ type: "camera.set", eye, target, fov_y: fov }) >= 0) this.sentCamera = key;

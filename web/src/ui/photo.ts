@@ -90,7 +90,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     wanted = key;
     const generation = ++fetching;
     if (!c) {
-      app.view.setPlate(null);
+      app.view.plate.setImage(null);
       thumb.hidden = true;
       hint.hidden = false;
       info.textContent = "";
@@ -112,7 +112,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     thumb.height = Math.max(1, Math.round(thumb.width * bitmap.height / bitmap.width));
     thumb.getContext("2d")!.drawImage(bitmap, 0, 0, thumb.width, thumb.height);
     bitmap.close();
-    app.view.setPlate(full);
+    app.view.plate.setImage(full);
     thumb.hidden = false;
     hint.hidden = true;
     info.textContent = `${c.settings.plate.replace(/^.*\//, "")} · ${c.width} × ${c.height}`;

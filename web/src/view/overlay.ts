@@ -52,6 +52,11 @@ export class StrokeOverlay {
     this.object.visible = points.length > 0;
   }
 
+  /** How many dots are shown. */
+  get count(): number {
+    return this.mesh.count;
+  }
+
   clear(): void {
     this.mesh.count = 0;
     this.rim.count = 0;

@@ -1,17 +1,17 @@
-// The 3D view: WebGL2 renderer, camera, orbit controls, backdrop, PRT scene and overlays.
-// It renders on demand (requestRender coalesces into one animation frame), never in a loop.
+// The 3D view: WebGL2 renderer, camera, orbit controls, backdrop, PRT scene and overlays;
+// plate mode in plateMode.ts. It renders on demand (requestRender coalesces into one
+// animation frame, paced on a slow GPU: pacer.ts), never in a loop.
 
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { acceleratedRaycast, computeBoundsTree, disposeBoundsTree } from "three-mesh-bvh";
-import type { CompositeSettings, CompositeState, Vec3 } from "../protocol.gen";
+import type { Vec3 } from "../protocol.gen";
 import type { PrtScene } from "../prt";
 import { Background } from "./background";
-import { HorizonHandle } from "./horizon";
 import { StrokeOverlay } from "./overlay";
-import { GpuPacer } from "./pacer";
-import { fitPlate, platePixel, type Rect } from "./plate";
-import { horizonFraction, pitchForHorizon, plateCamera, viewPitch, withTilt } from "./plateCamera";
+import { frameProbe, GpuPacer } from "./pacer";
+import type { Rect } from "./plate";
+import { PlateMode } from "./plateMode";
 
 THREE.BufferGeometry.prototype.computeBoundsTree = computeBoundsTree;
 THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
@@ -47,23 +47,19 @@ export class Viewport {
   prt: PrtScene | null = null;
   private frame = 0;
   private paceTimer: ReturnType<typeof setTimeout> | 0 = 0;
-  private readonly pacer: GpuPacer | null;
+  readonly pacer: GpuPacer | null;
   private readonly raycaster = new THREE.Raycaster();
   private readonly afterRender: (() => void)[] = [];
   private sceneRadius = 1;
+  /** Frames drawn so far, and what the last one showed (the tests' hooks read it). */
+  readonly drawn = { frames: 0, exposure: Number.NaN, trail: 0, at: 0 };
   /** Told when a shader fails to compile (the view would be black or missing). */
   onShaderError: (message: string) => void = () => {};
   /** The camera lock changed (the session keeps store.cameraLocked in step). */
   onCameraLocked: (locked: boolean) => void = () => {};
-  /** Plate mode began (true) or ended (false). */
-  onPlateMode: (on: boolean) => void = () => {};
-  /** The horizon handle was released: the settings with the new tilt, to send as composite.set. */
-  onHorizonCommit: (settings: CompositeSettings) => void = () => {};
-  private composite: CompositeState | null = null;
-  private compositeKey = "";
-  private plateOn = false;
+  /** Plate mode: the photo as backdrop and ground, seen through the composite's camera. */
+  readonly plate: PlateMode;
   private locked = false;
-  private readonly horizon: HorizonHandle;
 
   constructor(readonly container: HTMLElement) {
     this.renderer = new THREE.WebGLRenderer({ antialias: !softwareRenderer(), preserveDrawingBuffer: false, powerPreference: "high-performance" });
@@ -77,7 +73,7 @@ export class Viewport {
     container.prepend(this.renderer.domElement);
     this.raycaster.firstHitOnly = true;
     const gl = this.renderer.getContext();
-    this.pacer = gl instanceof WebGL2RenderingContext ? new GpuPacer(gl) : null;
+    this.pacer = gl instanceof WebGL2RenderingContext ? new GpuPacer(frameProbe(gl)) : null;
     this.renderer.debug.onShaderError = (gl, program, vs, fs) => {
       const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)].filter(Boolean).join("\n").trim();
       console.error(`envpaint: a viewport shader failed to compile\n${log}`);
@@ -94,12 +90,17 @@ export class Viewport {
     this.setLeftButton("tool");
 
     this.scene.add(this.paintOverlay.object, this.selectionOverlay.object);
-    this.horizon = new HorizonHandle(container, this.renderer.domElement);
-    this.horizon.onDrag = (f) => this.dragHorizon(f);
-    this.horizon.onRelease = (f) => {
-      const settings = this.dragHorizon(f);
-      if (settings) this.onHorizonCommit(settings);
-    };
+    const view = this;
+    this.plate = new PlateMode({
+      background: this.background, camera: this.camera, canvas: this.renderer.domElement,
+      get prt() { return view.prt; },
+      get eye() { return view.eye; },
+      get target() { return view.target; },
+      get cameraLocked() { return view.locked; },
+      setView: (eye, target, fovY) => this.setView(eye, target, fovY),
+      resize: () => this.resize(),
+      requestRender: () => this.requestRender(),
+    }, container);
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
   }
@@ -121,7 +122,7 @@ export class Viewport {
     }
     this.prt = prt;
     this.scene.add(prt.group);
-    this.applyPlate(false);
+    this.plate.apply(false);
     const box = new THREE.Box3();
     for (const mesh of prt.meshes) {
       mesh.geometry.computeBoundsTree();
@@ -143,43 +144,12 @@ export class Viewport {
     this.requestRender();
   }
 
-  /** The plate's display image (GET /api/plate), or null to drop it. */
-  setPlate(image: ImageBitmap | HTMLImageElement | HTMLCanvasElement | null): void {
-    this.background.setPlate(image);
-    this.applyPlate(false);
-  }
-
-  /** The state's composite (null: none). In plate mode a new matched camera is applied at once;
-   * `force` applies it even when it did not change (a project was just opened). */
-  setComposite(c: CompositeState | null, force = false): void {
-    const key = c ? JSON.stringify([c.camera, c.width, c.height]) : "";
-    const changed = key !== this.compositeKey;
-    this.composite = c;
-    this.compositeKey = key;
-    this.applyPlate(changed || force);
-  }
-
-  /** Backdrop mode changed (plate mode needs "photo"). */
-  setBackdrop(mode: "env" | "grey" | "photo"): void {
-    this.background.setMode(mode);
-    this.applyPlate(false);
-  }
-
-  /** Plate mode: the photo backdrop with a composite and the plate's image. */
-  get plateMode(): boolean {
-    return this.background.mode === "photo" && this.composite !== null && this.background.plateTexture !== null;
-  }
-
-  get compositeState(): CompositeState | null {
-    return this.composite;
-  }
-
   /** Locks the camera: orbit, pan and zoom do nothing, and the horizon handle hides. */
   setCameraLocked(locked: boolean): void {
     if (locked === this.locked) return;
     this.locked = locked;
     this.controls.enabled = !locked;
-    this.placeHorizon();
+    this.plate.placeHorizon();
     this.onCameraLocked(locked);
   }
 
@@ -187,59 +157,15 @@ export class Viewport {
     return this.locked;
   }
 
-  /** The plate pixel (column, row from the top, centres at integers, true size) under a
-   * client position in plate mode, else null. */
+  /** The plate pixel under a client position in plate mode, else null (PlateMode.pixelAt). */
   platePixelAt(clientX: number, clientY: number): { x: number; y: number } | null {
-    if (!this.plateMode || !this.composite) return null;
-    return platePixel(clientX, clientY, this.canvasRect(), this.composite.width, this.composite.height);
+    return this.plate.pixelAt(clientX, clientY, this.canvasRect());
   }
 
   /** The canvas' client rect (CSS pixels). */
   canvasRect(): Rect {
     const r = this.renderer.domElement.getBoundingClientRect();
     return { left: r.left, top: r.top, width: r.width, height: r.height };
-  }
-
-  /** The horizon handle's row as a fraction of the canvas height, or null when it is hidden. */
-  get horizonRow(): number | null {
-    return this.horizon.row;
-  }
-
-  private applyPlate(cameraChanged: boolean): void {
-    const was = this.plateOn;
-    const on = this.plateMode;
-    this.plateOn = on;
-    this.prt?.setPlate(on ? this.background.plateTexture : null, on && this.composite!.shadowCatcher);
-    if (on !== was || (on && cameraChanged)) this.resize();
-    if (on && (cameraChanged || !was) && !this.horizon.active) {
-      const cam = this.composite!.camera;
-      this.setView(cam.eye, cam.target, cam.fov_y);
-    }
-    if (on !== was) this.onPlateMode(on);
-    this.placeHorizon();
-    this.requestRender();
-  }
-
-  /** Moves the camera to the pitch that puts the horizon at `fraction`; the settings with it. */
-  private dragHorizon(fraction: number): CompositeSettings | null {
-    if (!this.plateMode || this.locked || !this.composite) return null;
-    const base = this.composite.camera;
-    const tilt = pitchForHorizon(fraction, this.camera.fov);
-    const settings = withTilt(this.composite.settings, tilt);
-    try {
-      const cam = plateCamera(settings, base);
-      this.setView(cam.eye, cam.target, cam.fov_y);
-    } catch {
-      return null; // a camera looking straight down: keep the view
-    }
-    return settings;
-  }
-
-  private placeHorizon(): void {
-    const canvas = this.renderer.domElement;
-    const rect = { left: canvas.offsetLeft, top: canvas.offsetTop, width: canvas.clientWidth, height: canvas.clientHeight };
-    const show = this.plateOn && !this.locked;
-    this.horizon.place(rect, show ? horizonFraction(viewPitch(this.eye, this.target), this.camera.fov) : null);
   }
 
   get eye(): Vec3 {
@@ -257,11 +183,22 @@ export class Viewport {
     this.camera.updateProjectionMatrix();
   }
 
+  /** Draws the view in the next animation frame: at once after a quiet spell, else paced. */
   requestRender(): void {
-    if (this.frame || this.paceTimer) return;
-    const wait = this.pacer?.waitMs() ?? 0;
+    const quiet = this.pacer?.request() ?? true;
+    if (this.frame) return;
+    if (this.paceTimer) {
+      if (!quiet) return;
+      clearTimeout(this.paceTimer);
+      this.paceTimer = 0;
+    }
+    this.schedule(quiet);
+  }
+
+  private schedule(now: boolean): void {
+    const wait = now ? 0 : this.pacer?.waitMs() ?? 0;
     if (wait > 0) {
-      this.paceTimer = setTimeout(() => { this.paceTimer = 0; this.requestRender(); }, wait);
+      this.paceTimer = setTimeout(() => { this.paceTimer = 0; this.schedule(false); }, wait);
       return;
     }
     this.frame = requestAnimationFrame(() => {
@@ -280,12 +217,17 @@ export class Viewport {
     if (this.paceTimer) { clearTimeout(this.paceTimer); this.paceTimer = 0; }
     this.updateClipping();
     this.camera.updateMatrixWorld();
+    this.pacer?.frameStarted();
     this.renderer.setRenderTarget(null);
     this.renderer.clear();
-    this.background.render(this.renderer, this.camera, this.plateOn);
+    this.background.render(this.renderer, this.camera, this.plate.shown);
     this.renderer.render(this.scene, this.camera);
     this.pacer?.frameSubmitted();
-    this.placeHorizon();
+    this.drawn.frames++;
+    this.drawn.exposure = this.prt?.exposure ?? Number.NaN;
+    this.drawn.trail = this.paintOverlay.count;
+    this.drawn.at = performance.now();
+    this.plate.placeHorizon();
     const callbacks = this.afterRender.splice(0);
     for (const fn of callbacks) fn();
   }
@@ -295,12 +237,11 @@ export class Viewport {
     const w = Math.max(1, this.container.clientWidth);
     const h = Math.max(1, this.container.clientHeight);
     const style = this.renderer.domElement.style;
-    if (this.plateOn && this.composite) {
-      const { width, height } = this.composite;
-      const r = fitPlate(w, h, width, height);
+    const r = this.plate.canvasRect(w, h);
+    if (r) {
       this.renderer.setSize(r.width, r.height, true);
       Object.assign(style, { position: "absolute", left: `${r.left}px`, top: `${r.top}px` });
-      this.camera.aspect = width / height; // the engine's camera: exactly the plate's aspect
+      this.camera.aspect = r.aspect;
     } else {
       this.renderer.setSize(w, h, true);
       Object.assign(style, { position: "", left: "", top: "" });

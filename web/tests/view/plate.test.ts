@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { fitPlate, platePixel } from "../src/view/plate";
+import { fitPlate, platePixel } from "../../src/view/plate";
 
 describe("plate mode geometry", () => {
   it("fits the plate's aspect, centred, bars on the long side", () => {

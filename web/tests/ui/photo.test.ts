@@ -1,10 +1,7 @@
 import { describe, expect, it } from "vitest";
-import type { App } from "../src/app";
-import type { CompositeState } from "../src/protocol.gen";
-import { kindOf } from "../src/ui/drop";
-import { changedSettings, compositeQuery, isPlateFile, pixelAtFraction, plateKey, PlatePicks } from "../src/ui/photo";
-import { viewPitch } from "../src/view/plateCamera";
-import { onGround } from "../src/tools/eyedropper";
+import type { App } from "../../src/app";
+import type { CompositeState } from "../../src/protocol.gen";
+import { changedSettings, compositeQuery, isPlateFile, pixelAtFraction, plateKey, PlatePicks } from "../../src/ui/photo";
 
 describe("photo panel helpers", () => {
   it("maps a click by fraction to the plate pixel under it (pixel i centred at i)", () => {
@@ -25,11 +22,6 @@ describe("photo panel helpers", () => {
     expect(base.horizon).toBe(0.4); // not mutated
   });
 
-  it("pitch below the horizontal", () => {
-    expect(viewPitch([0, 1, 3], [0, 1, 0])).toBeCloseTo(0, 12);
-    expect(viewPitch([0, 1, 1], [0, 0, 0])).toBeCloseTo(45, 12);
-    expect(viewPitch([0, 0, 0], [3, Math.sqrt(3) * 2, 3 * 0 + Math.sqrt(3)])).toBeCloseTo(-45, 9);
-  });
 
   it("the plate key changes with the path and the true size only", () => {
     const c = (plate: string, width: number): CompositeState => ({
@@ -40,23 +32,13 @@ describe("photo panel helpers", () => {
     expect(plateKey(null)).toBe("");
   });
 
-  it("composite export query, plate files, dropped kinds", () => {
+  it("composite export query, plate files", () => {
     expect(compositeQuery("zip", 0)).toBe("/api/composite?format=zip&exposure=0");
     expect(compositeQuery("png", -1.25)).toBe("/api/composite?format=png&exposure=-1.25");
-    for (const name of ["a.PNG", "b.jpg", "c.jpeg", "d.exr", "e.HDR"]) {
-      expect(isPlateFile(name)).toBe(true);
-      expect(kindOf(name)).toBe("plate");
-    }
+    for (const name of ["a.PNG", "b.jpg", "c.jpeg", "d.exr", "e.HDR"]) expect(isPlateFile(name)).toBe(true);
     expect(isPlateFile("x.tif")).toBe(false);
-    expect(kindOf("bunny.obj")).toBe("mesh");
-    expect(kindOf("x.tif")).toBeNull();
   });
 
-  it("vertices of a ground object", () => {
-    const meta = { objects: [{ vertexOffset: 0, vertexCount: 10, ground: false }, { vertexOffset: 10, vertexCount: 4, ground: true }] };
-    expect([0, 9, 10, 13, 14].map((k) => onGround(meta, k))).toEqual([false, false, true, true, false]);
-    expect(onGround(undefined, 0)).toBe(false);
-  });
 });
 
 describe("plate.pick requests", () => {

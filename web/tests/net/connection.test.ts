@@ -1,6 +1,6 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from "vitest";
-import { Connection, RequestError, type ConnectionStatus } from "../src/net/connection";
-import type { ServerMessage } from "../src/protocol.gen";
+import { backoffMs, Connection, RequestError, socketUrl, tokenFromSearch, type ConnectionStatus } from "../../src/net/connection";
+import type { ServerMessage } from "../../src/protocol.gen";
 
 /** A stand-in WebSocket: records what the client sends, lets the test play the server. */
 class FakeSocket {
@@ -105,5 +105,17 @@ describe("Connection", () => {
     conn.stop();
     vi.advanceTimersByTime(60_000);
     expect(FakeSocket.all.length).toBe(1);
+  });
+});
+
+describe("connection helpers", () => {
+  it("reads the token and builds the socket URL", () => {
+    expect(tokenFromSearch("?token=abc_12-3&x=1")).toBe("abc_12-3");
+    expect(tokenFromSearch("")).toBe("");
+    expect(socketUrl({ protocol: "http:", host: "127.0.0.1:8765" }, "t k")).toBe("ws://127.0.0.1:8765/ws?token=t%20k");
+  });
+
+  it("backs off from 250 ms, doubling, up to 5 s", () => {
+    expect([0, 1, 2, 3, 4, 5, 10].map(backoffMs)).toEqual([250, 500, 1000, 2000, 4000, 5000, 5000]);
   });
 });

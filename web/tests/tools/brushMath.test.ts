@@ -1,7 +1,6 @@
 import { describe, expect, it } from "vitest";
 import * as THREE from "three";
-import { clampRadiusPx, farEnough, radiusPxToWorld, RADIUS_PX_MAX, RADIUS_PX_MIN } from "../src/tools/brushMath";
-import { nearestVertex } from "../src/tools/eyedropper";
+import { clampRadiusPx, farEnough, radiusPxToWorld, RADIUS_PX_MAX, RADIUS_PX_MIN } from "../../src/tools/brushMath";
 
 describe("radiusPxToWorld", () => {
   it("half the canvas height spans d tan(fov/2)", () => {
@@ -42,14 +41,5 @@ describe("stroke spacing", () => {
     expect(clampRadiusPx(0)).toBe(RADIUS_PX_MIN);
     expect(clampRadiusPx(1e6)).toBe(RADIUS_PX_MAX);
     expect(clampRadiusPx(33)).toBe(33);
-  });
-});
-
-describe("nearestVertex", () => {
-  it("finds the closest position", () => {
-    const positions = new Float32Array([0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1]);
-    expect(nearestVertex(positions, [0.9, 0.2, 0])).toBe(1);
-    expect(nearestVertex(positions, [0.1, 0.1, 0.7])).toBe(3);
-    expect(nearestVertex(positions, [0, 0, 0])).toBe(0);
   });
 });

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { decodeFrame, FrameError } from "../src/net/frames";
+import { decodeFrame, FrameError } from "../../src/net/frames";
 
 /** Builds a frame byte by byte as docs/protocol.md lays it out (independent of the decoder). */
 function frame(header: object, arrays: { offset: number; bytes: Uint8Array }[], total: number): ArrayBuffer {

@@ -1,0 +1,179 @@
+// One scene object as the viewport draws it: a point cloud for the radiance pass (each vertex
+// into its own texel of the radiance target, with radiance.glsl) and the mesh that reads its
+// vertices' texels back and applies exposure and sRGB (and, on a ground, the plate).
+
+import * as THREE from "three";
+import brdfGlsl from "./brdf.glsl?raw";
+import meshFrag from "./mesh.frag.glsl?raw";
+import meshVert from "./mesh.vert.glsl?raw";
+import passFrag from "./pass.frag.glsl?raw";
+import passVert from "./pass.vert.glsl?raw";
+import radianceGlsl from "./radiance.glsl?raw";
+import { lightChunks, partDefines } from "./chunks";
+import { floatVolume, type PrtMeta, type PrtObjectMeta } from "./data";
+
+export interface PrtObject {
+  meta: PrtObjectMeta;
+  mesh: THREE.Mesh;
+  points: THREE.Points;
+  pass: THREE.ShaderMaterial;
+  /** The object's own textures (glossy transfer, BRDF table), disposed with it. */
+  textures: THREE.Texture[];
+  /** The lighting version its texels hold (-1: none yet). */
+  litVersion: number;
+  /** The eye its glossy texels were computed for. */
+  eye: THREE.Vector3 | null;
+}
+
+/** What every object shares: the scene's data, its textures and the radiance target. */
+export interface ObjectContext {
+  meta: PrtMeta;
+  /** The scene frame's per-vertex and per-face arrays, whole. */
+  arrays: SceneArrays;
+  /** Any other array of the frame, by name. */
+  get<T extends ArrayBufferView>(name: string): T;
+  diffuse: THREE.Texture;
+  lights: THREE.Texture;
+  directions: THREE.Texture;
+  blocked: THREE.Texture;
+  lobes: THREE.Texture;
+  target: THREE.WebGLRenderTarget;
+  /** The ground's viewport (the plate's screen uv), filled before each draw. */
+  viewport: THREE.Vector4;
+  /** The flat ground that catches the shadow (its index), or -1. */
+  groundIndex: number;
+  /** Per-vertex: in the object's shadow (the shadow catcher's vertices). */
+  shadowed: Uint8Array | null;
+}
+
+export interface SceneArrays {
+  positions: Float32Array;
+  normals: Float32Array;
+  indices: Uint32Array;
+  albedo: Float32Array;
+  lobeColours: Float32Array;
+  levelWeights: Float32Array;
+  blockRange: Uint32Array;
+}
+
+export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta): PrtObject {
+  const { meta } = ctx;
+  const v0 = om.vertexOffset, v1 = v0 + om.vertexCount;
+  const geometry = new THREE.BufferGeometry();
+  const attr = (a: Float32Array | Uint32Array, size: number) => new THREE.BufferAttribute(a.subarray(v0 * size, v1 * size), size);
+  geometry.setAttribute("position", attr(ctx.arrays.positions, 3));
+  geometry.setAttribute("normal", attr(ctx.arrays.normals, 3));
+  const passGeometry = new THREE.BufferGeometry();
+  passGeometry.setAttribute("position", geometry.getAttribute("position"));
+  passGeometry.setAttribute("normal", geometry.getAttribute("normal"));
+  passGeometry.setAttribute("prtAlbedo", attr(ctx.arrays.albedo, 3));
+  const local = new Uint32Array(om.faceCount * 3);
+  const faces = ctx.arrays.indices.subarray(om.faceOffset * 3, (om.faceOffset + om.faceCount) * 3);
+  for (let i = 0; i < local.length; i++) local[i] = faces[i] - v0;
+  geometry.setIndex(new THREE.BufferAttribute(local, 1));
+  geometry.computeBoundingSphere();
+  geometry.computeBoundingBox();
+
+  const d = meta.diffuse;
+  const uniforms: Record<string, THREE.IUniform> = {
+    prtD: { value: ctx.diffuse },
+    prtDLayout: { value: new THREE.Vector2(d.texels, d.perRow) },
+    prtLights: { value: ctx.lights },
+    prtLightCount: { value: meta.lights },
+    prtVertexOffset: { value: v0 },
+    prtTarget: { value: new THREE.Vector2(ctx.target.width, ctx.target.height) },
+  };
+  const defines: Record<string, string | number> = {};
+  const textures: THREE.Texture[] = [];
+  if (om.glossy) addGlossy(ctx, om, passGeometry, attr, uniforms, defines, textures);
+  const pass = new THREE.ShaderMaterial({
+    name: `prt-pass:${om.name}`,
+    glslVersion: THREE.GLSL3,
+    defines,
+    uniforms,
+    vertexShader: passVert.replace("#include <prt_radiance>", radianceGlsl
+      .replace("#include <prt_brdf>", brdfGlsl)
+      .replace("#pragma prt_light_chunks", om.glossy ? lightChunks(meta.lights, (om.levels ?? []).length > 1) : "")),
+    fragmentShader: passFrag,
+    depthTest: false,
+    depthWrite: false,
+    blending: THREE.NoBlending,
+  });
+  const points = new THREE.Points(passGeometry, pass);
+  points.frustumCulled = false;
+
+  const meshUniforms: Record<string, THREE.IUniform> = {
+    prtRadianceMap: { value: ctx.target.texture },
+    prtTargetWidth: { value: ctx.target.width },
+    prtVertexOffset: { value: v0 },
+    prtExposure: { value: 1 },
+  };
+  const meshDefines: Record<string, number> = {};
+  if (om.ground) {
+    // every ground shows the plate in plate mode; only the flat one catches the shadow
+    meshDefines.PRT_GROUND = 1;
+    const flags = index === ctx.groundIndex && ctx.shadowed ? ctx.shadowed.subarray(v0, v1) : new Uint8Array(om.vertexCount);
+    geometry.setAttribute("prtShadowed", new THREE.BufferAttribute(flags, 1, false));
+    Object.assign(meshUniforms, {
+      prtPlateMode: { value: 0 },
+      prtPlate: { value: null },
+      prtViewport: { value: ctx.viewport },
+      prtWithout: { value: new THREE.Vector3() },
+    });
+  }
+  const material = new THREE.ShaderMaterial({
+    name: `prt:${om.name}`,
+    glslVersion: THREE.GLSL3,
+    defines: meshDefines,
+    uniforms: meshUniforms,
+    vertexShader: meshVert,
+    fragmentShader: meshFrag,
+    toneMapped: false,
+  });
+  const mesh = new THREE.Mesh(geometry, material);
+  mesh.name = om.name;
+  mesh.userData.prt = { vertexOffset: v0, glossy: om.glossy, ground: om.ground, catchesShadow: index === ctx.groundIndex };
+  return { meta: om, mesh, points, pass, textures, litVersion: -1, eye: null };
+}
+
+/** The glossy part of an object's pass: its transfer levels, BRDF and blocked directions. */
+function addGlossy(ctx: ObjectContext, om: PrtObjectMeta, passGeometry: THREE.BufferGeometry,
+  attr: (a: Float32Array | Uint32Array, size: number) => THREE.BufferAttribute,
+  uniforms: Record<string, THREE.IUniform>, defines: Record<string, string | number>, textures: THREE.Texture[]): void {
+  const { meta } = ctx;
+  const v0 = om.vertexOffset, v1 = v0 + om.vertexCount;
+  const levels = om.levels ?? [];
+  if (levels.length < 1 || levels.length > 4) throw new Error(`PRT: object '${om.name}' has ${levels.length} roughness levels`);
+  const cols = ctx.arrays.lobeColours.subarray(v0 * 12, v1 * 12);
+  const inter = new THREE.InterleavedBuffer(cols, 12);
+  for (let p = 0; p < 4; p++) passGeometry.setAttribute(`prtColour${p}`, new THREE.InterleavedBufferAttribute(inter, 3, 3 * p));
+  passGeometry.setAttribute("prtLevelWeights", attr(ctx.arrays.levelWeights, 4));
+  const range = attr(ctx.arrays.blockRange, 2);
+  range.gpuType = THREE.IntType;
+  passGeometry.setAttribute("prtBlockRange", range);
+  const glossyTex = floatVolume(ctx.get<Float32Array>(om.glossyArray), om.glossyShape);
+  textures.push(glossyTex);
+  const brdf = om.brdf;
+  Object.assign(defines, {
+    PRT_GLOSSY: 1, PRT_LEVELS: levels.length, PRT_BRDF: brdf.id,
+    PRT_MAX_BLOCKED: Math.max(1, om.maxBlocked), ...partDefines(om.components ?? 4),
+  });
+  Object.assign(uniforms, {
+    prtBlocked: { value: ctx.blocked },
+    prtDirections: { value: ctx.directions },
+    prtLobes: { value: ctx.lobes },
+    prtQuadrature: { value: 4 * Math.PI / meta.directions },
+    prtGlossy: { value: glossyTex },
+    prtLevelShape: { value: levels.map((l) => new THREE.Vector4(l.nO, l.nXi, l.nPhi, l.thetaMax)) },
+    prtLevelZ: { value: levels.map((l) => l.z) },
+    prtBrdf: { value: brdf.params.map((p) => new THREE.Vector4(p[0], p[1], p[2], p[3])) },
+  });
+  if (brdf.transmittance) uniforms.prtTransmittance = { value: brdf.transmittance };
+  if (brdf.array && brdf.bins) {
+    const [nh, nd, np] = brdf.bins;
+    const table = floatVolume(ctx.get<Float32Array>(brdf.array), [levels.length * nh, nd, np]);
+    textures.push(table);
+    uniforms.prtBrdfTable = { value: table };
+    uniforms.prtBrdfBins = { value: new THREE.Vector3(np, nd, nh) };
+  }
+}

@@ -1,0 +1,212 @@
+// The viewport's PRT shading: every vertex's radiance computed on the GPU exactly as the
+// engine's SceneTransfer.radiance (docs/viewport.md), view-dependent glossy term included.
+//
+// A pass draws each scene vertex as a point into its own texel of an RGBA32F target, with
+// radiance.glsl; the meshes read their vertices' texels and apply exposure and sRGB. The
+// pass reruns for glossy objects when the eye moves and for all when the lights change; it
+// runs from the meshes' onBeforeRender (a nested render, as three's Reflector does), so a
+// frame costs no CPU work beyond uniforms. readbackRadiance runs it and reads the target.
+
+import * as THREE from "three";
+import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
+import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
+import { buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
+
+export class PrtScene {
+  readonly group = new THREE.Group();
+  readonly meshes: THREE.Mesh[];
+  private readonly meta: PrtMeta;
+  private readonly objects: PrtObject[] = [];
+  private readonly target: THREE.WebGLRenderTarget;
+  private readonly lights: LightTable;
+  private readonly shared: THREE.Texture[];
+  private readonly passScene = new THREE.Scene();
+  private readonly albedo: Float32Array;
+  /** The shadow catcher's unoccluded transfer row (one value a light), or null. */
+  private readonly unoccluded: Float32Array | null;
+  private readonly groundIndex: number;
+  /** Texture sizes to check against the GPU's limit before the first pass. */
+  private readonly sizes: [string, number, number][];
+  private checked = false;
+  private lightingVersion = 0;
+  private stops = 0;
+  private without: [number, number, number] | null = null;
+  private readonly eye = new THREE.Vector3();
+
+  /** Builds the scene from a scene frame's `gpu` metadata and its arrays (docs/protocol.md). */
+  constructor(metaIn: unknown, arrays: Record<string, ArrayInput>) {
+    const meta = metaIn as PrtMeta;
+    if (!meta || meta.version !== 2) throw new Error(`PRT: unsupported scene data version ${String(meta?.version)}`);
+    this.meta = meta;
+    const get = <T extends ArrayBufferView>(name: string): T => {
+      if (!(name in arrays)) throw new Error(`PRT: the scene frame has no array '${name}'`);
+      return arrayView(arrays[name]) as T;
+    };
+    const n = meta.lights;
+    const width = meta.diffuseWidth;
+    const height = Math.max(1, Math.ceil(meta.vertices / width));
+    this.target = new THREE.WebGLRenderTarget(width, height, {
+      type: THREE.FloatType, format: THREE.RGBAFormat, depthBuffer: false, stencilBuffer: false,
+      minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter, generateMipmaps: false,
+    });
+    const d = meta.diffuse;
+    const diffuse = dataTexture(get<Uint16Array>("diffuse"), d.width, d.height, THREE.RGBAFormat, THREE.HalfFloatType);
+    const centres = get<Float32Array>("centres");
+    this.lights = new LightTable(n, d.texels, centres);
+    const dirs = get<Float32Array>("directions").subarray(0, 3 * meta.directions);
+    const dirData = new Float32Array(meta.directions * 4);
+    for (let k = 0; k < meta.directions; k++) dirData.set(dirs.subarray(3 * k, 3 * k + 3), 4 * k);
+    const directions = dataTexture(dirData, meta.directions, 1, THREE.RGBAFormat, THREE.FloatType);
+    const blockedData = get<Uint16Array>("blocked");
+    const blockedRows = blockedData.length / meta.blockedWidth;
+    const blocked = dataTexture(blockedData, meta.blockedWidth, blockedRows, THREE.RedIntegerFormat, THREE.UnsignedShortType, "R16UI");
+    const groups = Math.ceil(n / 4);
+    const lobes = dataTexture(lobeTable(centres, dirs, n, meta.sharpness), groups, meta.directions, THREE.RGBAFormat, THREE.FloatType);
+    this.shared = [diffuse, this.lights.texture, directions, blocked, lobes];
+    this.sizes = [
+      ["diffuse transfer", d.width, d.height], ["blocked directions", meta.blockedWidth, blockedRows],
+      ["lobes", groups, meta.directions], ["radiance", width, height], ["lights", this.lights.width, LIGHT_ROWS],
+    ];
+
+    const data: SceneArrays = {
+      positions: get("positions"), normals: get("normals"), indices: get("indices"), albedo: get("albedo"),
+      lobeColours: get("lobeColours"), levelWeights: get("levelWeights"), blockRange: get("blockRange"),
+    };
+    this.albedo = data.albedo;
+    // the shadow catcher's data (meta.ground: the one flat Lambertian ground, else null)
+    this.groundIndex = meta.ground && "shadowed" in arrays && "groundUnoccluded" in arrays ? meta.ground.object : -1;
+    const shadowed = this.groundIndex >= 0 ? get<Uint8Array>("shadowed") : null;
+    this.unoccluded = this.groundIndex >= 0 ? get<Float32Array>("groundUnoccluded") : null;
+    if (this.unoccluded && this.unoccluded.length !== n) throw new Error(`PRT: groundUnoccluded has ${this.unoccluded.length} values for ${n} lights`);
+
+    this.group.name = "prt";
+    const ctx: ObjectContext = {
+      meta, arrays: data, get, diffuse, lights: this.lights.texture, directions, blocked, lobes,
+      target: this.target, viewport: new THREE.Vector4(), groundIndex: this.groundIndex, shadowed,
+    };
+    for (const [index, om] of meta.objects.entries()) {
+      const o = buildObject(ctx, index, om);
+      o.mesh.onBeforeRender = (renderer, _scene, camera) => {
+        this.update(renderer, camera, false);
+        if (om.ground) renderer.getCurrentViewport(ctx.viewport); // the plate's screen uv
+      };
+      this.passScene.add(o.points);
+      this.group.add(o.mesh);
+      this.objects.push(o);
+    }
+    this.meshes = this.objects.map((o) => o.mesh);
+  }
+
+  /** New lights: coefficients flat (lights, 3). */
+  setLighting(coeffsIn: Float32Array | ArrayInput): void {
+    const coeffs = arrayView(coeffsIn as ArrayInput) as Float32Array;
+    this.lights.set(coeffs);
+    this.lightingVersion++;
+    if (this.unoccluded && this.groundIndex >= 0) {
+      const a = this.meta.objects[this.groundIndex].vertexOffset * 3;
+      this.without = groundWithout(this.unoccluded, coeffs, this.albedo.subarray(a, a + 3));
+      this.uniforms(this.objects[this.groundIndex]).prtWithout.value.set(...this.without);
+    }
+  }
+
+  setExposure(stops: number): void {
+    this.stops = stops;
+    for (const o of this.objects) this.uniforms(o).prtExposure.value = Math.pow(2, stops);
+  }
+
+  /** The exposure in stops the meshes show. */
+  get exposure(): number {
+    return this.stops;
+  }
+
+  /** Plate mode: ground meshes show `plate` (the backdrop's texture, row 0 at the top), darkened
+   * by the object's shadow when `shadowCatcher`; null: they are shaded as any object. */
+  setPlate(plate: THREE.Texture | null, shadowCatcher: boolean): void {
+    for (const o of this.objects) {
+      if (!o.meta.ground) continue;
+      const u = this.uniforms(o);
+      u.prtPlate.value = plate;
+      u.prtPlateMode.value = plate === null ? 0 : shadowCatcher && o.mesh.userData.prt.catchesShadow ? 2 : 1;
+    }
+  }
+
+  /** The ground's radiance without the object (albedo / pi * (groundUnoccluded . L)), or null
+   * when the scene frame has no flat ground. */
+  groundWithout(): [number, number, number] | null {
+    return this.without ? [...this.without] : null;
+  }
+
+  /** Every vertex's linear radiance as seen from `camera`, flat (vertices, 3). */
+  readbackRadiance(renderer: THREE.WebGLRenderer, camera: THREE.Camera): Float32Array {
+    camera.updateMatrixWorld();
+    this.update(renderer, camera, true);
+    const { width, height } = this.target;
+    const pixels = new Float32Array(width * height * 4);
+    renderer.readRenderTargetPixels(this.target, 0, 0, width, height, pixels);
+    const out = new Float32Array(this.meta.vertices * 3);
+    for (let v = 0; v < this.meta.vertices; v++) {
+      out[3 * v] = pixels[4 * v];
+      out[3 * v + 1] = pixels[4 * v + 1];
+      out[3 * v + 2] = pixels[4 * v + 2];
+    }
+    return out;
+  }
+
+  dispose(): void {
+    for (const o of this.objects) {
+      o.mesh.geometry.dispose();
+      (o.mesh.material as THREE.Material).dispose();
+      o.points.geometry.dispose();
+      o.pass.dispose();
+      for (const t of o.textures) t.dispose();
+    }
+    for (const t of this.shared) t.dispose();
+    this.target.dispose();
+  }
+
+  private uniforms(o: PrtObject): Record<string, THREE.IUniform> {
+    return (o.mesh.material as THREE.ShaderMaterial).uniforms;
+  }
+
+  /** Reruns the radiance pass for the objects whose texels are stale (all, with `force`). */
+  private update(renderer: THREE.WebGLRenderer, camera: THREE.Camera, force: boolean): void {
+    if (this.lightingVersion === 0) return; // no lights yet: the target holds nothing to show
+    const eye = this.eye.setFromMatrixPosition(camera.matrixWorld);
+    let dirty = 0;
+    for (const o of this.objects) {
+      const stale = force || o.litVersion !== this.lightingVersion || (o.meta.glossy && !(o.eye && o.eye.equals(eye)));
+      o.points.visible = stale;
+      if (stale) dirty++;
+    }
+    if (dirty === 0) return;
+    this.check(renderer);
+    const previous = renderer.getRenderTarget();
+    const autoClear = renderer.autoClear;
+    const xr = renderer.xr.enabled;
+    renderer.autoClear = false;
+    renderer.xr.enabled = false;
+    renderer.setRenderTarget(this.target);
+    renderer.render(this.passScene, camera);
+    renderer.setRenderTarget(previous);
+    renderer.autoClear = autoClear;
+    renderer.xr.enabled = xr;
+    for (const o of this.objects) {
+      if (!o.points.visible) continue;
+      o.litVersion = this.lightingVersion;
+      o.eye = (o.eye ?? new THREE.Vector3()).copy(eye);
+    }
+  }
+
+  /** Once: float render targets, and every texture within the GPU's size limit. */
+  private check(renderer: THREE.WebGLRenderer): void {
+    if (this.checked) return;
+    if (!renderer.extensions.has("EXT_color_buffer_float")) {
+      throw new Error("This browser cannot render to float textures (EXT_color_buffer_float); the viewport needs it.");
+    }
+    const max = renderer.capabilities.maxTextureSize;
+    for (const [what, w, h] of this.sizes) {
+      if (w > max || h > max) throw new Error(`The scene is too large for this GPU: its ${what} texture is ${w} x ${h}, the limit is ${max}.`);
+    }
+    this.checked = true;
+  }
+}
