@@ -1,24 +1,38 @@
-"""From a project file to a live Design and back: the glue the CLI and the server share."""
+"""From a project file to a live Design and back: the glue the CLI, the composite and the
+designer's documents share.
+
+:func:`design_from_project` is the one builder of a Design from a project: load the scene,
+let a caller look at it (``admit``), precompute or load the transfer from the cache, set
+the prior and the rotation, replay the strokes. :func:`scene_key` says which projects can
+share a Design's transfer; :func:`project_with_design` writes a Design back.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from envpaint.design import Design, constant_prior, project_samples
 from envpaint.errors import ProjectError
 from envpaint.materials.brdf import Lambert
 from envpaint.materials.specs import material_from_spec
 from envpaint.maths.solver import SolverSettings
+from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress
 from envpaint.project import Project, StrokeSpec, resolve_path
 from envpaint.render.camera import Camera
 from envpaint.scene import Scene, ground_plane, load_gltf_objects, load_object
 from envpaint.strokes import Stroke
+
+Report = Callable[[str, float], None]
+"""``report(stage, fraction in [0, 1])``, stage "scene", "transfer" or "strokes"; it may raise
+to stop the build (the designer's cancel)."""
 
 
 def example_project_path() -> Path:
@@ -67,28 +81,59 @@ def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
                       _vec3(stroke.rotation), stroke.hidden)
 
 
-def design_from_project(project: Project, *, cache: ArrayCache | None = None,
-                        progress: Progress | None = None,
-                        allowed_roots: Iterable[Path] = ()) -> Design:
-    """Load the scene, precompute (or reuse the cache), set the prior, replay the strokes."""
+def scene_key(project: Project) -> tuple[Any, ...]:
+    """What a Design's transfer depends on: two projects with the same key share one."""
     lit = project.lighting
-    settings = SolverSettings(mode=lit.solver.mode, kappa=lit.solver.kappa,  # type: ignore[arg-type]
-                              floor=lit.solver.floor)
-    design = Design(scene_from_project(project, allowed_roots=allowed_roots),
-                    basis_size=lit.basis, samples=lit.samples, solver=settings,
-                    cache=cache if cache is not None else ArrayCache(), progress=progress)
-    prior = lit.prior
+    return project.scene, lit.basis, lit.samples, lit.solver
+
+
+def prior_coefficients(project: Project, basis: SRBFBasis,
+                       allowed_roots: Iterable[Path] = ()) -> NDArray[np.float64]:
+    """The project's prior (a constant colour, or an HDRI projected) on ``basis``: (n, 3)."""
+    prior = project.lighting.prior
     if prior.type == "hdri":
         from envpaint.io.envmap import load_environment
 
         path = resolve_path(project, prior.path or "", allowed_roots=allowed_roots)
         dirs, solid, values = load_environment(path, prior.preset or "mitsuba")
-        design.set_prior(project_samples(design.basis, dirs, solid, values))
-    else:
-        design.set_prior(constant_prior(design.basis, tuple(prior.color or (0.5, 0.5, 0.5))))  # type: ignore[arg-type]
-    for spec in project.strokes:
-        design.add_stroke(stroke_from_spec(spec))
+        return project_samples(basis, dirs, solid, values)
+    return constant_prior(basis, tuple(prior.color or (0.5, 0.5, 0.5)))  # type: ignore[arg-type]
+
+
+def design_from_project(project: Project, *, cache: ArrayCache | None = None,
+                        progress: Progress | None = None, report: Report | None = None,
+                        allowed_roots: Iterable[Path] = (),
+                        admit: Callable[[Scene], None] | None = None) -> Design:
+    """Load the scene, precompute (or reuse the cache), set the prior, replay the strokes.
+
+    ``progress(done, total)`` counts the precompute's vertices (a terminal bar);
+    ``report(stage, fraction)`` follows the stages, and may raise to stop the build;
+    ``admit`` sees the loaded scene before its precompute and may refuse it (raise).
+    """
+    roots = tuple(allowed_roots)
+    stage = report or (lambda _stage, _fraction: None)
+
+    def on_transfer(done: int, total: int) -> None:
+        stage("transfer", done / max(total, 1))
+        if progress is not None:
+            progress(done, total)
+
+    stage("scene", 0.0)
+    scene = scene_from_project(project, allowed_roots=roots)
+    if admit is not None:
+        admit(scene)
+    stage("scene", 1.0)
+    lit = project.lighting
+    settings = SolverSettings(mode=lit.solver.mode, kappa=lit.solver.kappa,  # type: ignore[arg-type]
+                              floor=lit.solver.floor)
+    design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
+                    cache=cache if cache is not None else ArrayCache(), progress=on_transfer)
+    stage("transfer", 1.0)
+    design.set_prior(prior_coefficients(project, design.basis, roots))
     design.set_rotation(np.array(lit.rotation))
+    for i, spec in enumerate(project.strokes):
+        design.add_stroke(stroke_from_spec(spec))
+        stage("strokes", (i + 1) / len(project.strokes))
     return design
 
 
