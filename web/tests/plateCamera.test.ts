@@ -1,20 +1,19 @@
 import * as THREE from "three";
 import { describe, expect, it } from "vitest";
 import type { CompositeSettings, Vec3 } from "../src/protocol.gen";
-import { horizonFraction, pitchForHorizon, pitchOf, plateCamera, viewPitch, withTilt } from "../src/view/plateCamera";
+import ports from "../../tests/fixtures/ports.json";
+import { horizonFraction, pitchForHorizon, pitchOf, plateCamera, viewPitch, withTilt, type ViewCamera } from "../src/view/plateCamera";
 
-// envpaint.composite.render.plate_camera / pitch_of on a 64 x 48 plate, printed by Python
-// for the project camera below.
-const BASE = { eye: [0.3, 1.2, 3.2] as Vec3, target: [0.1, 0.45, -0.2] as Vec3, fov_y: 40 };
-const ENGINE: { settings: CompositeSettings; pitch: number | null; eye: Vec3; target: Vec3; fov_y: number }[] = [
-  { settings: { plate: "p.png" }, pitch: null, eye: [0.3, 1.2, 3.2], target: [0.1, 0.45, -0.2], fov_y: 40 },
-  { settings: { plate: "p.png", tilt: 12 }, pitch: 12, eye: [0.3, 1.2, 3.2], target: [0.09968345468949721, 0.47491263580797827, -0.20538127027854802], fov_y: 40 },
-  { settings: { plate: "p.png", horizon: 0.35, fov_y: 55 }, pitch: 8.876191113824037, eye: [0.3, 1.2, 3.2], target: [0.09766083553360735, 0.661882790014842, -0.23976579592867564], fov_y: 55 },
-  { settings: { plate: "p.png", tilt: -20, eye: [1, 0.5, 2], target: [0, 0.3, 0], fov_y: 30 }, pitch: -20, eye: [1, 0.5, 2], target: [0.05655609635126424, 1.2678333174199823, 0.11311219270252848], fov_y: 30 },
-  { settings: { plate: "p.png", horizon: 0.8 }, pitch: -12.318971441334845, eye: [0.3, 1.2, 3.2], target: [0.09992359700679082, 1.9440669055513071, -0.20129885088455657], fov_y: 40 },
-];
+// envpaint.composite.render.plate_camera / pitch_of on a 64 x 48 plate, as the Python gives
+// them (tests/fixtures/ports.json, written and checked by tests/port_fixtures.py).
+const BASE = ports.plate_camera.base as ViewCamera;
+const ENGINE = ports.plate_camera.cases as { settings: CompositeSettings; pitch: number | null; eye: Vec3; target: Vec3; fov_y: number }[];
 
+// Same float64 inputs, a dozen float64 operations on numbers of size ~4: the two differ by
+// ~1e-14 at most (libm's trig may differ by an ulp), far inside 12 decimals.
 describe("plate camera (the engine's plate_camera)", () => {
+  it("has the fixture's cases", () => expect(ENGINE.length).toBeGreaterThan(4));
+
   it.each(ENGINE.map((c, i) => [i, c] as const))("case %i matches the Python numbers", (_i, c) => {
     const cam = plateCamera(c.settings, BASE);
     const pitch = pitchOf(c.settings, cam.fov_y);
@@ -28,9 +27,11 @@ describe("plate camera (the engine's plate_camera)", () => {
     if (c.pitch !== null) expect(viewPitch(cam.eye, cam.target)).toBeCloseTo(c.pitch, 9);
   });
 
-  it("refuses a camera looking straight down, and a bad fov", () => {
-    expect(() => plateCamera({ plate: "p" }, { eye: [0, 2, 0], target: [0, 0, 0], fov_y: 40 })).toThrow(/straight up or down/);
-    expect(() => plateCamera({ plate: "p", fov_y: 180 }, BASE)).toThrow(/fov_y/);
+  it("refuses what the engine refuses, with its message", () => {
+    expect(ports.plate_camera.refused.length).toBeGreaterThan(1);
+    for (const c of ports.plate_camera.refused) {
+      expect(() => plateCamera(c.settings as CompositeSettings, c.camera as ViewCamera)).toThrow(c.message);
+    }
   });
 
   it("horizon fraction and pitch are inverses; tilt replaces horizon", () => {
