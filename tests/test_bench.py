@@ -39,6 +39,21 @@ def rows(run: dict[str, Any], section: str) -> list[dict[str, Any]]:
     return [r for r in run["json"]["rows"] if r["section"] == section]
 
 
+def middle(xs: list[float]) -> float:
+    """The median by its definition: the middle sample, or the mean of the middle two."""
+    s, h = sorted(xs), len(xs) // 2
+    return s[h] if len(xs) % 2 else (s[h - 1] + s[h]) / 2
+
+
+@pytest.mark.parametrize("samples", [[3.0], [2.0, 1.0], [5.0, 1.0, 3.0], [4.0, 1.0, 3.0, 2.0],
+                                     [1.0, 1.0, 9.0, 9.0]])
+def test_row_median_of_odd_and_even_counts(samples: list[float]) -> None:
+    from bench.common import Row
+
+    row = Row("s", "w", seconds=samples)
+    assert row.median == middle(samples) == row.as_json()["median"]
+
+
 def test_every_section_and_expected_row_is_present(run: dict[str, Any]) -> None:
     sections = {r["section"] for r in run["json"]["rows"]}
     assert sections == {"limits", "precompute", "solve", "stroke", "rotation", "forward",
@@ -70,20 +85,18 @@ def test_medians_are_finite_and_positive(run: dict[str, Any]) -> None:
             continue
         if r["seconds"]:
             assert all(math.isfinite(s) and s > 0 for s in r["seconds"]), r
-            assert r["median"] == sorted(r["seconds"])[(len(r["seconds"]) - 1) // 2] or \
-                len(r["seconds"]) % 2 == 0, r
-            assert min(r["seconds"]) <= r["median"] <= max(r["seconds"])
+            assert r["median"] == pytest.approx(middle(r["seconds"]), rel=1e-12), r
         else:
             assert r["value"], r  # a derived figure (share, error, rate) instead of a time
 
 
 def test_precompute_rows_count_the_rays_the_precompute_casts(run: dict[str, Any]) -> None:
     """About K rays per vertex: 2K Fibonacci directions, half above a vertex's horizon."""
-    for r in rows(run, "precompute"):
-        d = r["data"]
-        if "rays" in d:
-            per_vertex = d["rays"] / d["vertices"]
-            assert 0.95 * d["samples"] < per_vertex < 1.05 * d["samples"], d
+    timed = [r["data"] for r in rows(run, "precompute") if "sweep" in r["data"]]
+    assert {d["sweep"] for d in timed} >= {"size", "samples", "bound"}, timed
+    for d in timed:  # every whole precompute and ray-casting row says how many rays it cast
+        per_vertex = d["rays"] / d["vertices"]
+        assert 0.95 * d["samples"] < per_vertex < 1.05 * d["samples"], d
     shares = [r["data"]["share"] for r in rows(run, "precompute") if "share" in r["data"]]
     assert all(0 <= s <= 1 for s in shares) and math.isclose(sum(shares), 1.0, abs_tol=1e-6)
 

@@ -7,13 +7,16 @@ blocked is estimated by quadrature, over a fixed spherical Fibonacci set of 2K d
     D[x, j] = C(n_x . xi_j) - (4 pi / 2K) sum_k (1 - V_xk) max(0, w_k . n_x) G_j(w_k).
 
 The directions are shared by every vertex, so the sum is one matrix product per chunk, and
-an unoccluded vertex gets its exact transfer whatever K is.
+an unoccluded vertex gets its exact transfer whatever K is. With ``keep_hits`` the rays
+find their nearest hit instead of any, and what each blocked ray hit (triangle and
+barycentrics) is kept for the interreflected transfer (precompute/bounce.py).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,12 +35,31 @@ Progress = Callable[[int, int], None]
 RAY_OFFSET = 1e-4
 
 
+@dataclass(frozen=True, eq=False)
+class Hits:
+    """What the blocked rays hit, one record per set bit of ``blocked`` in row-major order
+    (vertex by vertex, directions ascending): face (R,) int32 global triangle, uv (R, 2)
+    float32 Embree barycentrics (the point is (1 - u - v) p0 + u p1 + v p2); vertex x's
+    records are [start[x], start[x + 1])."""
+
+    face: NDArray[np.int32]
+    uv: F32
+    start: NDArray[np.int64]
+
+
 def diffuse_transfer(scene: Scene, basis: SRBFBasis, **options: Any) -> F32:
     """D : (N, n) float32 alone; ``options`` are those of ``visibility_and_transfer``."""
     return visibility_and_transfer(scene, basis, **options)[0]
 
 
-def visibility_and_transfer(
+def visibility_and_transfer(scene: Scene, basis: SRBFBasis, **options: Any
+                            ) -> tuple[F32, NDArray[np.uint8]]:
+    """D and the blocked bits of ``transfer_and_hits``, without the hits (cheaper rays)."""
+    d, bits, _ = transfer_and_hits(scene, basis, keep_hits=False, **options)
+    return d, bits
+
+
+def transfer_and_hits(
     scene: Scene,
     basis: SRBFBasis,
     *,
@@ -45,38 +67,53 @@ def visibility_and_transfer(
     chunk: int = 4096,
     threads: int | None = None,
     progress: Progress | None = None,
-) -> tuple[F32, NDArray[np.uint8]]:
-    """D (N, n) float32 for every scene vertex, and its blocked directions (N, 2K / 8) uint8,
-    bit-packed along ``fibonacci_sphere(2 * samples)``, which the glossy transfer reuses.
+    keep_hits: bool = True,
+) -> tuple[F32, NDArray[np.uint8], Hits | None]:
+    """D (N, n) float32 for every scene vertex, its blocked directions (N, 2K / 8) uint8,
+    bit-packed along ``fibonacci_sphere(2 * samples)``, which the glossy transfer reuses,
+    and what they hit (None unless ``keep_hits``).
 
     samples : directions per hemisphere (K); threads : ray-casting threads (all cores).
     """
     caster = RayCaster(scene.vertices, scene.faces, threads=threads)
     dirs = fibonacci_sphere(2 * samples)
+    dirs32 = dirs.astype(np.float32)
     lobes = basis.evaluate(dirs).astype(np.float32) * np.float32(4 * np.pi / len(dirs))
-    points, normals = scene.vertices, scene.normals
-    offset = RAY_OFFSET * scene.extent
+    points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
+    offset = np.float32(RAY_OFFSET * scene.extent)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
     bits = np.empty((scene.n_vertices, (len(dirs) + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
 
-    def run(s: int) -> int:
+    def run(s: int) -> tuple[int, Any]:
         p, n = points[s : s + chunk], normals[s : s + chunk]
-        cos = n @ dirs.T  # (m, 2K)
+        cos = n @ dirs32.T  # (m, 2K)
         vi, ki = np.nonzero(cos > 0)
-        hit = caster.occluded(p[vi] + offset * n[vi], dirs[ki])
+        origins, rays = p[vi] + offset * n[vi], dirs32[ki]
+        if keep_hits:
+            found = caster.first_hit(origins, rays)
+            hit = found["primID"] >= 0
+            record = (found["primID"][hit], np.stack([found["u"][hit], found["v"][hit]], 1))
+        else:
+            hit, record = caster.occluded(origins, rays), None
         blocked = np.zeros(cos.shape, np.float32)
         blocked[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
-        exact = clamped_cosine(basis.sharpness, n @ basis.centres.T)
+        exact = clamped_cosine(basis.sharpness, scene.normals[s : s + chunk] @ basis.centres.T)
         out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
         bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
-        return len(p)
+        return len(p), record
 
-    done = 0
+    done, records = 0, []
     # Threads overlap one chunk's ray casting (GIL released) with another's numpy work.
     with ThreadPoolExecutor(max(1, caster.threads)) as pool:
-        for m in pool.map(run, starts):
+        for m, record in pool.map(run, starts):
             done += m
+            records.append(record)
             if progress is not None:
                 progress(done, scene.n_vertices)
-    return out, bits
+    if not keep_hits:
+        return out, bits, None
+    counts = np.unpackbits(bits, axis=1, count=len(dirs)).sum(axis=1, dtype=np.int64)
+    face = np.concatenate([r[0] for r in records]).astype(np.int32)
+    uv = np.concatenate([r[1] for r in records]).astype(np.float32)
+    return out, bits, Hits(face, uv, np.concatenate([[0], np.cumsum(counts)]))

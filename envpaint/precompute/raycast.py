@@ -7,7 +7,9 @@ rays scales with the cores.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 from embreex import rtcore_scene
@@ -30,24 +32,23 @@ class RayCaster:
 
     def occluded(self, origins: NDArray, directions: NDArray) -> NDArray[np.bool_]:
         """True where the ray (origin, unit direction) hits any triangle: (m,) bool."""
-        return self._run(origins, directions, "OCCLUDED") == 0  # embreex: 0 hit, -1 miss
+        o, d = _as_rays(origins, directions)
+        hit = self._split(len(o), lambda a, b: self._scene.run(o[a:b], d[a:b], query="OCCLUDED"))
+        return np.concatenate(hit) == 0  # embreex: 0 hit, -1 miss
 
     def first_hit(self, origins: NDArray, directions: NDArray) -> dict[str, NDArray]:
-        """Nearest hits: primID (-1 where none), u, v barycentrics and the distance tfar."""
+        """Nearest hits: primID (-1 where none), u, v barycentrics and the distance tfar.
+        The hit point is (1 - u - v) p0 + u p1 + v p2 of triangle primID's corners."""
         o, d = _as_rays(origins, directions)
-        return self._scene.run(o, d, output=True)
+        parts = self._split(len(o), lambda a, b: self._scene.run(o[a:b], d[a:b], output=True))
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
 
-    def _run(self, origins: NDArray, directions: NDArray, query: str) -> NDArray[np.int32]:
-        o, d = _as_rays(origins, directions)
-        n = len(o)
+    def _split(self, n: int, query: Callable[[int, int], Any]) -> list[Any]:
+        """``query(a, b)`` over rays [a, b), in parallel pieces when there are many rays."""
         if self._pool is None or n < 65536:
-            return self._scene.run(o, d, query=query)
+            return [query(0, n)]
         bounds = np.linspace(0, n, 4 * self.threads + 1).astype(int)
-        parts = self._pool.map(
-            lambda ab: self._scene.run(o[ab[0] : ab[1]], d[ab[0] : ab[1]], query=query),
-            itertools.pairwise(bounds),
-        )
-        return np.concatenate(list(parts))
+        return list(self._pool.map(lambda ab: query(*ab), itertools.pairwise(bounds)))
 
 
 def _as_rays(origins: NDArray, directions: NDArray) -> tuple[F32, F32]:
