@@ -16,6 +16,7 @@ from pathlib import Path
 from envpaint import cliargs
 from envpaint.cliargs import Parser, finite, whole
 from envpaint.errors import EnvpaintError
+from envpaint.filetypes import MESH
 from envpaint.io.envmap import PRESETS
 from envpaint.io.history import DEFAULT_KEEP
 from envpaint.io.images import LOAD_TYPES, SAVE_TYPES
@@ -203,7 +204,7 @@ def _add_serve(sub: argparse._SubParsersAction) -> None:
                        "file, autosaved in place; with a mesh: a new project <stem>.json "
                        "beside it.")
     s.add_argument("target", nargs="?", metavar="PROJECT.json | MESH",
-                   help="project file, or a mesh (.obj, .ply, .stl, .glb) to start a design on")
+                   help=f"project file, or a mesh ({', '.join(MESH.endings)}) to start a design on")
     s.add_argument("--port", type=cliargs.port, default=0,
                    help="port, 0 to 65535 (default 0: a free one)")
     s.add_argument("--host", type=cliargs.host, default="127.0.0.1",

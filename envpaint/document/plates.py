@@ -28,10 +28,9 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from envpaint.composite.plate import check_size, load_plate, plate_size
-from envpaint.composite.spec import CompositeSpec
 from envpaint.errors import EnvpaintError, ProjectError
 from envpaint.io.images import to_srgb8
-from envpaint.io.project import Project
+from envpaint.project import CompositeSpec, Project
 
 if TYPE_CHECKING:
     from envpaint.design import Design

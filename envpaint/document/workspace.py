@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from envpaint.errors import InputError, ProjectError
+from envpaint.filetypes import MESH
 from envpaint.io.atomic import write_atomic
 from envpaint.io.mesh import load_mesh
-from envpaint.io.project import (
+from envpaint.project import (
     GroundSpec,
     MaterialSpec,
     ObjectSpec,
@@ -26,7 +27,7 @@ from envpaint.io.project import (
 from envpaint.workflow import example_project_path
 
 UNTITLED = "untitled.json"
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb")
+MESH_SUFFIXES = MESH.endings  # envpaint/data/filetypes.json
 
 
 def workspace_home() -> Path:

@@ -22,10 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image, UnidentifiedImageError
 
 from envpaint.errors import ImageError
+from envpaint.filetypes import IMAGE
 from envpaint.io.exr import load_exr, parse_exr, save_exr
 from envpaint.io.hdr import load_hdr, parse_hdr, save_hdr, write_atomic
 
-LOAD_TYPES = (".exr", ".hdr", ".png", ".jpg", ".jpeg")
+LOAD_TYPES = IMAGE.endings  # .exr, .hdr, .png, .jpg, .jpeg
 SAVE_TYPES = (".exr", ".hdr", ".png")
 _LDR_TYPES = (".png", ".jpg", ".jpeg")
 _LDR_FORMATS = ("PNG", "JPEG")

@@ -13,8 +13,9 @@ import numpy as np
 import trimesh
 
 from envpaint.errors import MeshError
+from envpaint.filetypes import MESH
 
-MESH_TYPES = ("obj", "ply", "stl", "glb", "gltf", "off")
+MESH_TYPES = tuple(ending.lstrip(".") for ending in MESH.endings)  # obj, ply, ..., off
 MAX_MESH_BYTES = 512 * 1024 * 1024
 
 

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from envpaint.errors import ProjectError
+from envpaint.filetypes import GLTF
 from envpaint.project.messages import show
 from envpaint.project.model import (
     BUILTIN_MESHES,
@@ -26,7 +27,6 @@ from envpaint.project.model import (
 )
 from envpaint.project.paths import path_text_problem
 
-_GLTF_SUFFIXES = (".glb", ".gltf")  # mesh endings (any case) that a "gltf" material needs
 _ENERGY_SLACK = 1e-9  # round-off allowed in albedo + specular <= 1, as in materials.analytic
 
 
@@ -95,7 +95,7 @@ def _material_problem(m: MaterialSpec, mesh: str) -> tuple[str, str] | None:
                         f"energy (got {a:.12g} + {s:.12g} = {a + s:.12g})")
     if m.type == "merl" and (problem := path_text_problem(m.path or "")):
         return "path", problem
-    if m.type == "gltf" and not mesh.lower().endswith(_GLTF_SUFFIXES):
+    if m.type == "gltf" and not GLTF.accepts(mesh):
         return "type", (f'"gltf" needs a .glb or .gltf mesh, with the materials in it '
                         f"(the mesh is {show(mesh)})")
     return None

@@ -21,6 +21,7 @@ from aiohttp import web
 
 from envpaint.composite.plate import MAX_PIXELS, check_size, load_plate, plate_size
 from envpaint.errors import EnvpaintError, InputError
+from envpaint.filetypes import BRDF, IMAGE, MESH, PLATE
 from envpaint.io.envmap import PRESETS
 from envpaint.io.images import load_image
 from envpaint.io.mesh import load_mesh
@@ -36,12 +37,12 @@ def _load_brdf(path: Path) -> Any:
     return load_merl(path)
 
 
-#: kind -> (folder in the project, allowed endings, loader)
+#: kind -> (folder in the project, allowed endings, loader); folders and endings come from
+#: the one table of file types (envpaint/data/filetypes.json), which the page imports too
 UPLOADS: dict[str, tuple[str, tuple[str, ...], Callable[[Path], Any]]] = {
-    "mesh": ("meshes", (".obj", ".ply", ".stl", ".glb"), load_mesh),
-    "brdf": ("brdfs", (".binary",), _load_brdf),
-    "image": ("images", (".exr", ".hdr", ".png", ".jpg", ".jpeg"), load_image),
-    "plate": ("plates", (".png", ".jpg", ".jpeg", ".exr", ".hdr"), load_plate),
+    t.kind: (t.folder, t.endings, loader)
+    for t, loader in ((MESH, load_mesh), (BRDF, _load_brdf), (IMAGE, load_image),
+                      (PLATE, load_plate))
 }
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 

@@ -7,6 +7,7 @@ import dataclasses
 import inspect
 import json
 import os
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -249,10 +250,15 @@ def test_project_schema_is_the_published_one_and_a_copy() -> None:
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "project-format.md"
 
 
+def json_blocks(markdown: str) -> list[str]:
+    """The bodies of the ```json blocks (```json example too) of a markdown text."""
+    return re.findall(r"^```json[^\n]*\n(.*?)^```", markdown, re.M | re.S)
+
+
 @pytest.mark.skipif(not DOCS.exists(), reason="docs not in this checkout")
 def test_documented_example_parses() -> None:
     text = DOCS.read_text("utf-8")
-    example = text.split("```json\n", 1)[1].split("```", 1)[0]
+    example = json_blocks(text)[0]
     p = parse_project(example, "docs example")
     assert p.scene.objects[1].material == MaterialSpec.ggx_metal(0.05, (0.95, 0.64, 0.54))
     assert p.strokes[0].brush == "specular"
@@ -261,7 +267,7 @@ def test_documented_example_parses() -> None:
 
 @pytest.mark.skipif(not DOCS.exists(), reason="docs not in this checkout")
 def test_documented_material_example_parses() -> None:
-    blocks = [b.split("```", 1)[0] for b in DOCS.read_text("utf-8").split("```json\n")[1:]]
+    blocks = json_blocks(DOCS.read_text("utf-8"))
     assert len(blocks) == 2
     p = parse_project(blocks[1], "docs material example")
     types = [o.material.type for o in p.scene.objects]
