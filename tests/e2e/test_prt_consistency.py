@@ -248,11 +248,18 @@ def test_shadow_catcher_pixels(page, design):
     page.evaluate("() => window.prt.setPlate(null, false)")
 
 
-def test_frame_time(page, design):
-    """Frames with a moving eye (the glossy pass reruns each frame), on SwiftShader."""
+def test_the_frame_timer_the_bench_reads(page, design):
+    """window.prt.time, with which bench/browser.py times frames with a moving eye (the
+    glossy pass reruns each frame): one finite, positive time per frame after the first,
+    and their median. How long a frame takes is the benchmark's figure (docs/benchmarks.md),
+    not a test's: on a shared machine under SwiftShader any bound is either loose enough to
+    mean nothing or a flake. A frame that hangs fails on the page's 600 s timeout."""
     page.evaluate("c => window.prt.setLighting(c)",
                   np.full(design.basis.size * 3, 0.5).tolist())
     timing = page.evaluate("([e, t]) => window.prt.time(e, t, 3)", [EYES[0], TARGET])
     print(f"frame time, {design.scene.n_vertices} vertices, {design.basis.size} lights: "
           f"median {timing['median']:.0f} ms of {[round(t) for t in timing['all']]}")
-    assert timing["median"] < 120_000
+    times = timing["all"]
+    assert len(times) == 3 and all(np.isfinite(t) and t > 0 for t in times), timing
+    assert timing["median"] == sorted(times)[1], timing
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
