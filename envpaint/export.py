@@ -18,6 +18,18 @@ F32 = NDArray[np.float32]
 ENV_FORMATS = (".exr", ".hdr")
 
 
+def lobe_factors(basis: SRBFBasis, width: int, height: int, preset: str = "mitsuba"
+                 ) -> tuple[F32, F32]:
+    """The two factors of every lobe's exponent at every pixel of a lat-long raster:
+    rows (d, 1) of the pixel directions, (w h, 4), and (lam xi, -lam), (4, n), float32.
+    Their product is lam (d . xi - 1); exp of it is G_j at each pixel."""
+    dirs = np.ones((width * height, 4), np.float32)
+    dirs[:, :3] = preset_directions(preset, width, height).reshape(-1, 3)
+    lam = basis.sharpness
+    exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
+    return dirs, exponent.astype(np.float32)
+
+
 def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int | None = None,
                       preset: str = "mitsuba") -> F32:
     """(height, width, 3) float32 radiance of sum_j l_j G_j in ``preset``'s lat-long layout.
@@ -29,11 +41,7 @@ def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int
     height = height or width // 2
     if not (2 <= width <= 16384 and 2 <= height <= 8192):
         raise ImageError(f"environment size {width}x{height} is out of range")
-    dirs = np.ones((width * height, 4), np.float32)  # (d, 1): the exponent is one product
-    dirs[:, :3] = preset_directions(preset, width, height).reshape(-1, 3)
-    lam = basis.sharpness
-    exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
-    exponent = exponent.astype(np.float32)  # (4, n): lam (d . xi - 1) = (d, 1) @ this
+    dirs, exponent = lobe_factors(basis, width, height, preset)
     lights = np.asarray(coeffs, dtype=np.float32)
     out = np.empty((len(dirs), 3), np.float32)
     step = 8192

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.io.envmap import preset_directions
+from envpaint.export import lobe_factors
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.srbf import SRBFBasis
 
@@ -28,11 +28,8 @@ class EnvironmentPreview:
     def __call__(self, basis: SRBFBasis, lights: NDArray[np.float64]) -> NDArray[np.float32]:
         w, h = self.size
         if self._basis is not basis:
-            dirs = np.ones((w * h, 4), np.float32)  # (d, 1) @ (lam xi, -lam): lam (d.xi - 1)
-            dirs[:, :3] = preset_directions("mitsuba", w, h).reshape(-1, 3)
-            lam = basis.sharpness
-            exponent = np.vstack([lam * basis.centres.T, np.full((1, basis.size), -lam)])
-            lobes = dirs @ exponent.astype(np.float32)
+            dirs, exponent = lobe_factors(basis, w, h, "mitsuba")
+            lobes = dirs @ exponent
             np.exp(lobes, out=lobes)
             self._basis, self._lobes = basis, lobes
         with single_threaded():  # a thin product; BLAS threads would only spin afterwards
