@@ -1,4 +1,4 @@
-"""A project's material spec (io/project.py MaterialSpec) to a Material, for every type.
+"""A project's material spec (envpaint.project.MaterialSpec) to a Material, for every type.
 
 ``resolve`` turns a project-relative path (a MERL file) into a checked absolute one; the
 ``gltf`` type has no Material of its own: its objects come with the file's materials
