@@ -27,7 +27,7 @@ from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
 from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
 from envpaint.maths.srbf import SRBFBasis, lobe_integral, product_integral_slope
 from envpaint.precompute.cache import ArrayCache
-from envpaint.precompute.pipeline import Progress, precompute
+from envpaint.precompute.pipeline import DEFAULT_BOUNCES, Progress, precompute
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke, coverage
@@ -49,12 +49,14 @@ class Design:
         progress: Progress | None = None,
         threads: int | None = None,
         transfer: SceneTransfer | None = None,
+        bounces: int = DEFAULT_BOUNCES,
     ) -> None:
         self.scene = scene
         self.basis = transfer.basis if transfer else SRBFBasis.icosahedral(basis_size)
-        self.samples = samples
+        self.samples, self.bounces = samples, bounces  # bounces: interreflection (0: direct)
         self.transfer = transfer or precompute(scene, self.basis, samples=samples, cache=cache,
-                                               progress=progress, threads=threads)
+                                               progress=progress, threads=threads,
+                                               bounces=bounces)
         self.solver = LightingSolver(self.basis.size, solver)
         self.strokes: dict[str, Stroke] = {}
         self.rotation = np.zeros(3)

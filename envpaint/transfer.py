@@ -13,17 +13,29 @@ Fibonacci directions the precompute cast rays along, whose blocked bits it kept.
 view-dependent visibility, weighted by the BRDF lobe: DESIGN.md's cheaper baseline
 (D / C) B weights visibility by the cosine only and is 11% too bright on the bunny's sides,
 whose mirror directions look into the ground (measured against Mitsuba 3).
+
+With interreflection (precompute/bounce.py, Sloan et al. 2002) D already holds the bounced
+light, and a glossy receiver's blocked directions bring the hit point's diffuse radiance
+instead of nothing:
+
+    A_pc[x, j] += (4 pi / 2K) sum_k blocked_xk f_p(w_k, w_o) cos_k (rho_c / pi) D_c[hit_k, j]
+
+with D_c at the hit interpolated by its barycentrics. Glossy light reaching another surface
+(glossy to diffuse, glossy to glossy) is not carried.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable
 from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.bounce import hit_corners, record_pairs, vertex_albedo
+from envpaint.precompute.diffuse import Hits
 from envpaint.scene import Scene
 
 F64 = NDArray[np.float64]
@@ -31,23 +43,31 @@ I64 = NDArray[np.int64]
 
 
 class SceneTransfer:
-    """diffuse : (N, n) float32 D; tables : per scene object, None (Lambertian), a GlossyTable,
-    or one per roughness level for a material whose ``levels()`` is not None."""
+    """diffuse : (N, n) float32 D, or (N, n, 3) when coloured interreflection made it
+    differ by channel; tables : per scene object, None (Lambertian), a GlossyTable, or one
+    per roughness level for a material whose ``levels()`` is not None; hits : what the
+    blocked rays hit, for the glossy receivers' bounce (None: blocked light is zero).
+
+    ``diffuse`` is then always (N, n), the channels' mean (what the viewport and the shadow
+    catcher use), and ``diffuse_rgb`` the (N, n, 3) array or None."""
 
     def __init__(self, scene: Scene, basis: SRBFBasis, diffuse: NDArray[np.float32],
                  tables: list[GlossyTable | list[GlossyTable] | None], *,
                  blocked: NDArray[np.uint8],
-                 samples: int) -> None:
-        self.scene, self.basis, self.diffuse, self.tables = scene, basis, diffuse, tables
+                 samples: int, hits: Hits | None = None) -> None:
+        self.diffuse_rgb = diffuse if diffuse.ndim == 3 else None
+        self.diffuse = diffuse.mean(axis=2, dtype=np.float32) if diffuse.ndim == 3 else diffuse
+        self.scene, self.basis, self.tables, self.hits = scene, basis, tables, hits
         self.blocked = blocked  # (N, 2K / 8) packed bits over fibonacci_sphere(2K)
         self.directions = fibonacci_sphere(2 * samples)
         lobes = basis.evaluate(self.directions) * (4 * np.pi / len(self.directions))
         self._lobes_t = np.ascontiguousarray(lobes.T, dtype=np.float32)  # (n, 2K)
+        self._albedo = vertex_albedo(scene) if hits is not None else None
 
     def _parts(self, ids: I64, eye: F64) -> tuple[F64, F64, F64, F64]:
-        """For vertices of one object: D (m, n), the glossy components A (m, n, C), and the
-        Lambertian albedo (m, 3) and lobe colours (m, C, 3) that mix them into RGB."""
-        d = self.diffuse[ids].astype(np.float64)
+        """For vertices of one object: the Lambertian rows albedo / pi D (m, n, 3), the glossy
+        components A (m, n, C) with the lobe colours (m, C, 3) that mix them into RGB, and
+        the glossy receivers' bounced light (m, n, 3), already in RGB."""
         k = int(self.scene.vertex_object[ids[0]])
         table, material = self.tables[k], self.scene.objects[k].material
         local = ids - self.scene.offsets[k]
@@ -58,8 +78,10 @@ class SceneTransfer:
             colours = np.broadcast_to(lobes, (len(ids), *lobes.shape))
         else:
             albedo, colours = per_vertex[0][local], per_vertex[1][local]
+        lambert = self._diffuse_rows(ids) * (albedo / np.pi)[:, None, :]
+        bounce = np.zeros_like(lambert)
         if table is None:
-            return d, np.zeros((*d.shape, 0)), albedo, colours
+            return lambert, np.zeros((*lambert.shape[:2], 0)), colours, bounce
         p, n = self.scene.vertices[ids], self.scene.normals[ids]
         wo = np.asarray(eye, dtype=np.float64) - p
         wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
@@ -77,16 +99,30 @@ class SceneTransfer:
             parts = [(m, t, levels[1][local, i])
                      for i, (m, t) in enumerate(zip(levels[0], tables, strict=True))]
         glossy = np.zeros((len(ids), self.basis.size, len(colours[0])))
+        vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=len(self.directions)))
+        lit = np.zeros((len(vi), 3))  # per blocked pair: sum_p weight f_p colour_p, RGB
         for m, t, weight in parts:  # one level unless the roughness varies per vertex
             unoccluded = t.lookup(cos_o, cos_xi, cos_dphi)  # (m, n, C)
-            g = np.maximum(unoccluded - self._blocked_glossy(ids, n, wo, m), 0.0)
-            glossy += weight[:, None, None] * g
-        return d, np.where((cos_o > 0)[..., None], glossy, 0.0), albedo, colours
+            blocked, f = self._blocked_glossy(vi, ki, n, wo, m)
+            glossy += weight[:, None, None] * np.maximum(unoccluded - blocked, 0.0)
+            lit += weight[vi, None] * np.einsum("pc,pcr->pr", f, colours[vi])
+        if self.hits is not None:
+            bounce = self._bounced_glossy(ids, vi, ki, lit)
+        front = (cos_o > 0)[..., None]
+        return lambert, np.where(front, glossy, 0.0), colours, np.where(front, bounce, 0.0)
 
-    def _blocked_glossy(self, ids: I64, n: F64, wo: F64, material: Material) -> F64:
-        """The blocked part of the glossy integrals, (m, n, C), by quadrature."""
-        k, m = len(self.directions), len(ids)
-        vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=k))
+    def _diffuse_rows(self, ids: I64) -> F64:
+        """D of vertices ``ids`` per channel, (m, n, 3) float64 (a view when D is grey)."""
+        if self.diffuse_rgb is not None:
+            return self.diffuse_rgb[ids].astype(np.float64)
+        d = self.diffuse[ids].astype(np.float64)
+        return np.broadcast_to(d[..., None], (*d.shape, 3))
+
+    def _blocked_glossy(self, vi: I64, ki: I64, n: F64, wo: F64, material: Material
+                        ) -> tuple[F64, F64]:
+        """The blocked part of the glossy integrals, (m, n, C), by quadrature over the
+        blocked pairs (vi, ki); and f_p cos at each pair (pairs, C)."""
+        k, m = len(self.directions), len(n)
         t, b = tangent_frames(n)
         frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): rows are the local axes
         local = (frame.reshape(-1, 3) @ self.directions.T).reshape(m, 3, k)
@@ -98,7 +134,25 @@ class SceneTransfer:
         dense[ki, vi] = f
         # sum_k dense[k, x, p] lobes[k, j] as one float32 product: (n, k) @ (k, m C)
         out = (self._lobes_t @ dense.reshape(k, m * c)).astype(np.float64)
-        return out.reshape(-1, m, c).transpose(1, 0, 2)  # (m, n, C)
+        return out.reshape(-1, m, c).transpose(1, 0, 2), f  # (m, n, C)
+
+    def _bounced_glossy(self, ids: I64, vi: I64, ki: I64, lit: F64) -> F64:
+        """(m, n, 3): sum over the blocked pairs of (4 pi / 2K) lit (rho / pi) D at the hit."""
+        assert self.hits is not None and self._albedo is not None
+        m, n_vertices = len(ids), self.scene.n_vertices
+        _, _, records = record_pairs(self.blocked, len(self.directions), ids, self.hits)
+        corners, weights = hit_corners(self.scene, self.hits, records, self.directions[ki])
+        out = np.zeros((m, self.basis.size, 3))
+        rows = np.repeat(vi, 3)
+        for c in range(3):
+            rho = self._albedo[corners, c] / np.pi  # (pairs, 3)
+            value = weights * rho * (lit[:, c] * (4 * np.pi / len(self.directions)))[:, None]
+            if not value.any():
+                continue
+            w = sp.csr_matrix((value.ravel(), (rows, corners.ravel())), shape=(m, n_vertices))
+            d = self.diffuse if self.diffuse_rgb is None else self.diffuse_rgb[..., c]
+            out[:, :, c] = w @ d
+        return out
 
     def _by_object(self, ids: I64) -> list[tuple[int, I64]]:
         obj = self.scene.vertex_object[ids]
@@ -109,8 +163,8 @@ class SceneTransfer:
         ids = np.asarray(ids, dtype=np.int64)
         out = np.zeros((len(ids), self.basis.size, 3))
         for _, sel in self._by_object(ids):
-            d, glossy, albedo, colours = self._parts(ids[sel], eye)
-            out[sel] = d[..., None] * (albedo / np.pi)[:, None, :] + np.matmul(glossy, colours)
+            lambert, glossy, colours, bounce = self._parts(ids[sel], eye)
+            out[sel] = lambert + np.matmul(glossy, colours) + bounce
         return out
 
     def radiance(self, coeffs: F64, eye: F64, ids: I64 | None = None) -> F64:
@@ -121,23 +175,26 @@ class SceneTransfer:
         for _, sel in self._by_object(ids):
             for s in range(0, len(sel), 2048):
                 part = sel[s : s + 2048]
-                d, glossy, albedo, colours = self._parts(ids[part], eye)
-                value = (d @ coeffs) * (albedo / np.pi)
-                # sum_p (A_p @ L) * colour_p, per channel
-                per_component = np.matmul(glossy.transpose(0, 2, 1), coeffs)  # (m, C, 3)
-                value += np.sum(per_component * colours, axis=1)
-                out[part] = value
+                diffuse, glossy = self._radiance_parts(ids[part], eye, coeffs)
+                out[part] = diffuse + glossy
         return out
 
     def radiance_parts(self, coeffs: F64, eye: F64, ids: I64) -> tuple[F64, F64]:
-        """The diffuse and the glossy part (m, 3) each of ``radiance`` at a few vertices."""
+        """The diffuse and the glossy part (m, 3) each of ``radiance`` at a few vertices
+        (a glossy receiver's bounced light is in its glossy part)."""
         ids = np.asarray(ids, np.int64)
         diffuse, glossy = np.zeros((len(ids), 3)), np.zeros((len(ids), 3))
         coeffs = np.asarray(coeffs, dtype=np.float64)
         for _, sel in self._by_object(ids):
-            d, parts, albedo, colours = self._parts(ids[sel], eye)
-            diffuse[sel] = (d @ coeffs) * (albedo / np.pi)
-            glossy[sel] = np.sum(np.matmul(parts.transpose(0, 2, 1), coeffs) * colours, axis=1)
+            diffuse[sel], glossy[sel] = self._radiance_parts(ids[sel], eye, coeffs)
+        return diffuse, glossy
+
+    def _radiance_parts(self, ids: I64, eye: F64, coeffs: F64) -> tuple[F64, F64]:
+        lambert, parts, colours, bounce = self._parts(ids, eye)
+        diffuse = np.einsum("mjc,jc->mc", lambert, coeffs)
+        # sum_p (A_p @ L) * colour_p, per channel
+        per_component = np.matmul(parts.transpose(0, 2, 1), coeffs)  # (m, C, 3)
+        glossy = np.sum(per_component * colours, axis=1) + np.einsum("mjc,jc->mc", bounce, coeffs)
         return diffuse, glossy
 
     def front(self, ids: I64) -> NDArray[np.bool_]:

@@ -41,7 +41,7 @@ def vertex_albedo(scene: Scene) -> F64:
     return out
 
 
-def hit_corners(scene: Scene, hits: Hits, records: I64, directions: F64
+def hit_corners(scene: Scene, hits: Hits, records: I64, directions: NDArray[np.floating]
                 ) -> tuple[I64, F32]:
     """For ``records`` (r,) of ``hits`` whose rays went along ``directions`` (r, 3): the
     hit triangles' corners (r, 3) and their barycentric weights (r, 3), zero where the ray

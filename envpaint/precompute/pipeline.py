@@ -1,14 +1,21 @@
-"""Everything a scene needs before painting: D with visibility and the glossy tables, cached."""
+"""Everything a scene needs before painting: D with visibility (and its bounces) and the
+glossy tables, cached."""
 
 from __future__ import annotations
 
+import hashlib
 import logging
+
+import numpy as np
+from numpy.typing import NDArray
 
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
+from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.bounce import bounce_matrix, interreflect, vertex_albedo
 from envpaint.precompute.cache import ArrayCache, cache_key
-from envpaint.precompute.diffuse import RAY_OFFSET, visibility_and_transfer
+from envpaint.precompute.diffuse import RAY_OFFSET, Hits, transfer_and_hits
 from envpaint.precompute.progress import Progress
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
@@ -16,35 +23,84 @@ from envpaint.transfer import SceneTransfer
 log = logging.getLogger(__name__)
 
 #: bump when the meaning of a cached array changes
-TRANSFER_VERSION = 3
+TRANSFER_VERSION = 4
+#: interreflected bounces by default (docs/solver.md: two bring the Lambert bunny on its
+#: ground to Mitsuba's path tracer; a third adds well under a percent)
+DEFAULT_BOUNCES = 2
+
+
+def transfer_key(scene: Scene, basis: SRBFBasis, samples: int) -> str:
+    """The cache key of the direct transfer (D, its blocked bits and hits: '-vis', '-hit*')."""
+    return cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
+                     centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
+                     samples=samples, offset=RAY_OFFSET)
 
 
 def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
                cache: ArrayCache | None = None, progress: Progress | None = None,
-               threads: int | None = None) -> SceneTransfer:
+               threads: int | None = None, bounces: int = DEFAULT_BOUNCES) -> SceneTransfer:
     """The scene's transfer; loaded from ``cache`` when the same geometry was seen before.
 
-    ``progress(done, total)`` counts vertices: ``(0, total)`` before the first ray, then
-    after each chunk; a cache hit is one ``(total, total)`` (envpaint.precompute.progress).
+    ``bounces``: interreflected bounces of diffuse light (precompute/bounce.py); 0 is the
+    paper's direct transfer. ``progress(done, total)`` counts vertices: ``(0, total)``
+    before the first ray, then after each chunk; a cache hit is one ``(total, total)``
+    (envpaint.precompute.progress).
     """
-    key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
-                    centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
-                    samples=samples, offset=RAY_OFFSET)
-    diffuse = cache.get(key) if cache else None
-    blocked = cache.get(key + "-vis") if cache else None
-    if (diffuse is None or blocked is None or diffuse.shape != (scene.n_vertices, basis.size)
-            or len(blocked) != scene.n_vertices):
+    key = transfer_key(scene, basis, samples)
+    loaded = cached_direct(scene, basis, samples, key, cache)
+    if loaded is None:
         if progress is not None:
             progress(0, scene.n_vertices)
-        diffuse, blocked = visibility_and_transfer(scene, basis, samples=samples,
-                                                   progress=progress, threads=threads)
+        diffuse, blocked, found = transfer_and_hits(scene, basis, samples=samples,
+                                                    progress=progress, threads=threads)
+        assert found is not None
+        hits = found
         if cache:
-            cache.put(key, diffuse)
-            cache.put(key + "-vis", blocked)
-    elif progress is not None:
-        progress(scene.n_vertices, scene.n_vertices)
+            for part, array in (("", diffuse), ("-vis", blocked), ("-hitface", hits.face),
+                                ("-hituv", hits.uv)):
+                cache.put(key + part, array)
+    else:
+        diffuse, blocked, hits = loaded
+        if progress is not None:
+            progress(scene.n_vertices, scene.n_vertices)
+    if bounces > 0:
+        diffuse = bounced(scene, samples, diffuse, blocked, hits, bounces, key, cache)
     tables = [object_tables(o.material, basis.sharpness, cache) for o in scene.objects]
-    return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples)
+    return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples,
+                         hits=hits if bounces > 0 else None)
+
+
+def cached_direct(scene: Scene, basis: SRBFBasis, samples: int, key: str,
+                  cache: ArrayCache | None) -> tuple[NDArray, NDArray, Hits] | None:
+    """D, its blocked bits and hits from the cache, or None when any is missing or stale."""
+    if cache is None:
+        return None
+    d, bits, face, uv = (cache.get(key + part) for part in ("", "-vis", "-hitface", "-hituv"))
+    if d is None or bits is None or face is None or uv is None:
+        return None
+    if d.shape != (scene.n_vertices, basis.size) or len(bits) != scene.n_vertices:
+        return None
+    counts = np.unpackbits(bits, axis=1, count=2 * samples).sum(axis=1, dtype=np.int64)
+    if len(face) != len(uv) or len(face) != counts.sum():
+        return None
+    return d, bits, Hits(face, uv, np.concatenate([[0], np.cumsum(counts)]))
+
+
+def bounced(scene: Scene, samples: int, direct: NDArray[np.float32],
+            blocked: NDArray[np.uint8], hits: Hits, bounces: int, key: str,
+            cache: ArrayCache | None) -> NDArray[np.float32]:
+    """D_0 + ... + D_B, cached by the direct transfer's key, the albedos and B."""
+    albedo = vertex_albedo(scene)
+    digest = hashlib.sha256(np.ascontiguousarray(albedo).tobytes()).hexdigest()
+    bounce_key = cache_key("bounced", direct=key, albedo=digest, bounces=bounces)
+    stored = cache.get(bounce_key) if cache else None
+    if stored is not None and stored.shape[:2] == direct.shape:
+        return stored
+    s = bounce_matrix(scene, blocked, hits, fibonacci_sphere(2 * samples))
+    out = interreflect(direct, s, albedo, bounces)
+    if cache:
+        cache.put(bounce_key, out)
+    return out
 
 
 def object_tables(material: Material, sharpness: float, cache: ArrayCache | None
