@@ -173,7 +173,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 assert codec.jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 32, checked
+    assert len(checked) == 33, checked
     assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
     assert PriorSpec() == codec._prior(defs["prior"]["default"])
 
@@ -196,6 +196,27 @@ def test_material_schema_enum_lists_every_type() -> None:
 def test_material_preset_names_agree() -> None:
     defs = published_schema()["$defs"]
     assert defs["materialPreset"]["properties"]["name"]["enum"] == list(mod.MATERIAL_PRESETS)
+
+
+def test_max_antialias_is_the_schemas() -> None:
+    assert published_schema()["$defs"]["composite"]["properties"]["antialias"]["maximum"] == \
+        mod.MAX_ANTIALIAS
+
+
+def test_composite_settings_are_checked_once_in_the_project() -> None:
+    """A project's composite goes through the schema and the beyond-schema checks, with
+    the same messages as the settings on their own (composite_from_json)."""
+    base = doc_of(Project.default())
+    for bad, message in [({"plate": "a.png", "fov_y": 0}, "composite.fov_y: must be > 0"),
+                         ({"plate": "a.png", "tilt": 5, "horizon": 0.4}, "not both"),
+                         ({"plate": "a\\b.png"}, "composite.plate: must use '/'")]:
+        with pytest.raises(ProjectError, match=message):
+            parse_doc({**base, "composite": bad})
+        with pytest.raises(ProjectError, match=message):
+            mod.composite_from_json(bad, "project.json")
+    spec = mod.composite_from_json({"plate": "a.png", "antialias": 3.0, "eye": [0, 1, 2]})
+    assert spec == CompositeSpec("a.png", eye=(0.0, 1.0, 2.0), antialias=3)
+    assert type(spec.antialias) is int
 
 
 GGX_CONSTRUCTORS: list[Any] = [MaterialSpec.ggx_dielectric, MaterialSpec.ggx_metal]
