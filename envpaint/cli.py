@@ -8,6 +8,7 @@ left half-written (all writes are atomic).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 from collections.abc import Callable, Sequence
@@ -45,6 +46,9 @@ def _load(args: argparse.Namespace):
     from envpaint.workflow import design_from_project, example_project_path
 
     project = load_project(args.project or example_project_path())
+    if getattr(args, "bounces", None) is not None:
+        lighting = dataclasses.replace(project.lighting, bounces=args.bounces)
+        project = dataclasses.replace(project, lighting=lighting)
     design = design_from_project(project, progress=_progress(args))
     return project, design
 
@@ -52,7 +56,7 @@ def _load(args: argparse.Namespace):
 def cmd_precompute(args: argparse.Namespace) -> int:
     _, design = _load(args)
     print(f"precomputed {design.scene.n_vertices} vertices x {design.basis.size} lights "
-          f"({design.samples} samples per hemisphere); cached")
+          f"({design.samples} samples per hemisphere, {design.bounces} bounces); cached")
     return 0
 
 
@@ -154,6 +158,9 @@ def _add_commands(sub: argparse._SubParsersAction) -> None:
                            type=cliargs.readable_file, metavar="PROJECT.json",
                            help="project file" + (" (default: the bundled example)"
                                                   if project == "optional" else ""))
+            s.add_argument("--bounces", type=whole(0, 8), metavar="B",
+                           help="interreflected bounces of diffuse light, 0 to 8 (default: "
+                           "the project's lighting.bounces, 3 unless set; 0: direct only)")
         s.set_defaults(fn=fn, check=check, parser=s)
         return s
 

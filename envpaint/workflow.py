@@ -84,7 +84,7 @@ def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
 def scene_key(project: Project) -> tuple[Any, ...]:
     """What a Design's transfer depends on: two projects with the same key share one."""
     lit = project.lighting
-    return project.scene, lit.basis, lit.samples, lit.solver
+    return project.scene, lit.basis, lit.samples, lit.bounces, lit.solver
 
 
 def prior_coefficients(project: Project, basis: SRBFBasis,
@@ -127,7 +127,8 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
     settings = SolverSettings(mode=lit.solver.mode, kappa=lit.solver.kappa,  # type: ignore[arg-type]
                               floor=lit.solver.floor)
     design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
-                    cache=cache if cache is not None else ArrayCache(), progress=on_transfer)
+                    cache=cache if cache is not None else ArrayCache(), progress=on_transfer,
+                    bounces=lit.bounces)
     stage("transfer", 1.0)
     design.set_prior(prior_coefficients(project, design.basis, roots))
     design.set_rotation(np.array(lit.rotation))

@@ -24,9 +24,9 @@ log = logging.getLogger(__name__)
 
 #: bump when the meaning of a cached array changes
 TRANSFER_VERSION = 4
-#: interreflected bounces by default (docs/solver.md: two bring the Lambert bunny on its
-#: ground to Mitsuba's path tracer; a third adds well under a percent)
-DEFAULT_BOUNCES = 2
+#: interreflected bounces by default (docs/solver.md: three bring the Lambert bunny on its
+#: ground within 1 % of Mitsuba's path tracer at the p90; two leave 4 %)
+DEFAULT_BOUNCES = 3
 
 
 def transfer_key(scene: Scene, basis: SRBFBasis, samples: int) -> str:

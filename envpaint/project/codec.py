@@ -34,7 +34,8 @@ from envpaint.project.model import (
 )
 from envpaint.project.schema import STRICT_JSON
 
-_INT_FIELDS = frozenset({"width", "height", "resolution", "basis", "samples", "antialias"})
+_INT_FIELDS = frozenset({"width", "height", "resolution", "basis", "samples", "bounces",
+                         "antialias"})
 
 
 def _convert(value: Any, integer: bool = False) -> Any:

@@ -249,7 +249,8 @@ class LightingSpec:
     """The light basis and solve settings.
 
     ``basis`` is the number of SRBF lights (162, 642 or 2562), ``samples`` the
-    visibility samples per vertex over the hemisphere, ``rotation`` the
+    visibility samples per vertex over the hemisphere, ``bounces`` the interreflected
+    bounces of diffuse light in the transfer (0: direct light only), ``rotation`` the
     environment rotation (alpha, beta, gamma) in radians, Euler angles about the world
     X, Y, Z axes as in :func:`envpaint.maths.rotation.euler_matrix`.
     """
@@ -259,6 +260,7 @@ class LightingSpec:
     rotation: Vec3 = (0.0, 0.0, 0.0)
     prior: PriorSpec = field(default_factory=PriorSpec)
     solver: SolverSpec = field(default_factory=SolverSpec)
+    bounces: int = 3
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from envpaint.design import Design
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute.cache import ArrayCache, cache_key
+from envpaint.precompute.cache import ArrayCache
 from envpaint.project import Project, check_paths
 from envpaint.scene import Scene
 from envpaint.server import limits
@@ -48,15 +48,11 @@ class NeedsConfirmation(EnvpaintError):
 def transfer_cached(scene: Scene, lights: int, samples: int, cache: ArrayCache | None) -> bool:
     """Whether the precompute would load this scene's transfer from the cache (the key is
     the one envpaint.precompute.pipeline.precompute uses)."""
-    from envpaint.precompute.diffuse import RAY_OFFSET
-    from envpaint.precompute.pipeline import TRANSFER_VERSION
+    from envpaint.precompute.pipeline import transfer_key
 
-    basis = SRBFBasis.icosahedral(lights)
-    key = cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
-                    centres=basis.centres.round(12).tolist(), sharpness=basis.sharpness,
-                    samples=samples, offset=RAY_OFFSET)
+    key = transfer_key(scene, SRBFBasis.icosahedral(lights), samples)
     store = cache if cache is not None else ArrayCache()
-    return store.path(key).is_file() and store.path(key + "-vis").is_file()
+    return all(store.path(key + part).is_file() for part in ("", "-vis", "-hitface", "-hituv"))
 
 
 def admission(project: Project, *, confirmed: bool, cache: ArrayCache | None = None

@@ -45,7 +45,7 @@ TOL_GGX = 0.05
 
 # -- fixtures ------------------------------------------------------------------------------
 def _design(scene: Scene, cache: ArrayCache, lights: np.ndarray) -> Design:
-    d = Design(scene, basis_size=162, samples=256, cache=cache)
+    d = Design(scene, basis_size=162, samples=256, cache=cache, bounces=0)  # as `direct`
     d.coefficients = lights
     return d
 

@@ -110,7 +110,7 @@ def random_pairs(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 # -- fixtures ------------------------------------------------------------------------------
 def _design(material: Material, cache: ArrayCache, lights: np.ndarray) -> Design:
-    d = Design(default_scene(material), basis_size=162, samples=256, cache=cache)
+    d = Design(default_scene(material), basis_size=162, samples=256, cache=cache, bounces=0)
     d.coefficients = lights
     return d
 
