@@ -19,13 +19,12 @@ from typing import TextIO
 
 from aiohttp import WSMsgType, web
 
+from envpaint.document import Document, document_path
 from envpaint.errors import InputError
 from envpaint.io.atomic import write_atomic
 from envpaint.io.history import DEFAULT_KEEP
-from envpaint.server import composite, files
+from envpaint.server import composite_routes, files
 from envpaint.server.access import Access, is_loopback
-from envpaint.server.document import document_path
-from envpaint.server.editor import Editor
 from envpaint.server.protocol import MAX_MESSAGE_BYTES
 from envpaint.server.session import Client, Session
 
@@ -89,10 +88,10 @@ def make_app(session: Session, access: Access, dist: Path, *,
         return await files.upload(request, session, upload_limit)
 
     async def plate(request: web.Request) -> web.StreamResponse:
-        return await composite.plate_endpoint(request, session)
+        return await composite_routes.plate_endpoint(request, session)
 
     async def composite_image(request: web.Request) -> web.StreamResponse:
-        return await composite.composite_endpoint(request, session, export_lock)
+        return await composite_routes.composite_endpoint(request, session, export_lock)
 
     app.router.add_get("/", index)
     app.router.add_get("/ws", websocket)
@@ -178,8 +177,8 @@ def serve(target: str | None = None, *, port: int = 0, host: str = "127.0.0.1",
             progress(int(fraction * 1000), 1000)
 
     remove_stale_temporaries(doc)
-    editor = Editor.open(doc, progress=report, roots=roots, keep_versions=keep_versions)
-    return asyncio.run(_serve(editor, dist, port=port, host=host, browser=browser,
+    document = Document.open(doc, progress=report, roots=roots, keep_versions=keep_versions)
+    return asyncio.run(_serve(document, dist, port=port, host=host, browser=browser,
                               ready_file=ready_file, upload_limit=int(upload_mb * 2**20)))
 
 
@@ -229,14 +228,14 @@ class Running:
         await self.runner.cleanup()
 
 
-async def start(editor: Editor, dist: Path, *, host: str = "127.0.0.1", port: int = 0,
+async def start(doc: Document, dist: Path, *, host: str = "127.0.0.1", port: int = 0,
                 upload_limit: int = files.DEFAULT_UPLOAD_LIMIT) -> Running:
-    """Listen on host:port (0: a free port) and serve the editor's document."""
+    """Listen on host:port (0: a free port) and serve the document."""
     access = Access(secrets.token_urlsafe(24), host)
     sock = _listen(host, port)
     port = sock.getsockname()[1]
     access.bind(port)
-    session = Session(editor)
+    session = Session(doc)
     app = make_app(session, access, dist, upload_limit=upload_limit)
     runner = web.AppRunner(app, handle_signals=False, access_log=None)
     await runner.setup()
@@ -247,9 +246,9 @@ async def start(editor: Editor, dist: Path, *, host: str = "127.0.0.1", port: in
                    runner)
 
 
-async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: bool,
+async def _serve(doc: Document, dist: Path, *, port: int, host: str, browser: bool,
                  ready_file: str | None, upload_limit: int) -> int:
-    running = await start(editor, dist, host=host, port=port, upload_limit=upload_limit)
+    running = await start(doc, dist, host=host, port=port, upload_limit=upload_limit)
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -259,7 +258,7 @@ async def _serve(editor: Editor, dist: Path, *, port: int, host: str, browser: b
     if ready_file:
         write_atomic(ready_file, (url + "\n").encode())
     _say(sys.stdout, url)  # the first line on stdout: machine-readable
-    _say(sys.stderr, f"envpaint: designing {editor.path} (autosaved); Ctrl+C stops")
+    _say(sys.stderr, f"envpaint: designing {doc.path} (autosaved); Ctrl+C stops")
     if browser:
         loop.run_in_executor(None, webbrowser.open, url)
     try:

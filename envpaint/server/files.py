@@ -88,9 +88,9 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
     if request.content_length is not None and request.content_length > limit:
         return _fail(413, f"{name}: {request.content_length:,} bytes is over the "
                           f"{limit:,}-byte upload limit")
-    editor = session.editor
+    doc = session.doc
     try:
-        folder = editor.resolve(f"{sub}/x{ext}").parent  # refuses a folder that leads outside
+        folder = doc.resolve(f"{sub}/x{ext}").parent  # refuses a folder that leads outside
         created = not folder.exists()
         folder.mkdir(exist_ok=True)
         if Path(os.path.realpath(folder)) != folder:
@@ -137,10 +137,10 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
             tmp.unlink()
             if target is None and created:
                 folder.rmdir()  # a refused first upload leaves no empty folder behind
-    answer: dict[str, Any] = {"path": target.relative_to(editor.folder).as_posix()}
+    answer: dict[str, Any] = {"path": target.relative_to(doc.folder).as_posix()}
     if kind == "plate":
         answer.update(width=int(loaded.shape[1]), height=int(loaded.shape[0]))
-        editor.plates.remember(target, loaded)
+        doc.plates.remember(target, loaded)
     if estimate is not None:
         answer.update(estimate=estimate.as_json(), message=f"{name}: {estimate.message()}")
     return web.json_response(answer, headers={"Cache-Control": "no-store"})
@@ -164,7 +164,7 @@ def _plate_header(tmp: Path, name: str) -> web.Response | None:
 
 def _mesh_estimate(session: Session, vertices: int, faces: int) -> limits.Estimate:
     """The precompute of this mesh alone at the document's basis and samples."""
-    lit = session.editor.project.lighting
+    lit = session.doc.project.lighting
     return limits.estimate(vertices, faces, lit.basis, lit.samples)
 
 
@@ -213,7 +213,7 @@ async def export(request: web.Request, session: Session, lock: asyncio.Lock) -> 
             data = await asyncio.to_thread(render)
     except EnvpaintError as exc:
         return _fail(400, str(exc))
-    stem = _UNSAFE.sub("_", session.editor.path.stem) or "environment"
+    stem = _UNSAFE.sub("_", session.doc.path.stem) or "environment"
     return web.Response(body=data, content_type="image/x-exr" if fmt == "exr" else
                         "image/vnd.radiance", headers={
                             "Content-Disposition": f'attachment; filename="{stem}.{fmt}"',

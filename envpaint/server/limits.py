@@ -128,8 +128,8 @@ def _measure(lights: int, samples: int) -> tuple[float, float]:
     from envpaint.maths.srbf import SRBFBasis
     from envpaint.precompute.diffuse import visibility_and_transfer
     from envpaint.scene import Scene, SceneObject
-    from envpaint.viewport.payload import scene_payload
     from envpaint.transfer import SceneTransfer
+    from envpaint.viewport.payload import scene_payload
 
     sphere = trimesh.creation.icosphere(subdivisions=4)
     scene = Scene((SceneObject.from_mesh("calibration", sphere, Lambert((0.5, 0.5, 0.5))),))

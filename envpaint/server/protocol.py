@@ -1,13 +1,20 @@
-"""The protocol's schema (protocol.schema.json) and the checks on every client message."""
+"""The protocol's schema (protocol.schema.json), the checks on every client message, and
+what the schema says about each message: its lane and whether it changes the lights.
+
+The schema refers to the project format's schema for materials (by its ``$id``); both are
+served to jsonschema from the package, never fetched.
+"""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from typing import Any
 
 import jsonschema
+from referencing import Registry, Resource
 
 from envpaint.errors import InputError
 
@@ -29,9 +36,51 @@ def schema() -> dict[str, Any]:
     return json.loads(text)
 
 
+@cache
+def _registry() -> Registry:
+    text = resources.files("envpaint").joinpath("schema/project.schema.json").read_text("utf-8")
+    project = json.loads(text)
+    return Registry().with_resource(project["$id"], Resource.from_contents(project))
+
+
 def _def_validator(name: str) -> jsonschema.Draft202012Validator:
     doc = schema()
-    return jsonschema.Draft202012Validator({"$ref": f"#/$defs/{name}", "$defs": doc["$defs"]})
+    return jsonschema.Draft202012Validator({"$ref": f"#/$defs/{name}", "$defs": doc["$defs"]},
+                                           registry=_registry())
+
+
+def protocol_version() -> int:
+    """The schema's x-protocol-version, which hello and welcome carry."""
+    return int(schema()["x-protocol-version"])
+
+
+LANES = ("now", "edit", "read", "preview", "drag")
+
+
+@dataclass(frozen=True)
+class Lane:
+    """What the schema says of a client message: its lane (one of LANES), whether its
+    change's lights are sent, whether it may precompute."""
+
+    lane: str
+    changes_lights: bool = False
+    precomputes: bool = False
+
+
+@cache
+def lanes() -> dict[str, Lane]:
+    """The Lane of every client message type, from the schema's x- annotations."""
+    defs = schema()["$defs"]
+    out = {}
+    for ref in defs["ClientMessage"]["oneOf"]:
+        d = defs[ref["$ref"].rsplit("/", 1)[1]]
+        lane = Lane(d["x-lane"], bool(d.get("x-changes-lights", False)),
+                    bool(d.get("x-precomputes", False)))
+        if lane.lane not in LANES:
+            raise ValueError(f"protocol.schema.json: {d['properties']['type']['const']}: "
+                             f"x-lane {lane.lane!r} is not one of {', '.join(LANES)}")
+        out[d["properties"]["type"]["const"]] = lane
+    return out
 
 
 @cache

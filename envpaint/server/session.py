@@ -1,11 +1,13 @@
-"""One design shared by every connected page: the message loop in front of an Editor.
+"""One design shared by every connected page: the message loop in front of a Document.
 
-All design work runs on one worker thread, fed by one scheduler task, so the Editor never
-sees two calls at once and the asyncio loop stays free to talk. The scheduler takes, in
-order of priority:
+All design work runs on one worker thread, fed by one scheduler task, so the Document never
+sees two calls at once and the asyncio loop stays free to talk. Each client message's lane
+comes from the protocol's schema (x-lane, see envpaint.server.protocol.lanes) and its
+Document call from the one table, envpaint.server.handlers.HANDLERS. The scheduler takes,
+in order of priority:
 
-1. edits (every message that changes the document, and rotate.start), first come first
-   served; an edit arriving drops any pending preview;
+1. edits and reads (lanes edit and read), first come first served; an edit drops any
+   pending preview and rotate target (rotate.end finishes towards that target first);
 2. the pending stroke preview: only the newest one is kept, so a preview that was
    superseded while a solve ran is never solved;
 3. the pending rotate target, then the drag's iteration towards it, ~30 ms at a time, each
@@ -14,49 +16,40 @@ order of priority:
    (``preview.drop``, sent when the painting is cancelled, does it at once and sends the
    committed lights back).
 
-What the pages see of the committed design (scene frame, state, lighting) is cached in
-``view``, so a hello is answered at once, even while a precompute runs.
+Lane now (hello, precompute.cancel, the listings) is answered on the loop at once. What the
+pages see of the committed design (scene frame, state, lighting) is cached in ``view``, so a
+hello is answered at once, even while a precompute runs.
 
-A change's new lights go to every page as soon as they are solved, before the autosave,
-in a ``partial`` lighting frame (coefficients only); the ``ack`` still follows the save,
-then ``state``, then the full lighting frame with the environment preview.
+A change whose lights change (x-changes-lights) sends them to every page as soon as they are
+solved, before the autosave, in a ``partial`` lighting frame (coefficients only); the
+``ack`` still follows the save, then ``state``, then the full lighting frame with the
+environment preview.
 """
 
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 from aiohttp import web
 
+from envpaint.document import Document, NeedsConfirmation
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.server.editor import Editor, Lighting, NeedsConfirmation, project_names
-from envpaint.server.frames import encode_frame
-from envpaint.server.protocol import ProtocolError, parse_client_message
+from envpaint.server.handlers import HANDLERS, Call, Message
+from envpaint.server.messages import Lighting, Messages, to_json
+from envpaint.server.protocol import ProtocolError, lanes, parse_client_message, protocol_version
 
 log = logging.getLogger(__name__)
 
 PROGRESS_EVERY_S = 0.1
-#: messages that take the precompute path (progress, cancellable, may need a confirm)
-PRECOMPUTING = ("scene.set", "project.open", "history.restore")
-#: changes that leave the lights as they were
-LIGHTS_KEPT = ("camera.set", "project.save", "composite.set")
-#: changes whose lights are sent before their autosave (a partial lighting frame)
-EARLY_LIGHTS = ("stroke.add", "stroke.update", "stroke.remove", "undo", "redo",
-                "rotation.set", "prior.set", "rotate.end", "history.restore")
-
-
-def _json(msg: dict[str, Any]) -> str:
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False)
 
 
 class Client:
@@ -77,7 +70,7 @@ class Client:
         self._ready.set()
 
     def send(self, msg: dict[str, Any]) -> None:
-        self.put(_json(msg))
+        self.put(to_json(msg))
 
     def error(self, seq: int | None, exc: BaseException | str) -> None:
         msg: dict[str, Any] = {"type": "error", "message": " ".join(str(exc).split())[:500]}
@@ -117,14 +110,23 @@ class View:
 
 
 @dataclass
+class Job:
+    """An edit or read waiting for the worker."""
+
+    client: Client
+    msg: Message
+    received: float
+    target: Message | None = None  # the rotate target pending when it arrived
+
+
+@dataclass
 class Outcome:
     """What a job on the worker produced, for the loop to send."""
 
-    ack: dict[str, Any]
+    answer: Message  # the ack, or the message instead of it
     scene: bytes | None = None
     state: str | None = None
     lighting: Lighting | None = None
-    reply: dict[str, Any] | None = None  # a message instead of the ack (project.listing)
 
 
 @dataclass
@@ -147,26 +149,18 @@ class Stats:
     first_lights: dict[str, list[float]] = field(default_factory=dict)  # to the early frame
 
 
-def lighting_frame(lit: Lighting, seq: int) -> bytes:
-    return encode_frame({**lit.header, "seq": seq}, lit.arrays)
-
-
-def build_view(editor: Editor) -> View:
-    header, arrays = editor.scene()
-    return View(encode_frame(header, arrays), _json(editor.state()), editor.lighting(),
-                editor.design.basis)
-
-
 class Session:
-    def __init__(self, editor: Editor) -> None:
-        self.editor = editor
-        self.view = build_view(editor)
+    def __init__(self, doc: Document) -> None:
+        self.doc = doc
+        self.messages = Messages(doc)
+        self.view = View(self.messages.scene_frame(), to_json(self.messages.state()),
+                         self.messages.lighting(), doc.design.basis)
         self.stats = Stats()
         self.clients: set[Client] = set()  # those that said hello
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="envpaint-design")
-        self._edits: deque[tuple[Client, dict[str, Any], float]] = deque()
-        self._preview: tuple[Client, dict[str, Any]] | None = None
-        self._target: tuple[Client, dict[str, Any]] | None = None
+        self._edits: deque[Job] = deque()
+        self._preview: tuple[Client, Message] | None = None
+        self._target: tuple[Client, Message] | None = None
         self._dragger: tuple[Client, int] | None = None
         self._cancel = threading.Event()
         self._precomputing = False
@@ -192,8 +186,13 @@ class Session:
 
     async def run_on_worker(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Run ``fn`` on the design's worker thread, between two of the scheduler's jobs
-        (e.g. Editor.composite_job, which hands the HTTP side a frozen design)."""
+        (e.g. Document.composite_job, which hands the HTTP side a frozen design)."""
         return await self._call(fn, *args)
+
+    def side_task(self, work: Coroutine[Any, Any, None]) -> None:
+        task = asyncio.create_task(work)
+        self._side_tasks.add(task)
+        task.add_done_callback(self._side_tasks.discard)
 
     # -- incoming ------------------------------------------------------------------------
     def receive(self, client: Client, text: str) -> None:
@@ -203,66 +202,66 @@ class Session:
         except ProtocolError as exc:
             client.error(exc.seq, exc)
             return
-        kind, seq = msg["type"], msg["seq"]
-        if kind == "hello":
-            self.greet(client, seq)
-        elif kind == "precompute.cancel":
-            if self._precomputing:
-                self._cancel.set()
-            client.send({"type": "ack", "seq": seq, "revision": self.editor.revision})
-        elif kind in ("project.list", "history.list"):
-            lister = self._list_projects if kind == "project.list" else self._list_versions
-            task = asyncio.create_task(lister(client, seq))
-            self._side_tasks.add(task)
-            task.add_done_callback(self._side_tasks.discard)
-        elif kind == "plate.pick":  # in order with the edits, but a preview stays pending
-            self._edits.append((client, msg, time.perf_counter()))
-        elif kind == "preview.drop":  # after the preview being solved, if any
-            self._preview = None
-            self._edits.append((client, msg, time.perf_counter()))
-        elif kind == "stroke.preview":
+        kind = msg["type"]
+        lane = lanes()[kind].lane
+        if lane == "now":
+            HANDLERS[kind](self, client, msg)
+            return
+        if lane == "preview":
             self._preview = (client, msg)
-        elif kind == "rotate.move":
+        elif lane == "drag":
             self._target = (client, msg)
-        else:
+        elif lane == "read":
+            self._edits.append(Job(client, msg, time.perf_counter()))
+        else:  # edit
             self._preview = None
-            if kind == "rotate.end":  # finish towards the newest target, then commit
-                target, self._target = self._target, None
-                if target is not None:
-                    msg = {**msg, "point": target[1]["point"]}
-            else:
-                self._target = None
-            self._edits.append((client, msg, time.perf_counter()))
+            target, self._target = self._target, None
+            self._edits.append(Job(client, msg, time.perf_counter(),
+                                   target[1] if target else None))
         self._wake.set()
 
-    def greet(self, client: Client, seq: int) -> None:
+    # -- lane now (HANDLERS' entries) -----------------------------------------------------
+    def greet(self, client: Client, msg: Message) -> None:
+        seq, version = msg["seq"], protocol_version()
+        client.send({"type": "welcome", "seq": seq, "protocol": version})
+        page = msg.get("protocol")
+        if page != version:
+            spoken = f"protocol {page}" if page is not None else "no protocol version"
+            client.error(seq, f"this page speaks {spoken} and the envpaint server protocol "
+                              f"{version}: reload the page (or rebuild it with ./run)")
+            return
         view = self.view
         client.put(view.scene)
         client.put(view.state)
-        client.put(lighting_frame(view.lighting, seq))
+        client.put(view.lighting.frame(seq))
         client.greeted = True
         self.clients.add(client)
 
-    def drop(self, client: Client) -> None:
-        self.clients.discard(client)
+    def cancel_precompute(self, client: Client, msg: Message) -> None:
+        if self._precomputing:
+            self._cancel.set()
+        client.send({"type": "ack", "seq": msg["seq"], "revision": self.doc.revision})
 
-    async def _list_projects(self, client: Client, seq: int) -> None:
-        names = await asyncio.to_thread(project_names, self.editor.folder)
-        client.send({"type": "project.listing", "seq": seq, "projects": names})
+    async def list_projects(self, client: Client, msg: Message) -> None:
+        names = await asyncio.to_thread(self.doc.project_names)
+        client.send({"type": "project.listing", "seq": msg["seq"], "projects": names})
 
-    async def _list_versions(self, client: Client, seq: int) -> None:
-        history = await asyncio.to_thread(self.editor.versions)
+    async def list_versions(self, client: Client, msg: Message) -> None:
+        history = await asyncio.to_thread(self.doc.versions)
         versions = [{"number": v.number, "time": v.time.isoformat(timespec="milliseconds"),
                      "strokes": v.strokes, "size": v.size} for v in history.versions]
-        client.send({"type": "history.listing", "seq": seq, "versions": versions,
+        client.send({"type": "history.listing", "seq": msg["seq"], "versions": versions,
                      "notes": [n[:300] for n in history.notes]})
+
+    def drop(self, client: Client) -> None:
+        self.clients.discard(client)
 
     # -- outgoing ------------------------------------------------------------------------
     def _audience(self, client: Client) -> list[Client]:
         return [*self.clients, *([] if client in self.clients else [client])]
 
-    def broadcast(self, msg: dict[str, Any], client: Client | None = None) -> None:
-        text = _json(msg)
+    def broadcast(self, msg: Message, client: Client | None = None) -> None:
+        text = to_json(msg)
         for c in self._audience(client) if client else list(self.clients):
             c.put(text)
 
@@ -270,9 +269,9 @@ class Session:
         others = None
         for c in self._audience(client):
             if c is client:
-                c.put(lighting_frame(lit, seq))
+                c.put(lit.frame(seq))
             else:
-                others = others or lighting_frame(lit, -1)
+                others = others or lit.frame(-1)
                 c.put(others)
 
     # -- the scheduler -------------------------------------------------------------------
@@ -287,10 +286,16 @@ class Session:
                 self._dragger = None
                 await asyncio.sleep(0.1)
 
+    def _call_for(self, msg: Message, progress: Callable[[str, float], None] | None = None,
+                  target: Message | None = None) -> Call:
+        return Call(msg, progress or (lambda _s, _f: None), self._cancel,
+                    {"type": "ack", "seq": msg["seq"]}, pending_target=target)
+
     async def _next(self) -> None:
         """Run the most urgent piece of work, or wait for some."""
+        doc = self.doc
         if self._edits:
-            await self._edit(*self._edits.popleft())
+            await self._edit(self._edits.popleft())
         elif self._preview is not None:
             client, msg = self._preview
             self._preview = None
@@ -299,43 +304,53 @@ class Session:
             client, msg = self._target
             self._target = None
             try:
-                await self._call(self.editor.drag_target, msg["point"])
+                await self._call(HANDLERS[msg["type"]], doc, self._call_for(msg))
                 self._dragger = (client, msg["seq"])
             except EnvpaintError as exc:
                 client.error(msg["seq"], exc)
-        elif self._dragger is not None and self.editor.dragging:
+        elif self._dragger is not None and doc.dragging:
             client, seq = self._dragger
-            lit = await self._call(self.editor.drag_steps)
+            lit = await self._call(self._drag_frame)
             if lit is not None:
                 self.stats.drag_frames += 1
-                client.put(lighting_frame(lit, seq), preview=True)
-        elif self.editor.previewing:  # previews stopped: back to the committed design
-            await self._call(self.editor.clear_preview)
+                client.put(lit.frame(seq), preview=True)
+        elif doc.previewing:  # previews stopped: back to the committed design
+            await self._call(doc.clear_preview)
         else:
             self._wake.clear()
             await self._wake.wait()
 
-    async def _solve_preview(self, client: Client, msg: dict[str, Any]) -> None:
+    def _drag_frame(self) -> Lighting | None:  # on the worker
+        ms = self.doc.drag_steps()
+        return None if ms is None else self.messages.lighting(preview=True, solve_ms=ms)
+
+    async def _solve_preview(self, client: Client, msg: Message) -> None:
+        def solve() -> Lighting:  # on the worker
+            ms = HANDLERS[msg["type"]](self.doc, self._call_for(msg))
+            return self.messages.lighting(preview=True, solve_ms=ms)
+
         try:
-            lit = await self._call(self.editor.preview, msg["stroke"], msg.get("replaces"))
+            lit = await self._call(solve)
         except EnvpaintError as exc:
             client.error(msg["seq"], exc)
             return
         except Exception as exc:  # a bug: say so in one line, keep serving
-            log.exception("stroke.preview failed")
+            log.exception("%s failed", msg["type"])
             client.error(msg["seq"], f"internal error: {type(exc).__name__}: {exc}")
             return
         self.stats.previews_solved += 1
-        client.put(lighting_frame(lit, msg["seq"]), preview=True)
+        client.put(lit.frame(msg["seq"]), preview=True)
 
-    async def _edit(self, client: Client, msg: dict[str, Any], received: float) -> None:
+    async def _edit(self, job: Job) -> None:
+        client, msg, received = job.client, job.msg, job.received
         kind, seq = msg["type"], msg["seq"]
-        if kind in PRECOMPUTING:
+        lane = lanes()[kind]
+        if lane.precomputes:
             self._cancel.clear()
             self._precomputing = True
-        early = self._early_lights(client, seq, kind, received) if kind in EARLY_LIGHTS else None
+        early = self._early_lights(client, seq, kind, received) if lane.changes_lights else None
         try:
-            out = await self._call(self._apply, msg, self._progress(client), early)
+            out = await self._call(self._apply, job, self._progress(client), early)
         except NeedsConfirmation as exc:
             client.send({"type": "confirm", "seq": seq, "request": kind,
                          "message": str(exc), "estimate": exc.estimate.as_json()})
@@ -349,12 +364,12 @@ class Session:
                 self._send_lighting(self.view.lighting, client, seq)
             return
         finally:
-            if kind in PRECOMPUTING:
+            if lane.precomputes:
                 self._precomputing = False
                 self.broadcast({"type": "progress", "stage": "done", "fraction": 1.0,
                                 "done": True}, client)
         self.stats.edits += 1
-        client.send(out.reply or out.ack)
+        client.send(out.answer)
         if out.scene is not None:
             self.view.scene = out.scene
             for c in self._audience(client):
@@ -366,10 +381,10 @@ class Session:
         if out.lighting is not None:
             if out.state is not None:  # a committed change, not rotate.end's no-op
                 self.view.lighting = out.lighting
-                self.view.basis = self.editor.design.basis
+                self.view.basis = self.doc.design.basis
                 self._send_lighting(out.lighting, client, seq)
             else:
-                client.put(lighting_frame(out.lighting, seq))
+                client.put(out.lighting.frame(seq))
         # from the message's arrival to its last frame queued for sending
         self.stats.timings.setdefault(kind, []).append(time.perf_counter() - received)
 
@@ -401,79 +416,36 @@ class Session:
         return report
 
     # -- on the worker -------------------------------------------------------------------
-    def _apply(self, msg: dict[str, Any], progress: Callable[[str, float], None],
+    def _apply(self, job: Job, progress: Callable[[str, float], None],
                early: EarlyLights | None = None) -> Outcome:
-        ed = self.editor
+        doc, msg = self.doc, job.msg
         kind = msg["type"]
-        revision, design = ed.revision, ed.design
-        ack: dict[str, Any] = {"type": "ack", "seq": msg["seq"]}
-        out = Outcome(ack)
+        revision, design = doc.revision, doc.design
+        call = self._call_for(msg, progress, job.target)
         t0 = time.perf_counter()
         if early is not None:
             def solved() -> None:  # before the save: the new lights, unless a new scene
-                if ed.design is design:
+                if doc.design is design:
                     early.sent = True
-                    early.post(ed.lighting(env=False, revision=ed.revision + 1,
-                                           solve_ms=(time.perf_counter() - t0) * 1e3))
-            ed.on_solved = solved
+                    early.post(self.messages.lighting(
+                        env=False, revision=doc.revision + 1,
+                        solve_ms=(time.perf_counter() - t0) * 1e3))
+            doc.on_solved = solved
         try:
-            self._dispatch(ed, kind, msg, ack, out, progress)
+            HANDLERS[kind](doc, call)
         finally:
-            ed.on_solved = None
+            doc.on_solved = None
         solve_ms = (time.perf_counter() - t0) * 1e3  # the change, its solve and its save
-        ack["revision"] = ed.revision
-        if ed.revision != revision:
-            out.state = _json(ed.state())
-            if kind not in LIGHTS_KEPT:
-                out.lighting = ed.lighting(solve_ms=solve_ms)
-            if ed.design is not design:
-                header, arrays = ed.scene()
-                out.scene = encode_frame(header, arrays)
+        call.ack["revision"] = doc.revision
+        out = Outcome(call.reply or call.ack)
+        if doc.revision != revision:
+            out.state = to_json(self.messages.state())
+            if lanes()[kind].changes_lights:
+                out.lighting = self.messages.lighting(solve_ms=solve_ms)
+            if doc.design is not design:
+                out.scene = self.messages.scene_frame()
+        if call.lights == "current":
+            out.lighting = self.messages.lighting()
+        elif call.lights == "committed":
+            out.lighting = self.view.lighting
         return out
-
-    def _dispatch(self, ed: Editor, kind: str, msg: dict[str, Any], ack: dict[str, Any],
-                  out: Outcome, progress: Callable[[str, float], None]) -> None:
-        confirmed = bool(msg.get("confirm", False))
-        if kind == "stroke.add":
-            ack["id"] = ed.add_stroke(msg["stroke"])
-        elif kind == "stroke.update":
-            ed.update_stroke(msg["id"], msg["changes"])
-        elif kind == "stroke.remove":
-            ed.remove_stroke(msg["id"])
-        elif kind == "undo":
-            ed.undo(progress)
-        elif kind == "redo":
-            ed.redo(progress)
-        elif kind == "rotation.set":
-            ed.set_rotation(msg["rotation"])
-        elif kind == "prior.set":
-            ed.set_prior(msg["color"])
-        elif kind == "camera.set":
-            ed.set_camera(msg["eye"], msg["target"], msg["fov_y"])
-        elif kind == "composite.set":
-            ed.set_composite(msg["composite"])
-        elif kind == "preview.drop":
-            if ed.previewing:
-                ed.clear_preview()
-            out.lighting = self.view.lighting  # the committed lights, as the pages last saw
-        elif kind == "plate.pick":
-            color = ed.pick_plate(msg["x"], msg["y"], msg.get("radius", 2.0))
-            out.reply = {"type": "plate.colour", "seq": msg["seq"], "color": color}
-        elif kind == "scene.set":
-            ed.set_scene(msg["scene"], progress=progress, cancel=self._cancel,
-                         confirmed=confirmed)
-        elif kind == "project.save":
-            ed.save_as(msg["name"])
-        elif kind == "project.open":
-            ed.open_project(msg["name"], progress=progress, cancel=self._cancel,
-                            confirmed=confirmed)
-        elif kind == "history.restore":
-            ed.restore_version(msg["version"], progress=progress, cancel=self._cancel,
-                               confirmed=confirmed)
-        elif kind == "rotate.start":
-            ed.drag_start(msg["point"], msg["eye"])
-        elif kind == "rotate.end":
-            if not ed.drag_end(msg.get("point")):
-                out.lighting = ed.lighting()  # back to the committed lights
-        else:  # the schema lists no other type
-            raise InputError(f"{kind}: not handled by the server")

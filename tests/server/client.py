@@ -12,7 +12,7 @@ from typing import Any
 import aiohttp
 
 from envpaint.server.frames import decode_frame
-from envpaint.server.protocol import server_validator
+from envpaint.server.protocol import protocol_version, server_validator
 
 Message = dict[str, Any]
 
@@ -74,8 +74,10 @@ class Client:
                 return out
 
     async def hello(self) -> tuple[Message, Message, Message]:
-        seq = await self.send({"type": "hello"})
+        seq = await self.send({"type": "hello", "protocol": protocol_version()})
         got = await self.until(lambda m: m["type"] == "lighting" and m["seq"] == seq)
+        welcome = next(m for m in got if m["type"] == "welcome")
+        assert welcome == {**welcome, "seq": seq, "protocol": protocol_version()}
         scene, state, lighting = [m for m in got if m["type"] in ("scene", "state", "lighting")]
         assert [scene["type"], state["type"], lighting["type"]] == ["scene", "state", "lighting"]
         return scene, state, lighting

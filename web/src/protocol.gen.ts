@@ -2,7 +2,7 @@
 // Do not edit: run `npm run gen:protocol`.
 
 /**
- * The one definition of the designer's WebSocket messages. Client messages are JSON text frames. Server messages are JSON text frames, or binary frames (see docs/protocol.md) whose JSON header is described here and whose arrays follow it. web/src/protocol.gen.ts is generated from this file; a test keeps the two in step.
+ * The one definition of the designer's WebSocket messages. Client messages are JSON text frames. Server messages are JSON text frames, or binary frames (see docs/protocol.md) whose JSON header is described here and whose arrays follow it. web/src/protocol.gen.ts is generated from this file; a test keeps the two in step. x-protocol-version: the version hello and welcome carry; raise it with any change the other side cannot ignore. On each client message, x-lane says how the server schedules it (docs/server.md, The session): now (answered at once on the loop), edit (in order on the design's one worker, superseding any pending preview and drag target), read (in order on the worker, superseding nothing), preview (only the newest pending one is solved), drag (only the newest pending target is aimed at); x-changes-lights: an edit whose lights are sent (early, before its autosave, then in full after it); x-precomputes: an edit that may precompute (progress, precompute.cancel, confirm).
  */
 export type EnvpaintProtocol = ClientMessage | ServerMessage;
 export type ClientMessage =
@@ -39,6 +39,14 @@ export type Brush = "diffuse" | "specular";
  * @maxItems 3
  */
 export type Vec3 = [number, number, number];
+/**
+ * Validated per type: one entry in the enum, the allOf and $defs per type.
+ */
+export type Material = {
+  type:
+    "lambert" | "ggx" | "phong" | "blinn-phong" | "ward" | "merl" | "preset" | "roughplastic" | "principled" | "gltf";
+  [k: string]: unknown;
+};
 export type ServerMessage =
   | SceneFrame
   | LightingFrame
@@ -49,14 +57,20 @@ export type ServerMessage =
   | ProjectListing
   | HistoryListing
   | Confirm
-  | PlateColour;
+  | PlateColour
+  | Welcome;
+export type PrtObjectMeta = PrtDiffuseObject | PrtGlossyObject;
 
 /**
- * First message of a connection. The server answers with scene, state and lighting.
+ * First message of a connection. The server answers with welcome, then, if the protocol versions agree, scene, state and lighting; otherwise an error saying to reload the page.
  */
 export interface Hello {
   type: "hello";
   seq: Seq;
+  /**
+   * The page's x-protocol-version (PROTOCOL_VERSION in protocol.gen.ts).
+   */
+  protocol?: number;
 }
 export interface StrokeAdd {
   type: "stroke.add";
@@ -181,12 +195,12 @@ export interface SceneSettings {
   basis: 162 | 642 | 2562;
 }
 /**
- * One scene object. 'mesh' is 'builtin:bunny' or a path inside the project folder (as returned by /api/upload). 'material' is a material object of the project format (envpaint/schema/project.schema.json).
+ * One scene object. 'mesh' is 'builtin:bunny' or a path inside the project folder (as returned by /api/upload). 'material' is a material object of the project format, checked by its schema (envpaint/schema/project.schema.json).
  */
 export interface ObjectSettings {
   name: string;
   mesh: string;
-  material: {};
+  material: Material;
   /**
    * Optional row-major 4x4 object-to-world matrix (16 numbers), or null for none. Left out in scene.set: an object already in the scene (same name and mesh) keeps its transform, a new mesh is scaled to unit size and stood on the origin.
    */
@@ -343,14 +357,111 @@ export interface PreviewDrop {
   seq: Seq;
 }
 /**
- * Binary. Geometry and light transfer for the viewport's PRT shader. 'gpu' is the shader's metadata (envpaint/server/gpu.py documents it); the arrays are named there too.
+ * Binary. Geometry and light transfer for the viewport's PRT shader: 'gpu' is its metadata, the arrays are named in envpaint/viewport/payload.py (docs/viewport.md).
  */
 export interface SceneFrame {
   type: "scene";
   revision: number;
   scene: SceneSettings;
-  gpu: {};
+  gpu: PrtMeta;
   arrays: Arrays;
+}
+/**
+ * The scene frame's PRT metadata (envpaint.viewport.payload.scene_payload).
+ */
+export interface PrtMeta {
+  /**
+   * The payload's layout version (payload.VERSION).
+   */
+  version: 2;
+  vertices: number;
+  faces: number;
+  lights: number;
+  sharpness: number;
+  /**
+   * 2K quadrature directions of the glossy visibility.
+   */
+  directions: number;
+  /**
+   * The layout of arrays.diffuse: 4 lights a texel, a vertex's texels consecutive in a row.
+   */
+  diffuse: {
+    texels: number;
+    perRow: number;
+    width: number;
+    height: number;
+  };
+  diffuseWidth: number;
+  blockedWidth: number;
+  objects: PrtObjectMeta[];
+  ground: PrtGround | null;
+}
+export interface PrtDiffuseObject {
+  name: string;
+  vertexOffset: number;
+  vertexCount: number;
+  faceOffset: number;
+  faceCount: number;
+  glossy: false;
+  ground: boolean;
+}
+export interface PrtGlossyObject {
+  name: string;
+  vertexOffset: number;
+  vertexCount: number;
+  faceOffset: number;
+  faceCount: number;
+  glossy: true;
+  ground: boolean;
+  components: number;
+  /**
+   * @minItems 1
+   * @maxItems 4
+   */
+  levels: [PrtLevel] | [PrtLevel, PrtLevel] | [PrtLevel, PrtLevel, PrtLevel] | [PrtLevel, PrtLevel, PrtLevel, PrtLevel];
+  /**
+   * The name of the glossy atlas array.
+   */
+  glossyArray: string;
+  /**
+   * @minItems 3
+   * @maxItems 3
+   */
+  glossyShape: [number, number, number];
+  brdf: PrtBrdf;
+  maxBlocked: number;
+}
+/**
+ * One roughness level's box in the glossy atlas (envpaint.viewport.tables.glossy_atlas).
+ */
+export interface PrtLevel {
+  nO: number;
+  nXi: number;
+  nPhi: number;
+  thetaMax: number;
+  z: number;
+}
+/**
+ * The shader's BRDF of a glossy object (envpaint.viewport.brdf.object_brdf): PRT_BRDF id, four parameters per level.
+ */
+export interface PrtBrdf {
+  type: "ggx" | "phong" | "blinnPhong" | "ward" | "roughPlastic" | "principled" | "gltf" | "table" | "tableNearest";
+  id: number;
+  params: [number, number, number, number][];
+  transmittance?: number[];
+  array?: string;
+  /**
+   * @minItems 3
+   * @maxItems 3
+   */
+  bins?: [number, number, number];
+}
+/**
+ * The one flat Lambertian ground that can catch the object's shadow.
+ */
+export interface PrtGround {
+  normal: Vec3;
+  object: number;
 }
 export interface Arrays {
   [k: string]: ArrayInfo;
@@ -508,3 +619,17 @@ export interface PlateColour {
   seq: number;
   color: Vec3;
 }
+/**
+ * The first answer to hello: the server's x-protocol-version. A page that speaks another one must be reloaded.
+ */
+export interface Welcome {
+  type: "welcome";
+  seq: number;
+  protocol: number;
+}
+
+/** The protocol version (x-protocol-version) that hello and welcome carry. */
+export const PROTOCOL_VERSION = 1;
+
+/** Requests that may precompute (x-precomputes): the server may answer them with confirm. */
+export const PRECOMPUTING: readonly string[] = ["scene.set","project.open","history.restore"];

@@ -1,21 +1,25 @@
-// The WebSocket to the engine: hello on every (re)connect, binary frame decoding, seq numbering,
-// requests that resolve on their ack, and reconnection with exponential backoff.
+// The WebSocket to the engine: hello on every (re)connect (with the protocol version, which the
+// server's welcome must match), binary frame decoding, seq numbering, requests that resolve on
+// their ack, and reconnection with exponential backoff.
 
+import { PRECOMPUTING, PROTOCOL_VERSION } from "../protocol.gen";
 import type { ClientMessage, ServerMessage, Ack, ProjectListing, ErrorMessage } from "../protocol.gen";
 import { decodeFrame, type DecodedArrays } from "./frames";
 
 /** A client message without its seq (the connection numbers it). */
 export type Outgoing = ClientMessage extends infer T ? (T extends unknown ? Omit<T, "seq"> : never) : never;
 
-/** Requests a server may answer with "confirm" (a long or large precompute) instead of doing them. */
-const CONFIRMABLE = ["scene.set", "project.open", "history.restore"];
+/** The one-line message shown when the server speaks another protocol version than this page. */
+export function versionMismatch(server: number): string {
+  return `This page (protocol ${PROTOCOL_VERSION}) does not match the envpaint server (protocol ${server}): reload the page; if that does not help, rebuild it with ./run.`;
+}
 
 export type ConnectionStatus = "connecting" | "open" | "reconnecting";
 
 export interface ConnectionHandlers {
   onMessage(msg: ServerMessage, arrays: DecodedArrays | null): void;
   onStatus(status: ConnectionStatus, detail: string): void;
-  /** A frame the client could not decode: shown to the user, never fatal. */
+  /** A frame the client could not decode, or a server of another protocol version: shown to the user. */
   onBadFrame(message: string): void;
 }
 
@@ -85,7 +89,7 @@ export class Connection {
     this.ws!.send(JSON.stringify({ ...msg, seq }));
     this.sentTypes.set(seq, msg.type);
     if (this.sentTypes.size > 512) this.sentTypes.delete(this.sentTypes.keys().next().value!);
-    if (CONFIRMABLE.includes(msg.type)) {
+    if (PRECOMPUTING.includes(msg.type)) {
       this.confirmable.set(seq, msg);
       if (this.confirmable.size > 16) this.confirmable.delete(this.confirmable.keys().next().value!);
     }
@@ -129,9 +133,9 @@ export class Connection {
       performance.mark("envpaint:socket-open");
       this.attempt = 0;
       this.setStatus("open", "");
-      this.send({ type: "hello" });
+      this.send({ type: "hello", protocol: PROTOCOL_VERSION });
     };
-    ws.onmessage = (ev) => this.receive(ev.data);
+    ws.onmessage = (ev) => { if (this.ws === ws) this.receive(ev.data); };
     ws.onclose = (ev) => {
       if (this.ws !== ws) return;
       this.ws = null;
@@ -149,6 +153,16 @@ export class Connection {
   private setStatus(status: ConnectionStatus, detail: string): void {
     this.status = status;
     this.handlers.onStatus(status, detail);
+  }
+
+  /** A server of another protocol version: say so once, and stop (reconnecting would not help). */
+  private mismatch(server: number): void {
+    const ws = this.ws;
+    this.ws = null; // what this socket still brings is ignored
+    this.stop();
+    ws?.close();
+    this.failPending(versionMismatch(server));
+    this.handlers.onBadFrame(versionMismatch(server));
   }
 
   private failPending(message: string): void {
@@ -174,6 +188,10 @@ export class Connection {
       return;
     }
     const kind: string = msg.type;
+    if (msg.type === "welcome") {
+      if (msg.protocol !== PROTOCOL_VERSION) this.mismatch(msg.protocol);
+      return;
+    }
     if (kind === "ack" || kind === "project.listing" || kind === "history.listing" || kind === "confirm") {
       const seq = (msg as { seq: number }).seq;
       const p = this.pending.get(seq);

@@ -1,51 +1,12 @@
-// The scene frame's PRT data (envpaint/server/gpu.py) and the textures made from it.
+// The scene frame's PRT data (envpaint/viewport/payload.py) and the textures made from it.
 
 import * as THREE from "three";
 
 /** An array as the frame decoder hands it over: a typed array, or {data} with its shape. */
 export type ArrayInput = ArrayBufferView | { data: ArrayBufferView };
 
-export interface PrtLevel { nO: number; nXi: number; nPhi: number; thetaMax: number; z: number }
-
-export interface PrtBrdf {
-  type: string;
-  id: number;
-  params: number[][];
-  transmittance?: number[];
-  array?: string;
-  bins?: [number, number, number];
-}
-
-export interface PrtObjectMeta {
-  name: string;
-  vertexOffset: number;
-  vertexCount: number;
-  faceOffset: number;
-  faceCount: number;
-  glossy: boolean;
-  ground: boolean;
-  components?: number;
-  levels?: PrtLevel[];
-  glossyArray: string;
-  glossyShape: [number, number, number];
-  brdf: PrtBrdf;
-  maxBlocked: number;
-}
-
-export interface PrtMeta {
-  version: number;
-  vertices: number;
-  faces: number;
-  lights: number;
-  sharpness: number;
-  directions: number;
-  diffuse: { texels: number; perRow: number; width: number; height: number };
-  diffuseWidth: number;
-  blockedWidth: number;
-  objects: PrtObjectMeta[];
-  /** The one flat Lambertian ground that can catch the object's shadow, or null/absent. */
-  ground?: { normal: [number, number, number]; object: number } | null;
-}
+// The scene frame's metadata, as protocol.schema.json defines it (PrtMeta and its parts).
+export type { PrtBrdf, PrtGlossyObject, PrtLevel, PrtMeta, PrtObjectMeta } from "../protocol.gen";
 
 export function arrayView(a: ArrayInput): ArrayBufferView {
   return ArrayBuffer.isView(a) ? a : a.data;

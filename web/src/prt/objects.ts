@@ -10,7 +10,7 @@ import passFrag from "./pass.frag.glsl?raw";
 import passVert from "./pass.vert.glsl?raw";
 import radianceGlsl from "./radiance.glsl?raw";
 import { lightChunks, partDefines } from "./chunks";
-import { floatVolume, type PrtMeta, type PrtObjectMeta } from "./data";
+import { floatVolume, type PrtGlossyObject, type PrtMeta, type PrtObjectMeta } from "./data";
 
 export interface PrtObject {
   meta: PrtObjectMeta;
@@ -137,7 +137,7 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
 }
 
 /** The glossy part of an object's pass: its transfer levels, BRDF and blocked directions. */
-function addGlossy(ctx: ObjectContext, om: PrtObjectMeta, passGeometry: THREE.BufferGeometry,
+function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.BufferGeometry,
   attr: (a: Float32Array | Uint32Array, size: number) => THREE.BufferAttribute,
   uniforms: Record<string, THREE.IUniform>, defines: Record<string, string | number>, textures: THREE.Texture[]): void {
   const { meta } = ctx;

@@ -3,9 +3,10 @@
 
 import type { App } from "../app";
 import { hexToLinear, linearToHex, type RGB } from "../colour";
+import type { Material } from "../protocol.gen";
 import { h, row, select } from "./dom";
 
-export type Material = Record<string, unknown> & { type: string };
+export type { Material };
 
 export const MATERIAL_TYPES: [string, string][] = [
   ["lambert", "Lambert"], ["ggx", "GGX"], ["phong", "Phong"], ["blinn-phong", "Blinn-Phong"], ["ward", "Ward"],

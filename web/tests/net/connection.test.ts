@@ -1,6 +1,6 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from "vitest";
-import { backoffMs, Connection, RequestError, socketUrl, tokenFromSearch, type ConnectionStatus } from "../../src/net/connection";
-import type { ServerMessage } from "../../src/protocol.gen";
+import { backoffMs, Connection, RequestError, socketUrl, tokenFromSearch, versionMismatch, type ConnectionStatus } from "../../src/net/connection";
+import { PROTOCOL_VERSION, type ServerMessage } from "../../src/protocol.gen";
 
 /** A stand-in WebSocket: records what the client sends, lets the test play the server. */
 class FakeSocket {
@@ -43,11 +43,26 @@ describe("Connection", () => {
     const ws = FakeSocket.all[0];
     expect(ws.binaryType).toBe("arraybuffer");
     ws.open();
-    expect(ws.sent[0]).toEqual({ type: "hello", seq: 1 });
+    expect(ws.sent[0]).toEqual({ type: "hello", seq: 1, protocol: PROTOCOL_VERSION });
     expect(conn.send({ type: "undo" })).toBe(2);
     expect(ws.sent[1]).toEqual({ type: "undo", seq: 2 });
     expect(conn.typeOf(2)).toBe("undo");
     expect(statuses).toEqual(["connecting", "open"]);
+  });
+
+  it("a welcome of this protocol version passes; another one is said once and stops the connection", async () => {
+    const ws = FakeSocket.all[0];
+    ws.open();
+    ws.receive({ type: "welcome", seq: 1, protocol: PROTOCOL_VERSION });
+    expect(bad).toEqual([]);
+    const pending = conn.request({ type: "undo" });
+    ws.receive({ type: "welcome", seq: 1, protocol: PROTOCOL_VERSION + 1 });
+    await expect(pending.reply).rejects.toThrow(/reload the page/);
+    ws.receive({ type: "error", seq: 1, message: "this page speaks protocol 1 ..." });
+    expect(bad).toEqual([versionMismatch(PROTOCOL_VERSION + 1)]);
+    expect(received).toEqual([]); // neither welcome nor what follows reaches the app
+    vi.advanceTimersByTime(60_000);
+    expect(FakeSocket.all.length).toBe(1); // no reconnection
   });
 
   it("a request resolves on its ack and rejects on its error; others pass through", async () => {

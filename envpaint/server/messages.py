@@ -1,0 +1,97 @@
+"""A Document as protocol messages: the scene frame, the state and lighting frames.
+
+Every message here follows protocol.schema.json; the Document itself knows nothing of it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.document import Document
+from envpaint.project import composite_to_json
+from envpaint.server.frames import encode_frame
+from envpaint.viewport import EnvironmentPreview, scene_payload
+
+F64 = NDArray[np.float64]
+
+
+def to_json(msg: dict[str, Any]) -> str:
+    return json.dumps(msg, separators=(",", ":"), allow_nan=False)
+
+
+def _list3(v: Any) -> list[float]:
+    return [float(x) for x in np.asarray(v, dtype=np.float64).reshape(3)]
+
+
+@dataclass
+class Lighting:
+    """A lighting frame's payload (header without seq, and arrays)."""
+
+    header: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+    lights: F64  # the displayed coefficients in float64 (exports are made from these)
+
+    def frame(self, seq: int) -> bytes:
+        return encode_frame({**self.header, "seq": seq}, self.arrays)
+
+
+class Messages:
+    """The messages of one document (it keeps the environment preview's lobes)."""
+
+    def __init__(self, doc: Document) -> None:
+        self.doc = doc
+        self._environment = EnvironmentPreview()
+
+    def lighting(self, *, preview: bool = False, solve_ms: float = 0.0, env: bool = True,
+                 revision: int | None = None) -> Lighting:
+        """A lighting frame of the design as it is (a preview, a drag or the committed
+        one). ``env=False``: the coefficients alone, marked ``partial``."""
+        d = self.doc.design
+        lights = d.lighting.copy()
+        arrays: dict[str, np.ndarray] = {"coeffs": lights.astype(np.float32)}
+        if env:
+            arrays["env"] = self._environment(d.basis, lights)
+        header: dict[str, Any] = {
+            "type": "lighting", "revision": self.doc.revision if revision is None else revision,
+            "preview": preview, "rotation": _list3(d.rotation),
+            "solveMs": round(float(solve_ms), 3)}
+        if not env:
+            header["partial"] = True
+        return Lighting(header, arrays, lights)
+
+    def state(self) -> dict[str, Any]:
+        doc = self.doc
+        p = doc.project
+        strokes = [{"id": s.id, "brush": s.brush, "color": list(s.color),
+                    "points": [list(q) for q in s.points], "radius": s.radius,
+                    "eye": list(s.eye), "rotation": list(s.rotation), "hidden": s.hidden}
+                   for s in p.strokes]
+        c = p.camera
+        return {"type": "state", "revision": doc.revision, "strokes": strokes,
+                "canUndo": doc.can_undo, "canRedo": doc.can_redo,
+                "rotation": list(p.lighting.rotation), "prior": doc.prior_colour(),
+                "scene": doc.scene_settings(),
+                "project": {"name": doc.path.stem, "folder": str(doc.folder)},
+                "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y},
+                "composite": self.composite_state()}
+
+    def composite_state(self) -> dict[str, Any] | None:
+        view = self.doc.composite_view()
+        if view is None:
+            return None
+        cam = view.camera
+        return {"settings": composite_to_json(view.spec), "width": view.width,
+                "height": view.height,
+                "camera": {"eye": _list3(cam.eye), "target": _list3(cam.target),
+                           "fov_y": float(cam.fov_y)},
+                "shadowCatcher": view.shadow_catcher}
+
+    def scene_frame(self) -> bytes:
+        meta, arrays = scene_payload(self.doc.design)
+        return encode_frame({"type": "scene", "revision": self.doc.revision,
+                             "scene": self.doc.scene_settings(), "gpu": meta}, arrays)
