@@ -36,9 +36,11 @@ def count_rays(scene: Scene, samples: int) -> int:
                for s in range(0, scene.n_vertices, CHUNK))
 
 
-def cast_only(scene: Scene, samples: int, caster: RayCaster) -> float:
-    """Seconds of RayCaster.occluded alone over exactly the precompute's rays, chunk by chunk
-    (building each chunk's rays is not timed)."""
+def cast_only(scene: Scene, samples: int, caster: RayCaster, *, nearest: bool = False
+              ) -> float:
+    """Seconds of RayCaster.occluded (``nearest``: first_hit, what the precompute casts
+    with bounces) alone over exactly the precompute's rays, chunk by chunk (building each
+    chunk's rays is not timed)."""
     dirs = fibonacci_sphere(2 * samples)
     offset = RAY_OFFSET * scene.extent
     total = 0.0
@@ -47,7 +49,7 @@ def cast_only(scene: Scene, samples: int, caster: RayCaster) -> float:
         vi, ki = np.nonzero(n @ dirs.T > 0)
         o, d = p[vi] + offset * n[vi], dirs[ki]
         t = time.perf_counter()
-        caster.occluded(o, d)
+        caster.first_hit(o, d) if nearest else caster.occluded(o, d)
         total += time.perf_counter() - t
     return total
 
@@ -76,6 +78,12 @@ def instrumented(split_: _Split) -> Iterator[None]:
             split_.cast += time.perf_counter() - t
             return out
 
+        def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> dict:
+            t = time.perf_counter()
+            out = super().first_hit(origins, directions)
+            split_.cast += time.perf_counter() - t
+            return out
+
     real_table = pipeline.build_glossy_table
 
     def timed_table(*args: object, **kw: object) -> object:
@@ -97,7 +105,7 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
         precompute(scene, basis, samples=samples, cache=None, threads=1)
         wall = time.perf_counter() - t
     projection = wall - parts.build - parts.cast - parts.tables
-    shares = {"ray casting (Embree occluded)": parts.cast, "projection (numpy: cosines, "
+    shares = {"ray casting (Embree nearest hit)": parts.cast, "projection (numpy: cosines, "
               "blocked @ lobes, exact C, bit packing)": projection,
               "glossy tables (GGX metal, 162 lights)": parts.tables,
               "BVH build": parts.build}
@@ -110,8 +118,8 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
 
 
 def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, repeats: int,
-              *, sweep: str, bound: bool) -> np.ndarray:
-    """Rows for one (scene, K); returns D of the last run."""
+              *, sweep: str, bound: bool, bounces: int = 0) -> np.ndarray:
+    """Rows for one (scene, K, bounces); returns D of the last run."""
     n = scene.n_vertices
     rays = count_rays(scene, samples)
     clamped_cosine(basis.sharpness, np.zeros(1))  # warm the lru_cache'd 1D table
@@ -121,29 +129,32 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
     def run() -> None:
         out.clear()
         with PeakMemory() as mem:
-            out.append(precompute(scene, basis, samples=samples, cache=None).diffuse)
+            out.append(precompute(scene, basis, samples=samples, cache=None,
+                                  bounces=bounces).diffuse)
         peaks.append(mem.peak_bytes)
 
-    log(f"precompute N={n:,} K={samples}: {rays:,} rays, {repeats} repeats")
+    log(f"precompute N={n:,} K={samples} bounces={bounces}: {rays:,} rays, {repeats} repeats")
     t = times(run, repeats)
     target = TARGET_PER_100K * n / 100_000 if sweep == "size" else None
-    results.add("precompute", f"N={n:,} ({split(scene)}), K={samples}, 162 lights", t,
+    results.add("precompute", f"N={n:,} ({split(scene)}), K={samples}, 162 lights, "
+                              f"{bounces} bounces", t,
                 target_s=target,
                 notes=f"{rays / med(t) / 1e6:.2f} Mrays/s end to end, {rays:,} rays "
                       f"({rays / n:.0f}/vertex); peak memory +{med(peaks) / 2**20:,.0f} MiB; "
                       f"{med(t) * 1e5 / n:.2f} s per 100k vertices",
                 data={"sweep": sweep, "vertices": n, "samples": samples, "rays": rays,
-                      "peak_bytes": med(peaks)})
+                      "peak_bytes": med(peaks), "bounces": bounces})
     if bound:
         caster = RayCaster(scene.vertices, scene.faces)
         if n <= 50_000:
             cast_only(scene, samples, caster)  # warm-up (the big scenes warm up in the first run)
-        tc = [cast_only(scene, samples, caster) for _ in range(repeats)]
-        results.add("precompute", f"  ray casting alone, same {rays:,} rays ({caster.threads} "
-                                  "threads)", tc,
-                    notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s; {100 * med(tc) / med(t):.0f}% "
-                          "of the precompute's wall time",
-                    data={"sweep": "bound", "vertices": n, "samples": samples, "rays": rays})
+        tc = [cast_only(scene, samples, caster, nearest=True) for _ in range(repeats)]
+        results.add("precompute", f"  ray casting alone, same {rays:,} rays, nearest hit "
+                                  f"({caster.threads} threads)", tc,
+                    notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s; the precompute with "
+                          f"{bounces} bounces is {med(t) / med(tc):.2f}x this bound",
+                    data={"sweep": "bound", "vertices": n, "samples": samples, "rays": rays,
+                          "ratio": med(t) / med(tc), "bounces": bounces})
     return out[0]
 
 
@@ -158,6 +169,8 @@ def run_precompute(results: Results, quick: bool) -> None:
         repeats = 2 if quick or n > 50_000 else 3
         scene = k_scene if n == k_size else sized_scene(n, METAL)
         d = one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True)
+        one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True,
+                  bounces=pipeline.DEFAULT_BOUNCES)
         if n == k_size:
             by_k[256] = d
             breakdown(results, scene, basis, 256)

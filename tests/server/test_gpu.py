@@ -167,7 +167,7 @@ MATERIALS = {
 @pytest.mark.parametrize("name", MATERIALS)
 def test_shader_model_equals_engine_for_every_material(name):
     bunny_vertices = 29394
-    design = Design(default_scene(MATERIALS[name](bunny_vertices)))
+    design = Design(default_scene(MATERIALS[name](bunny_vertices)), bounces=0)  # no glossy bounce
     meta, arrays = scene_payload(design)
     brdf = meta["objects"][0]["brdf"]
     assert brdf["type"] != "table" or name == "merl"  # analytic in GLSL unless measured
@@ -197,7 +197,7 @@ class SmoothLobe(Material):
 
 
 def test_an_unknown_material_is_sampled():
-    design = Design(default_scene(SmoothLobe((0.3, 0.3, 0.3))))
+    design = Design(default_scene(SmoothLobe((0.3, 0.3, 0.3))), bounces=0)  # in the shader
     meta, arrays = scene_payload(design)
     assert meta["objects"][0]["brdf"]["type"] == "table"
     coeffs, ids = lights(design.basis.size, seed=4), np.arange(0, 29394, 13)
