@@ -29,6 +29,10 @@ TRANSFER_VERSION = 4
 DEFAULT_BOUNCES = 3
 
 
+TRANSFER_PARTS = ("", "-vis", "-hitface", "-hituv")
+"""The cached arrays of a direct transfer, by the suffix of their key: D, blocked, hits."""
+
+
 def transfer_key(scene: Scene, basis: SRBFBasis, samples: int) -> str:
     """The cache key of the direct transfer (D, its blocked bits and hits: '-vis', '-hit*')."""
     return cache_key("diffuse", v=TRANSFER_VERSION, geometry=scene.geometry_hash,
@@ -56,8 +60,8 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
         assert found is not None
         hits = found
         if cache:
-            for part, array in (("", diffuse), ("-vis", blocked), ("-hitface", hits.face),
-                                ("-hituv", hits.uv)):
+            arrays: tuple[NDArray, ...] = (diffuse, blocked, hits.face, hits.uv)
+            for part, array in zip(TRANSFER_PARTS, arrays, strict=True):
                 cache.put(key + part, array)
     else:
         diffuse, blocked, hits = loaded
@@ -75,7 +79,7 @@ def cached_direct(scene: Scene, basis: SRBFBasis, samples: int, key: str,
     """D, its blocked bits and hits from the cache, or None when any is missing or stale."""
     if cache is None:
         return None
-    d, bits, face, uv = (cache.get(key + part) for part in ("", "-vis", "-hitface", "-hituv"))
+    d, bits, face, uv = (cache.get(key + part) for part in TRANSFER_PARTS)
     if d is None or bits is None or face is None or uv is None:
         return None
     if d.shape != (scene.n_vertices, basis.size) or len(bits) != scene.n_vertices:

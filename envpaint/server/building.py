@@ -48,11 +48,11 @@ class NeedsConfirmation(EnvpaintError):
 def transfer_cached(scene: Scene, lights: int, samples: int, cache: ArrayCache | None) -> bool:
     """Whether the precompute would load this scene's transfer from the cache (the key is
     the one envpaint.precompute.pipeline.precompute uses)."""
-    from envpaint.precompute.pipeline import transfer_key
+    from envpaint.precompute.pipeline import TRANSFER_PARTS, transfer_key
 
     key = transfer_key(scene, SRBFBasis.icosahedral(lights), samples)
     store = cache if cache is not None else ArrayCache()
-    return all(store.path(key + part).is_file() for part in ("", "-vis", "-hitface", "-hituv"))
+    return all(store.path(key + part).is_file() for part in TRANSFER_PARTS)
 
 
 def admission(project: Project, *, confirmed: bool, cache: ArrayCache | None = None
