@@ -28,6 +28,7 @@ def _cache(tmp_path_factory, monkeypatch):
     unbuilt = tmp_path_factory.getbasetemp() / "no-web-dist"
     unbuilt.mkdir(exist_ok=True)
     monkeypatch.setenv("ENVPAINT_WEB_DIST", str(unbuilt))
+    monkeypatch.setenv("ENVPAINT_HOME", str(tmp_path_factory.getbasetemp() / "cli-home"))
 
 
 def run(*args) -> subprocess.CompletedProcess:
