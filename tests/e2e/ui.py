@@ -131,12 +131,13 @@ def drop_file(page, name: str, data: bytes, mime: str = "application/octet-strea
     }""", [name, list(data), mime])
 
 
-def idle_view(page, seconds: float) -> None:
+def idle_view(page, seconds: float, *, tries: int = 10) -> None:
     """Wait until the view has drawn no frame for ``seconds`` (no input meanwhile)."""
     drawn = page.evaluate("window.envpaint.frames().frames")
-    while True:
+    for _ in range(tries):
         time.sleep(seconds)
         now = page.evaluate("window.envpaint.frames().frames")
         if now == drawn:
             return
         drawn = now
+    raise AssertionError(f"the view kept drawing: never {seconds} s without a frame")
