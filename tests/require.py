@@ -13,7 +13,7 @@ import os
 import pytest
 
 FLAG = "ENVPAINT_REQUIRE_REFERENCE"
-WORDS = ("mitsuba", "drjit", "llvm")
+WORDS = ("mitsuba", "drjit", "llvm", "blender")
 
 
 def _reason(longrepr: object) -> str:

@@ -99,6 +99,9 @@ def make_app(session: Session, access: Access, dist: Path, *,
     app.router.add_post("/api/upload", upload)
     app.router.add_get("/api/plate", plate)
     app.router.add_get("/api/composite", composite_image)
+    from envpaint.server.live import add_live_map  # the Blender add-on's map (docs/blender.md)
+
+    add_live_map(app, session, export_lock)
     app.router.add_get("/{path:.+}", static)
 
     async def lifecycle(app: web.Application) -> AsyncIterator[None]:
