@@ -1,16 +1,14 @@
 // Drag and drop onto the page: meshes are uploaded into the scene, photos become the background plate.
 
 import type { App } from "../app";
-import { PLATE_EXTENSIONS } from "./photo";
-import { MESH_EXTENSIONS } from "./scene";
+import { BRDF, isOfType, MESH, PLATE } from "../filetypes";
 
 export type DroppedKind = "mesh" | "plate" | "brdf" | null;
 
 export function kindOf(fileName: string): DroppedKind {
-  const ext = fileName.toLowerCase().replace(/^.*(\.[^.]+)$/, "$1");
-  if (MESH_EXTENSIONS.includes(ext)) return "mesh";
-  if (PLATE_EXTENSIONS.includes(ext)) return "plate";
-  if (ext === ".binary") return "brdf";
+  if (isOfType(fileName, MESH)) return "mesh";
+  if (isOfType(fileName, PLATE)) return "plate";
+  if (isOfType(fileName, BRDF)) return "brdf";
   return null;
 }
 
@@ -29,7 +27,7 @@ export function installDrop(app: App, root: HTMLElement, on: { mesh(f: File): Pr
       if (kind === "mesh") void on.mesh(f);
       else if (kind === "plate") void on.plate(f);
       else if (kind === "brdf") app.messages.error(`${f.name}: a MERL BRDF belongs to an object's material — choose "Measured (MERL)" in the Scene panel and upload it there.`);
-      else app.messages.error(`${f.name}: not a file the designer opens (meshes: OBJ, PLY, STL, GLB; photos: PNG, JPEG, EXR, HDR).`);
+      else app.messages.error(`${f.name}: not a file the designer opens (meshes: ${MESH.names}; photos: ${PLATE.names}).`);
     }
   });
 }

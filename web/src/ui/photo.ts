@@ -7,6 +7,7 @@
 import type { App } from "../app";
 import type { CompositeSettings, CompositeState, ServerMessage } from "../protocol.gen";
 import { linearToHex, type RGB } from "../colour";
+import { acceptOf, isOfType, PLATE } from "../filetypes";
 import { saveBlob } from "../net/http";
 import { applyPicked } from "../tools/eyedropper";
 import { viewPitch } from "../view/plateCamera";
@@ -14,7 +15,6 @@ import { button, filePicker, h, icon, row, select } from "./dom";
 import { ICONS } from "./icons";
 import { prefixed } from "./materials";
 
-export const PLATE_EXTENSIONS = [".png", ".jpg", ".jpeg", ".exr", ".hdr"];
 const THUMB_WIDTH = 256;
 
 /** The plate pixel (column, row; pixel i centred at i) under a point at fractions (fx, fy) of the plate. */
@@ -41,7 +41,7 @@ export function compositeQuery(format: string, exposure: number): string {
 }
 
 export function isPlateFile(name: string): boolean {
-  return PLATE_EXTENSIONS.some((ext) => name.toLowerCase().endsWith(ext));
+  return isOfType(name, PLATE);
 }
 
 /** plate.pick requests waiting for their plate.colour (answered over the socket by seq). */
@@ -140,7 +140,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     messages.info(`${file.name} is the background plate.`);
     await showPlate(composite(), true);
   };
-  const picker = filePicker("plate-file", PLATE_EXTENSIONS.join(","), (f) => void load(f));
+  const picker = filePicker("plate-file", acceptOf(PLATE), (f) => void load(f));
 
   // ---- settings bound to state.composite.settings; each change sends composite.set
   const send = (change: Partial<CompositeSettings> | null) => {

@@ -4,11 +4,11 @@
 
 import type { App } from "../app";
 import type { ObjectSettings, SceneSettings } from "../protocol.gen";
+import { acceptOf, MESH } from "../filetypes";
 import { button, filePicker, h, icon, row, select } from "./dom";
 import { ICONS } from "./icons";
 import { defaultMaterial, materialEditor, prefixed, type Material } from "./materials";
 
-export const MESH_EXTENSIONS = [".obj", ".ply", ".stl", ".glb", ".gltf"];
 
 /** An object name derived from a file name, unique among `taken`. */
 export function uniqueName(fileName: string, taken: string[]): string {
@@ -33,12 +33,12 @@ export class ScenePanel {
     this.ground.addEventListener("change", () => this.edit((d) => { d.ground = this.ground.checked; }));
     this.apply = button("Apply & precompute", "scene-apply", () => this.send(), { class: "btn primary", disabled: true });
     this.revert = button("Revert", "scene-revert", () => { this.draft = null; this.render(); }, { disabled: true });
-    const picker = filePicker("mesh-file", MESH_EXTENSIONS.join(","), (f) => void this.openMesh(f));
+    const picker = filePicker("mesh-file", acceptOf(MESH), (f) => void this.openMesh(f));
     const open = button(h("span", { class: "inline" }, icon(ICONS.plus), "Open mesh…"), "mesh-open", () => picker.click());
     this.el = h("div", { class: "stack" },
       this.objects,
       h("div", { class: "inline" }, open, h("label", { class: "check small" }, this.replace, "replace current"), picker),
-      h("p", { class: "muted small" }, "OBJ, PLY, STL or GLB — or drop a file on the page."),
+      h("p", { class: "muted small" }, `${MESH.names} — or drop a file on the page.`),
       row("Ground", h("label", { class: "check" }, this.ground, "plane at y = 0")),
       row("Basis", this.basis),
       h("div", { class: "inline end" }, this.revert, this.apply),
