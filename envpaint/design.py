@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,9 @@ from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke, coverage
 from envpaint.transfer import SceneTransfer
+
+if TYPE_CHECKING:
+    from envpaint.attainment import Attainment
 
 F64 = NDArray[np.float64]
 
@@ -112,7 +115,8 @@ class Design:
                              self.basis.rotation_operator(euler_matrix(stroke.rotation)))
         w_brush = brush_weights(rows, self.transfer.front(ids), stroke.brush)
         targets = np.broadcast_to(stroke.color, (len(ids), 3))
-        return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode)
+        return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode,
+                                  strength=stroke.strength, locked=stroke.locked)
 
     def add_stroke(self, stroke: Stroke) -> F64:
         """Add (or replace, by id) a stroke and re-solve. Returns the new coefficients."""
@@ -127,7 +131,8 @@ class Design:
         return self.coefficients
 
     def update_stroke(self, stroke_id: str, **changes: Any) -> F64:
-        """Change a stroke's colour, brush, points, radius or visibility, and re-solve."""
+        """Change a stroke's colour, brush, points, radius, visibility, strength or lock,
+        and re-solve."""
         if stroke_id not in self.strokes:
             raise StrokeError(f"no stroke with id {stroke_id!r}")
         return self.add_stroke(dataclasses.replace(self.strokes[stroke_id], **changes))
@@ -152,6 +157,13 @@ class Design:
                 if part is not None:
                     self.solver.add(s.id, part)
             self.coefficients = self.solver.solve()
+
+    def attainment(self) -> Attainment:
+        """Per stroke: its colour, the colour it got, the relative miss and, for a missed
+        stroke, what holds it back (envpaint/attainment.py)."""
+        from envpaint.attainment import attainment
+
+        return attainment(self)
 
     # -- rotation ---------------------------------------------------------------------
     def set_rotation(self, angles: F64) -> None:

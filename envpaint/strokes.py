@@ -21,6 +21,8 @@ from envpaint.scene import Scene
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+#: the largest stroke strength (a lock is stronger still: maths/solver.py LOCK)
+MAX_STRENGTH = 100.0
 
 
 def _vector(name: str, value: object, shape: tuple[int, ...]) -> F64:
@@ -40,6 +42,8 @@ class Stroke:
     """A painted stroke. Positions are world space; ``color`` is linear RGB (may exceed 1).
 
     rotation : Euler angles (radians) of the environment rotation when it was painted.
+    strength : how hard the stroke pulls towards its colour (> 0; 1 is the default), whatever
+        its size. locked : met wherever the other strokes allow it (docs/solver.md).
     """
 
     id: str
@@ -50,6 +54,8 @@ class Stroke:
     eye: F64
     rotation: F64 = field(default_factory=lambda: np.zeros(3))
     hidden: bool = False
+    strength: float = 1.0
+    locked: bool = False
 
     def __post_init__(self) -> None:
         if self.brush not in BRUSHES:
@@ -67,6 +73,15 @@ class Stroke:
         object.__setattr__(self, "eye", _vector("eye", self.eye, (3,)))
         object.__setattr__(self, "rotation", _vector("rotation", self.rotation, (3,)))
         object.__setattr__(self, "radius", float(self.radius))
+        try:
+            strength = float(self.strength)
+        except (TypeError, ValueError):
+            raise StrokeError(f"stroke strength must be a number, got {self.strength!r}") from None
+        if not (np.isfinite(strength) and 0 < strength <= MAX_STRENGTH):
+            raise StrokeError(f"stroke strength must be > 0 and <= {MAX_STRENGTH:g}, "
+                              f"got {self.strength!r}")
+        object.__setattr__(self, "strength", strength)
+        object.__setattr__(self, "locked", bool(self.locked))
 
 
 def coverage(stroke: Stroke, scene: Scene, caster: RayCaster, tree: cKDTree
