@@ -146,10 +146,13 @@ class Compositing:
         return CompositeJob(self.project, spec, self.resolve_plate(spec), frozen)
 
 
-def render_job(job: CompositeJob, plates: Plates, fmt: str, exposure: float
-               ) -> tuple[bytes, str]:
+def render_job(job: CompositeJob, plates: Plates, fmt: str) -> tuple[bytes, str]:
     """(file bytes, file name) of the composite, as ``envpaint composite`` renders it;
-    ``fmt`` is one of FORMATS (zip: the PNG, the EXR and the environment map)."""
+    ``fmt`` is one of FORMATS (zip: the PNG, the EXR and the environment map).
+
+    The composite is at the photo's own exposure, whatever the view's (docs/compositing.md,
+    "Exposure"): outside the object and its shadow the PNG of an 8-bit plate is the
+    photo's own pixels."""
     from envpaint.composite.output import encode_composite
     from envpaint.composite.render import render_composite
 
@@ -161,17 +164,17 @@ def render_job(job: CompositeJob, plates: Plates, fmt: str, exposure: float
     stem = file_stem(job.project)
     if fmt != "zip":
         name = f"{stem}-composite.{fmt}"
-        return encode_composite(Path(name), result.image, exposure), name
-    return _zip(job, result.image, stem, exposure), f"{stem}-composite.zip"
+        return encode_composite(Path(name), result.image), name
+    return _zip(job, result.image, stem), f"{stem}-composite.zip"
 
 
-def _zip(job: CompositeJob, image: F32, stem: str, exposure: float) -> bytes:
+def _zip(job: CompositeJob, image: F32, stem: str) -> bytes:
     from envpaint.composite.output import encode_composite
     from envpaint.export import environment_image
     from envpaint.io.exr import encode_exr
 
     env = environment_image(job.design.basis, job.design.lighting, ENV_WIDTH, preset="mitsuba")
-    files = {f"{stem}-composite.png": encode_composite(Path("c.png"), image, exposure),
+    files = {f"{stem}-composite.png": encode_composite(Path("c.png"), image),
              f"{stem}-composite.exr": encode_composite(Path("c.exr"), image),
              f"{stem}-environment.exr": encode_exr(env)}
     out = io.BytesIO()

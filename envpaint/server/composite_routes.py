@@ -40,31 +40,28 @@ async def plate_endpoint(request: web.Request, session: Session) -> web.StreamRe
                         headers={"Cache-Control": "no-store"})
 
 
-def _query(request: web.Request) -> tuple[str, float]:
+def _query(request: web.Request) -> str:
     fmt = request.query.get("format", "png")
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}")
-    try:
-        exposure = float(request.query.get("exposure", "0"))
-    except ValueError:
-        raise ValueError("exposure must be a number of stops") from None
-    if not -20 <= exposure <= 20:
-        raise ValueError("exposure must be from -20 to 20 stops")
-    return fmt, exposure
+    if "exposure" in request.query:  # the view's exposure is the view's (docs/compositing.md)
+        raise ValueError("exposure: the composite is written at the photo's own exposure "
+                         "and takes none")
+    return fmt
 
 
 async def composite_endpoint(request: web.Request, session: Session, lock: asyncio.Lock
                              ) -> web.StreamResponse:
-    """GET /api/composite?format=png|exr|zip&exposure=stops."""
+    """GET /api/composite?format=png|exr|zip, at the photo's own exposure."""
     try:
-        fmt, exposure = _query(request)
+        fmt = _query(request)
     except ValueError as exc:
         return _fail(400, str(exc))
     doc = session.doc
     try:
         async with lock:  # one export at a time
             job = await session.run_on_worker(doc.composite_job)
-            data, name = await asyncio.to_thread(render_job, job, doc.plates, fmt, exposure)
+            data, name = await asyncio.to_thread(render_job, job, doc.plates, fmt)
     except EnvpaintError as exc:
         return _fail(400, str(exc))
     headers: dict[str, Any] = {"Content-Disposition": f'attachment; filename="{name}"',

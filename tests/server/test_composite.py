@@ -343,8 +343,8 @@ def test_composite_downloads_are_the_engines(editor, dist, tmp_path):
         async with served(editor, dist) as srv:
             c = await srv.client()
             await _set(c, _settings(antialias=2))
-            return {fmt: await fetch(srv, format=fmt, exposure="1")
-                    for fmt in ("exr", "png", "zip")}, await fetch(srv, format="tiff")
+            return {fmt: await fetch(srv, format=fmt) for fmt in ("exr", "png", "zip")}, \
+                [await fetch(srv, format="tiff"), await fetch(srv, format="png", exposure="-1")]
 
     got, wrong = run(go())
     spec = editor.project.composite
@@ -361,7 +361,7 @@ def test_composite_downloads_are_the_engines(editor, dist, tmp_path):
     assert (image != plate).any(axis=2).mean() > 0.05  # the bunny and its shadow are in it
     status, disposition, data = got["png"]
     assert status == 200 and f"{stem}-composite.png" in disposition
-    exact(np.asarray(Image.open(io.BytesIO(data))), to_srgb8(expected, 1.0))
+    exact(np.asarray(Image.open(io.BytesIO(data))), to_srgb8(expected))  # the photo's exposure
     status, disposition, data = got["zip"]
     assert status == 200 and f"{stem}-composite.zip" in disposition
     with zipfile.ZipFile(io.BytesIO(data)) as z:
@@ -371,10 +371,12 @@ def test_composite_downloads_are_the_engines(editor, dist, tmp_path):
         exact(_read_exr(z.read(f"{stem}-composite.exr"), tmp_path), expected)
         env = _read_exr(z.read(f"{stem}-environment.exr"), tmp_path, "env.exr")
         png = np.asarray(Image.open(io.BytesIO(z.read(f"{stem}-composite.png"))))
-    exact(png, to_srgb8(expected, 1.0))
+    exact(png, to_srgb8(expected))
     assert env.shape == (1024, 2048, 3)
     exact(env, environment_image(editor.design.basis, editor.design.lighting, 2048))
-    assert wrong[0] == 400 and b"format" in wrong[2]
+    assert wrong[0][0] == 400 and b"format" in wrong[0][2]
+    # the view's exposure is no part of a composite: one asked for is refused, not ignored
+    assert wrong[1][0] == 400 and b"photo's own exposure" in wrong[1][2]
 
 
 def test_edits_go_on_while_a_composite_renders(editor, dist):

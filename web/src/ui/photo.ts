@@ -36,8 +36,9 @@ export function plateKey(c: CompositeState | null | undefined): string {
   return c ? `${c.settings.plate}|${c.width}x${c.height}` : "";
 }
 
-export function compositeQuery(format: string, exposure: number): string {
-  return `/api/composite?format=${encodeURIComponent(format)}&exposure=${Number(exposure.toFixed(4))}`;
+/** The composite's download: at the photo's own exposure, whatever the view's (docs/compositing.md). */
+export function compositeQuery(format: string): string {
+  return `/api/composite?format=${encodeURIComponent(format)}`;
 }
 
 export function isPlateFile(name: string): boolean {
@@ -181,7 +182,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     exportButton.disabled = true;
     try {
       const project = (store.state?.project.name ?? "envpaint").replace(/\.json$/i, "");
-      const { blob, name } = await app.http.download(compositeQuery(format.value, store.exposure), `${project}-composite.${format.value}`);
+      const { blob, name } = await app.http.download(compositeQuery(format.value), `${project}-composite.${format.value}`);
       saveBlob(blob, name);
       messages.info(`Exported ${name}`);
     } catch (err) {

@@ -33,8 +33,9 @@ describe("photo panel helpers", () => {
   });
 
   it("composite export query, plate files", () => {
-    expect(compositeQuery("zip", 0)).toBe("/api/composite?format=zip&exposure=0");
-    expect(compositeQuery("png", -1.25)).toBe("/api/composite?format=png&exposure=-1.25");
+    // at the photo's own exposure: the view's is no part of the request
+    expect(compositeQuery("zip")).toBe("/api/composite?format=zip");
+    expect(compositeQuery("png")).toBe("/api/composite?format=png");
     for (const name of ["a.PNG", "b.jpg", "c.jpeg", "d.exr", "e.HDR"]) expect(isPlateFile(name)).toBe(true);
     expect(isPlateFile("x.tif")).toBe(false);
   });
