@@ -1,6 +1,11 @@
 """Rebuild envpaint/data/example.json: the bunny on its ground with a few painted strokes.
 
-Stroke points are bunny/ground vertices chosen by their normals, so they lie on the surface.
+The colours are those one lighting gives (a warm sun low on the left, a blue fill from the
+right, a dim sky), rounded to two decimals, so every stroke can be met: the example shows
+a warm key, a cool fill, a highlight where the sun is mirrored and the bunny's shadow on
+the floor (tests/test_attainment.py checks each is within 15% and that the shadow and the
+highlight show). Stroke points are bunny/ground vertices chosen by their normals or taken
+from the ground grid, so they lie on the surface.
 """
 
 from dataclasses import replace
@@ -25,20 +30,20 @@ def pick(scene, obj: int, normal, near) -> tuple[float, float, float]:
 def main() -> None:
     scene = default_scene()
     strokes = [
-        StrokeSpec("warm-key", "diffuse", (1.0, 0.62, 0.32),
+        StrokeSpec("warm-key", "diffuse", (0.63, 0.53, 0.46),
                    (pick(scene, 0, (-0.6, 0.6, 0.5), (-0.3, 0.7, 0.3)),), 0.12, EYE),
-        StrokeSpec("cool-fill", "diffuse", (0.12, 0.2, 0.42),
+        StrokeSpec("cool-fill", "diffuse", (0.22, 0.23, 0.29),
                    (pick(scene, 0, (0.7, 0.2, 0.6), (0.35, 0.4, 0.3)),), 0.12, EYE),
-        StrokeSpec("highlight", "specular", (3.0, 2.9, 2.7),
-                   (pick(scene, 0, (0.0, 0.8, 0.6), (0.0, 0.85, 0.2)),), 0.05, EYE),
-        StrokeSpec("shadow", "diffuse", (0.05, 0.05, 0.06),
-                   (pick(scene, 1, (0, 1, 0), (0.75, 0.0, -0.1)),), 0.15, EYE),
-        StrokeSpec("floor", "diffuse", (0.7, 0.66, 0.6),
+        StrokeSpec("highlight", "specular", (0.89, 0.73, 0.58),
+                   ((-0.0309, 0.3918, 0.3413),), 0.04, EYE),
+        StrokeSpec("shadow", "diffuse", (0.21, 0.19, 0.2),
+                   (pick(scene, 1, (0, 1, 0), (0.42, 0.0, 0.3)),), 0.15, EYE),
+        StrokeSpec("floor", "diffuse", (0.74, 0.62, 0.53),
                    (pick(scene, 1, (0, 1, 0), (-1.2, 0.0, 1.2)),), 0.3, EYE),
     ]
     project = Project.default()
     objects = (replace(project.scene.objects[0],
-                       material=MaterialSpec.ggx_dielectric(0.3, albedo=(0.8, 0.8, 0.8))),)
+                       material=MaterialSpec.ggx_dielectric(0.12, albedo=(0.8, 0.8, 0.8))),)
     project = replace(project, scene=replace(project.scene, objects=objects),
                       strokes=tuple(strokes))
     save_project(Path(__file__).parents[1] / "envpaint" / "data" / "example.json", project)

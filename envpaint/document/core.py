@@ -31,6 +31,16 @@ from typing import Any
 import numpy as np
 
 from envpaint.design import Design, constant_prior
+from envpaint.document.building import (
+    Report,
+    Roots,
+    admission,
+    build_design,
+    check_paths,
+    prior_coefficients,
+    project_names,
+    scene_key,
+)
 from envpaint.document.composite import Compositing, matched_camera
 from envpaint.document.history import EditHistory, Snapshot
 from envpaint.document.live import Drag, LiveEdits, vec3
@@ -49,16 +59,6 @@ from envpaint.project import (
     parse_project,
     resolve_path,
     save_project,
-)
-from envpaint.server.building import (
-    Report,
-    Roots,
-    admission,
-    build_design,
-    check_paths,
-    prior_coefficients,
-    project_names,
-    scene_key,
 )
 from envpaint.workflow import project_with_design, stroke_from_spec, stroke_to_spec
 

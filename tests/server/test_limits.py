@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from envpaint.document import Document
+from envpaint.document import Document, limits
+from envpaint.document.building import transfer_cached
 from envpaint.precompute.cache import ArrayCache
-from envpaint.server import limits
-from envpaint.server.building import transfer_cached
 from tests.reliability.conftest import ball_project
 
 from .conftest import run, served
