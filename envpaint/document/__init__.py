@@ -9,11 +9,11 @@ the designer's server alike; nothing here knows the WebSocket.
     doc.undo()                                           # bit-identical lights again
 """
 
+from envpaint.document.building import Cancelled, NeedsConfirmation
 from envpaint.document.composite import CompositeJob, CompositeView, render_job
 from envpaint.document.core import Document
 from envpaint.document.history import HISTORY_LIMIT, Snapshot
 from envpaint.document.workspace import document_path, fit_transform
-from envpaint.server.building import Cancelled, NeedsConfirmation
 
 __all__ = ["HISTORY_LIMIT", "Cancelled", "CompositeJob", "CompositeView", "Document",
            "NeedsConfirmation", "Snapshot", "document_path", "fit_transform", "render_job"]

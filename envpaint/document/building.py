@@ -20,12 +20,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.design import Design
+from envpaint.document import limits
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import Project, check_paths
 from envpaint.scene import Scene
-from envpaint.server import limits
 from envpaint.workflow import Report, design_from_project, prior_coefficients, scene_key
 
 F64 = NDArray[np.float64]

@@ -20,13 +20,13 @@ from typing import Any
 from aiohttp import web
 
 from envpaint.composite.plate import MAX_PIXELS, check_size, load_plate, plate_size
+from envpaint.document import limits
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.filetypes import BRDF, IMAGE, MESH, PLATE
 from envpaint.io.envmap import PRESETS
 from envpaint.io.images import load_image
 from envpaint.io.mesh import load_mesh
 from envpaint.materials.merl import load_merl
-from envpaint.server import limits
 from envpaint.server.session import Session
 
 EXPORT_WIDTHS = (64, 8192)

@@ -77,3 +77,48 @@ def test_scene_set_takes_every_basis_a_project_may_have(basis):
     else:
         with pytest.raises(ProtocolError, match="basis"):
             parse_client_message(text)
+
+
+def test_the_one_table_handles_every_client_message_in_a_lane_of_the_schema():
+    from envpaint.server.handlers import HANDLERS
+    from envpaint.server.protocol import LANES, lanes
+
+    assert set(HANDLERS) == set(client_types()) == set(lanes())
+    assert {lane.lane for lane in lanes().values()} == set(LANES)
+    # what the lanes say, as the session schedules it (docs/server.md, The session)
+    assert lanes()["stroke.preview"].lane == "preview" and lanes()["rotate.move"].lane == "drag"
+    assert lanes()["plate.pick"].lane == "read" and lanes()["hello"].lane == "now"
+    kept = {k for k, v in lanes().items() if v.lane == "edit" and not v.changes_lights}
+    assert kept == {"camera.set", "project.save", "composite.set", "rotate.start",
+                    "preview.drop", "view.set"}
+    assert {k for k, v in lanes().items() if v.precomputes} == {
+        "scene.set", "project.open", "history.restore", "project.example"}
+
+
+def test_a_page_of_another_protocol_version_is_told_to_reload(tmp_path, dist):
+    from envpaint.document import Document
+    from envpaint.server.protocol import protocol_version
+
+    from .conftest import new_project, run, served
+
+    doc = Document.open(new_project(tmp_path / "p"))
+
+    async def go():
+        async with served(doc, dist) as srv:
+            answers = []
+            for hello in ({"type": "hello", "seq": 1, "protocol": protocol_version() + 1},
+                          {"type": "hello", "seq": 1}):
+                c = await srv.client(hello=False)
+                await c.ws.send_str(json.dumps(hello))
+                answers.append(await c.until(lambda m: m["type"] == "error"))
+                answers[-1] += await c.quiet(0.5)
+            good = await srv.client()  # hello() checks its welcome
+            return answers, len(srv.running.session.clients), good
+
+    answers, greeted, _ = run(go())
+    for got in answers:
+        assert [m["type"] for m in got] == ["welcome", "error"]
+        assert got[0]["protocol"] == protocol_version()
+        assert "reload the page" in got[1]["message"] and got[1]["seq"] == 1
+    assert "speaks no protocol version" in answers[1][1]["message"]
+    assert greeted == 1  # only the page that speaks this version
