@@ -77,6 +77,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     _, design = _load(args)
     path = _write_env(design, Path(args.output), args.width, args.preset, args.half)
     print(f"environment map ({args.width}x{args.width // 2}, {args.preset}): {path}")
+    print(design.attainment().table())
     return 0
 
 
@@ -102,6 +103,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                            env_preset=args.env_preset or "mitsuba")
     save_image(args.output, image, exposure=args.exposure or 0.0)
     print(f"render ({image.shape[1]}x{image.shape[0]}): {args.output}")
+    print(design.attainment().table())
     return 0
 
 
