@@ -10,10 +10,10 @@ the designer's server alike; nothing here knows the WebSocket.
 """
 
 from envpaint.document.building import Cancelled, NeedsConfirmation
-from envpaint.document.composite import CompositeJob, CompositeView, render_job
+from envpaint.document.composite import FORMATS, CompositeJob, CompositeView, render_job
 from envpaint.document.core import Document
 from envpaint.document.history import HISTORY_LIMIT, Snapshot
 from envpaint.document.workspace import document_path, fit_transform
 
-__all__ = ["HISTORY_LIMIT", "Cancelled", "CompositeJob", "CompositeView", "Document",
+__all__ = ["FORMATS", "HISTORY_LIMIT", "Cancelled", "CompositeJob", "CompositeView", "Document",
            "NeedsConfirmation", "Snapshot", "document_path", "fit_transform", "render_job"]

@@ -12,8 +12,7 @@ from typing import Any
 
 from aiohttp import web
 
-from envpaint.document import render_job
-from envpaint.document.composite import FORMATS
+from envpaint.document import FORMATS, render_job
 from envpaint.errors import EnvpaintError
 from envpaint.server.session import Session
 
