@@ -10,7 +10,7 @@ is the unoccluded integral minus what is blocked:
 
 B comes from the material's table (materials/tables.py) and the sum runs over the same
 Fibonacci directions the precompute cast rays along, whose blocked bits it kept. This is
-view-dependent visibility, weighted by the BRDF lobe: DESIGN.md's cheaper baseline
+view-dependent visibility, weighted by the BRDF lobe: the cheaper baseline (docs/solver.md)
 (D / C) B weights visibility by the cosine only and is 11% too bright on the bunny's sides,
 whose mirror directions look into the ground (measured against Mitsuba 3).
 

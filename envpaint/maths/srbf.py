@@ -2,7 +2,7 @@
 
 G(w; xi, lam) = exp(lam (w . xi - 1)): peak 1 at the axis xi, sharpness lam > 0.
 The environment is L(w) = sum_j l_j G(w; xi_j, lam), one RGB coefficient per light.
-All closed forms are in DESIGN.md section 2 and docs/conventions.md.
+All closed forms are in docs/solver.md ("Lights"); the frame is docs/conventions.md.
 """
 
 from __future__ import annotations

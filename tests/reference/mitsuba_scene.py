@@ -1,8 +1,8 @@
 """Mitsuba 3 as an independent reference renderer for envpaint's forward render.
 
-DESIGN.md section 5: render the same meshes, materials and exported environment map with
-Mitsuba's ``direct`` integrator (direct light with visibility, like envpaint's transfer)
-and read its radiance at chosen vertices by tracing rays from the eye side.
+docs/solver.md, "How we know it is right": render the same meshes, materials and exported
+environment map with Mitsuba's ``direct`` integrator (direct light with visibility, like
+envpaint's transfer) and read its radiance at chosen vertices by tracing rays from the eye side.
 
 - ``mitsuba_scene`` builds a loaded ``mi.Scene`` from an envpaint ``Scene`` and a lat-long
   raster (H, W, 3) in envpaint's export layout. Each object is a ``mi.Mesh`` made from our

@@ -1,4 +1,4 @@
-"""envpaint's forward render against Mitsuba 3 (DESIGN.md section 5).
+"""envpaint's forward render against Mitsuba 3 (docs/solver.md, "How we know it is right").
 
 The same meshes (our per-vertex normals), materials and exported lat-long raster are
 rendered by Mitsuba's ``direct`` integrator, and its radiance is read at chosen vertices
@@ -200,7 +200,7 @@ def test_ground_shadow_matches_mitsuba(vectorised: None, lambert: Design,
 
 def test_ggx_metal_bunny_matches_mitsuba(vectorised: None, ggx: Design,
                                          environment: np.ndarray, bunny_ids: np.ndarray) -> None:
-    """The glossy transfer T' ~ (D / C) B of DESIGN.md section 2 against the exact integral.
+    """The glossy transfer T' ~ (D / C) B (docs/solver.md, "Transfer") against the exact integral.
 
     The test below without the ground and the Lambert checks isolate the glossy tables,
     the BRDF and D; this one adds the ground, which cuts the mirror directions of the
