@@ -130,6 +130,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def check_serve(args: argparse.Namespace) -> None:
+    if args.example and args.target is not None:
+        raise cliargs.Usage("--example opens the bundled example: give no PROJECT.json or "
+                            "MESH with it")
     if args.ready_file is not None:
         cliargs.writable_file(args.ready_file)
     if args.folder is not None:
@@ -142,7 +145,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return serve(args.target, port=args.port, host=args.host, browser=not args.no_browser,
                  folder=args.folder, ready_file=args.ready_file, upload_mb=args.max_upload_mb,
                  allow_folders=args.allow_folder, keep_versions=args.keep_versions,
-                 progress=_progress(args, unit=None))
+                 progress=_progress(args, unit=None), example=args.example)
 
 
 def _env_options(s: argparse.ArgumentParser) -> None:
@@ -209,7 +212,8 @@ def _add_serve(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("serve", help="open the designer (a local web page) on a design",
                        description="Open the designer in the browser. With no argument: the "
                        "workspace's last design ($ENVPAINT_HOME/untitled.json, by default "
-                       "~/.local/share/envpaint/untitled.json); with a PROJECT.json: that "
+                       "~/.local/share/envpaint/untitled.json, empty at first); with "
+                       "--example: the bundled showcase; with a PROJECT.json: that "
                        "file, autosaved in place; with a mesh: a new project <stem>.json "
                        "beside it.")
     s.add_argument("target", nargs="?", metavar="PROJECT.json | MESH",
@@ -221,6 +225,9 @@ def _add_serve(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--no-browser", action="store_true", help="do not open a browser")
     s.add_argument("--folder", metavar="DIR",
                    help="workspace folder for a new design or a mesh's project")
+    s.add_argument("--example", action="store_true",
+                   help="open a fresh copy of the bundled showcase example (example.json in "
+                   "the workspace folder; an earlier one is kept as a version)")
     s.add_argument("--ready-file", metavar="FILE",
                    help="write the URL to this file once listening")
     s.add_argument("--max-upload-mb", type=cliargs.positive_megabytes, default=200.0,

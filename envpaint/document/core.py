@@ -53,13 +53,16 @@ from envpaint.project import (
     History,
     PriorSpec,
     Project,
+    ViewSpec,
     dump_project,
     list_versions,
     load_project,
     parse_project,
     resolve_path,
     save_project,
+    view_from_json,
 )
+from envpaint.project.codec import jsonable
 from envpaint.workflow import project_with_design, stroke_from_spec, stroke_to_spec
 
 SceneKey = tuple[Any, ...]
@@ -191,11 +194,11 @@ class Document(LiveEdits, Compositing):
         self._adopt(target)
 
     def _adopt(self, target: Project) -> None:
-        """``target`` as the document, but for the file, the camera and the composite (an
-        undo after "save as" stays in the new file)."""
+        """``target`` as the document, but for the file, the camera, the composite and the
+        view (an undo after "save as" stays in the new file)."""
         self.project = dataclasses.replace(target, camera=self.project.camera,
                                            composite=self.project.composite,
-                                           path=self.project.path)
+                                           view=self.project.view, path=self.project.path)
 
     def _match_strokes(self, target: Project) -> None:
         """Make the design's strokes those of ``target`` (in its order), re-solving only
@@ -312,6 +315,16 @@ class Document(LiveEdits, Compositing):
 
         self._change(apply, undoable=False)
 
+    def set_view(self, settings: dict[str, Any]) -> None:
+        """Remember the view settings (exposure, backdrop; saved, not an undo step)."""
+        doc = {**jsonable(self.project.view or ViewSpec()), **settings}
+        view = view_from_json(doc, self.path)
+
+        def apply() -> None:
+            self.project = dataclasses.replace(self.project, view=view)
+
+        self._change(apply, undoable=False)
+
     # -- scene ---------------------------------------------------------------------------
     def scene_settings(self) -> dict[str, Any]:
         """The scene as settings: objects in the project file's format, ground (a flag)
@@ -406,6 +419,16 @@ class Document(LiveEdits, Compositing):
         design = self._build(project, progress, cancel, confirmed=confirmed)
         self._reset(project, design)
         self.revision += 1
+
+    def open_example(self, *, progress: Report | None = None,
+                     cancel: threading.Event | None = None, confirmed: bool = False) -> None:
+        """Open a fresh copy of the bundled example as example.json of the project folder
+        (an earlier one is kept as a version), as ``open_project``."""
+        from envpaint.document.workspace import EXAMPLE, write_example
+
+        self._settle()
+        write_example(self.folder, self.keep_versions)
+        self.open_project(EXAMPLE, progress=progress, cancel=cancel, confirmed=confirmed)
 
     def restore_version(self, number: int, *, progress: Report | None = None,
                         cancel: threading.Event | None = None, confirmed: bool = False) -> None:

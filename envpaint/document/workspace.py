@@ -1,5 +1,6 @@
-"""Which project file `envpaint serve` opens: the workspace's, a given project, or a new one
-made around a mesh. The file is the document: the session autosaves into it."""
+"""Which project file `envpaint serve` opens: the workspace's, a given project, the bundled
+example, or a new one made around a mesh. The file is the document: the session autosaves
+into it."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import numpy as np
 
 from envpaint.errors import InputError, ProjectError
 from envpaint.filetypes import MESH
-from envpaint.io.atomic import write_atomic
+from envpaint.io.history import DEFAULT_KEEP
 from envpaint.io.mesh import load_mesh
 from envpaint.project import (
     GroundSpec,
@@ -27,6 +28,7 @@ from envpaint.project import (
 from envpaint.workflow import example_project_path
 
 UNTITLED = "untitled.json"
+EXAMPLE = "example.json"
 MESH_SUFFIXES = MESH.endings  # envpaint/data/filetypes.json
 
 
@@ -36,10 +38,18 @@ def workspace_home() -> Path:
     return Path(env) if env else Path.home() / ".local" / "share" / "envpaint"
 
 
-def document_path(target: str | None, folder: str | None = None) -> Path:
-    """The project file to open for ``envpaint serve [target] [--folder DIR]``, creating it
-    when it is new: the workspace's untitled.json (a copy of the bundled example at first),
-    the given project, or ``<stem>.json`` made around a mesh (beside it, or in DIR)."""
+def document_path(target: str | None, folder: str | None = None, *,
+                  example: bool = False) -> Path:
+    """The project file to open for ``envpaint serve [target] [--folder DIR] [--example]``,
+    creating it when it is new: the workspace's untitled.json (a new, empty design: the
+    bundled example's scene and settings without its strokes), with ``example`` a fresh
+    copy of the bundled example (``write_example``), the given project, or ``<stem>.json``
+    made around a mesh (beside it, or in DIR)."""
+    if example:
+        if target is not None:
+            raise InputError("--example opens the bundled example: give no project or mesh "
+                             "with it", Path(target))
+        return write_example(_workspace(Path(folder) if folder else workspace_home()))
     if target is None:
         return _untitled(Path(folder) if folder else workspace_home())
     path = Path(target)
@@ -56,20 +66,33 @@ def document_path(target: str | None, folder: str | None = None) -> Path:
     raise InputError("not a project (.json) or a mesh (" + ", ".join(MESH_SUFFIXES) + ")", path)
 
 
+def write_example(folder: Path, keep_versions: int = DEFAULT_KEEP) -> Path:
+    """A fresh copy of the bundled showcase example as example.json in ``folder`` (an
+    earlier example.json there is kept as a version of it, envpaint.io.history)."""
+    path = folder / EXAMPLE
+    example = load_project(example_project_path())
+    save_project(path, dataclasses.replace(example, path=path), keep_versions=keep_versions)
+    return _real(path)
+
+
 def _real(path: Path) -> Path:
     return Path(os.path.realpath(path))
 
 
-def _untitled(home: Path) -> Path:
+def _workspace(home: Path) -> Path:
     try:
         home.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the workspace folder: {exc.strerror or exc}",
                          home) from None
-    doc = home / UNTITLED
-    if not doc.exists():
-        write_atomic(doc, example_project_path().read_bytes(), error=ProjectError,
-                     verb="create")
+    return home
+
+
+def _untitled(home: Path) -> Path:
+    doc = _workspace(home) / UNTITLED
+    if not doc.exists():  # a new design starts empty: the example's scene, no strokes
+        empty = dataclasses.replace(load_project(example_project_path()), strokes=(), path=doc)
+        save_project(doc, empty)
     return _real(doc)
 
 

@@ -23,6 +23,7 @@ field, e.g. ``project.json: strokes[2].radius: must be > 0 (got -1)``.
 from envpaint.project.codec import composite_to_json
 from envpaint.project.dump import STROKE_TEXTS, StrokeTexts, dump_project, save_project
 from envpaint.project.model import (
+    BACKDROPS,
     BUILTIN_MESHES,
     FORMAT,
     MATERIAL_PRESETS,
@@ -41,19 +42,25 @@ from envpaint.project.model import (
     SceneSpec,
     SolverSpec,
     StrokeSpec,
+    ViewSpec,
 )
-from envpaint.project.parse import composite_from_json, load_project, parse_project
+from envpaint.project.parse import (
+    composite_from_json,
+    load_project,
+    parse_project,
+    view_from_json,
+)
 from envpaint.project.paths import check_paths, resolve_path
 from envpaint.project.schema import project_schema
 from envpaint.project.versions import History, Version, list_versions, restore_version
 
 __all__ = [
-    "BUILTIN_MESHES", "FORMAT", "MATERIAL_PRESETS", "MATERIAL_TYPES", "MAX_ANTIALIAS",
-    "MAX_BYTES", "STROKE_TEXTS", "VERSION",
+    "BACKDROPS", "BUILTIN_MESHES", "FORMAT", "MATERIAL_PRESETS", "MATERIAL_TYPES",
+    "MAX_ANTIALIAS", "MAX_BYTES", "STROKE_TEXTS", "VERSION",
     "CameraSpec", "CompositeSpec", "GroundSpec", "History", "LightingSpec", "MaterialSpec",
     "ObjectSpec", "PriorSpec", "Project", "SceneSpec", "SolverSpec", "StrokeSpec",
-    "StrokeTexts", "Version",
+    "StrokeTexts", "Version", "ViewSpec",
     "check_paths", "composite_from_json", "composite_to_json", "dump_project",
     "list_versions", "load_project", "parse_project", "project_schema", "resolve_path",
-    "restore_version", "save_project",
+    "restore_version", "save_project", "view_from_json",
 ]

@@ -31,6 +31,7 @@ from envpaint.project.model import (
     SceneSpec,
     SolverSpec,
     StrokeSpec,
+    ViewSpec,
 )
 from envpaint.project.schema import STRICT_JSON
 
@@ -96,6 +97,7 @@ def from_json(doc: dict[str, Any], path: Path | None) -> Project:
         lighting=lighting(doc.get("lighting", {})),
         strokes=tuple(_build(StrokeSpec, s) for s in doc.get("strokes", [])),
         composite=None if doc.get("composite") is None else build_composite(doc["composite"]),
+        view=None if doc.get("view") is None else build_view(doc["view"]),
         path=path,
     )
 
@@ -133,6 +135,11 @@ def build_composite(doc: dict[str, Any]) -> CompositeSpec:
     return _build(CompositeSpec, doc)
 
 
+def build_view(doc: dict[str, Any]) -> ViewSpec:
+    """The view settings of a schema-valid ``"view"`` object."""
+    return _build(ViewSpec, doc)
+
+
 def composite_to_json(spec: CompositeSpec) -> dict[str, Any]:
     """The JSON object of composite settings (fields that are None are left out)."""
     return jsonable(spec)
@@ -142,8 +149,9 @@ def to_json(project: Project) -> dict[str, Any]:
     """The JSON document of a project (a new dict; values are not checked)."""
     body = jsonable(project)
     del body["path"]
-    if body["composite"] is None:
-        del body["composite"]
+    for optional in ("composite", "view"):
+        if body[optional] is None:
+            del body[optional]
     return {"format": FORMAT, "version": VERSION, **body}
 
 

@@ -1,7 +1,8 @@
 """The project model: frozen value objects for everything a design file holds.
 
 A :class:`Project` is the scene (objects, materials, ground), the camera, the lighting
-settings, the painted strokes in world space and the optional compositing settings. Each
+settings, the painted strokes in world space, the optional compositing settings and the
+designer's view settings. Each
 class maps to one object of the JSON Schema (``envpaint/schema/project.schema.json``, its
 ``title`` names the class); the format is documented in ``docs/project-format.md``. This
 module only describes values: reading and writing them is :mod:`envpaint.project.parse` and
@@ -312,16 +313,35 @@ class CompositeSpec:
     antialias: int = 2
 
 
+BACKDROPS = ("env", "grey", "photo")
+"""The designer's backdrops (``ViewSpec.backdrop``): the environment, a neutral grey, the photo."""
+
+
+@dataclass(frozen=True)
+class ViewSpec:
+    """How the designer shows the design, saved so that a reload or another session shows it
+    the same way. Display only: no solve, render, export or composite depends on it.
+
+    ``exposure`` in stops (the view shows ``radiance * 2**exposure``); ``backdrop`` one of
+    :data:`BACKDROPS`.
+    """
+
+    exposure: float = 0.0
+    backdrop: str = "env"
+
+
 @dataclass(frozen=True)
 class Project:
     """A whole design. ``path`` is where the file lives (its folder is the base
-    for relative paths); equality compares the design, not ``path``."""
+    for relative paths); equality compares the design, not ``path``. ``view`` None: none
+    saved (the designer chooses one, docs/viewport.md)."""
 
     scene: SceneSpec
     camera: CameraSpec = field(default_factory=CameraSpec)
     lighting: LightingSpec = field(default_factory=LightingSpec)
     strokes: tuple[StrokeSpec, ...] = ()
     composite: CompositeSpec | None = None
+    view: ViewSpec | None = None
     path: Path | None = field(default=None, compare=False)
 
     @classmethod

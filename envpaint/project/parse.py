@@ -15,7 +15,7 @@ from typing import Any
 
 from envpaint.errors import ProjectError
 from envpaint.project import checks, codec, schema
-from envpaint.project.model import MAX_BYTES, CompositeSpec, Project
+from envpaint.project.model import MAX_BYTES, CompositeSpec, Project, ViewSpec
 
 
 def parse_project(
@@ -68,6 +68,15 @@ def composite_from_json(doc: Any, source: Any = None) -> CompositeSpec:
     if problem := checks.composite_problem(spec):
         raise ProjectError(f"{problem[0]}: {problem[1]}", source)
     return spec
+
+
+def view_from_json(doc: Any, source: Any = None) -> ViewSpec:
+    """View settings from the JSON value of a project's ``"view"``, checked as in a project
+    file (ProjectError naming the field, e.g. ``view.exposure``)."""
+    where = ("view",)
+    schema.check_values(doc, source, where)
+    schema.check_part(doc, schema.VIEW, where, source)
+    return codec.build_view(doc)
 
 
 def _parse(text: str | bytes, source: Any, path: Path | None) -> Project:

@@ -25,6 +25,7 @@ from envpaint.project.model import FORMAT, VERSION
 STRICT_JSON = json.JSONEncoder(ensure_ascii=False, allow_nan=False)  # no NaN/Infinity in JSON
 STROKE = {"$ref": "#/$defs/stroke"}
 COMPOSITE = {"$ref": "#/$defs/composite"}
+VIEW = {"$ref": "#/$defs/view"}
 
 
 def project_schema() -> dict[str, Any]:

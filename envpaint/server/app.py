@@ -159,11 +159,12 @@ def allowed_folders(named: Sequence[str] = ()) -> tuple[Path, ...]:
 def serve(target: str | None = None, *, port: int = 0, host: str = "127.0.0.1",
           browser: bool = True, folder: str | None = None, ready_file: str | None = None,
           upload_mb: float = 200.0, progress: Callable[[int, int], None] | None = None,
-          allow_folders: Sequence[str] = (), keep_versions: int = DEFAULT_KEEP) -> int:
+          allow_folders: Sequence[str] = (), keep_versions: int = DEFAULT_KEEP,
+          example: bool = False) -> int:
     """Open the document, precompute it, serve it until Ctrl+C. Prints the URL (with the
     token) as the first line on stdout."""
     dist = web_dist()
-    doc = document_path(target, folder)
+    doc = document_path(target, folder, example=example)
     roots = allowed_folders(allow_folders)
     host = "127.0.0.1" if host == "localhost" else host
     if not is_loopback(host):

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from envpaint.document import Document
 from envpaint.project import composite_to_json
+from envpaint.project.codec import jsonable
 from envpaint.server.frames import encode_frame
 from envpaint.viewport import EnvironmentPreview, scene_payload
 
@@ -78,7 +79,8 @@ class Messages:
                 "scene": doc.scene_settings(),
                 "project": {"name": doc.path.stem, "folder": str(doc.folder)},
                 "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y},
-                "composite": self.composite_state()}
+                "composite": self.composite_state(),
+                "view": None if p.view is None else jsonable(p.view)}
 
     def composite_state(self) -> dict[str, Any] | None:
         view = self.doc.composite_view()

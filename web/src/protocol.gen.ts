@@ -28,7 +28,9 @@ export type ClientMessage =
   | HistoryRestore
   | CompositeSet
   | PlatePick
-  | PreviewDrop;
+  | PreviewDrop
+  | ViewSet
+  | ProjectExample;
 /**
  * Client's request counter; echoed in replies.
  */
@@ -357,6 +359,38 @@ export interface PreviewDrop {
   seq: Seq;
 }
 /**
+ * Remember the view settings in the project (the fields given; the others stay). Saved like camera.set and not an undo step; undo and history.restore keep them.
+ */
+export interface ViewSet {
+  type: "view.set";
+  seq: Seq;
+  view: ViewSettings;
+}
+/**
+ * The project file's "view" object (docs/project-format.md): how the designer shows the design. Display only: no solve, export or composite depends on it.
+ */
+export interface ViewSettings {
+  /**
+   * Exposure of the view in stops.
+   */
+  exposure?: number;
+  /**
+   * What is behind the model.
+   */
+  backdrop?: "env" | "grey" | "photo";
+}
+/**
+ * Open the bundled showcase example: a fresh copy as example.json in the project folder (an earlier example.json is kept as a version of it), then continue in it, as project.open.
+ */
+export interface ProjectExample {
+  type: "project.example";
+  seq: Seq;
+  /**
+   * Go ahead although a confirm message warned of the precompute's time or memory.
+   */
+  confirm?: boolean;
+}
+/**
  * Binary. Geometry and light transfer for the viewport's PRT shader: 'gpu' is its metadata, the arrays are named in envpaint/viewport/payload.py (docs/viewport.md).
  */
 export interface SceneFrame {
@@ -512,6 +546,10 @@ export interface StateMessage {
     fov_y: number;
   };
   composite: CompositeState | null;
+  /**
+   * The project's saved view settings, or null when it has none (the page chooses the view: docs/viewport.md).
+   */
+  view: ViewSettings | null;
 }
 export interface StrokeState {
   id: string;
@@ -632,4 +670,4 @@ export interface Welcome {
 export const PROTOCOL_VERSION = 1;
 
 /** Requests that may precompute (x-precomputes): the server may answer them with confirm. */
-export const PRECOMPUTING: readonly string[] = ["scene.set","project.open","history.restore"];
+export const PRECOMPUTING: readonly string[] = ["scene.set","project.open","history.restore","project.example"];

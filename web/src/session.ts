@@ -3,12 +3,13 @@
 // (state.camera in, debounced camera.set out) and the timings the tests read.
 
 import type { App } from "./app";
-import type { CompositeSettings, LightingFrame, SceneFrame, ServerMessage, Vec3 } from "./protocol.gen";
+import type { CompositeSettings, LightingFrame, SceneFrame, ServerMessage, Vec3, ViewSettings } from "./protocol.gen";
 import type { DecodedArrays } from "./net/frames";
 import { buildPrtScene } from "./prt";
 import type { Outgoing } from "./net/connection";
 import { confirmDialog } from "./ui/confirm";
 import { viewPitch, withTilt } from "./view/plateCamera";
+import { backdropSamples, chooseView, luminances } from "./view/autoView";
 
 /** The server's "confirm" reply (protocol: Confirm), as far as the page uses it. */
 interface ConfirmLike {
@@ -27,6 +28,14 @@ export class Session {
   private sentCamera = "";
   private moved = false;
   private cameraTimer: ReturnType<typeof setTimeout> | null = null;
+  /** The view settings: the server's last seen, the last sent (JSON), a send pending. */
+  private serverView = "";
+  private sentView = "";
+  private viewTimer: ReturnType<typeof setTimeout> | null = null;
+  /** Set while the page itself applies view settings (the server's, or the first view's). */
+  private applyingView = false;
+  /** The project has no saved view: choose one once its first lit frame is drawn. */
+  private firstViewPending = false;
 
   constructor(private readonly app: App) {
     const { store, view } = app;
@@ -34,8 +43,9 @@ export class Session {
       view.prt?.setExposure(stops);
       view.background.setExposure(stops);
       view.requestRender();
+      this.viewChanged();
     });
-    store.on("backdrop", (mode) => view.plate.setBackdrop(mode));
+    store.on("backdrop", (mode) => { view.plate.setBackdrop(mode); this.viewChanged(); });
     // store.setCameraLocked or view.setCameraLocked: either keeps the other in step
     store.on("cameraLocked", (locked) => view.setCameraLocked(locked));
     view.onCameraLocked = (locked) => { if (store.cameraLocked !== locked) store.setCameraLocked(locked); };
@@ -77,8 +87,10 @@ export class Session {
           this.openedCamera = { eye: msg.camera.eye, target: msg.camera.target, fov: msg.camera.fov_y };
           this.applyCamera(msg.camera.eye, msg.camera.target, msg.camera.fov_y, false);
           this.app.view.plate.setComposite(msg.composite ?? null, true);
+          this.applyServerView(msg.view ?? null, true);
         } else {
           this.app.view.plate.setComposite(msg.composite ?? null);
+          this.applyServerView(msg.view ?? null, false);
         }
         store.emit("state", msg);
         return;
@@ -87,7 +99,7 @@ export class Session {
         // camera.set, project.save and composite.set change the revision but keep the lights
         // (no lighting frame; the server's LIGHTS_KEPT)
         const kind = this.app.conn.typeOf(msg.seq);
-        if ((kind === "camera.set" || kind === "project.save" || kind === "composite.set") && store.lightsRevision === (store.state?.revision ?? -1)) {
+        if ((kind === "camera.set" || kind === "project.save" || kind === "composite.set" || kind === "view.set") && store.lightsRevision === (store.state?.revision ?? -1)) {
           store.lightsRevision = msg.revision;
         }
         return;
@@ -156,6 +168,7 @@ export class Session {
       }
       const answersStroke = frame.seq === this.strokeSeq && this.strokeSeq >= 0;
       view.onNextRender(() => {
+        if (this.firstViewPending && !partial) this.chooseFirstView();
         if (!this.ready) {
           performance.mark("envpaint:first-shaded-frame");
           this.ready = true;
@@ -169,6 +182,60 @@ export class Session {
     }
     view.requestRender();
     store.emit("lighting", { frame, arrays });
+  }
+
+  /** The project's saved view settings: applied when it opens, or when another page changed
+   * them (not our own, echoed); none saved: the first lit frame chooses them. */
+  private applyServerView(saved: ViewSettings | null, opened: boolean): void {
+    const key = JSON.stringify(saved);
+    if (!opened && key === this.serverView) return;
+    this.serverView = key;
+    if (!opened && key === this.sentView) return; // our own change, echoed
+    this.firstViewPending = opened && saved === null;
+    if (saved === null) return;
+    this.applyView(saved.exposure, saved.backdrop);
+  }
+
+  private applyView(exposure: number | undefined, backdrop: ViewSettings["backdrop"] | undefined): void {
+    const { store } = this.app;
+    this.applyingView = true;
+    try {
+      if (exposure !== undefined && exposure !== store.exposure) store.setExposure(exposure);
+      if (backdrop !== undefined && backdrop !== store.backdrop) store.setBackdrop(backdrop);
+    } finally {
+      this.applyingView = false;
+    }
+  }
+
+  /** A project without a saved view opens at a chosen one (view/autoView.ts); not saved. */
+  private chooseFirstView(): void {
+    const { view, store } = this.app;
+    this.firstViewPending = false;
+    const env = store.lighting?.env;
+    if (!view.prt || !env || env.shape.length !== 3 || !(env.data instanceof Float32Array)) return;
+    const meshes = view.prt.meshes.filter((m) => m.visible);
+    const objects = view.prt.meshes.filter((m) => !m.userData.prt.ground).map((m) => ({
+      offset: m.userData.prt.vertexOffset as number, count: m.geometry.getAttribute("position").count }));
+    const radiance = view.readbackRadiance(false);
+    const backdrop = backdropSamples(view.camera, meshes, env.data, env.shape[0], env.shape[1]);
+    const choice = chooseView(luminances(radiance, objects), backdrop, !!store.state?.composite);
+    this.applyView(choice.exposure, choice.backdrop === "photo" ? undefined : choice.backdrop);
+    view.requestRender();
+  }
+
+  /** The user changed the exposure or the backdrop: the project remembers it (debounced). */
+  private viewChanged(): void {
+    if (this.applyingView) return;
+    this.firstViewPending = false; // the user's choice wins over the first view's
+    if (this.viewTimer) clearTimeout(this.viewTimer);
+    this.viewTimer = setTimeout(() => {
+      this.viewTimer = null;
+      const { store, conn } = this.app;
+      const settings: ViewSettings = { exposure: store.exposure, backdrop: store.backdrop };
+      const key = JSON.stringify(settings);
+      if (key === this.serverView) return;
+      if (conn.send({ type: "view.set", view: settings }) >= 0) this.sentView = key;
+    }, 400);
   }
 
   /** Moves the view; with `send`, the project remembers it (debounced like a user's orbit), and

@@ -13,6 +13,7 @@ in float prtShadowed;          // 1 where the object blocks some direction of th
 uniform vec3 prtWithout;       // the ground's radiance alone: albedo / pi * (row . L)
 uniform int prtPlateMode;      // 2: the shadow catcher (mesh.frag.glsl)
 out float vShadowed;
+out vec2 vGroundXZ;            // world x, z: the view's fade to the backdrop (mesh.frag.glsl)
 #endif
 
 void main() {
@@ -20,6 +21,7 @@ void main() {
   vRadiance = texelFetch(prtRadianceMap, ivec2(id % prtTargetWidth, id / prtTargetWidth), 0).rgb;
 #ifdef PRT_GROUND
   vShadowed = prtShadowed;
+  vGroundXZ = (modelMatrix * vec4(position, 1.0)).xz;
   if (prtPlateMode == 2 && prtShadowed <= 0.0) vRadiance = prtWithout;
 #endif
   gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);

@@ -119,6 +119,7 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
       prtPlate: { value: null },
       prtViewport: { value: ctx.viewport },
       prtWithout: { value: new THREE.Vector3() },
+      prtFade: { value: new THREE.Vector4() }, // set by the scene (view/groundFade.ts)
     });
   }
   const material = new THREE.ShaderMaterial({
@@ -129,8 +130,11 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
     vertexShader: meshVert,
     fragmentShader: meshFrag,
     toneMapped: false,
+    // a ground fades into the backdrop: blended, and drawn before the other blended things
+    transparent: om.ground,
   });
   const mesh = new THREE.Mesh(geometry, material);
+  if (om.ground) mesh.renderOrder = -1;
   mesh.name = om.name;
   mesh.userData.prt = { vertexOffset: v0, glossy: om.glossy, ground: om.ground, catchesShadow: index === ctx.groundIndex };
   return { meta: om, mesh, points, pass, textures, litVersion: -1, eye: null };

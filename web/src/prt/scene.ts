@@ -11,6 +11,7 @@ import * as THREE from "three";
 import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
 import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
 import { buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
+import { groundFade, type Box2 } from "../view/groundFade";
 
 export class PrtScene {
   readonly group = new THREE.Group();
@@ -95,6 +96,15 @@ export class PrtScene {
       this.objects.push(o);
     }
     this.meshes = this.objects.map((o) => o.mesh);
+    const box = (m: THREE.Mesh): Box2 => {
+      const b = m.geometry.boundingBox!;
+      return { xz: [b.min.x, b.min.z, b.max.x, b.max.z] };
+    };
+    const others = this.objects.filter((o) => !o.meta.ground).map((o) => box(o.mesh));
+    for (const o of this.objects.filter((g) => g.meta.ground)) {
+      const fade = groundFade(box(o.mesh), others);
+      this.uniforms(o).prtFade.value.set(fade.centre[0], fade.centre[1], fade.start, fade.end);
+    }
   }
 
   /** New lights: coefficients flat (lights, 3). */
@@ -136,10 +146,11 @@ export class PrtScene {
     return this.without ? [...this.without] : null;
   }
 
-  /** Every vertex's linear radiance as seen from `camera`, flat (vertices, 3). */
-  readbackRadiance(renderer: THREE.WebGLRenderer, camera: THREE.Camera): Float32Array {
+  /** Every vertex's linear radiance as seen from `camera`, flat (vertices, 3); with `force`
+   * false the radiance pass reruns only for stale texels. */
+  readbackRadiance(renderer: THREE.WebGLRenderer, camera: THREE.Camera, force = true): Float32Array {
     camera.updateMatrixWorld();
-    this.update(renderer, camera, true);
+    this.update(renderer, camera, force);
     const { width, height } = this.target;
     const pixels = new Float32Array(width * height * 4);
     renderer.readRenderTargetPixels(this.target, 0, 0, width, height, pixels);

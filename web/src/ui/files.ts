@@ -1,4 +1,4 @@
-// Files panel: save as / open projects, export the environment map, PNG screenshot. (Kept
+// Files panel: save as / open projects, open the bundled example, export the environment map, PNG screenshot. (Kept
 // versions are the Versions panel, ui/history.ts; the composite export is in the Photo panel.)
 
 import type { App } from "../app";
@@ -37,6 +37,9 @@ export function filesPanel(app: App): HTMLElement {
     if (!n) return messages.error("Choose a project to open (refresh the list first).");
     conn.request({ type: "project.open", name: n }).reply.then(() => messages.info(`Opened ${n}`), app.fail);
   });
+  const example = button("Open example", "open-example", () => {
+    conn.request({ type: "project.example" }).reply.then(() => messages.info("Opened the example (example.json)"), app.fail);
+  }, { title: "Open a fresh copy of the bundled showcase as example.json (an earlier one is kept as a version)" });
   store.on("state", (s) => { if (document.activeElement !== name && !name.value) name.value = s.project.name.replace(/\.json$/i, ""); });
   store.on("connection", ({ status }) => { if (status === "open") void refresh(); });
 
@@ -67,6 +70,7 @@ export function filesPanel(app: App): HTMLElement {
   return h("div", { class: "stack" },
     h("div", { class: "inline" }, name, save),
     h("div", { class: "inline" }, list, button("↻", "project-refresh", () => void refresh(), { class: "icon-btn", title: "Refresh the list", "aria-label": "Refresh the project list" }), open),
+    h("div", { class: "inline end" }, example),
     h("hr"),
     row("Format", format), row("Width", width), row("Layout", preset),
     h("div", { class: "inline end" }, shot, exportButton),

@@ -117,7 +117,9 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     thumb.hidden = false;
     hint.hidden = true;
     info.textContent = `${c.settings.plate.replace(/^.*\//, "")} · ${c.width} × ${c.height}`;
-    store.setBackdrop("photo");
+    // a new photo is shown; a reload or another tab keeps the backdrop the project saved
+    const saved = store.state?.view?.backdrop;
+    if (force || saved === undefined || saved === "photo") store.setBackdrop("photo");
   };
 
   // ---- loading a photo

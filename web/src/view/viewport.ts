@@ -285,9 +285,11 @@ export class Viewport {
     });
   }
 
-  readbackRadiance(): Float32Array {
+  /** Every vertex's linear radiance towards the camera; `fresh`: the radiance pass is run
+   * again first (else its texels are read as the last frame left them, if current). */
+  readbackRadiance(fresh = true): Float32Array {
     if (!this.prt) throw new Error("no scene yet");
     this.camera.updateMatrixWorld();
-    return this.prt.readbackRadiance(this.renderer, this.camera);
+    return this.prt.readbackRadiance(this.renderer, this.camera, fresh);
   }
 }
