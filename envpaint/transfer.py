@@ -3,16 +3,21 @@
     T'_c[x, j] = kd_c / pi * D[x, j]  +  sum_p A_p[x, j](w_o) colour_pc
 
 D is the precomputed diffuse transfer with visibility; p runs over the material's glossy
-components and colour = material.lobe_colours (materials/brdf.py). Like D, each glossy part
-is the unoccluded integral minus what is blocked:
+components and colour = material.lobe_colours (materials/brdf.py). Each glossy part is the
+unoccluded integral times the visible fraction of the lobe f_p G_j:
 
-    A_p[x, j] = B_p(w_o; n_x, xi_j) - (4 pi / 2K) sum_k blocked_xk G_j(w_k) f_p(w_k, w_o) cos_k
+    A_p[x, j] = B_p(w_o; n_x, xi_j) (1 - Q_p[x, j](blocked) / Q_p[x, j](all))
+    Q_p[x, j](set) = sum_{k in set, above the horizon} G_j(w_k) f_p(w_k, w_o) cos_k
 
-B comes from the material's table (materials/tables.py) and the sum runs over the same
+B comes from the material's table (materials/tables.py) and the sums run over the same
 Fibonacci directions the precompute cast rays along, whose blocked bits it kept. This is
 view-dependent visibility, weighted by the BRDF lobe: the cheaper baseline (docs/solver.md)
 (D / C) B weights visibility by the cosine only and is 11% too bright on the bunny's sides,
-whose mirror directions look into the ground (measured against Mitsuba 3).
+whose mirror directions look into the ground (measured against Mitsuba 3). The ratio is
+exact for a lobe wholly seen or wholly blocked whatever K; the difference B - Q(blocked),
+clamped at zero per light, was +4 % biased where the reflection points into an occluder
+(a narrow f G_j is sampled by a few directions, and the clamp keeps only the overshoots),
+and more samples barely helped (tests/reference/test_mitsuba_tails.py).
 
 With interreflection (precompute/bounce.py, Sloan et al. 2002) D already holds the bounced
 light, and a glossy receiver's blocked directions bring the hit point's diffuse radiance
@@ -99,12 +104,13 @@ class SceneTransfer:
             parts = [(m, t, levels[1][local, i])
                      for i, (m, t) in enumerate(zip(levels[0], tables, strict=True))]
         glossy = np.zeros((len(ids), self.basis.size, len(colours[0])))
-        vi, ki = np.nonzero(np.unpackbits(self.blocked[ids], axis=1, count=len(self.directions)))
+        bits = np.unpackbits(self.blocked[ids], axis=1, count=len(self.directions))
+        vi, ki = np.nonzero(bits)
         lit = np.zeros((len(vi), 3))  # per blocked pair: sum_p weight f_p colour_p, RGB
         for m, t, weight in parts:  # one level unless the roughness varies per vertex
             unoccluded = t.lookup(cos_o, cos_xi, cos_dphi)  # (m, n, C)
-            blocked, f = self._blocked_glossy(vi, ki, n, wo, m)
-            glossy += weight[:, None, None] * np.maximum(unoccluded - blocked, 0.0)
+            seen, f = self._visible_glossy(bits, n, wo, m)
+            glossy += weight[:, None, None] * unoccluded * seen
             lit += weight[vi, None] * np.einsum("pc,pcr->pr", f, colours[vi])
         if self.hits is not None:
             bounce = self._bounced_glossy(ids, vi, ki, lit)
@@ -117,6 +123,18 @@ class SceneTransfer:
             return self.diffuse_rgb[ids].astype(np.float64)
         d = self.diffuse[ids].astype(np.float64)
         return np.broadcast_to(d[..., None], (*d.shape, 3))
+
+    def _visible_glossy(self, bits: NDArray[np.uint8], n: F64, wo: F64, material: Material
+                        ) -> tuple[F64, F64]:
+        """The visible fraction (m, n, C) of each glossy integral: one minus the ratio of
+        the lobe's quadrature over the blocked directions to that over all directions
+        above the horizon; and f_p cos at the blocked pairs (np.nonzero(bits) order)."""
+        ai, ak = np.nonzero((n @ self.directions.T > 0) | (bits > 0))
+        total, _ = self._blocked_glossy(ai, ak, n, wo, material)
+        vi, ki = np.nonzero(bits)
+        hidden, f = self._blocked_glossy(vi, ki, n, wo, material)
+        seen = 1.0 - np.divide(hidden, total, out=np.zeros_like(total), where=total > 0)
+        return np.clip(seen, 0.0, 1.0), f
 
     def _blocked_glossy(self, vi: I64, ki: I64, n: F64, wo: F64, material: Material
                         ) -> tuple[F64, F64]:
