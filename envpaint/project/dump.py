@@ -139,6 +139,7 @@ def _dump_whole(project: Project) -> str:
 def _plain_stroke(s: StrokeSpec) -> bool:
     vectors = (s.color, s.eye, s.rotation, s.points)
     return (type(s.id) is str and type(s.brush) is str and type(s.hidden) is bool
+            and type(s.strength) is float and type(s.locked) is bool
             and type(s.radius) is float and {*map(type, vectors)} == _TUPLE
             and {*map(type, s.points)} <= _TUPLE
             and {*map(type, itertools.chain(s.color, s.eye, s.rotation, *s.points))} <= _FLOAT)

@@ -278,6 +278,8 @@ class StrokeSpec:
     eye : (x, y, z) eye position at paint time (the specular view direction)
     rotation : (alpha, beta, gamma) radians, the environment rotation when painted
     hidden : bool, kept in the file but ignored by the solve
+    strength : float in (0, 100], how hard the stroke pulls towards its colour (default 1)
+    locked : bool, met wherever the other strokes allow it (docs/solver.md)
     """
 
     id: str
@@ -288,6 +290,8 @@ class StrokeSpec:
     eye: Vec3
     rotation: Vec3 = (0.0, 0.0, 0.0)
     hidden: bool = False
+    strength: float = 1.0
+    locked: bool = False
 
 
 @dataclass(frozen=True)
