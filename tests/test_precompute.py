@@ -96,8 +96,8 @@ def test_precompute_is_cached_by_content(tmp_path, monkeypatch):
     scene, basis = small_scene(), SRBFBasis.icosahedral(162)
     cache = ArrayCache(tmp_path)
     calls = []
-    real = pipeline.transfer_and_hits
-    monkeypatch.setattr(pipeline, "transfer_and_hits",
+    real = pipeline.transfer_hits_and_bounce
+    monkeypatch.setattr(pipeline, "transfer_hits_and_bounce",
                         lambda *a, **k: calls.append(1) or real(*a, **k))
     first = pipeline.precompute(scene, basis, samples=64, cache=cache)
     second = pipeline.precompute(small_scene(), basis, samples=64, cache=cache)
@@ -126,6 +126,21 @@ def moller_trumbore_first(origin, dirs, tris) -> tuple[np.ndarray, np.ndarray, n
     best = t.argmin(axis=1)
     rows = np.arange(len(dirs))
     return np.where(np.isfinite(t[rows, best]), best, -1), u[rows, best], v[rows, best]
+
+
+def test_bounce_rows_built_in_the_ray_loop_equal_those_from_stored_hits():
+    """The precompute's S (rows built per chunk from Embree's hits and Ng) is the one a
+    cached transfer rebuilds from its stored hits (bounce_matrix)."""
+    from envpaint.maths.sphere import fibonacci_sphere
+    from envpaint.precompute.bounce import bounce_matrix
+    from envpaint.precompute.diffuse import transfer_hits_and_bounce
+
+    scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+    _, bits, hits, s = transfer_hits_and_bounce(scene, basis, samples=128, chunk=700)
+    assert hits is not None and s is not None and s.nnz > 1000
+    rebuilt = bounce_matrix(scene, bits, hits, fibonacci_sphere(256))
+    difference = abs(s - rebuilt).max()
+    assert difference <= 1e-6 * abs(s).max(), difference
 
 
 def test_first_bounce_matches_brute_force():

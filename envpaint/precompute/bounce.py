@@ -19,10 +19,15 @@ docs/solver.md. Grey albedos keep one D; coloured ones give one chain per channe
 
 from __future__ import annotations
 
+import itertools
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from envpaint.cores import default_threads
+from envpaint.precompute.bounce_rows import bounce_rows
 from envpaint.precompute.diffuse import Hits
 from envpaint.scene import Scene
 
@@ -73,36 +78,43 @@ def record_pairs(bits: NDArray[np.uint8], count: int, ids: I64, hits: Hits
 
 def bounce_matrix(scene: Scene, bits: NDArray[np.uint8], hits: Hits, directions: F64,
                   *, chunk: int = 8192) -> sp.csr_matrix:
-    """S (N, N) float32: the cosine-weighted quadrature of what each vertex's blocked rays
-    hit, by corner (the module docstring). Row x holds its records' three corners in
-    record order (unsorted, repeats summed by the products)."""
+    """S (N, N) float32 from stored hits (a cached direct transfer): the cosine-weighted
+    quadrature of what each vertex's blocked rays hit, by corner (the module docstring).
+    The precompute builds the same rows in its ray loop (diffuse.transfer_hits_and_bounce)."""
     count, n = len(directions), scene.n_vertices
-    data = np.empty(3 * len(hits.face), np.float32)
-    indices = np.empty(3 * len(hits.face), np.int32)
     normals, dirs = scene.normals.astype(np.float32), directions.astype(np.float32)
+    geometric = face_normals(scene)
+    blocks = []
     for s in range(0, n, chunk):
         ids = np.arange(s, min(s + chunk, n))
         vi, ki, rec = record_pairs(bits, count, ids, hits)
-        corners, weights = hit_corners(scene, hits, rec, dirs[ki])
+        face = hits.face[rec]
+        front = np.einsum("rc,rc->r", geometric[face], dirs[ki]) < 0
         cos = np.einsum("pc,pc->p", normals[ids[vi]], dirs[ki]) * np.float32(4 * np.pi / count)
-        lo, hi = 3 * hits.start[s], 3 * hits.start[ids[-1] + 1]
-        data[lo:hi] = (weights * cos[:, None]).ravel()
-        indices[lo:hi] = corners.ravel()
-    return sp.csr_matrix((data, indices, 3 * hits.start), shape=(n, n))
+        blocks.append(bounce_rows(scene.faces, face, hits.uv[rec, 0], hits.uv[rec, 1], front,
+                                  cos, vi, len(ids), n))
+    return sp.vstack(blocks, format="csr")
 
 
-def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int) -> F32:
-    """D_0 + ... + D_B (N, n) float32 when ``albedo`` (N, 3) is grey, else (N, n, 3)."""
-    s = s.copy()
-    s.sum_duplicates()  # fewer entries for the B products
+def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
+                 *, threads: int | None = None) -> F32:
+    """D_0 + ... + D_B (N, n) float32 when ``albedo`` (N, 3) is grey, else (N, n, 3).
+    The products run by blocks of rows on ``threads`` threads (scipy's sparse kernels
+    release the GIL)."""
+    s.sum_duplicates()  # a no-op for the precompute's S, whose rows are summed already
     grey = bool(np.all(albedo == albedo[:, :1]))
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
+    workers = threads or default_threads()
+    bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
+    blocks = [s[a:b] for a, b in itertools.pairwise(bounds)]
     out = []
-    for rho in channels:
-        scale = (rho / np.pi).astype(np.float32)[:, None]
-        total, term = direct.copy(), direct
-        for _ in range(bounces):
-            term = np.asarray(s @ (scale * term), dtype=np.float32)
-            total += term
-        out.append(total)
+    with ThreadPoolExecutor(workers) as pool:
+        for rho in channels:
+            scale = (rho / np.pi).astype(np.float32)[:, None]
+            total, term = direct.copy(), direct
+            for _ in range(bounces):
+                lit = scale * term
+                term = np.concatenate(list(pool.map(lambda b, x=lit: b @ x, blocks)))
+                total += term
+            out.append(total)
     return out[0] if grey else np.stack(out, axis=2)

@@ -20,11 +20,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.bounce_rows import bounce_rows
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 
@@ -55,11 +57,18 @@ def diffuse_transfer(scene: Scene, basis: SRBFBasis, **options: Any) -> F32:
 def visibility_and_transfer(scene: Scene, basis: SRBFBasis, **options: Any
                             ) -> tuple[F32, NDArray[np.uint8]]:
     """D and the blocked bits of ``transfer_and_hits``, without the hits (cheaper rays)."""
-    d, bits, _ = transfer_and_hits(scene, basis, keep_hits=False, **options)
+    d, bits, _, _ = transfer_hits_and_bounce(scene, basis, keep_hits=False, **options)
     return d, bits
 
 
-def transfer_and_hits(
+def transfer_and_hits(scene: Scene, basis: SRBFBasis, **options: Any
+                      ) -> tuple[F32, NDArray[np.uint8], Hits | None]:
+    """D, its blocked bits and hits of ``transfer_hits_and_bounce``, without S."""
+    d, bits, hits, _ = transfer_hits_and_bounce(scene, basis, bounce=False, **options)
+    return d, bits, hits
+
+
+def transfer_hits_and_bounce(
     scene: Scene,
     basis: SRBFBasis,
     *,
@@ -68,40 +77,54 @@ def transfer_and_hits(
     threads: int | None = None,
     progress: Progress | None = None,
     keep_hits: bool = True,
-) -> tuple[F32, NDArray[np.uint8], Hits | None]:
+    bounce: bool = True,
+) -> tuple[F32, NDArray[np.uint8], Hits | None, sp.csr_matrix | None]:
     """D (N, n) float32 for every scene vertex, its blocked directions (N, 2K / 8) uint8,
     bit-packed along ``fibonacci_sphere(2 * samples)``, which the glossy transfer reuses,
-    and what they hit (None unless ``keep_hits``).
+    what they hit (None unless ``keep_hits``) and, with ``bounce`` (and ``keep_hits``),
+    the bounce matrix S of precompute/bounce.py, built chunk by chunk from the hits.
 
     samples : directions per hemisphere (K); threads : ray-casting threads (all cores).
     """
     caster = RayCaster(scene.vertices, scene.faces, threads=threads)
-    dirs = fibonacci_sphere(2 * samples)
-    dirs32 = dirs.astype(np.float32)
-    lobes = basis.evaluate(dirs).astype(np.float32) * np.float32(4 * np.pi / len(dirs))
-    points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
+    dirs32 = fibonacci_sphere(2 * samples).astype(np.float32)
+    count = len(dirs32)
+    weight = np.float32(4 * np.pi / count)
+    lobes = basis.evaluate(dirs32.astype(np.float64)).astype(np.float32) * weight
     offset = np.float32(RAY_OFFSET * scene.extent)
+    points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
-    bits = np.empty((scene.n_vertices, (len(dirs) + 7) // 8), np.uint8)
+    bits = np.empty((scene.n_vertices, (count + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
+    bounce = bounce and keep_hits
 
     def run(s: int) -> tuple[int, Any]:
-        p, n = points[s : s + chunk], normals[s : s + chunk]
+        n = normals[s : s + chunk]
+        m = len(n)
         cos = n @ dirs32.T  # (m, 2K)
-        vi, ki = np.nonzero(cos > 0)
-        origins, rays = p[vi] + offset * n[vi], dirs32[ki]
+        flat = np.flatnonzero(cos > 0)  # the rays, vertex by vertex, directions ascending
+        vi, ki = np.divmod(flat, count)
+        origins = (points[s : s + chunk] + offset * n)[vi]
         if keep_hits:
-            found = caster.first_hit(origins, rays)
+            found = caster.first_hit(origins, dirs32[ki])
             hit = found["primID"] >= 0
-            record = (found["primID"][hit], np.stack([found["u"][hit], found["v"][hit]], 1))
         else:
-            hit, record = caster.occluded(origins, rays), None
+            hit = caster.occluded(origins, dirs32[ki])
         blocked = np.zeros(cos.shape, np.float32)
-        blocked[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
+        shut = flat[hit]
+        blocked.ravel()[shut] = cos.ravel()[shut]
         exact = clamped_cosine(basis.sharpness, scene.normals[s : s + chunk] @ basis.centres.T)
         out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
         bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
-        return len(p), record
+        if not keep_hits:
+            return m, None
+        face, u, v = found["primID"][hit], found["u"][hit], found["v"][hit]
+        rows = None
+        if bounce:
+            front = np.einsum("rc,rc->r", found["Ng"][hit], dirs32[ki[hit]]) < 0
+            rows = bounce_rows(scene.faces, face, u, v, front, blocked.ravel()[shut] * weight,
+                               vi[hit], m, scene.n_vertices)
+        return m, (face, np.stack([u, v], 1), rows)
 
     done, records = 0, []
     # Threads overlap one chunk's ray casting (GIL released) with another's numpy work.
@@ -112,8 +135,10 @@ def transfer_and_hits(
             if progress is not None:
                 progress(done, scene.n_vertices)
     if not keep_hits:
-        return out, bits, None
-    counts = np.unpackbits(bits, axis=1, count=len(dirs)).sum(axis=1, dtype=np.int64)
+        return out, bits, None, None
+    counts = np.unpackbits(bits, axis=1, count=count).sum(axis=1, dtype=np.int64)
     face = np.concatenate([r[0] for r in records]).astype(np.int32)
     uv = np.concatenate([r[1] for r in records]).astype(np.float32)
-    return out, bits, Hits(face, uv, np.concatenate([[0], np.cumsum(counts)]))
+    hits = Hits(face, uv, np.concatenate([[0], np.cumsum(counts)]))
+    s_matrix = sp.vstack([r[2] for r in records], format="csr") if bounce else None
+    return out, bits, hits, s_matrix

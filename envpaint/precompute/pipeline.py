@@ -7,6 +7,7 @@ import hashlib
 import logging
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from envpaint.materials.brdf import Material
@@ -15,7 +16,7 @@ from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.bounce import bounce_matrix, interreflect, vertex_albedo
 from envpaint.precompute.cache import ArrayCache, cache_key
-from envpaint.precompute.diffuse import RAY_OFFSET, Hits, transfer_and_hits
+from envpaint.precompute.diffuse import RAY_OFFSET, Hits, transfer_hits_and_bounce
 from envpaint.precompute.progress import Progress
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
@@ -55,8 +56,9 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
     if loaded is None:
         if progress is not None:
             progress(0, scene.n_vertices)
-        diffuse, blocked, found = transfer_and_hits(scene, basis, samples=samples,
-                                                    progress=progress, threads=threads)
+        diffuse, blocked, found, s = transfer_hits_and_bounce(
+            scene, basis, samples=samples, progress=progress, threads=threads,
+            bounce=bounces > 0)
         assert found is not None
         hits = found
         if cache:
@@ -65,10 +67,11 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
                 cache.put(key + part, array)
     else:
         diffuse, blocked, hits = loaded
+        s = None
         if progress is not None:
             progress(scene.n_vertices, scene.n_vertices)
     if bounces > 0:
-        diffuse = bounced(scene, samples, diffuse, blocked, hits, bounces, key, cache)
+        diffuse = bounced(scene, samples, diffuse, blocked, hits, bounces, key, cache, s)
     tables = [object_tables(o.material, basis.sharpness, cache) for o in scene.objects]
     return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples,
                          hits=hits if bounces > 0 else None)
@@ -92,15 +95,17 @@ def cached_direct(scene: Scene, basis: SRBFBasis, samples: int, key: str,
 
 def bounced(scene: Scene, samples: int, direct: NDArray[np.float32],
             blocked: NDArray[np.uint8], hits: Hits, bounces: int, key: str,
-            cache: ArrayCache | None) -> NDArray[np.float32]:
-    """D_0 + ... + D_B, cached by the direct transfer's key, the albedos and B."""
+            cache: ArrayCache | None, s: sp.csr_matrix | None = None) -> NDArray[np.float32]:
+    """D_0 + ... + D_B, cached by the direct transfer's key, the albedos and B; ``s`` is
+    the bounce matrix when the ray loop built it (else it is built from the hits)."""
     albedo = vertex_albedo(scene)
     digest = hashlib.sha256(np.ascontiguousarray(albedo).tobytes()).hexdigest()
     bounce_key = cache_key("bounced", direct=key, albedo=digest, bounces=bounces)
     stored = cache.get(bounce_key) if cache else None
     if stored is not None and stored.shape[:2] == direct.shape:
         return stored
-    s = bounce_matrix(scene, blocked, hits, fibonacci_sphere(2 * samples))
+    if s is None:
+        s = bounce_matrix(scene, blocked, hits, fibonacci_sphere(2 * samples))
     out = interreflect(direct, s, albedo, bounces)
     if cache:
         cache.put(bounce_key, out)
