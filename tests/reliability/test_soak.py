@@ -37,7 +37,7 @@ BUNNY = os.environ.get("ENVPAINT_SOAK_SCENE", "ball") == "bunny"
 WARM_UP = OPS // 5
 MEMORY_BOUND = 64 * 2**20  # growth of the server's RSS after the warm-up
 MAX_STROKES = 40  # a design of a few dozen strokes, as an artist's is
-HISTORY_LIMIT = 200  # envpaint.server.editor.HISTORY_LIMIT
+HISTORY_LIMIT = 200  # envpaint.document.HISTORY_LIMIT
 
 
 def _small_project(folder: Path) -> Path:
