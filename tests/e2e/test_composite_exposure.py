@@ -80,7 +80,7 @@ def test_the_photo_is_kept_at_minus_one_ev_and_the_view_comes_back(browser, serv
                                timeout=180_000)
         page.wait_for_function("window.envpaint.plateMode()")
         assert page.evaluate("window.envpaint.exposure") == EV
-        assert page.locator(sel("exposure-value")).input_value() == "-1.0"
+        assert float(page.locator(sel("exposure-value")).input_value()) == EV
         assert page.locator(sel("backdrop")).input_value() == "photo"
         saved = json.loads(server.project.read_text())
         assert saved["view"]["exposure"] == EV
