@@ -29,6 +29,8 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
 URL = re.compile(r"^http://127\.0\.0\.1:(\d+)/\?token=([A-Za-z0-9_\-]+)$")
+PROTOCOL = json.loads((ROOT / "envpaint" / "server" / "protocol.schema.json").read_text())[
+    "x-protocol-version"]
 
 
 def tracked_copy(dest: Path) -> Path:
@@ -47,8 +49,9 @@ def tracked_copy(dest: Path) -> Path:
 def build_wheel(src: Path, out: Path) -> Path:
     """``python -m build`` (the sdist, then the wheel from it), as a user would on a clone;
     without build isolation, so the locked setuptools of this venv builds it."""
-    subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", str(out),
-                    str(src)], check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir",
+                           str(out), str(src)], capture_output=True, text=True)
+    assert done.returncode == 0, (done.stdout + done.stderr)[-4000:]
     wheels = list(out.glob("envpaint-*.whl"))
     assert len(wheels) == 1, wheels
     return wheels[0]
@@ -77,12 +80,15 @@ async def page_and_socket(port: int, token: str) -> tuple[str, str, dict]:
             js = await r.text()
         async with http.ws_connect(f"ws://127.0.0.1:{port}/ws?token={token}", origin=base,
                                    max_msg_size=0) as ws:
-            await ws.send_str(json.dumps({"type": "hello", "seq": 1}))
+            await ws.send_str(json.dumps({"type": "hello", "seq": 1, "protocol": PROTOCOL}))
             while True:
-                msg = await ws.receive(timeout=60)
+                msg = await ws.receive()
                 assert msg.type in (aiohttp.WSMsgType.TEXT, aiohttp.WSMsgType.BINARY), msg
-                if msg.type == aiohttp.WSMsgType.TEXT and json.loads(msg.data)["type"] == "state":
-                    return html, js, json.loads(msg.data)
+                if msg.type == aiohttp.WSMsgType.TEXT:
+                    answer = json.loads(msg.data)
+                    assert answer["type"] != "error", answer
+                    if answer["type"] == "state":
+                        return html, js, answer
 
 
 def test_wheel_serves_the_page_without_a_source_tree(tmp_path):
@@ -115,7 +121,8 @@ def test_wheel_serves_the_page_without_a_source_tree(tmp_path):
         line = server.stdout.readline().decode().strip()
         m = URL.match(line)
         assert m, f"envpaint serve printed {line!r}: {log.read_text()[-2000:]}"
-        html, js, state = asyncio.run(page_and_socket(int(m.group(1)), m.group(2)))
+        html, js, state = asyncio.run(asyncio.wait_for(
+            page_and_socket(int(m.group(1)), m.group(2)), timeout=120))
         assert html == (page / "index.html").read_text()  # the packaged page
         assert "envpaint" in js and state["project"]["name"] == "untitled"
     finally:
