@@ -50,7 +50,7 @@ def test_consistent_strokes_of_mixed_sizes_are_each_met(plastic):
     """Stroke colours rendered from one lighting in the basis (a sky, a warm sun, a blue
     fill): a wide stroke on the ground, small dabs on the bunny and a specular dab where the
     sun is mirrored each reach their colour within 3%. On main (one mean over all painted
-    vertices, which also asks every stroke to be flat) the dabs missed by up to 6.5%."""
+    vertices, which also asks every stroke to be flat) the dabs missed by up to 5.2%."""
     d = fresh(plastic)
     sun = _lobe(d, [-0.5, 0.8, 0.6])
     truth = d.solver.prior * np.array([0.6, 0.8, 1.2])

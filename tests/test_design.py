@@ -122,3 +122,29 @@ def test_drag_jacobian_matches_finite_differences(glossy_design):
         e[k] = h
         fd = (drag.evaluate(j + e)[0] - drag.evaluate(j - e)[0]) / (2 * h)
         close(jac[:, k], fd, rtol=1e-5, atol=1e-9)
+
+
+def _psnr(d, mode, m, rng):
+    from envpaint.maths.solver import LightingSolver, SolverSettings
+
+    truth = constant_prior(d.basis, (0.4, 0.3, 0.2)) + rng.uniform(0, 0.3, (d.basis.size, 3))
+    ids = visible_vertices(d, count=m, seed=m)
+    rows = d.transfer.rows(ids, EYE)
+    targets = np.einsum("mnc,nc->mc", rows, truth)
+    solver = LightingSolver(d.basis.size, SolverSettings(mode=mode))
+    solver.prior = d.solver.prior
+    solver.add("s", Contribution.build(rows, targets, np.ones(m),
+                                       brush_weights(rows, d.transfer.front(ids), "diffuse"), mode))
+    fit = np.einsum("mnc,nc->mc", rows, solver.solve())
+    return 10 * np.log10(targets.max() ** 2 / np.mean((fit - targets) ** 2))
+
+
+def test_paper_mode_fit_collapses_as_more_is_painted(lambert_design):
+    """docs/solver.md: eq. 11's regulariser (a sum over painted vertices, squared) outgrows its
+    data term, so consistent targets are fitted worse the more is painted: about 20 dB at
+    1,000 vertices (measured 19.8), while the prior mode stays above 60 dB."""
+    d = lambert_design
+    rng = np.random.default_rng(2)
+    paper = {m: _psnr(d, "paper", m, rng) for m in (30, 1000)}
+    assert paper[30] > 35 and 17 < paper[1000] < 23, paper
+    assert _psnr(d, "prior", 1000, rng) > 55

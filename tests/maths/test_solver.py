@@ -150,3 +150,53 @@ def test_warm_start_gives_the_cold_answer():
         b = a @ rng.uniform(-1, 1, (30, 3))
         close(solve_nonnegative(a, b, start=np.ones((30, 3), bool)), solve_nonnegative(a, b),
               rtol=1e-9, atol=1e-12)
+
+
+def _three_strokes(rng, locked=False):
+    """a and b see the same lights and want different colours; c sees other lights."""
+    rows = _rows(rng, 10)
+    rows[:, 15:] = 0
+    far = _rows(rng, 10)
+    far[:, :15] = 0
+    solver = LightingSolver(30)
+    solver.prior = np.full((30, 3), 0.2)
+    for key, r, colour in (("a", rows, [2.0, 2.0, 2.0]), ("b", rows, [0.5, 0.5, 0.5]),
+                           ("c", far, [1.0, 1.0, 1.0])):
+        m = len(r)
+        solver.add(key, Contribution.build(r, np.tile(colour, (m, 1)), np.ones(m),
+                                           brush_weights(r, np.ones((m, 30), bool), "diffuse"),
+                                           "prior", locked=locked and key == "a"))
+    return solver
+
+
+def test_influence_is_what_removing_a_stroke_does():
+    """E[b, a] = Tbar_a (x - x without b's term), the rest of the system kept, checked by
+    solving the reduced system directly; a and b pull against each other, c is apart."""
+    solver = _three_strokes(np.random.default_rng(30))
+    x = solver.solve()
+    keys, effect = solver.influence(x)
+    a, rhs = solver.system()
+    mass = solver._total.mass
+    for b, key in enumerate(keys):
+        part = solver.part(key)
+        without = np.zeros_like(x)
+        for c in range(3):  # the reduced system on the same free lights
+            free = x[:, c] > 0
+            reduced = (a[0] - part.hessian[0] / mass)[np.ix_(free, free)]
+            without[free, c] = np.linalg.solve(reduced, (rhs - part.moment / mass)[free, c])
+        for k, other in enumerate(keys):
+            row = solver.part(other).mean_row
+            expected = np.einsum("nc,nc->c", row, x - without)
+            close(effect[b, k], expected, rtol=1e-6, atol=1e-9)
+    mean = {k: np.einsum("nc,nc->c", solver.part(k).mean_row, x) for k in keys}
+    assert mean["a"][0] < 2.0 and mean["b"][0] > 0.5  # a compromise
+    assert effect[keys.index("b"), keys.index("a")][0] < -0.1  # b drags a down
+    assert effect[keys.index("a"), keys.index("b")][0] > 0.1  # a lifts b
+    assert abs(effect[keys.index("c"), keys.index("a")][0]) < 1e-3  # c is not involved
+
+
+def test_a_lock_holds_its_colour():
+    solver = _three_strokes(np.random.default_rng(31), locked=True)
+    x = solver.solve()
+    got = np.einsum("nc,nc->c", solver.part("a").mean_row, x)
+    close(got, np.full(3, 2.0), rtol=2e-3)
