@@ -70,7 +70,8 @@ class Limit:
 
 @dataclass(frozen=True)
 class StrokeAttainment:
-    """status: "met", "missed", "hidden" or "empty" (the stroke covers no vertex)."""
+    """status: "met", "missed", "hidden", "orphaned" (off the surface since a mesh change)
+    or "empty" (the stroke covers no vertex)."""
 
     id: str
     brush: str
@@ -143,7 +144,8 @@ def attainment(design: Design) -> Attainment:
         target = _vec(s.color)
         if s.id not in index:
             rows[s.id] = StrokeAttainment(s.id, s.brush, target, None, None,
-                                          "hidden" if s.hidden else "empty",
+                                          "hidden" if s.hidden
+                                          else "orphaned" if s.orphaned else "empty",
                                           s.strength, s.locked)
             continue
         part = solver.part(s.id)

@@ -121,7 +121,7 @@ class Design:
     def add_stroke(self, stroke: Stroke) -> F64:
         """Add (or replace, by id) a stroke and re-solve. Returns the new coefficients."""
         with single_threaded():
-            part = None if stroke.hidden else self._contribution(stroke)
+            part = self._contribution(stroke) if stroke.solved else None
             self.strokes[stroke.id] = stroke
             if part is None:
                 self._drop(stroke.id)
@@ -131,10 +131,13 @@ class Design:
         return self.coefficients
 
     def update_stroke(self, stroke_id: str, **changes: Any) -> F64:
-        """Change a stroke's colour, brush, points, radius, visibility, strength or lock,
-        and re-solve."""
+        """Change a stroke's colour, brush, points, radius, visibility, strength, lock,
+        name or orphaned flag, and re-solve (a new name alone needs no solve)."""
         if stroke_id not in self.strokes:
             raise StrokeError(f"no stroke with id {stroke_id!r}")
+        if set(changes) <= {"name"}:
+            self.strokes[stroke_id] = dataclasses.replace(self.strokes[stroke_id], **changes)
+            return self.coefficients
         return self.add_stroke(dataclasses.replace(self.strokes[stroke_id], **changes))
 
     def remove_stroke(self, stroke_id: str) -> F64:
@@ -153,7 +156,7 @@ class Design:
         with single_threaded():  # small solves: two BLAS threads only contend
             self.solver.clear()
             for s in list(self.strokes.values()):
-                part = None if s.hidden else self._contribution(s)
+                part = self._contribution(s) if s.solved else None
                 if part is not None:
                     self.solver.add(s.id, part)
             self.coefficients = self.solver.solve()

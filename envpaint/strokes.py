@@ -44,6 +44,8 @@ class Stroke:
     rotation : Euler angles (radians) of the environment rotation when it was painted.
     strength : how hard the stroke pulls towards its colour (> 0; 1 is the default), whatever
         its size. locked : met wherever the other strokes allow it (docs/solver.md).
+    name : the artist's name (None: none given). orphaned : left off the surface by a mesh
+        change (envpaint/relocate.py): kept, but not solved until placed again.
     """
 
     id: str
@@ -56,6 +58,8 @@ class Stroke:
     hidden: bool = False
     strength: float = 1.0
     locked: bool = False
+    name: str | None = None
+    orphaned: bool = False
 
     def __post_init__(self) -> None:
         if self.brush not in BRUSHES:
@@ -82,6 +86,14 @@ class Stroke:
                               f"got {self.strength!r}")
         object.__setattr__(self, "strength", strength)
         object.__setattr__(self, "locked", bool(self.locked))
+        object.__setattr__(self, "orphaned", bool(self.orphaned))
+        if self.name is not None and not (isinstance(self.name, str) and self.name.strip()):
+            raise StrokeError(f"a stroke's name must be some text, got {self.name!r}")
+
+    @property
+    def solved(self) -> bool:
+        """Whether the stroke enters the solve (not hidden, not orphaned)."""
+        return not (self.hidden or self.orphaned)
 
 
 def coverage(stroke: Stroke, scene: Scene, caster: RayCaster, tree: cKDTree

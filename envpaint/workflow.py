@@ -69,7 +69,7 @@ def camera_from_project(project: Project) -> Camera:
 def stroke_from_spec(spec: StrokeSpec) -> Stroke:
     return Stroke(spec.id, spec.brush, np.array(spec.color), np.array(spec.points),  # type: ignore[arg-type]
                   spec.radius, np.array(spec.eye), np.array(spec.rotation), spec.hidden,
-                  spec.strength, spec.locked)
+                  spec.strength, spec.locked, spec.name, spec.orphaned)
 
 
 def _vec3(a: np.ndarray) -> tuple[float, float, float]:
@@ -79,7 +79,8 @@ def _vec3(a: np.ndarray) -> tuple[float, float, float]:
 def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
     return StrokeSpec(stroke.id, stroke.brush, _vec3(stroke.color),
                       tuple(_vec3(p) for p in stroke.points), stroke.radius, _vec3(stroke.eye),
-                      _vec3(stroke.rotation), stroke.hidden, stroke.strength, stroke.locked)
+                      _vec3(stroke.rotation), stroke.hidden, stroke.strength, stroke.locked,
+                      stroke.name, stroke.orphaned)
 
 
 def scene_key(project: Project) -> tuple[Any, ...]:

@@ -45,6 +45,7 @@ from envpaint.document.composite import Compositing, matched_camera
 from envpaint.document.history import EditHistory, Snapshot
 from envpaint.document.live import Drag, LiveEdits, vec3
 from envpaint.document.plates import Plates
+from envpaint.document.strokes import default_name, place_strokes
 from envpaint.errors import InputError, ProjectError, StrokeError
 from envpaint.io.history import DEFAULT_KEEP
 from envpaint.precompute.cache import ArrayCache
@@ -227,9 +228,10 @@ class Document(LiveEdits, Compositing):
         return sid
 
     def add_stroke(self, data: dict[str, Any]) -> str:
-        """Add a stroke (brush, color, points, radius, eye); its new id."""
+        """Add a stroke (brush, color, points, radius, eye); its new id. It is named
+        "Stroke N" from its id, so a name never shifts when another stroke goes."""
         sid = self._new_id()
-        stroke = self.stroke(sid, data)  # validates before anything changes
+        stroke = dataclasses.replace(self.stroke(sid, data), name=default_name(sid))
         self._change(lambda: self.design.add_stroke(stroke))
         return sid
 
@@ -243,11 +245,30 @@ class Document(LiveEdits, Compositing):
                   for k, v in changes.items()}
         if "radius" in kwargs:
             kwargs["radius"] = float(kwargs["radius"])
+        if "points" in kwargs:  # placed on the surface (the move tool): solved again
+            kwargs.setdefault("orphaned", False)
         self._change(lambda: self.design.update_stroke(sid, **kwargs))
 
     def remove_stroke(self, sid: str) -> None:
         self._known(sid)
         self._change(lambda: self.design.remove_stroke(sid))
+
+    def orphaned(self) -> list[str]:
+        """The ids of the strokes a mesh change left off the surface, in order."""
+        return [s.id for s in self.project.strokes if s.orphaned]
+
+    def remove_orphaned(self) -> int:
+        """Remove every orphaned stroke, as one undoable change; how many went."""
+        ids = self.orphaned()
+        if not ids:
+            raise InputError("no orphaned strokes to remove")
+
+        def apply() -> None:
+            for sid in ids:
+                self.design.remove_stroke(sid)
+
+        self._change(apply)
+        return len(ids)
 
     # -- history -------------------------------------------------------------------------
     def undo(self, progress: Report | None = None) -> bool:
@@ -374,14 +395,19 @@ class Document(LiveEdits, Compositing):
 
     def set_scene(self, settings: dict[str, Any], *, progress: Report | None = None,
                   cancel: threading.Event | None = None, confirmed: bool = False) -> None:
-        """New objects, materials, ground or basis (``scene_settings``' form); strokes stay.
-        May precompute: progress, cancel, and NeedsConfirmation unless ``confirmed``."""
+        """New objects, materials, ground or basis (``scene_settings``' form). The strokes
+        stay; when the surface changed they move onto the new one, or are orphaned
+        (``place_strokes``). May precompute: progress, cancel, and NeedsConfirmation
+        unless ``confirmed``."""
         self._settle()
         project = self._with_scene(settings)
         key = scene_key(project)
         if key == scene_key(self.project):
             return  # nothing to do
-        design = self._build(project, progress, cancel, confirmed=confirmed)
+        design = self._build(dataclasses.replace(project, strokes=()), progress, cancel,
+                             confirmed=confirmed)
+        place_strokes(design, self.design.scene,
+                      [stroke_from_spec(s) for s in self.project.strokes])
 
         def apply() -> None:
             self._keep(key, design)

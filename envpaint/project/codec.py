@@ -102,8 +102,8 @@ def from_json(doc: dict[str, Any], path: Path | None) -> Project:
     )
 
 
-_SPARSE = (MaterialSpec, PriorSpec, SolverSpec, CompositeSpec)  # None: "not used", "default"
-# or "not given": left out
+_SPARSE = (MaterialSpec, PriorSpec, SolverSpec, CompositeSpec, StrokeSpec)  # None: "not
+# used", "default" or "not given": left out
 
 
 def jsonable(value: Any, integer: bool = False) -> Any:

@@ -140,6 +140,7 @@ def _plain_stroke(s: StrokeSpec) -> bool:
     vectors = (s.color, s.eye, s.rotation, s.points)
     return (type(s.id) is str and type(s.brush) is str and type(s.hidden) is bool
             and type(s.strength) is float and type(s.locked) is bool
+            and (s.name is None or type(s.name) is str) and type(s.orphaned) is bool
             and type(s.radius) is float and {*map(type, vectors)} == _TUPLE
             and {*map(type, s.points)} <= _TUPLE
             and {*map(type, itertools.chain(s.color, s.eye, s.rotation, *s.points))} <= _FLOAT)

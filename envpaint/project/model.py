@@ -280,6 +280,9 @@ class StrokeSpec:
     hidden : bool, kept in the file but ignored by the solve
     strength : float in (0, 100], how hard the stroke pulls towards its colour (default 1)
     locked : bool, met wherever the other strokes allow it (docs/solver.md)
+    name : str or None, the artist's name for it (None: the page shows one from the id)
+    orphaned : bool, left off the surface by a mesh change (envpaint/relocate.py): kept,
+        not solved, until it is placed again
     """
 
     id: str
@@ -292,6 +295,8 @@ class StrokeSpec:
     hidden: bool = False
     strength: float = 1.0
     locked: bool = False
+    name: str | None = None
+    orphaned: bool = False
 
 
 @dataclass(frozen=True)

@@ -173,7 +173,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 assert codec.jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 35, checked
+    assert len(checked) == 36, checked
     assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
     assert PriorSpec() == codec._prior(defs["prior"]["default"])
 
