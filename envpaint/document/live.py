@@ -2,10 +2,11 @@
 
 A preview solves the design with one more stroke (or one stroke moved) without recording
 anything; consecutive previews of the same stroke reuse one overlay, and taking it out puts
-the committed coefficients back exactly. A rotate drag (paper section 3.2) iterates the
-rotation towards the grabbed colour at the cursor, a budget at a time, and commits the
-rotation reached as one undo step. Every change first settles both: back to the committed
-design.
+the committed coefficients back exactly. A rotate drag grabs the light seen at a surface
+point and carries it to the cursor's point by the smallest rotation (envpaint.grab, issue
+12): each new cursor point is one rotation from the drag's start, shown as a preview, and
+the release commits it as one undo step. Every change first settles both: back to the
+committed design.
 """
 
 from __future__ import annotations
@@ -21,16 +22,13 @@ from numpy.typing import NDArray
 from envpaint.design import Design
 from envpaint.document.history import EditHistory
 from envpaint.errors import InputError, StrokeError
-from envpaint.maths.rotation import DragSolver
+from envpaint.grab import Grab
 from envpaint.project import Project
 from envpaint.strokes import Stroke
 from envpaint.workflow import stroke_from_spec
 
 F64 = NDArray[np.float64]
 PREVIEW_ID = "\0preview"  # the uncommitted stroke of a preview; no project id can be this
-DRAG_TOL = 1e-3  # relative colour error at which a rotate drag has arrived
-DRAG_STALL = 150  # steps without a 1% improvement: the target cannot be reached
-DRAG_MAX_STEPS = 3000
 
 
 def vec3(v: Any) -> F64:
@@ -41,14 +39,9 @@ def vec3(v: Any) -> F64:
 class Drag:
     """A rotate drag in progress (drag_start .. drag_end)."""
 
-    grab: F64
-    eye: F64
+    grab: Grab
     start: F64  # the rotation when the drag began
-    solver: DragSolver | None = None
-    steps: int = 0
-    best: float = np.inf
-    best_step: int = 0
-    arrived: bool = True
+    aim: F64 | None = None  # the rotation for the newest cursor point, not yet shown
 
 
 class LiveEdits:
@@ -119,54 +112,45 @@ class LiveEdits:
     # -- rotate drags --------------------------------------------------------------------
     @property
     def dragging(self) -> bool:
-        return self._drag is not None and not self._drag.arrived
+        """A rotation aimed at and not yet shown (drag_steps shows it)."""
+        return self._drag is not None and self._drag.aim is not None
 
     def drag_start(self, point: Any, eye: Any) -> None:
-        """Grab the lighting at a surface point seen from ``eye``."""
+        """Grab the light seen at a surface point from ``eye`` (its nearest vertex)."""
         self._settle()
-        self._drag = Drag(vec3(point), vec3(eye), self.design.rotation.copy())
+        d = self.design
+        grab = Grab.begin(d.transfer, d.lighting, d.rotation, d.nearest_vertex(vec3(point)),
+                          vec3(eye))
+        self._drag = Drag(grab, d.rotation.copy())
 
     def drag_target(self, point: Any) -> None:
-        """Aim the drag at a new cursor point, continuing from the angles reached."""
+        """Aim the drag at a new cursor point: the rotation that carries the grabbed light
+        there from the drag's start (whatever points came between)."""
         drag = self._drag
         if drag is None:
             raise InputError("rotate.move without rotate.start")
-        d = self.design
-        angles = d.rotation.copy()
-        d.set_rotation(drag.start)  # the grabbed colour is the one at the drag's start
-        solver = d.drag(drag.grab, vec3(point), drag.eye)
-        solver.angles = angles
-        d.set_rotation(angles)
-        drag.solver, drag.steps, drag.best, drag.best_step = solver, 0, np.inf, 0
-        drag.arrived = False
+        drag.aim = drag.grab.to(self.design.nearest_vertex(vec3(point)))
 
     def drag_steps(self, budget_s: float = 0.03) -> float | None:
-        """Iterate towards the target for about ``budget_s``; the milliseconds spent (None
-        if there is no drag to run). ``design.lighting`` shows the rotation reached."""
+        """Show the rotation aimed at (``design.lighting`` shows it); the milliseconds spent,
+        None if there is nothing new to show. ``budget_s`` is unused: a grab takes one step."""
         drag = self._drag
-        if drag is None or drag.solver is None or drag.arrived:
+        if drag is None or drag.aim is None:
             return None
         t0 = time.perf_counter()
-        while time.perf_counter() - t0 < budget_s and not drag.arrived:
-            error = drag.solver.step()
-            drag.steps += 1
-            if error < 0.99 * drag.best:
-                drag.best, drag.best_step = error, drag.steps
-            drag.arrived = (error < DRAG_TOL or drag.steps - drag.best_step > DRAG_STALL
-                            or drag.steps >= DRAG_MAX_STEPS)
-        self.design.set_rotation(drag.solver.angles)
+        self.design.set_rotation(drag.aim)
+        drag.aim = None
         return (time.perf_counter() - t0) * 1e3
 
     def drag_end(self, point: Any | None = None) -> bool:
-        """Finish the drag (towards ``point`` if given) and commit the rotation as one undo
+        """Finish the drag (at ``point`` if given) and commit the rotation as one undo
         step. False if there was no drag or it did not move."""
         drag = self._drag
         if drag is None:
             return False
         if point is not None:
             self.drag_target(point)
-        while self.dragging:
-            self.drag_steps(1.0)
+        self.drag_steps()
         angles = self.design.rotation.copy()
         self._abandon_drag()
         if np.array_equal(angles, self.design.rotation):
