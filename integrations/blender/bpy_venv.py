@@ -1,7 +1,8 @@
 """Make the virtualenv that runs Blender as a Python module (the PyPI ``bpy`` wheel), apart
 from envpaint's own (bpy pins its own numpy), from locks/blender.txt.
 
-    python3.11 integrations/blender/bpy_venv.py [VENV]     # default: .venv-blender
+    python3.11 integrations/blender/bpy_venv.py [VENV]
+        # default: $ENVPAINT_BLENDER_VENV, else .venv-blender in the repository
 
 Prints the venv's python. Does nothing when the venv is newer than the lock. websocket-client
 is pinned there for the extension's bundled wheel (build_extension.py) and not installed: the
@@ -19,7 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 LOCK = ROOT / "locks" / "blender.txt"
-DEFAULT_VENV = ROOT / ".venv-blender"
+DEFAULT_VENV = Path(os.environ.get("ENVPAINT_BLENDER_VENV") or ROOT / ".venv-blender")
 STAMP = ".envpaint-bpy"
 
 

@@ -85,7 +85,8 @@ def scenario(bpy_python, tmp_path_factory) -> dict:
     out = tmp / "out"
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     env.update(BLENDER_USER_RESOURCES=str(tmp / "blender-user"),
-               ENVPAINT_TEST_BOUNCES=str(_bounces()), ENVPAINT_HOME=str(tmp / "home"), TMPDIR=str(tmp))
+               ENVPAINT_TEST_BOUNCES=str(_bounces()), ENVPAINT_HOME=str(tmp / "home"),
+               TMPDIR=str(tmp))
     envpaint = shutil.which("envpaint", path=str(Path(sys.executable).parent)) or "envpaint"
     done = subprocess.run([str(bpy_python), str(SCENARIO), str(addon), envpaint, str(project),
                            str(out)], env=env, cwd=tmp, capture_output=True, text=True,
@@ -177,8 +178,8 @@ def test_sending_again_after_a_move_keeps_the_strokes(scenario):
 def test_a_server_that_goes_away_leaves_blender_working(scenario):
     steps = _steps(scenario)
     assert "went away" in steps["server gone"]["status"]
-    assert steps["server gone"]["world"] == steps["painted"].get("world", steps["server gone"][
-        "world"])
+    assert steps["server gone"]["world"] == steps["first map"]["path"]  # the last map stays
+    assert Path(steps["server gone"]["world"]).is_file()
     assert steps["sent to a new server"]["result"] == ["FINISHED"]
     assert steps["disconnected"]["exit_code"] == 0  # the started server stopped cleanly
     assert "disconnected" in steps["disconnected"]["status"]

@@ -64,8 +64,8 @@ def test_the_live_map_is_the_committed_design_after_each_change(tmp_path, dist):
 
     before, lights_before, after, bad, refused = run(go())
     basis = doc.design.basis
-    for (status, revision, data), lights in ((before, lights_before),
-                                             (after, doc.design.lighting)):
+    for (status, _revision, data), lights in ((before, lights_before),
+                                              (after, doc.design.lighting)):
         assert status == 200
         close(_exr(data, tmp_path), environment_image(basis, lights, 256, preset="blender"),
               rtol=1e-5, atol=_bound(lights))
