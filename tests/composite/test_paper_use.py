@@ -115,7 +115,10 @@ def test_painting_with_colours_picked_from_the_photo(lambert_transfer, photo):
     strokes = _strokes(design, plate, centre)
     picked = np.array([s.color for s in strokes])
     assert picked[0, 0] > 1.5 * picked[0, 2]  # the key side of the ball is warm
-    assert picked[1, 2] > picked[1, 0]  # its right side is lit by the blue sky alone
+    # its right side, away from the key, is much cooler: blue sky, plus the warm ground's
+    # bounce (red over blue 1.36 there with 3 bounces, 1.84 on the key side)
+    tint = picked[:, 0] / picked[:, 2]
+    assert tint[1] < 0.8 * tint[0]
 
     before = render_composite(design, CAMERA, plate)
     error_before = _stroke_error(design, strokes)
