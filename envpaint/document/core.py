@@ -47,7 +47,7 @@ from envpaint.document.live import Drag, LiveEdits, vec3
 from envpaint.document.plates import Plates
 from envpaint.document.strokes import default_name, place_strokes
 from envpaint.errors import InputError, ProjectError, StrokeError
-from envpaint.io.history import DEFAULT_KEEP
+from envpaint.io.history import DEFAULT_KEEP, keep_version
 from envpaint.precompute.cache import ArrayCache
 from envpaint.project import (
     GroundSpec,
@@ -135,6 +135,12 @@ class Document(LiveEdits, Compositing):
     def versions(self) -> History:
         """The document's kept versions, newest first (safe from any thread)."""
         return list_versions(self.path)
+
+    def keep_version(self) -> bool:
+        """Keep the saved design as a version now (it is saved after every change); False if
+        the newest version holds it already."""
+        self._settle()
+        return keep_version(self.path, keep=self.keep_versions)
 
     # -- changes -------------------------------------------------------------------------
     def _build(self, project: Project, progress: Report | None = None,

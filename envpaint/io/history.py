@@ -12,6 +12,7 @@ Savers of one file (threads or processes) take turns through a lock file in its 
 folder, so versions are never lost to a race. A failure of the history never blocks the
 save itself: it is logged and the file is saved.
 
+``keep_version(path)`` keeps the current content as a version on demand.
 ``kept_files(path)`` lists the version files, newest first, with a note for each other
 file in the folder; ``kept_file(path, number)`` finds one. This module knows nothing of
 what the files hold: ``envpaint.project.versions`` reads them as projects.
@@ -81,6 +82,19 @@ def save_with_history(path: str | os.PathLike[str], data: bytes, *, keep: int = 
             _prune(folder, keep)
         except OSError as exc:
             log.warning("%s: cannot prune old versions: %s", folder, exc.strerror or exc)
+
+
+def keep_version(path: str | os.PathLike[str], *, keep: int = DEFAULT_KEEP) -> bool:
+    """Keep the file's current content as a version now (the user asked to, Ctrl+S), unless
+    the newest version is that content already; False if nothing was added."""
+    path = Path(path)
+    folder = history_folder(path)
+    with _locked(folder):
+        before = _version_names(folder)
+        _keep_current(path, b"", folder)
+        added = _version_names(folder) != before
+        _prune(folder, keep)
+    return added
 
 
 def kept_files(path: str | os.PathLike[str]) -> tuple[tuple[KeptFile, ...], tuple[str, ...]]:

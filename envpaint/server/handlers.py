@@ -70,6 +70,10 @@ def _plate_pick(doc: Document, call: Call) -> None:
                   "color": doc.pick_plate(m["x"], m["y"], m.get("radius", 2.0))}
 
 
+def _history_keep(doc: Document, call: Call) -> None:
+    call.ack["kept"] = doc.keep_version()
+
+
 def _stroke_add(doc: Document, call: Call) -> None:
     call.ack["id"] = doc.add_stroke(call.msg["stroke"])
 
@@ -105,6 +109,7 @@ HANDLERS: dict[str, Callable[..., Any]] = {
     "project.open": lambda doc, c: doc.open_project(c.msg["name"], **c.precompute),
     "project.example": lambda doc, c: doc.open_example(**c.precompute),
     "history.restore": lambda doc, c: doc.restore_version(c.msg["version"], **c.precompute),
+    "history.keep": _history_keep,
     "rotate.start": lambda doc, c: doc.drag_start(c.msg["point"], c.msg["eye"]),
     "rotate.end": _rotate_end,
     "preview.drop": _preview_drop,

@@ -12,7 +12,9 @@ export type Command =
   | { kind: "escape" }
   | { kind: "deleteStroke" }
   | { kind: "toggleHidden" }
-  | { kind: "resetView" };
+  | { kind: "resetView" }
+  | { kind: "frame" }
+  | { kind: "keepVersion" };
 
 export interface KeyLike {
   key: string;
@@ -38,10 +40,12 @@ export const SHORTCUTS: { keys: string[]; label: string; group: string }[] = [
   { group: "View", keys: ["Wheel"], label: "Zoom" },
   { group: "View", keys: ["-", "="], label: "Exposure down / up half a stop" },
   { group: "View", keys: ["Home"], label: "Back to the project's saved view" },
+  { group: "View", keys: ["F"], label: "Frame the object" },
   { group: "Edit", keys: ["Ctrl+Z"], label: "Undo" },
   { group: "Edit", keys: ["Ctrl+Shift+Z", "Ctrl+Y"], label: "Redo" },
   { group: "Edit", keys: ["Delete"], label: "Delete the selected stroke" },
   { group: "Edit", keys: ["H"], label: "Hide / show the selected stroke" },
+  { group: "Edit", keys: ["Ctrl+S"], label: "Keep a version (see Versions)" },
   { group: "Help", keys: ["?", "F1"], label: "This help" },
   { group: "Help", keys: ["Esc"], label: "Close help, deselect" },
 ];
@@ -53,9 +57,11 @@ const TOOL_KEYS: Record<string, ToolId> = { b: "diffuse", s: "specular", i: "eye
  * then no key is taken (the field keeps its own typing and its own undo).
  */
 export function commandFor(e: KeyLike, editable: boolean): Command | null {
-  if (editable) return null;
   const mod = e.ctrlKey || e.metaKey;
   const key = e.key.length === 1 ? e.key.toLowerCase() : e.key;
+  // Ctrl+S (Cmd+S) everywhere, in a text field too: never the browser's "Save page"
+  if (mod && !e.altKey && !e.shiftKey && key === "s") return { kind: "keepVersion" };
+  if (editable) return null;
   if (mod && !e.altKey) {
     if (key === "z") return e.shiftKey ? { kind: "redo" } : { kind: "undo" };
     if (key === "y" && !e.shiftKey) return { kind: "redo" };
@@ -73,6 +79,7 @@ export function commandFor(e: KeyLike, editable: boolean): Command | null {
   if (e.shiftKey) return null;
   if (key in TOOL_KEYS) return { kind: "tool", tool: TOOL_KEYS[key] };
   if (key === "h") return { kind: "toggleHidden" };
+  if (key === "f") return { kind: "frame" };
   return null;
 }
 

@@ -20,6 +20,7 @@ import { Messages } from "./ui/message";
 import { progressBar, ScenePanel } from "./ui/scene";
 import { installDrop } from "./ui/drop";
 import { installShortcuts } from "./ui/shortcuts";
+import { framing } from "./ui/frame";
 import { statusBar } from "./ui/status";
 import { strokesPanel } from "./ui/strokes";
 import { toolStrip, topBar } from "./ui/toolbar";
@@ -94,7 +95,11 @@ function start(root: HTMLElement): void {
     const cam = session!.openedCamera;
     if (cam) session!.applyCamera(cam.eye, cam.target, cam.fov, true);
   };
-  installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView });
+  const frame = () => {
+    const f = framing(view);
+    if (f) session!.applyCamera(f.eye, f.target, view.camera.fov, true);
+  };
+  installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView, frame });
   installDrop(app, root, { mesh: (f) => scene.openMesh(f), plate: (f) => photo.load(f) });
   installHooks(app, () => session!.ready, (eye, target, fov) => session!.applyCamera(eye, target, fov, true));
   conn.start();

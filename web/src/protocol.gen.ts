@@ -25,6 +25,7 @@ export type ClientMessage =
   | ProjectSave
   | ProjectOpen
   | HistoryList
+  | HistoryKeep
   | HistoryRestore
   | CompositeSet
   | PlatePick
@@ -267,6 +268,13 @@ export interface ProjectOpen {
  */
 export interface HistoryList {
   type: "history.list";
+  seq: Seq;
+}
+/**
+ * Keep the saved design as a version now (Ctrl+S; it is saved after every change anyway). The ack's kept is false when the newest version holds it already.
+ */
+export interface HistoryKeep {
+  type: "history.keep";
   seq: Seq;
 }
 /**
@@ -586,6 +594,10 @@ export interface Ack {
   seq: number;
   revision: number;
   id?: string;
+  /**
+   * history.keep: a version was added.
+   */
+  kept?: boolean;
 }
 /**
  * A request failed; nothing changed. message is one line for the user.

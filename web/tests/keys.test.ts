@@ -23,8 +23,8 @@ describe("tool shortcuts", () => {
     expect(commandFor(key("Escape"), false)).toEqual({ kind: "escape" });
   });
 
-  it("ignores tool letters with modifiers (Ctrl+S, Alt+B are not tools)", () => {
-    expect(commandFor(key("s", { ctrlKey: true }), false)).toBeNull();
+  it("ignores tool letters with modifiers (Ctrl+B, Alt+B are not tools)", () => {
+    expect(commandFor(key("b", { ctrlKey: true }), false)).toBeNull();
     expect(commandFor(key("b", { altKey: true }), false)).toBeNull();
     expect(commandFor(key("x"), false)).toBeNull();
   });
@@ -52,5 +52,21 @@ describe("undo keys", () => {
     for (const k of ["B", "S", "I", "R", "O", "M", "[", "]", "Ctrl+Z", "Ctrl+Shift+Z", "Ctrl+Y", "?", "F1", "Delete", "H", "Home", "Esc"]) {
       expect(listed).toContain(k);
     }
+  });
+});
+
+describe("keep a version and frame the object (issue 12, item 7)", () => {
+  it("Ctrl+S and Cmd+S keep a version, in a text field too (never the browser's Save page)", () => {
+    expect(commandFor(key("s", { ctrlKey: true }), false)).toEqual({ kind: "keepVersion" });
+    expect(commandFor(key("s", { metaKey: true }), true)).toEqual({ kind: "keepVersion" });
+    expect(commandFor(key("S", { ctrlKey: true, shiftKey: true }), false)).toBeNull();
+  });
+
+  it("F frames the object, and both keys are in the help list", () => {
+    expect(commandFor(key("f"), false)).toEqual({ kind: "frame" });
+    expect(commandFor(key("f"), true)).toBeNull();
+    const listed = SHORTCUTS.flatMap((s) => s.keys);
+    expect(listed).toContain("F");
+    expect(listed).toContain("Ctrl+S");
   });
 });

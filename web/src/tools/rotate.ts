@@ -1,5 +1,6 @@
-// Rotate: grab a lit (or dark) spot and drag it; the server turns the environment so the
-// colour under the cursor stays (paper §3.2, §4.3) and streams lighting frames as it goes.
+// Rotate: grab a lit (or dark) spot and drag it; the server turns the environment by the
+// smallest rotation that carries the grabbed light to the cursor (envpaint/grab.py) and
+// streams lighting frames as it goes. A press off the model says why nothing happens.
 
 import type { App } from "../app";
 import type { Vec3 } from "../protocol.gen";
@@ -17,7 +18,10 @@ export class RotateTool implements Tool {
 
   down(e: PointerEvent): void {
     const hit = this.app.view.raycast(e.clientX, e.clientY);
-    if (!hit) return;
+    if (!hit) {
+      this.app.messages.info("Start the drag on the model to grab its light");
+      return;
+    }
     if (this.app.conn.send({ type: "rotate.start", point: hit.point, eye: this.app.view.eye }) < 0) return;
     this.active = true;
     this.app.view.renderer.domElement.style.cursor = "grabbing";

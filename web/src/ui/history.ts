@@ -8,6 +8,9 @@ import type { HistoryListing, VersionInfo } from "../protocol.gen";
 import { button, h } from "./dom";
 import { versionLabel } from "./files";
 
+/** Dispatched on window when a version was kept on demand (Ctrl+S): the list refreshes. */
+export const VERSION_KEPT = "envpaint:version-kept";
+
 const REFRESH_AFTER_CHANGE_MS = 1500;
 
 export function historyPanel(app: App): HTMLElement {
@@ -44,6 +47,8 @@ export function historyPanel(app: App): HTMLElement {
   };
 
   store.on("connection", ({ status }) => { if (status === "open") refresh(); });
+  window.addEventListener(VERSION_KEPT, refresh); // Ctrl+S
+
   store.on("state", () => {
     if (timer) clearTimeout(timer);
     timer = setTimeout(refresh, REFRESH_AFTER_CHANGE_MS);

@@ -3,6 +3,7 @@
 import type { App } from "../app";
 import { commandFor, isEditable, type Command } from "../keys";
 import { clampRadiusPx } from "../tools/brushMath";
+import { VERSION_KEPT } from "./history";
 import { deleteSelected, toggleSelectedHidden } from "./strokes";
 
 export interface ShortcutTargets {
@@ -10,12 +11,18 @@ export interface ShortcutTargets {
   helpOpen(): boolean;
   cancelTool(): void;
   resetView(): void;
+  /** Frame the non-ground objects (F). */
+  frame(): void;
 }
 
 export function installShortcuts(app: App, t: ShortcutTargets): void {
   window.addEventListener("keydown", (e) => {
     const cmd = commandFor(e, isEditable(e.target));
-    if (!cmd || e.repeat && (cmd.kind === "undo" || cmd.kind === "redo" || cmd.kind === "help")) return;
+    if (!cmd) return;
+    if (e.repeat && (cmd.kind === "undo" || cmd.kind === "redo" || cmd.kind === "help" || cmd.kind === "keepVersion")) {
+      if (cmd.kind === "keepVersion") e.preventDefault();
+      return;
+    }
     if (t.helpOpen() && cmd.kind !== "help" && cmd.kind !== "escape") return;
     e.preventDefault();
     run(app, cmd, t);
@@ -42,5 +49,17 @@ function run(app: App, cmd: Command, t: ShortcutTargets): void {
     case "deleteStroke": return deleteSelected(app);
     case "toggleHidden": return toggleSelectedHidden(app);
     case "resetView": return t.resetView();
+    case "frame": return t.frame();
+    case "keepVersion": return keepVersion(app);
   }
+}
+
+/** Ctrl+S: the saved design becomes a kept version (the Versions panel lists it). */
+function keepVersion(app: App): void {
+  app.conn.request({ type: "history.keep" }).reply.then(
+    (ack) => {
+      window.dispatchEvent(new Event(VERSION_KEPT));
+      app.messages.info(ack.kept ? "Kept a version (Versions panel)" : "Already kept: the newest version is this design");
+    },
+    (err: unknown) => app.fail(err));
 }
