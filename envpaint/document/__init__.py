@@ -13,7 +13,9 @@ from envpaint.document.building import Cancelled, NeedsConfirmation
 from envpaint.document.composite import FORMATS, CompositeJob, CompositeView, render_job
 from envpaint.document.core import Document
 from envpaint.document.history import HISTORY_LIMIT, Snapshot
+from envpaint.document.strokes import default_name, stroke_attainment
 from envpaint.document.workspace import document_path, fit_transform
 
 __all__ = ["FORMATS", "HISTORY_LIMIT", "Cancelled", "CompositeJob", "CompositeView", "Document",
-           "NeedsConfirmation", "Snapshot", "document_path", "fit_transform", "render_job"]
+           "NeedsConfirmation", "Snapshot", "default_name", "document_path", "fit_transform",
+           "render_job", "stroke_attainment"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from envpaint.design import Design
 from envpaint.relocate import relocate
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke
+
+if TYPE_CHECKING:
+    from envpaint.document.core import Document
 
 _NUMBERED = re.compile(r"s(\d+)")
 
@@ -49,3 +53,11 @@ def place_strokes(design: Design, old: Scene, strokes: Sequence[Stroke]) -> list
     for s in placed:
         design.add_stroke(s)
     return orphaned
+
+
+def stroke_attainment(doc: Document) -> dict[str, dict[str, Any]]:
+    """Each committed stroke's attainment (envpaint/attainment.py) as the protocol's
+    StrokeAttainment, by id: status, achieved, miss, conflicts, limits, advice."""
+    keep = ("status", "achieved", "miss", "conflicts", "limits", "advice")
+    rows = doc.design.attainment().to_json()["strokes"]
+    return {row["id"]: {k: row[k] for k in keep} for row in rows}

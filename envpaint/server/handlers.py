@@ -97,6 +97,7 @@ HANDLERS: dict[str, Callable[..., Any]] = {
     "stroke.add": _stroke_add,
     "stroke.update": lambda doc, c: doc.update_stroke(c.msg["id"], c.msg["changes"]),
     "stroke.remove": lambda doc, c: doc.remove_stroke(c.msg["id"]),
+    "orphans.remove": lambda doc, c: doc.remove_orphaned(),
     "undo": lambda doc, c: doc.undo(c.progress),
     "redo": lambda doc, c: doc.redo(c.progress),
     "rotation.set": lambda doc, c: doc.set_rotation(c.msg["rotation"]),

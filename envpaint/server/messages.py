@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.document import Document
+from envpaint.document import Document, default_name, stroke_attainment
 from envpaint.project import composite_to_json
 from envpaint.project.codec import jsonable
 from envpaint.server.frames import encode_frame
@@ -68,9 +68,12 @@ class Messages:
     def state(self) -> dict[str, Any]:
         doc = self.doc
         p = doc.project
+        reached = stroke_attainment(doc)
         strokes = [{"id": s.id, "brush": s.brush, "color": list(s.color),
                     "points": [list(q) for q in s.points], "radius": s.radius,
-                    "eye": list(s.eye), "rotation": list(s.rotation), "hidden": s.hidden}
+                    "eye": list(s.eye), "rotation": list(s.rotation), "hidden": s.hidden,
+                    "name": s.name or default_name(s.id), "strength": s.strength,
+                    "locked": s.locked, "orphaned": s.orphaned, "attainment": reached[s.id]}
                    for s in p.strokes]
         c = p.camera
         return {"type": "state", "revision": doc.revision, "strokes": strokes,

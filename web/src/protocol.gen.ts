@@ -11,6 +11,7 @@ export type ClientMessage =
   | StrokePreview
   | StrokeUpdate
   | StrokeRemove
+  | OrphansRemove
   | Undo
   | Redo
   | RotateStart
@@ -117,16 +118,34 @@ export interface StrokeChanges {
   color?: Vec3;
   hidden?: boolean;
   /**
+   * Placed on the surface: an orphaned stroke is solved again.
+   *
    * @minItems 1
    * @maxItems 4096
    */
   points?: [Vec3, ...Vec3[]];
   radius?: number;
+  /**
+   * How hard the stroke pulls towards its colour (1: the default).
+   */
+  strength?: number;
+  /**
+   * Met wherever the other strokes allow it.
+   */
+  locked?: boolean;
+  name?: string;
 }
 export interface StrokeRemove {
   type: "stroke.remove";
   seq: Seq;
   id: string;
+}
+/**
+ * Remove every orphaned stroke (left off the surface by a mesh change), as one undo step; an error when there is none.
+ */
+export interface OrphansRemove {
+  type: "orphans.remove";
+  seq: Seq;
 }
 export interface Undo {
   type: "undo";
@@ -568,6 +587,35 @@ export interface StrokeState {
   eye: Vec3;
   rotation: Vec3;
   hidden: boolean;
+  /**
+   * The stroke's own name, or 'Stroke N' from its id.
+   */
+  name: string;
+  strength: number;
+  locked: boolean;
+  /**
+   * Left off the surface by a mesh change: not solved until moved onto it (or removed).
+   */
+  orphaned: boolean;
+  attainment: StrokeAttainment;
+}
+/**
+ * How well the committed lights meet the stroke (envpaint/attainment.py): achieved is the mean rendered colour over its vertices at its paint-time view; miss is |achieved - target| / max(|target|, 0.02); for a missed stroke, the strokes pulling it off (null: the prior), the physical limits and advice.
+ */
+export interface StrokeAttainment {
+  status: "met" | "missed" | "hidden" | "orphaned" | "empty";
+  achieved: Vec3 | null;
+  miss: number | null;
+  conflicts: {
+    stroke: string | null;
+    push: number;
+  }[];
+  limits: {
+    kind: string;
+    text: string;
+    other: string | null;
+  }[];
+  advice: string[];
 }
 /**
  * The composite as the engine renders it: the plate's size (GET /api/plate serves it for display) and the camera matched to it (envpaint.composite.render.plate_camera), which the viewport uses while the plate is shown.
