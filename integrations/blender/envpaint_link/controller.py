@@ -7,6 +7,7 @@ nothing left to watch. Operators (ui.py) call the other functions.
 
 from __future__ import annotations
 
+import atexit
 import os
 import queue
 import subprocess
@@ -39,6 +40,13 @@ class _Controller:
 
 
 STATE = _Controller()
+
+
+@atexit.register
+def _stop_started_server() -> None:
+    """Blender quits without unregistering add-ons: the server started here stops too."""
+    if STATE.server is not None:
+        STATE.server.stop()
 
 
 def preferences(context: bpy.types.Context) -> bpy.types.AddonPreferences:
