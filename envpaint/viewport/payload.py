@@ -10,7 +10,9 @@ numpy model of exactly what the shader computes from them. Arrays (N vertices, n
     lobeColours (N, 4, 3) f32    each glossy component's RGB mix (zero when unused)
     levelWeights (N, 4) f32      roughness-level weights (1, 0, 0, 0) unless per vertex
     blockRange (N, 2) u32        start and count of the vertex's run in ``blocked``
-    blocked (rows, 4096) u16     indices into ``directions`` of blocked rays, glossy only
+    blocked (rows, 4096) u32     blocked rays of glossy vertices: face << blockedBits | k,
+                                 k indexing ``directions``, face the triangle the ray hit
+                                 (0 without interreflection: meta ``bounce`` false)
     diffuse (rows, W, 4) u16     D as half floats, 4 lights a texel (docs/viewport.md)
     centres (n, 3) f32, directions (2K, 3) f32
     glossy.K, brdf.K             per glossy object K: the volumes of tables.py
@@ -31,6 +33,8 @@ from envpaint.design import Design
 from envpaint.errors import InputError
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable
+from envpaint.precompute.bounce import record_pairs
+from envpaint.precompute.diffuse import RAY_OFFSET
 from envpaint.viewport.brdf import object_brdf
 from envpaint.viewport.tables import BRDF_BINS, MAX_COMPONENTS, brdf_volume, glossy_atlas
 
@@ -38,7 +42,7 @@ from envpaint.viewport.tables import BRDF_BINS, MAX_COMPONENTS, brdf_volume, glo
 ROW = 4096
 #: width of the per-vertex diffuse radiance target the shader fills on a lighting change
 DIFFUSE_WIDTH = 2048
-VERSION = 2
+VERSION = 3
 
 
 def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
@@ -50,7 +54,7 @@ def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
     weights = np.zeros((n_vertices, 4), np.float32)
     arrays: dict[str, np.ndarray] = {}
     diffuse, diffuse_meta = _pack_diffuse(transfer.diffuse)
-    blocked, ranges = _pack_blocked(design)
+    blocked, ranges, bits = _pack_blocked(design)
     objects = []
     face_start = 0
     for k, obj in enumerate(scene.objects):
@@ -94,8 +98,10 @@ def scene_payload(design: Design) -> tuple[dict, dict[str, np.ndarray]]:
     meta = {"version": VERSION, "vertices": n_vertices, "faces": len(scene.faces),
             "lights": n_lights, "sharpness": float(design.basis.sharpness),
             "directions": len(transfer.directions), "diffuse": diffuse_meta,
-            "diffuseWidth": DIFFUSE_WIDTH, "blockedWidth": ROW, "objects": objects,
-            "ground": ground}
+            "diffuseWidth": DIFFUSE_WIDTH, "blockedWidth": ROW, "blockedBits": bits,
+            "bounce": transfer.hits is not None,
+            "rayOffset": float(np.float32(RAY_OFFSET * scene.extent)),
+            "objects": objects, "ground": ground}
     return meta, arrays
 
 
@@ -168,24 +174,34 @@ def _pack_diffuse(d: NDArray[np.float32]) -> tuple[NDArray[np.uint16], dict[str,
                                           "width": per_row * texels, "height": rows}
 
 
-def _pack_blocked(design: Design) -> tuple[NDArray[np.uint16], NDArray[np.uint32]]:
-    """Each glossy vertex's blocked directions as one run of indices; (start, count) each."""
+def _pack_blocked(design: Design) -> tuple[NDArray[np.uint32], NDArray[np.uint32], int]:
+    """Each glossy vertex's blocked rays as one run, face << bits | k (directions ascending);
+    (start, count) each; bits. The face is the triangle the ray hit (the glossy bounce)."""
     scene, transfer = design.scene, design.transfer
     glossy = np.array([o.material.glossy for o in scene.objects])[scene.vertex_object]
     count = len(transfer.directions)
+    bits = max(1, int(count - 1).bit_length())
+    if len(scene.faces) >= 1 << (32 - bits):
+        raise InputError(f"the scene has {len(scene.faces):,} triangles; the viewport packs at "
+                         f"most {(1 << (32 - bits)) - 1:,} with {count} ray directions")
     ids = np.flatnonzero(glossy)
     runs = []
     counts = np.zeros(scene.n_vertices, np.int64)
     for s in range(0, len(ids), 8192):
         part = ids[s : s + 8192]
-        bits = np.unpackbits(transfer.blocked[part], axis=1, count=count)
-        vi, ki = np.nonzero(bits)  # row-major: each vertex's indices together, ascending
-        runs.append(ki.astype(np.uint16))
+        if transfer.hits is None:
+            flags = np.unpackbits(transfer.blocked[part], axis=1, count=count)
+            vi, ki = np.nonzero(flags)  # row-major: each vertex's rays together, ascending
+            face = np.zeros(len(ki), np.uint32)
+        else:
+            vi, ki, records = record_pairs(transfer.blocked, count, part, transfer.hits)
+            face = transfer.hits.face[records].astype(np.uint32)
+        runs.append((face << np.uint32(bits)) | ki.astype(np.uint32))
         counts[part] = np.bincount(vi, minlength=len(part))
-    flat = np.concatenate(runs) if runs else np.zeros(0, np.uint16)
+    flat = np.concatenate(runs) if runs else np.zeros(0, np.uint32)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     rows = max(1, -(-len(flat) // ROW))
-    blocked = np.zeros(rows * ROW, np.uint16)
+    blocked = np.zeros(rows * ROW, np.uint32)
     blocked[: len(flat)] = flat
     ranges = np.stack([starts, counts], axis=1).astype(np.uint32)
-    return blocked.reshape(rows, ROW), np.ascontiguousarray(ranges)
+    return blocked.reshape(rows, ROW), np.ascontiguousarray(ranges), bits

@@ -82,16 +82,23 @@ def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, 
     cos_dphi = np.where(norm > 1e-9, tangential / np.where(norm > 1e-9, norm, 1), 1.0)
     glossy_tex = arrays[obj["glossyArray"]]
     dirs = arrays["directions"].astype(np.float64)
-    lobes = np.exp(meta["sharpness"] * (dirs @ xi.T - 1.0)) * (4 * np.pi / len(dirs))
+    q = 4 * np.pi / len(dirs)
+    lobes = np.exp(meta["sharpness"] * (dirs @ xi.T - 1.0))  # G_j(w_k), (2K, n)
     weights = arrays["levelWeights"][ids].astype(np.float64)
-    # blocked pairs of these vertices
+    # the blocked rays of these vertices: direction k, and the triangle the ray hit
     start, count = arrays["blockRange"][ids].astype(np.int64).T
     flat = arrays["blocked"].ravel()
     owner = np.repeat(np.arange(len(ids)), count)
     pos = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
-    k = flat[pos].astype(np.int64)
-    wi = dirs[k]
+    entry = flat[pos].astype(np.int64)
+    k, face = entry & ((1 << meta["blockedBits"]) - 1), entry >> meta["blockedBits"]
+    blocked = np.zeros((len(ids), len(dirs)), bool)
+    blocked[owner, k] = True
+    # the directions above the horizon the rays did not block
+    seen_v, seen_k = np.nonzero((n @ dirs.T > 0) & ~blocked)
+    colours = arrays["lobeColours"][ids].astype(np.float64)
     acc = np.zeros((len(ids), 4, 3))
+    lit = np.zeros((len(owner), 3))  # per blocked ray: sum over levels and parts of w f colour
     for level, info in enumerate(obj["levels"]):
         w = weights[:, level]
         io = np.arccos(np.clip(cos_o, 0, 1)) * ((info["nO"] - 1) / (np.pi / 2))
@@ -100,16 +107,52 @@ def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, 
         io_b = np.broadcast_to(io[:, None], ix.shape)
         b = _trilinear(glossy_tex, ip, ix, io_b, (info["nPhi"], info["nXi"], info["nO"]),
                        info["z"])  # (m, n, 4)
-        f = brdf_parts(obj["brdf"], level, arrays, n[owner], wi, wo[owner])  # f cos (pairs, 4)
-        # per light j: the sum over the vertex's blocked k of c_k G_j(w_k), clamped per light
-        dense = np.zeros((len(ids), meta["directions"], 4))
-        dense[owner, k] = f
-        blocked = np.matmul(dense.transpose(0, 2, 1), lobes).transpose(0, 2, 1)  # (m, n, 4)
-        g = np.maximum(b - blocked, 0.0)
-        acc += w[:, None, None] * np.einsum("mjp,jc->mpc", g, coeffs)
-    colours = arrays["lobeColours"][ids].astype(np.float64)
+        # per light j: the lobe's quadrature over the blocked and over the seen directions
+        hidden = _lobe_sums(meta, arrays, obj, level, n, wo, owner, k, lobes)
+        visible = _lobe_sums(meta, arrays, obj, level, n, wo, seen_v, seen_k, lobes)
+        total = hidden + visible
+        seen = np.where(total > 0, np.clip(1 - hidden / np.where(total > 0, total, 1), 0, 1), 1)
+        acc += w[:, None, None] * np.einsum("mjp,jc->mpc", b * seen, coeffs)
+        f = brdf_parts(obj["brdf"], level, arrays, n[owner], dirs[k], wo[owner])
+        lit += w[owner, None] * np.einsum("rp,rpc->rc", f, colours[owner])
     value = np.sum(acc * colours, axis=1)
+    if meta["bounce"] and len(owner):
+        hit = _hit_radiance(meta, arrays, p[owner] + meta["rayOffset"] * n[owner], dirs[k],
+                            face, coeffs)
+        for c in range(3):
+            value[:, c] += q * np.bincount(owner, lit[:, c] * hit[:, c], minlength=len(ids))
     return np.where((cos_o > 0)[:, None], value, 0.0)
+
+
+def _lobe_sums(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, Any],
+               level: int, n: F64, wo: F64, vi: NDArray[np.int64], ki: NDArray[np.int64],
+               lobes: F64) -> F64:
+    """sum over the pairs (vi, ki) of vertex vi of f_p cos G_j(w_k) (4 pi / 2K): (m, n, 4)."""
+    dirs = arrays["directions"].astype(np.float64)
+    f = brdf_parts(obj["brdf"], level, arrays, n[vi], dirs[ki], wo[vi]) * (4 * np.pi / len(dirs))
+    dense = np.zeros((len(n), len(dirs), 4))
+    dense[vi, ki] = f
+    return np.matmul(dense.transpose(0, 2, 1), lobes).transpose(0, 2, 1)
+
+
+def _hit_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], origins: F64,
+                  dirs: F64, face: NDArray[np.int64], coeffs: F64) -> F64:
+    """The diffuse radiance (r, 3) where rays from ``origins`` along ``dirs`` meet triangles
+    ``face``: the corners' albedo / pi D l by the hit's barycentrics (Moller-Trumbore), zero
+    on a triangle's back (as precompute/bounce.py's hit_corners)."""
+    corners = arrays["indices"][face].astype(np.int64)  # (r, 3)
+    p0, p1, p2 = (arrays["positions"][corners[:, i]].astype(np.float64) for i in range(3))
+    e1, e2 = p1 - p0, p2 - p0
+    pv = np.cross(dirs, e2)
+    det = np.sum(e1 * pv, axis=1)
+    inv = 1 / np.where(det != 0, det, 1)
+    tv = origins - p0
+    u = np.sum(tv * pv, axis=1) * inv
+    v = np.sum(dirs * np.cross(tv, e1), axis=1) * inv
+    front = (np.sum(np.cross(e1, e2) * dirs, axis=1) < 0) & (det != 0)
+    radiance = diffuse_radiance(meta, arrays, coeffs, corners.ravel()).reshape(-1, 3, 3)
+    weights = np.stack([1 - u - v, u, v], axis=1) * front[:, None]
+    return np.einsum("ri,ric->rc", weights, radiance)
 
 
 def _trilinear(tex: np.ndarray, x: F64, y: F64, z: F64, size: tuple[int, int, int],

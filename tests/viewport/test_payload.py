@@ -20,7 +20,7 @@ from envpaint.scene import default_scene
 from envpaint.viewport.payload import lighting_arrays, scene_payload
 from envpaint.viewport.shader_model import shade
 from envpaint.workflow import design_from_project, example_project_path
-from tests.tolerance import close, exact
+from tests.tolerance import exact
 
 EYES = (np.array([0.0, 1.2, 3.2]), np.array([2.5, 0.6, -1.8]))
 
@@ -70,13 +70,21 @@ def test_payload_layout(example):
 
 
 def test_blocked_runs_are_the_precompute_bits(example):
+    """Each blocked entry is face << blockedBits | direction: the precompute's blocked bits,
+    and the triangle the ray hit (the glossy bounce)."""
     design, meta, arrays = example
-    bits = np.unpackbits(design.transfer.blocked, axis=1, count=meta["directions"])
-    flat = arrays["blocked"].ravel()
+    transfer = design.transfer
+    bits = np.unpackbits(transfer.blocked, axis=1, count=meta["directions"])
+    flat = arrays["blocked"].ravel().astype(np.int64)
     start, count = arrays["blockRange"].astype(np.int64).T
     bunny = meta["objects"][0]
+    assert meta["bounce"] and 1 << meta["blockedBits"] == meta["directions"]
+    assert meta["rayOffset"] == pytest.approx(1e-4 * design.scene.extent, rel=1e-6)
     for v in range(0, bunny["vertexCount"], 97):
-        exact(flat[start[v] : start[v] + count[v]], np.flatnonzero(bits[v]))
+        run = flat[start[v] : start[v] + count[v]]
+        exact(run & (meta["directions"] - 1), np.flatnonzero(bits[v]))
+        records = slice(transfer.hits.start[v], transfer.hits.start[v] + count[v])
+        exact(run >> meta["blockedBits"], transfer.hits.face[records])
     ground = slice(meta["objects"][1]["vertexOffset"], None)
     assert (count[ground] == 0).all()  # a Lambertian object needs none: D holds its shadows
     assert bunny["maxBlocked"] == count.max() > 0
@@ -92,9 +100,6 @@ def test_diffuse_transfer_as_half_floats(example):
     assert (err <= 2.0**-11 * np.abs(full) + 6e-8).all()  # half-float rounding, subnormals
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the engine's glossy visibility is the "
-                   "lobe's visible fraction (transfer.py); the shader (web/src/prt/chunks.ts) "
-                   "still subtracts the blocked sum and must follow")
 @pytest.mark.parametrize("eye", EYES, ids=["front", "back"])
 def test_shader_model_equals_engine_on_the_example(example, eye):
     design, meta, arrays = example
@@ -103,41 +108,36 @@ def test_shader_model_equals_engine_on_the_example(example, eye):
     engine = design.transfer.radiance(coeffs, eye, ids)
     err, lit = relative_error(shade(meta, arrays, coeffs, eye, ids), engine)
     assert lit.sum() > 0.5 * len(ids)  # the bunny is black where it faces away (GGX: no albedo)
-    assert err.max() < 1e-3, err.max()  # measured 0.012% (half-float D on the ground)
+    assert err.max() < 1e-3, err.max()  # measured 0.0065% (half-float D), glossy bounce in
 
 
-def test_unclamped_glossy_sum_would_not_do(example):
-    """Why the shader sums the blocked lobes per light: the engine clamps each light's
-    glossy transfer at zero, and one environment-weighted sum over the blocked directions
-    (no per-light clamp) is far off in occluded places."""
-    design, meta, _ = example
+def test_without_the_seen_directions_it_would_not_do(example):
+    """Why the shader walks every direction above the horizon, not only the blocked ones:
+    the visible fraction with the table's B / (4 pi / 2K) in place of the quadrature over
+    all directions (which needs no walk) is far off, as is no glossy bounce."""
+    design, meta, arrays = example
     transfer, material = design.transfer, design.scene.objects[0].material
     coeffs, eye = lights(design.basis.size, seed=1), EYES[0]
     ids = np.arange(0, meta["objects"][0]["vertexCount"], 7)
-    d, clamped, albedo, colours = transfer._parts(ids, eye)
     n = transfer.scene.normals[ids]
     wo = eye - transfer.scene.vertices[ids]
     wo /= np.linalg.norm(wo, axis=1, keepdims=True)
     cos_o = np.sum(wo * n, axis=1)
     table = transfer.tables[0].lookup(cos_o[:, None], n @ transfer.basis.centres.T,
                                       _cos_dphi(wo, n, transfer.basis.centres))
-    blocked = transfer._blocked_glossy(ids, n, wo, material)
-    unclamped = np.where((cos_o > 0)[:, None, None], table - blocked, 0.0)
-    diffuse = (d @ coeffs) * albedo / np.pi
+    bits = np.unpackbits(transfer.blocked[ids], axis=1, count=len(transfer.directions))
+    seen, _ = transfer._visible_glossy(bits, n, wo, material)
+    hidden, _ = transfer._blocked_glossy(*np.nonzero(bits), n, wo, material)
+    cheap = np.clip(1 - np.divide(hidden, table, out=np.zeros_like(table), where=table > 0), 0, 1)
+    colours = material.lobe_colours
+    mix = lambda f: np.einsum("mjp,jc,pc->mc", np.where(  # noqa: E731
+        (cos_o > 0)[:, None, None], table * f, 0.0), coeffs, colours)
     engine = transfer.radiance(coeffs, eye, ids)
-    mix = lambda g: diffuse + np.einsum("mjp,jc,mpc->mc", g, coeffs, colours)  # noqa: E731
-    # The engine sums the blocked part in 2048-vertex chunks, here in one: the float32 sums
-    # (K non-negative terms each) run in another order and differ by at most 2 gamma_K B,
-    # gamma_K = K u / (1 - K u), u = 2^-24 (Higham, Accuracy and Stability, sec. 3.1); the
-    # clamp is 1-Lipschitz and L, colours >= 0 carry that to 2 gamma_K (B L colours); the
-    # float64 mix of n C + 2 terms adds 2 gamma (same form, u = 2^-53) of their sum.
-    # Measured on the example: 4.9e-7 relative at most, 0.5% of this bound.
-    k, parts = len(transfer.directions), np.einsum("mjp,jc,mpc->mc", blocked, coeffs, colours)
-    gamma32, gamma64 = k * 2.0**-24 / (1 - k * 2.0**-24), (clamped[0].size + 2) * 2.0**-53
-    bound = 2 * gamma32 * parts + 2 * gamma64 * (np.abs(diffuse) + mix(clamped) - diffuse)
-    close(mix(clamped), engine, rtol=0, atol=bound)
-    err, _ = relative_error(mix(unclamped), engine)
-    assert np.percentile(err, 99) > 0.05  # measured: p99 about 20%, max over 10x
+    model = shade(meta, arrays, coeffs, eye, ids)
+    err, _ = relative_error(model - mix(seen) + mix(cheap), engine)
+    assert np.percentile(err, 99) > 0.05, np.percentile(err, 99)
+    err, lit = relative_error(shade(dict(meta, bounce=False), arrays, coeffs, eye, ids), engine)
+    assert np.median(err[lit]) > 0.05, np.median(err[lit])  # the ground's light, measured 21%
 
 
 def _cos_dphi(wo, n, centres):
@@ -167,12 +167,10 @@ MATERIALS = {
 }
 
 
-@pytest.mark.xfail(reason="issue 13: glossy materials differ until the shader takes the "
-                   "lobe's visible fraction (web/src/prt/chunks.ts)")
 @pytest.mark.parametrize("name", MATERIALS)
 def test_shader_model_equals_engine_for_every_material(name):
     bunny_vertices = 29394
-    design = Design(default_scene(MATERIALS[name](bunny_vertices)), bounces=0)  # no glossy bounce
+    design = Design(default_scene(MATERIALS[name](bunny_vertices)))  # glossy bounce too
     meta, arrays = scene_payload(design)
     brdf = meta["objects"][0]["brdf"]
     assert brdf["type"] != "table" or name == "merl"  # analytic in GLSL unless measured
@@ -202,7 +200,7 @@ class SmoothLobe(Material):
 
 
 def test_an_unknown_material_is_sampled():
-    design = Design(default_scene(SmoothLobe((0.3, 0.3, 0.3))), bounces=0)  # in the shader
+    design = Design(default_scene(SmoothLobe((0.3, 0.3, 0.3))))
     meta, arrays = scene_payload(design)
     assert meta["objects"][0]["brdf"]["type"] == "table"
     coeffs, ids = lights(design.basis.size, seed=4), np.arange(0, 29394, 13)

@@ -434,7 +434,7 @@ export interface PrtMeta {
   /**
    * The payload's layout version (payload.VERSION).
    */
-  version: 2;
+  version: 3;
   vertices: number;
   faces: number;
   lights: number;
@@ -454,6 +454,18 @@ export interface PrtMeta {
   };
   diffuseWidth: number;
   blockedWidth: number;
+  /**
+   * A blocked entry is face << blockedBits | direction.
+   */
+  blockedBits: number;
+  /**
+   * Interreflection: a glossy receiver's blocked rays bring the hit's diffuse radiance.
+   */
+  bounce: boolean;
+  /**
+   * The precompute's ray origins are p + rayOffset n.
+   */
+  rayOffset: number;
   objects: PrtObjectMeta[];
   ground: PrtGround | null;
 }

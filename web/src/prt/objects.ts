@@ -38,6 +38,9 @@ export interface ObjectContext {
   blocked: THREE.Texture;
   lobes: THREE.Texture;
   target: THREE.WebGLRenderTarget;
+  /** The glossy bounce's data (meta.bounce): every vertex's position and diffuse radiance
+   * (the diffuse pass's target), every triangle's corners; null without interreflection. */
+  bounce: { positions: THREE.Texture; faces: THREE.Texture; diffuse: THREE.WebGLRenderTarget } | null;
   /** The ground's viewport (the plate's screen uv), filled before each draw. */
   viewport: THREE.Vector4;
   /** The flat ground that catches the shadow (its index), or -1. */
@@ -140,6 +143,37 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
   return { meta: om, mesh, points, pass, textures, litVersion: -1, eye: null };
 }
 
+/** The diffuse pass (the glossy bounce's hit radiance): every scene vertex's albedo / pi D l
+ * into its texel of `target`, the radiance pass's layout. */
+export function buildDiffusePass(ctx: ObjectContext, target: THREE.WebGLRenderTarget): THREE.Points {
+  const { meta, arrays } = ctx;
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute("position", new THREE.BufferAttribute(arrays.positions, 3));
+  geometry.setAttribute("normal", new THREE.BufferAttribute(arrays.normals, 3));
+  geometry.setAttribute("prtAlbedo", new THREE.BufferAttribute(arrays.albedo, 3));
+  const d = meta.diffuse;
+  const material = new THREE.ShaderMaterial({
+    name: "prt-diffuse-pass",
+    glslVersion: THREE.GLSL3,
+    uniforms: {
+      prtD: { value: ctx.diffuse },
+      prtDLayout: { value: new THREE.Vector2(d.texels, d.perRow) },
+      prtLights: { value: ctx.lights },
+      prtLightCount: { value: meta.lights },
+      prtVertexOffset: { value: 0 },
+      prtTarget: { value: new THREE.Vector2(target.width, target.height) },
+    },
+    vertexShader: passVert.replace("#include <prt_radiance>", radianceGlsl.replace("#include <prt_brdf>", "")),
+    fragmentShader: passFrag,
+    depthTest: false,
+    depthWrite: false,
+    blending: THREE.NoBlending,
+  });
+  const points = new THREE.Points(geometry, material);
+  points.frustumCulled = false;
+  return points;
+}
+
 /** The glossy part of an object's pass: its transfer levels, BRDF and blocked directions. */
 function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.BufferGeometry,
   attr: (a: Float32Array | Uint32Array, size: number) => THREE.BufferAttribute,
@@ -160,10 +194,12 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
   const brdf = om.brdf;
   Object.assign(defines, {
     PRT_GLOSSY: 1, PRT_LEVELS: levels.length, PRT_BRDF: brdf.id,
-    PRT_MAX_BLOCKED: Math.max(1, om.maxBlocked), ...partDefines(om.components ?? 4),
+    PRT_MAX_BLOCKED: Math.max(1, om.maxBlocked), PRT_DIRECTIONS: meta.directions,
+    ...partDefines(om.components ?? 4),
   });
   Object.assign(uniforms, {
     prtBlocked: { value: ctx.blocked },
+    prtBlockedBits: { value: meta.blockedBits },
     prtDirections: { value: ctx.directions },
     prtLobes: { value: ctx.lobes },
     prtQuadrature: { value: 4 * Math.PI / meta.directions },
@@ -172,6 +208,16 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
     prtLevelZ: { value: levels.map((l) => l.z) },
     prtBrdf: { value: brdf.params.map((p) => new THREE.Vector4(p[0], p[1], p[2], p[3])) },
   });
+  if (ctx.bounce) {
+    defines.PRT_BOUNCE = 1;
+    Object.assign(uniforms, {
+      prtPositions: { value: ctx.bounce.positions },
+      prtFaces: { value: ctx.bounce.faces },
+      prtDiffuseMap: { value: ctx.bounce.diffuse.texture },
+      prtDiffuseWidth: { value: ctx.bounce.diffuse.width },
+      prtRayOffset: { value: meta.rayOffset },
+    });
+  }
   if (brdf.transmittance) uniforms.prtTransmittance = { value: brdf.transmittance };
   if (brdf.array && brdf.bins) {
     const [nh, nd, np] = brdf.bins;

@@ -1,14 +1,18 @@
 // Per-vertex PRT radiance, the engine's SceneTransfer.radiance (envpaint/transfer.py):
 //
 //   L_c(x, w_o) = albedo_c / pi  sum_j D[x, j] l_jc
-//               + sum_p colour_pc sum_j l_jc max(B_p(w_o; n, xi_j) - Bl_pj, 0)
-//   Bl_pj       = (4 pi / 2K) sum_{k blocked at x} G_j(w_k) f_p(w_k, w_o) cos_k
+//               + sum_p colour_pc sum_j l_jc B_p(w_o; n, xi_j) (1 - Qb_pj / (Qb_pj + Qs_pj))
+//               + (4 pi / 2K) sum_{k blocked at x} (sum_p f_p(w_k, w_o) cos_k colour_pc) L_dc(hit_k)
+//   Qb_pj, Qs_pj = (4 pi / 2K) sum_k G_j(w_k) f_p(w_k, w_o) cos_k over the blocked, resp.
+//                  the seen directions above the horizon (the lobe's visible fraction)
 //
 // B comes from the engine's glossy table (trilinear, clamped, as map_coordinates(order=1,
-// mode="nearest")), the blocked sum from the precompute's blocked ray directions, per light,
-// since the engine clamps each light's glossy transfer at zero. Mirrored step by step by
-// envpaint/server/gpu_reference.py. Defines: PRT_GLOSSY, PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED,
-// and PRT_PART / PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
+// mode="nearest")), the sums from the precompute's Fibonacci directions and blocked bits.
+// L_d(hit) is the diffuse radiance (albedo / pi D l, the diffuse pass's target) where the
+// blocked ray met its triangle, by the hit's barycentrics (the glossy bounce, PRT_BOUNCE).
+// Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY,
+// PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
+// PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
 
 precision highp float;
 precision highp int;
@@ -25,7 +29,8 @@ in vec3 prtAlbedo;
 
 #ifdef PRT_GLOSSY
 #include <prt_brdf>
-uniform usampler2D prtBlocked;   // R16UI: blocked direction indices, 4096 a row
+uniform usampler2D prtBlocked;   // R32UI: blocked rays, face << prtBlockedBits | k, 4096 a row
+uniform int prtBlockedBits;
 uniform sampler2D prtDirections; // RGBA32F (2K, 1): the precompute's Fibonacci directions
 uniform sampler2D prtLobes;      // RGBA32F (n / 4, 2K): G_j(w_k), lights 4t .. 4t + 3 at (t, k)
 uniform float prtQuadrature;     // 4 pi / 2K
@@ -38,6 +43,33 @@ in vec3 prtColour1;
 in vec3 prtColour2;
 in vec3 prtColour3;
 in uvec2 prtBlockRange;
+#ifdef PRT_BOUNCE
+uniform sampler2D prtPositions;  // RGBA32F: every scene vertex's position, 4096 a row
+uniform usampler2D prtFaces;     // RGBA32UI: every triangle's corners, 4096 a row
+uniform sampler2D prtDiffuseMap; // every vertex's diffuse radiance (the diffuse pass)
+uniform int prtDiffuseWidth;
+uniform float prtRayOffset;      // the precompute's ray origins: p + offset n
+
+vec3 vertexPosition(uint v) { return texelFetch(prtPositions, ivec2(int(v % 4096u), int(v / 4096u)), 0).xyz; }
+vec3 vertexDiffuse(uint v) {
+  int w = prtDiffuseWidth;
+  return texelFetch(prtDiffuseMap, ivec2(int(v) % w, int(v) / w), 0).rgb;
+}
+
+// The diffuse radiance where the ray o + t w meets triangle `face` (Moller-Trumbore
+// barycentrics), zero on the triangle's back, as precompute/bounce.py's hit_corners.
+vec3 hitRadiance(uint face, vec3 o, vec3 w) {
+  uvec4 tri = texelFetch(prtFaces, ivec2(int(face % 4096u), int(face / 4096u)), 0);
+  vec3 p0 = vertexPosition(tri.x);
+  vec3 e1 = vertexPosition(tri.y) - p0, e2 = vertexPosition(tri.z) - p0;
+  vec3 pv = cross(w, e2);
+  float det = dot(e1, pv);
+  if (det == 0.0 || dot(cross(e1, e2), w) >= 0.0) return vec3(0.0);
+  vec3 tv = o - p0;
+  float u = dot(tv, pv) / det, v = dot(w, cross(tv, e1)) / det;
+  return (1.0 - u - v) * vertexDiffuse(tri.x) + u * vertexDiffuse(tri.y) + v * vertexDiffuse(tri.z);
+}
+#endif
 
 vec4 glossyTexel(int x, int y, int z) { return texelFetch(prtGlossy, ivec3(x, y, z), 0); }
 
@@ -59,25 +91,32 @@ vec4 unoccluded(int level, float thetaO, float thetaXi, float dphi) {
 }
 
 // per-vertex state shared by the generated light chunks
-vec3 gN, gWo, gTo;
+vec3 gN, gWo, gTo, gP;
 float gCosO, gThetaO, gSinO2, gWa, gWb;
 int gLa, gLb;
 vec3 acc0, acc1, acc2, acc3;
 
-// light j with blocked sums blA, blB (levels a, b): add l_j max(B - Bl, 0)
-void shadeLight(int j, vec4 blA, vec4 blB) {
+// one minus the blocked part of the lobe's quadrature, per component (1 where it is zero)
+vec4 visibleFraction(vec4 blocked, vec4 seen) {
+  vec4 total = blocked + seen;
+  vec4 f = clamp(1.0 - blocked / max(total, vec4(1e-37)), 0.0, 1.0);
+  return mix(vec4(1.0), f, vec4(greaterThan(total, vec4(0.0))));
+}
+
+// light j with the lobe's sums over the blocked (bl) and the seen (se) directions, levels
+// a and b: add l_j B (1 - Qb / (Qb + Qs))
+void shadeLight(int j, vec4 blA, vec4 seA, vec4 blB, vec4 seB) {
   vec3 l = texelFetch(prtLights, ivec2(j, 0), 0).rgb;
   vec3 xi = texelFetch(prtLights, ivec2(j, 1), 0).xyz;
-  // the engine's angles, via atan2 of (|cross|, dot): acos loses ~1e-4 rad near 0 in float32,
-  // which occluded places, where B and the blocked sum nearly cancel, magnify
+  // the engine's angles, via atan2 of (|cross|, dot): acos loses ~1e-4 rad near 0 in float32
   float cosXi = dot(gN, xi);
   float thetaXi = atan(length(cross(gN, xi)), cosXi);
   vec3 tXi = xi - cosXi * gN;
   float sin2 = gSinO2 * dot(tXi, tXi);
   float dphi = sin2 > 1e-18 ? atan(length(cross(gTo, tXi)), dot(gTo, tXi)) : 0.0;
-  vec4 g = gWa * max(unoccluded(gLa, gThetaO, thetaXi, dphi) - blA, 0.0);
+  vec4 g = gWa * unoccluded(gLa, gThetaO, thetaXi, dphi) * visibleFraction(blA, seA);
 #if PRT_LEVELS > 1
-  if (gLb >= 0) g += gWb * max(unoccluded(gLb, gThetaO, thetaXi, dphi) - blB, 0.0);
+  if (gLb >= 0) g += gWb * unoccluded(gLb, gThetaO, thetaXi, dphi) * visibleFraction(blB, seB);
 #endif
   acc0 += g.x * l;
   acc1 += g.y * l;
@@ -85,7 +124,8 @@ void shadeLight(int j, vec4 blA, vec4 blB) {
   acc3 += g.w * l;
 }
 
-vec3 glossyRadiance(vec3 n, vec3 wo, float cosO) {
+vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
+  gP = p;
   // the (at most two) roughness levels this vertex blends
   int la = 0, lb = -1;
   float wa = prtLevelWeights.x, wb = 0.0;
@@ -98,23 +138,53 @@ vec3 glossyRadiance(vec3 n, vec3 wo, float cosO) {
   }
   if (la < 0) return vec3(0.0);
 #endif
-  // the vertex's blocked directions and the BRDF there, times the quadrature weight
+  // the vertex's blocked directions and the BRDF there, times the quadrature weight; with
+  // PRT_BOUNCE the diffuse light the blocked rays bring back
   int bk[PRT_MAX_BLOCKED];
   PRT_PART bcA[PRT_MAX_BLOCKED]; // only the material's components: float to vec4
 #if PRT_LEVELS > 1
   PRT_PART bcB[PRT_MAX_BLOCKED];
 #endif
+  vec3 bounce = vec3(0.0);
   int start = int(prtBlockRange.x);
   int count = min(int(prtBlockRange.y), PRT_MAX_BLOCKED);
+  uint mask = (1u << uint(prtBlockedBits)) - 1u;
   for (int i = 0; i < count; i++) {
     int e = start + i;
-    int k = int(texelFetch(prtBlocked, ivec2(e % 4096, e / 4096), 0).r);
+    uint entry = texelFetch(prtBlocked, ivec2(e % 4096, e / 4096), 0).r;
+    int k = int(entry & mask);
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     bk[i] = k;
-    bcA[i] = (glossyParts(la, n, w, wo) * prtQuadrature).PRT_SWIZZLE;
+    vec4 ca = glossyParts(la, n, w, wo) * prtQuadrature;
+    bcA[i] = ca.PRT_SWIZZLE;
+    vec4 lit = wa * ca;
 #if PRT_LEVELS > 1
-    bcB[i] = (lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0)).PRT_SWIZZLE;
+    vec4 cb = lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0);
+    bcB[i] = cb.PRT_SWIZZLE;
+    lit += wb * cb;
 #endif
+#ifdef PRT_BOUNCE
+    vec3 f = lit.x * prtColour0 + lit.y * prtColour1 + lit.z * prtColour2 + lit.w * prtColour3;
+    if (f != vec3(0.0)) bounce += f * hitRadiance(entry >> uint(prtBlockedBits), gP + prtRayOffset * n, w);
+#endif
+  }
+  // the seen directions above the horizon: every direction but the blocked ones (ascending)
+  int sk[PRT_DIRECTIONS];
+  PRT_PART scA[PRT_DIRECTIONS];
+#if PRT_LEVELS > 1
+  PRT_PART scB[PRT_DIRECTIONS];
+#endif
+  int seen = 0, next = 0;
+  for (int k = 0; k < PRT_DIRECTIONS; k++) {
+    if (next < count && bk[next] == k) { next++; continue; }
+    vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
+    if (dot(n, w) <= 0.0) continue;
+    sk[seen] = k;
+    scA[seen] = (glossyParts(la, n, w, wo) * prtQuadrature).PRT_SWIZZLE;
+#if PRT_LEVELS > 1
+    scB[seen] = (lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0)).PRT_SWIZZLE;
+#endif
+    seen++;
   }
   gThetaO = atan(length(cross(n, wo)), cosO);
   gTo = wo - cosO * n;
@@ -130,10 +200,10 @@ vec3 glossyRadiance(vec3 n, vec3 wo, float cosO) {
   acc1 = vec3(0.0);
   acc2 = vec3(0.0);
   acc3 = vec3(0.0);
-  // for each chunk of lights: the per-light blocked sums over this vertex's blocked
-  // directions, then each light's clamped glossy transfer (prt/chunks.ts writes this)
+  // for each chunk of lights: the lobe's sums over the blocked and the seen directions,
+  // then each light's glossy transfer (prt/chunks.ts writes this)
 #pragma prt_light_chunks
-  return acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3;
+  return acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
 }
 #endif
 
@@ -157,7 +227,7 @@ vec3 prtRadiance(int id, vec3 p, vec3 n, vec3 eye) {
   vec3 wo = eye - p;
   wo /= max(length(wo), 1e-12);
   float cosO = dot(wo, n);
-  if (cosO > 0.0) radiance += glossyRadiance(n, wo, cosO);
+  if (cosO > 0.0) radiance += glossyRadiance(p, n, wo, cosO);
 #endif
   return radiance;
 }

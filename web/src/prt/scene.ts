@@ -10,8 +10,21 @@
 import * as THREE from "three";
 import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
 import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
-import { buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
+import { buildDiffusePass, buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
 import { groundFade, type Box2 } from "../view/groundFade";
+
+/** Texels a row of the position and face textures (radiance.glsl's vertexPosition). */
+const ROW = 4096;
+
+/** Items of `size` values (3) as RGBA texels, ROW a row, the fourth channel zero. */
+function rows4(src: Float32Array | Uint32Array, size: number, format: THREE.PixelFormat,
+  type: THREE.TextureDataType, internal?: THREE.PixelFormatGPU): THREE.DataTexture {
+  const items = src.length / size;
+  const height = Math.max(1, Math.ceil(items / ROW));
+  const out = src instanceof Float32Array ? new Float32Array(ROW * height * 4) : new Uint32Array(ROW * height * 4);
+  for (let i = 0; i < items; i++) for (let c = 0; c < size; c++) out[4 * i + c] = src[size * i + c];
+  return dataTexture(out, ROW, height, format, type, internal);
+}
 
 export class PrtScene {
   readonly group = new THREE.Group();
@@ -22,6 +35,9 @@ export class PrtScene {
   private readonly lights: LightTable;
   private readonly shared: THREE.Texture[];
   private readonly passScene = new THREE.Scene();
+  /** The glossy bounce's diffuse pass, its target and the lighting version it holds. */
+  private readonly diffusePass: { scene: THREE.Scene; points: THREE.Points; target: THREE.WebGLRenderTarget } | null = null;
+  private diffuseVersion = -1;
   private readonly albedo: Float32Array;
   /** The shadow catcher's unoccluded transfer row (one value a light), or null. */
   private readonly unoccluded: Float32Array | null;
@@ -37,7 +53,7 @@ export class PrtScene {
   /** Builds the scene from a scene frame's `gpu` metadata and its arrays (docs/protocol.md). */
   constructor(metaIn: unknown, arrays: Record<string, ArrayInput>) {
     const meta = metaIn as PrtMeta;
-    if (!meta || meta.version !== 2) throw new Error(`PRT: unsupported scene data version ${String(meta?.version)}`);
+    if (!meta || meta.version !== 3) throw new Error(`PRT: unsupported scene data version ${String(meta?.version)}`);
     this.meta = meta;
     const get = <T extends ArrayBufferView>(name: string): T => {
       if (!(name in arrays)) throw new Error(`PRT: the scene frame has no array '${name}'`);
@@ -46,10 +62,11 @@ export class PrtScene {
     const n = meta.lights;
     const width = meta.diffuseWidth;
     const height = Math.max(1, Math.ceil(meta.vertices / width));
-    this.target = new THREE.WebGLRenderTarget(width, height, {
+    const radianceTarget = () => new THREE.WebGLRenderTarget(width, height, {
       type: THREE.FloatType, format: THREE.RGBAFormat, depthBuffer: false, stencilBuffer: false,
       minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter, generateMipmaps: false,
     });
+    this.target = radianceTarget();
     const d = meta.diffuse;
     const diffuse = dataTexture(get<Uint16Array>("diffuse"), d.width, d.height, THREE.RGBAFormat, THREE.HalfFloatType);
     const centres = get<Float32Array>("centres");
@@ -58,9 +75,9 @@ export class PrtScene {
     const dirData = new Float32Array(meta.directions * 4);
     for (let k = 0; k < meta.directions; k++) dirData.set(dirs.subarray(3 * k, 3 * k + 3), 4 * k);
     const directions = dataTexture(dirData, meta.directions, 1, THREE.RGBAFormat, THREE.FloatType);
-    const blockedData = get<Uint16Array>("blocked");
+    const blockedData = get<Uint32Array>("blocked");
     const blockedRows = blockedData.length / meta.blockedWidth;
-    const blocked = dataTexture(blockedData, meta.blockedWidth, blockedRows, THREE.RedIntegerFormat, THREE.UnsignedShortType, "R16UI");
+    const blocked = dataTexture(blockedData, meta.blockedWidth, blockedRows, THREE.RedIntegerFormat, THREE.UnsignedIntType, "R32UI");
     const groups = Math.ceil(n / 4);
     const lobes = dataTexture(lobeTable(centres, dirs, n, meta.sharpness), groups, meta.directions, THREE.RGBAFormat, THREE.FloatType);
     this.shared = [diffuse, this.lights.texture, directions, blocked, lobes];
@@ -81,10 +98,25 @@ export class PrtScene {
     if (this.unoccluded && this.unoccluded.length !== n) throw new Error(`PRT: groundUnoccluded has ${this.unoccluded.length} values for ${n} lights`);
 
     this.group.name = "prt";
+    const bounce = meta.bounce && meta.objects.some((o) => o.glossy)
+      ? { positions: rows4(data.positions, 3, THREE.RGBAFormat, THREE.FloatType),
+          faces: rows4(data.indices, 3, THREE.RGBAIntegerFormat, THREE.UnsignedIntType, "RGBA32UI"),
+          diffuse: radianceTarget() }
+      : null;
+    if (bounce) {
+      this.shared.push(bounce.positions, bounce.faces);
+      this.sizes.push(["positions", ROW, bounce.positions.image.height], ["faces", ROW, bounce.faces.image.height]);
+    }
     const ctx: ObjectContext = {
       meta, arrays: data, get, diffuse, lights: this.lights.texture, directions, blocked, lobes,
-      target: this.target, viewport: new THREE.Vector4(), groundIndex: this.groundIndex, shadowed,
+      target: this.target, bounce, viewport: new THREE.Vector4(), groundIndex: this.groundIndex, shadowed,
     };
+    if (bounce) {
+      const points = buildDiffusePass(ctx, bounce.diffuse);
+      const scene = new THREE.Scene();
+      scene.add(points);
+      this.diffusePass = { scene, points, target: bounce.diffuse };
+    }
     for (const [index, om] of meta.objects.entries()) {
       const o = buildObject(ctx, index, om);
       o.mesh.onBeforeRender = (renderer, _scene, camera) => {
@@ -173,6 +205,11 @@ export class PrtScene {
     }
     for (const t of this.shared) t.dispose();
     this.target.dispose();
+    if (this.diffusePass) {
+      this.diffusePass.points.geometry.dispose();
+      (this.diffusePass.points.material as THREE.Material).dispose();
+      this.diffusePass.target.dispose();
+    }
   }
 
   private uniforms(o: PrtObject): Record<string, THREE.IUniform> {
@@ -196,6 +233,12 @@ export class PrtScene {
     const xr = renderer.xr.enabled;
     renderer.autoClear = false;
     renderer.xr.enabled = false;
+    if (this.diffusePass && this.diffuseVersion !== this.lightingVersion) {
+      // the glossy bounce reads every vertex's diffuse radiance for these lights
+      renderer.setRenderTarget(this.diffusePass.target);
+      renderer.render(this.diffusePass.scene, camera);
+      this.diffuseVersion = this.lightingVersion;
+    }
     renderer.setRenderTarget(this.target);
     renderer.render(this.passScene, camera);
     renderer.setRenderTarget(previous);
