@@ -23,13 +23,13 @@ export function brushPanel(app: App): HTMLElement {
     }
   });
   const intensity = slider({
-    testid: "intensity", min: -4, max: Math.log2(INTENSITY_MAX), step: 0.01, value: store.brush.intensity,
+    testid: "intensity", name: "Intensity", min: -4, max: Math.log2(INTENSITY_MAX), step: 0.01, value: store.brush.intensity,
     numberMin: 0, numberMax: INTENSITY_MAX, digits: 3,
     toSlider: (v) => Math.log2(Math.max(v, 1 / 16)), fromSlider: (s) => Math.pow(2, s),
     onInput: (v) => store.setBrush({ intensity: v }),
   });
   const radius = slider({
-    testid: "radius", min: RADIUS_PX_MIN, max: RADIUS_PX_MAX, step: 1, value: store.brush.radiusPx,
+    testid: "radius", name: "Brush radius (px)", min: RADIUS_PX_MIN, max: RADIUS_PX_MAX, step: 1, value: store.brush.radiusPx,
     numberMin: RADIUS_PX_MIN, numberMax: RADIUS_PX_MAX, digits: 0,
     onInput: (v) => store.setBrush({ radiusPx: Math.round(v) }),
   });

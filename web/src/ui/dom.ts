@@ -60,7 +60,7 @@ export interface Slider {
  * `onInput` gets the value as it changes, `onCommit` once the user lets go.
  */
 export function slider(opts: {
-  testid: string; min: number; max: number; step: number; value: number;
+  testid: string; name: string; min: number; max: number; step: number; value: number;
   numberMin?: number; numberMax?: number; numberStep?: number; digits?: number;
   toSlider?: (v: number) => number; fromSlider?: (s: number) => number;
   onInput: (v: number) => void; onCommit?: (v: number) => void;
@@ -68,10 +68,10 @@ export function slider(opts: {
   const to = opts.toSlider ?? ((v: number) => v);
   const from = opts.fromSlider ?? ((s: number) => s);
   const digits = opts.digits ?? 2;
-  const range = h("input", { type: "range", min: opts.min, max: opts.max, step: opts.step, "data-testid": opts.testid, "aria-label": opts.testid });
+  const range = h("input", { type: "range", min: opts.min, max: opts.max, step: opts.step, "data-testid": opts.testid, "aria-label": opts.name });
   const number = h("input", {
     type: "number", class: "num", step: opts.numberStep ?? "any", min: opts.numberMin, max: opts.numberMax,
-    "data-testid": `${opts.testid}-value`, "aria-label": `${opts.testid} value`,
+    "data-testid": `${opts.testid}-value`, "aria-label": `${opts.name} (value)`,
   });
   const set = (v: number) => {
     range.value = String(to(v));
@@ -101,16 +101,17 @@ export function button(label: Child, testid: string, onclick: () => void, attrs:
   return h("button", { type: "button", class: "btn", "data-testid": testid, onclick: () => onclick(), ...attrs }, label);
 }
 
-export function select(testid: string, options: [string, string][], value: string, onchange: (v: string) => void): HTMLSelectElement {
-  const el = h("select", { "data-testid": testid, "aria-label": testid }, ...options.map(([v, label]) => h("option", { value: v }, label)));
+export function select(testid: string, options: [string, string][], value: string, onchange: (v: string) => void,
+  name: string): HTMLSelectElement {
+  const el = h("select", { "data-testid": testid, "aria-label": name }, ...options.map(([v, label]) => h("option", { value: v }, label)));
   el.value = value;
   el.addEventListener("change", () => onchange(el.value));
   return el;
 }
 
 /** Reads a File chosen through a hidden <input type=file>. */
-export function filePicker(testid: string, accept: string, onfile: (f: File) => void): HTMLInputElement {
-  const input = h("input", { type: "file", accept, class: "hidden-file", "data-testid": testid });
+export function filePicker(testid: string, accept: string, onfile: (f: File) => void, name: string): HTMLInputElement {
+  const input = h("input", { type: "file", accept, class: "hidden-file", "data-testid": testid, "aria-label": name });
   input.addEventListener("change", () => {
     const f = input.files?.[0];
     input.value = "";

@@ -43,9 +43,9 @@ export function filesPanel(app: App): HTMLElement {
   store.on("state", (s) => { if (document.activeElement !== name && !name.value) name.value = s.project.name.replace(/\.json$/i, ""); });
   store.on("connection", ({ status }) => { if (status === "open") void refresh(); });
 
-  const format = select("export-format", [["exr", "OpenEXR (.exr)"], ["hdr", "Radiance (.hdr)"]], "exr", () => {});
-  const width = select("export-width", [["1024", "1024 × 512"], ["2048", "2048 × 1024"], ["4096", "4096 × 2048"]], "2048", () => {});
-  const preset = select("export-preset", [["mitsuba", "Mitsuba"], ["blender", "Blender"], ["threejs", "three.js"]], "mitsuba", () => {});
+  const format = select("export-format", [["exr", "OpenEXR (.exr)"], ["hdr", "Radiance (.hdr)"]], "exr", () => {}, "Export format");
+  const width = select("export-width", [["1024", "1024 × 512"], ["2048", "2048 × 1024"], ["4096", "4096 × 2048"]], "2048", () => {}, "Export width");
+  const preset = select("export-preset", [["mitsuba", "Mitsuba"], ["blender", "Blender"], ["threejs", "three.js"]], "mitsuba", () => {}, "Export preset");
   const exportButton = button(h("span", { class: "inline" }, icon(ICONS.download), "Export environment"), "export-button", async () => {
     exportButton.disabled = true;
     try {

@@ -81,17 +81,18 @@ export function materialEditor(app: App, index: number, material: Material, mesh
   onChange: (m: Material) => void, uploadBrdf: (f: File) => Promise<string>): HTMLElement {
   const isGltfMesh = /\.(glb|gltf)$/i.test(mesh);
   const types = MATERIAL_TYPES.filter(([t]) => t !== "gltf" || isGltfMesh || material.type === "gltf");
-  const typeSelect = select(`material-type`, types, material.type, (t) => onChange(defaultMaterial(t)));
+  const typeSelect = select(`material-type`, types, material.type, (t) => onChange(defaultMaterial(t)),
+    `Material of object ${index + 1}`);
   const rows: HTMLElement[] = [row("Material", typeSelect)];
   for (const field of fieldsOf(material)) {
     const testid = `material-${field}`;
     if (field === "kind") {
       rows.push(row("Kind", select(testid, [["dielectric", "Dielectric"], ["metal", "Metal"]], String(material.kind ?? "dielectric"),
-        (k) => onChange(withGgxKind(material, k)))));
+        (k) => onChange(withGgxKind(material, k)), `Kind of object ${index + 1}`)));
     } else if (field === "name") {
-      rows.push(row("Preset", select(testid, PRESETS.map((p) => [p, p]), String(material.name), (n) => onChange({ ...material, name: n }))));
+      rows.push(row("Preset", select(testid, PRESETS.map((p) => [p, p]), String(material.name), (n) => onChange({ ...material, name: n }), `Preset of object ${index + 1}`)));
     } else if (field === "path") {
-      const input = h("input", { type: "file", accept: ".binary", class: "hidden-file", "data-testid": "material-merl-file" });
+      const input = h("input", { type: "file", accept: ".binary", class: "hidden-file", "data-testid": "material-merl-file", "aria-label": `MERL BRDF file of object ${index + 1}` });
       const label = h("span", { class: "mono small path", "data-testid": testid }, String(material.path || "no file yet"));
       const pick = h("button", { type: "button", class: "btn small", "data-testid": "material-merl-upload", onclick: () => input.click() }, "Upload .binary…");
       input.addEventListener("change", async () => {
@@ -107,12 +108,12 @@ export function materialEditor(app: App, index: number, material: Material, mesh
       rows.push(row("BRDF", h("div", { class: "inline" }, pick, label, input)));
     } else if (isColour(material, field)) {
       const value = (material[field] as RGB | undefined) ?? [0.5, 0.5, 0.5];
-      const input = h("input", { type: "color", class: "colour-input", "data-testid": testid, "aria-label": `${field} of object ${index + 1}`, value: linearToHex(value) });
+      const input = h("input", { type: "color", class: "colour-input", "data-testid": testid, "aria-label": `${label(field, material.type)} of object ${index + 1}`, value: linearToHex(value) });
       input.addEventListener("change", () => onChange({ ...material, [field]: roundRgb(hexToLinear(input.value)) }));
       rows.push(row(label(field, material.type), input, h("span", { class: "muted mono small" }, value.map((c) => c.toFixed(2)).join(" "))));
     } else {
       const spec = field === "specular" ? SCALAR_SPECULAR : NUMBERS[field];
-      const input = h("input", { type: "number", class: "num", step: spec.step, min: spec.min, max: spec.max, "data-testid": testid, value: String(material[field] ?? spec.def) });
+      const input = h("input", { type: "number", class: "num", step: spec.step, min: spec.min, max: spec.max, "data-testid": testid, "aria-label": `${label(field)} of object ${index + 1}`, value: String(material[field] ?? spec.def) });
       input.addEventListener("change", () => {
         const v = Number(input.value);
         if (!Number.isFinite(v)) return app.messages.error(`${label(field)}: not a number`);

@@ -143,7 +143,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
     messages.info(`${file.name} is the background plate.`);
     await showPlate(composite(), true);
   };
-  const picker = filePicker("plate-file", acceptOf(PLATE), (f) => void load(f));
+  const picker = filePicker("plate-file", acceptOf(PLATE), (f) => void load(f), "Background photo file");
 
   // ---- settings bound to state.composite.settings; each change sends composite.set
   const send = (change: Partial<CompositeSettings> | null) => {
@@ -179,7 +179,7 @@ export function photoPanel(app: App, picks: PlatePicks): PhotoPanel {
   store.on("cameraLocked", (locked) => { lock.checked = locked; });
 
   // ---- export
-  const format = select("composite-format", [["zip", "PNG + EXR + environment (.zip)"], ["png", "PNG (sRGB, 8-bit)"], ["exr", "EXR (linear)"]], "zip", () => {});
+  const format = select("composite-format", [["zip", "PNG + EXR + environment (.zip)"], ["png", "PNG (sRGB, 8-bit)"], ["exr", "EXR (linear)"]], "zip", () => {}, "Composite format");
   const exportButton = button(h("span", { class: "inline" }, icon(ICONS.download), "Export composite"), "composite-export", async () => {
     exportButton.disabled = true;
     try {

@@ -29,11 +29,11 @@ export class ScenePanel {
   private readonly replace = h("input", { type: "checkbox", "data-testid": "mesh-replace", "aria-label": "Replace the current objects" });
 
   constructor(private readonly app: App) {
-    this.basis = select("basis", [["162", "162 lights"], ["642", "642 lights"], ["2562", "2562 lights (slow: seconds a stroke)"]], "162", (v) => this.edit((d) => { d.basis = Number(v) as 162 | 642 | 2562; }));
+    this.basis = select("basis", [["162", "162 lights"], ["642", "642 lights"], ["2562", "2562 lights (slow: seconds a stroke)"]], "162", (v) => this.edit((d) => { d.basis = Number(v) as 162 | 642 | 2562; }), "Lights (basis)");
     this.ground.addEventListener("change", () => this.edit((d) => { d.ground = this.ground.checked; }));
     this.apply = button("Apply & precompute", "scene-apply", () => this.send(), { class: "btn primary", disabled: true });
     this.revert = button("Revert", "scene-revert", () => { this.draft = null; this.render(); }, { disabled: true });
-    const picker = filePicker("mesh-file", acceptOf(MESH), (f) => void this.openMesh(f));
+    const picker = filePicker("mesh-file", acceptOf(MESH), (f) => void this.openMesh(f), "Mesh file");
     const open = button(h("span", { class: "inline" }, icon(ICONS.plus), "Open mesh…"), "mesh-open", () => picker.click());
     this.el = h("div", { class: "stack" },
       this.objects,

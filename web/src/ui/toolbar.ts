@@ -46,12 +46,12 @@ export function topBar(app: App, openHelp: () => void): HTMLElement {
     project.title = s.project.folder;
   });
   const exposure = slider({
-    testid: "exposure", min: -8, max: 8, step: 0.1, value: store.exposure, numberMin: -10, numberMax: 10, digits: 1,
+    testid: "exposure", name: "Exposure (stops)", min: -8, max: 8, step: 0.1, value: store.exposure, numberMin: -10, numberMax: 10, digits: 1,
     onInput: (v) => store.setExposure(v),
   });
   store.on("exposure", (v) => exposure.set(v));
   const backdrop = select("backdrop", [["env", "Environment"], ["grey", "Grey"], ["photo", "Photo"]], store.backdrop,
-    (v) => store.setBackdrop(v as BackdropMode));
+    (v) => store.setBackdrop(v as BackdropMode), "Backdrop");
   store.on("backdrop", (v) => { backdrop.value = v; });
   const help = button(icon(ICONS.help), "help-button", openHelp, { class: "icon-btn", title: "Shortcuts (?)", "aria-label": "Keyboard shortcuts" });
   return h("header", { class: "topbar" },
