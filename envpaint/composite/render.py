@@ -209,7 +209,13 @@ def band_rays(camera: Camera, row0: int, row1: int) -> tuple[F64, F64]:
 
 class _VertexRadiance:
     """Per-vertex outgoing radiance towards the eye, computed for the vertices the camera
-    sees only (glossy transfer costs about 0.3 ms per vertex), once, from any thread."""
+    sees only (glossy transfer costs about 0.3 ms per vertex), once, from any thread.
+
+    A vertex is always computed within the fixed block of ``BLOCK`` ids it belongs to: BLAS
+    rounds a product differently for different batch shapes, so a value that depended on
+    which band's thread asked first would make two renders of one design differ."""
+
+    BLOCK = 64
 
     def __init__(self, design: Design, lights: F64, eye: F64) -> None:
         self._transfer, self._lights, self._eye = design.transfer, lights, eye
@@ -221,11 +227,13 @@ class _VertexRadiance:
     def at(self, corners: NDArray[np.int64]) -> F64:
         """The (N, 3) radiance array, filled in at least at ``corners``."""
         with self._lock:
-            ids = np.unique(corners)
-            need = ids[~self._done[ids]]
-            if len(need):
-                self._values[need] = self._transfer.radiance(self._lights, self._eye, need)
-                self._done[need] = True
+            blocks = np.unique(np.asarray(corners) // self.BLOCK)
+            blocks = blocks[~self._done[blocks * self.BLOCK]]
+            n = len(self._done)
+            for b in blocks.tolist():
+                ids = np.arange(b * self.BLOCK, min((b + 1) * self.BLOCK, n))
+                self._values[ids] = self._transfer.radiance(self._lights, self._eye, ids)
+                self._done[ids] = True
         return self._values
 
 

@@ -16,7 +16,7 @@ from envpaint.project import CompositeSpec
 from envpaint.render.camera import Camera, render_image
 from envpaint.scene import Scene, SceneObject, ground_plane
 from tests.composite.conftest import gradient_plate, key_lights, small_camera
-from tests.tolerance import close
+from tests.tolerance import close, exact
 
 CAMERA = small_camera()
 
@@ -226,3 +226,19 @@ def test_the_render_takes_the_plates_size_and_aspect(key_design):
     t = np.tan(np.radians(15.0))
     assert np.isclose(half_y, np.degrees(np.arctan(t * 89 / 90)))  # pixel centres
     assert np.isclose(half_x, np.degrees(np.arctan(t * 16 / 9 * 159 / 160)))
+
+
+def test_vertex_radiance_does_not_depend_on_which_band_asked_first(glossy_transfer):
+    """Bands ask for their vertices from several threads in any order; a vertex's value must
+    not depend on the batch it was computed in (BLAS rounds batches of other shapes
+    differently: 1650 of these 3000 values moved by up to 1.6e-7 before the fixed blocks)."""
+    from envpaint.composite.render import _VertexRadiance
+
+    design = Design(glossy_transfer.scene, transfer=glossy_transfer)
+    lights = key_lights(design.basis)
+    ids = np.arange(0, design.scene.n_vertices, 7)[:3000]
+    at_once = _VertexRadiance(design, lights, CAMERA.eye).at(ids)[ids]
+    pieces = _VertexRadiance(design, lights, CAMERA.eye)
+    for chunk in np.array_split(np.random.default_rng(0).permutation(ids), 97):
+        values = pieces.at(chunk)
+    exact(values[ids], at_once)
