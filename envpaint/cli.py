@@ -67,6 +67,12 @@ def _write_env(design, out: Path, width: int, preset: str, half: bool) -> Path:
     return save_environment(out, image, half=half)
 
 
+def _print_attainment(design) -> None:
+    from envpaint.attainment import attainment
+
+    print(attainment(design).table())
+
+
 def check_solve(args: argparse.Namespace) -> None:
     if args.half and Path(args.output).suffix.lower() != ".exr":
         raise cliargs.Usage("--half applies to an .exr output only")
@@ -77,7 +83,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     _, design = _load(args)
     path = _write_env(design, Path(args.output), args.width, args.preset, args.half)
     print(f"environment map ({args.width}x{args.width // 2}, {args.preset}): {path}")
-    print(design.attainment().table())
+    _print_attainment(design)
     return 0
 
 
@@ -103,7 +109,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                            env_preset=args.env_preset or "mitsuba")
     save_image(args.output, image, exposure=args.exposure or 0.0)
     print(f"render ({image.shape[1]}x{image.shape[0]}): {args.output}")
-    print(design.attainment().table())
+    _print_attainment(design)
     return 0
 
 

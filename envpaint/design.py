@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,9 +32,6 @@ from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke, coverage
 from envpaint.transfer import SceneTransfer
-
-if TYPE_CHECKING:
-    from envpaint.attainment import Attainment
 
 F64 = NDArray[np.float64]
 
@@ -160,13 +157,6 @@ class Design:
                 if part is not None:
                     self.solver.add(s.id, part)
             self.coefficients = self.solver.solve()
-
-    def attainment(self) -> Attainment:
-        """Per stroke: its colour, the colour it got, the relative miss and, for a missed
-        stroke, what holds it back (envpaint/attainment.py)."""
-        from envpaint.attainment import attainment
-
-        return attainment(self)
 
     # -- rotation ---------------------------------------------------------------------
     def set_rotation(self, angles: F64) -> None:

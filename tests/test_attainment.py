@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from envpaint.attainment import MET, describe_direction, relative_miss
+from envpaint.attainment import MET, attainment, describe_direction, relative_miss
 from envpaint.design import Design, constant_prior
 from envpaint.materials.brdf import GGX, Lambert
 from envpaint.scene import Scene, SceneObject, default_scene, ground_plane
@@ -78,7 +78,7 @@ def test_consistent_strokes_of_mixed_sizes_are_each_met(plastic):
         colour = np.einsum("mnc,nc,m->c", d.transfer.rows(ids, EYE), truth, w) / w.sum()
         d.add_stroke(Stroke(s.id, s.brush, colour, s.points, s.radius, EYE))
     assert sizes["ground"] > 2.5 * max(sizes[k] for k in ("front", "side", "top", "glint"))
-    report = d.attainment()
+    report = attainment(d)
     misses = {s.id: s.miss for s in report.strokes}
     assert all(m is not None and m < 0.03 for m in misses.values()), (misses, sizes)
 
@@ -88,7 +88,7 @@ def _pair(d: Design, **white):
     b = Stroke("black", "diffuse", [0, 0, 0], [[1.0, 0, 0]], 0.3, PLANE_EYE)
     d.add_stroke(w)
     d.add_stroke(b)
-    return d.attainment()
+    return attainment(d)
 
 
 def test_strokes_that_cannot_both_be_met_name_each_other(plane):
@@ -113,7 +113,7 @@ def test_a_far_stroke_is_not_named(plane):
     d = fresh(plane)
     _pair(d)
     d.add_stroke(Stroke("grey", "diffuse", [0.5, 0.5, 0.5], [[0, 0, 1.5]], 0.3, PLANE_EYE))
-    report = d.attainment()
+    report = attainment(d)
     assert report["grey"].status == "met", report["grey"]
     for s in ("white", "black"):
         assert "grey" not in [c.stroke for c in report[s].conflicts], report[s].conflicts
@@ -127,7 +127,7 @@ def test_strength_weighs_a_stroke_whatever_its_size(plane):
                         strength=3.0))
     d.add_stroke(Stroke("black", "diffuse", [0, 0, 0], [[1.0, 0, 0]], 0.4, PLANE_EYE))
     assert len(d.constraints(d.strokes["black"])[0]) > 3 * len(d.constraints(d.strokes["white"])[0])
-    report = d.attainment()
+    report = attainment(d)
     for s in report.strokes:
         close(s.achieved, np.full(3, 0.75), rtol=0.02, err_msg=s.id)
 
@@ -147,7 +147,7 @@ def test_a_shadow_next_to_a_lit_floor_needs_light_from_behind_the_bunny(lambert_
     d = lambert_design
     d.add_stroke(Stroke("shadow", "diffuse", [0, 0, 0], [[0.75, 0, 0]], 0.15, EYE))
     d.add_stroke(Stroke("lit", "diffuse", [1, 1, 1], [[1.8, 0, 0]], 0.3, EYE))
-    shadow = d.attainment()["shadow"]
+    shadow = attainment(d)["shadow"]
     assert shadow.status == "missed"
     assert "lit" in [c.stroke for c in shadow.conflicts]
     ratio = next(lim for lim in shadow.limits if lim.kind == "ratio")
@@ -160,7 +160,7 @@ def test_a_highlight_on_a_dielectric_is_explained(plastic):
     point = bunny.vertices[np.argmin(np.linalg.norm(bunny.vertices - [0.0, 0.85, 0.2], axis=1))]
     d.add_stroke(Stroke("matte", "diffuse", [0.3, 0.3, 0.3], [point], 0.1, EYE))
     d.add_stroke(Stroke("hi", "specular", [6, 6, 6], [point], 0.05, EYE))
-    hi = d.attainment()["hi"]
+    hi = attainment(d)["hi"]
     assert hi.status == "missed"
     assert any(lim.kind == "highlight" and "F0 0.04" in lim.text for lim in hi.limits), hi.limits
 
@@ -169,7 +169,7 @@ def test_hidden_and_empty_strokes_are_reported(lambert_design):
     d = lambert_design
     d.add_stroke(Stroke("off", "diffuse", [1, 1, 1], [[0.0, 0.5, 0.3]], 0.1, [0.0, 0.5, -3.0]))
     d.add_stroke(Stroke("h", "diffuse", [1, 1, 1], [[1.8, 0, 0]], 0.3, EYE, hidden=True))
-    report = d.attainment()
+    report = attainment(d)
     assert report["off"].status == "empty" and report["off"].achieved is None
     assert report["h"].status == "hidden"
     json.dumps(report.to_json(), allow_nan=False)
@@ -193,7 +193,7 @@ def test_the_example_meets_its_strokes():
     from envpaint.workflow import design_from_project, example_project_path
 
     d = design_from_project(load_project(example_project_path()))
-    report = d.attainment()
+    report = attainment(d)
     misses = {s.id: s.miss for s in report.strokes}
     assert all(m is not None and m <= 0.15 for m in misses.values()), report.table()
     lum = {s.id: float(np.dot(s.achieved, [0.2126, 0.7152, 0.0722])) for s in report.strokes}

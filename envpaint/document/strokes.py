@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from envpaint.attainment import attainment
 from envpaint.design import Design
 from envpaint.relocate import relocate
 from envpaint.scene import Scene
@@ -59,5 +60,5 @@ def stroke_attainment(doc: Document) -> dict[str, dict[str, Any]]:
     """Each committed stroke's attainment (envpaint/attainment.py) as the protocol's
     StrokeAttainment, by id: status, achieved, miss, conflicts, limits, advice."""
     keep = ("status", "achieved", "miss", "conflicts", "limits", "advice")
-    rows = doc.design.attainment().to_json()["strokes"]
+    rows = attainment(doc.design).to_json()["strokes"]
     return {row["id"]: {k: row[k] for k in keep} for row in rows}

@@ -17,16 +17,23 @@ from __future__ import annotations
 
 import asyncio
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal, Protocol
 
 from envpaint.document import Document
 
-if TYPE_CHECKING:
-    from envpaint.server.session import Client, Session
-
 Message = dict[str, Any]
+
+
+class Session(Protocol):
+    """What a now-lane entry needs of server/session.Session (named here, not imported, so
+    the session's table does not import the session back)."""
+
+    def side_task(self, work: Coroutine[Any, Any, None]) -> None: ...
+
+
+Client = Any  # server/session.Client: handed through to the session's method
 Report = Callable[[str, float], None]
 
 
