@@ -12,6 +12,8 @@ export interface Timings {
   firstShadedFrameMs: number | null;
   /** ms from releasing a stroke until the lighting frame answering its stroke.add was drawn. */
   lastStrokeToViewMs: number | null;
+  /** When (performance.now()) the page last chose the view of a project that has none saved. */
+  firstViewChosenMs: number | null;
 }
 
 export interface App {

@@ -51,7 +51,7 @@ function start(root: HTMLElement): void {
   });
   const app: App = {
     store, conn, http: new Http(token), view, messages,
-    timings: { firstShadedFrameMs: null, lastStrokeToViewMs: null },
+    timings: { firstShadedFrameMs: null, lastStrokeToViewMs: null, firstViewChosenMs: null },
     strokeReleased: (seq) => session?.strokeReleased(seq),
     pickPlate: (x, y) => photo.pick(x, y),
     fail: (err) => { if (!(err instanceof RequestError && err.reply)) messages.error((err as Error).message); },

@@ -192,6 +192,12 @@ export class Session {
     this.serverView = key;
     if (!opened && key === this.sentView) return; // our own change, echoed
     this.firstViewPending = opened && saved === null;
+    const { store, view } = this.app;
+    if (this.firstViewPending && view.prt && store.lightsRevision >= (store.state?.revision ?? 0)) {
+      // this project's lights came before its state: choose at the next frame
+      view.onNextRender(() => { if (this.firstViewPending) this.chooseFirstView(); });
+      view.requestRender();
+    }
     if (saved === null) return;
     this.applyView(saved.exposure, saved.backdrop);
   }
@@ -210,6 +216,7 @@ export class Session {
   /** A project without a saved view opens at a chosen one (view/autoView.ts); not saved. */
   private chooseFirstView(): void {
     const { view, store } = this.app;
+    if (store.lightsRevision < (store.state?.revision ?? -1)) return; // not this project's lights yet
     this.firstViewPending = false;
     const env = store.lighting?.env;
     if (!view.prt || !env || env.shape.length !== 3 || !(env.data instanceof Float32Array)) return;
@@ -220,6 +227,7 @@ export class Session {
     const backdrop = backdropSamples(view.camera, meshes, env.data, env.shape[0], env.shape[1]);
     const choice = chooseView(luminances(radiance, objects), backdrop, !!store.state?.composite);
     this.applyView(choice.exposure, choice.backdrop === "photo" ? undefined : choice.backdrop);
+    this.app.timings.firstViewChosenMs = performance.now();
     view.requestRender();
   }
 
