@@ -90,7 +90,7 @@ def test_the_one_table_handles_every_client_message_in_a_lane_of_the_schema():
     assert lanes()["plate.pick"].lane == "read" and lanes()["hello"].lane == "now"
     kept = {k for k, v in lanes().items() if v.lane == "edit" and not v.changes_lights}
     assert kept == {"camera.set", "project.save", "composite.set", "rotate.start",
-                    "preview.drop", "view.set"}
+                    "preview.drop", "view.set", "history.keep"}
     assert {k for k, v in lanes().items() if v.precomputes} == {
         "scene.set", "project.open", "history.restore", "project.example"}
 
