@@ -11,7 +11,7 @@ import numpy as np
 import trimesh
 
 from envpaint.project import load_project
-from envpaint.workflow import design_from_project
+from envpaint.workflow import scene_from_project
 
 from .conftest import state, surface_point, wait_revision_above
 from .test_editing import _paint
@@ -76,7 +76,7 @@ def test_a_new_mesh_moves_near_strokes_and_flags_far_ones(page, server, tmp_path
                if rows.nth(i).locator(tid("stroke-orphaned")).count()}
     assert flagged == orphaned
     saved = load_project(server.project)
-    extent = design_from_project(saved).scene.extent
+    extent = scene_from_project(saved).extent
     for name in NEAR:  # moved onto the new surface, and still solved
         s = strokes[ids[name]]
         shift = np.linalg.norm(np.array(s["points"]) - painted[s["id"]], axis=1).max() \
