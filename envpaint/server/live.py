@@ -1,12 +1,17 @@
-"""``GET /api/live-map``: the committed environment in a host's layout, fast enough to follow
-every solve (the Blender add-on's live link, integrations/blender).
+"""``/api/live-map``: an environment in a host's layout, fast enough to follow every solve
+(the Blender add-on's live link, integrations/blender).
+
+``GET`` renders the committed lights; ``POST`` renders the lights its body gives, the
+``coeffs`` array of a lighting frame as it came (n x 3 little-endian float32 of the
+design's basis), so a client can follow a change as soon as its lights are solved, before
+the change's save and full frame.
 
 ``/api/export`` evaluates every lobe at every pixel: 0.3 s at 512 x 256 with 162 lights and
 5 s at 1024 x 512 with 642 on this machine. The live map keeps, per basis, size and layout,
 each lobe's values where they exceed ``CUT`` of its peak, as a sparse matrix (about 9 M
 entries at 512 x 256 for any basis: sharper lobes are smaller), so a map is one sparse
 product. What the cut leaves out is below ``CUT`` times the largest light, per lobe.
-The answer names the design's revision in ``X-Envpaint-Revision``.
+A GET's answer names the design's revision in ``X-Envpaint-Revision``.
 """
 
 from __future__ import annotations
@@ -85,10 +90,24 @@ def _fail(status: int, message: str) -> web.Response:
                              headers={"Cache-Control": "no-store"})
 
 
+async def _posted_lights(request: web.Request, size: int) -> NDArray[np.float32] | str:
+    """The body's (size, 3) float32 lights, or why they are not."""
+    want = size * 3 * 4
+    if request.content_length is not None and request.content_length != want:
+        return f"the body must be the {size} x 3 float32 lights of the design's basis"
+    body = await request.content.read(want + 1)
+    if len(body) != want:
+        return f"the body must be the {size} x 3 float32 lights of the design's basis"
+    lights = np.frombuffer(body, "<f4").reshape(size, 3)
+    if not np.isfinite(lights).all() or np.abs(lights).max() > 1e9:
+        return "the lights must be finite numbers"
+    return lights
+
+
 async def live_map(request: web.Request, session: Session, lock: asyncio.Lock,
                    tables: LobeTables) -> web.Response:
-    """EXR (float32, or half with ``half=1``) of the committed lights at ``width`` (even,
-    64..1024, default 512) in ``preset``'s layout (default blender)."""
+    """EXR (float32, or half with ``half=1``) at ``width`` (even, 64..1024, default 512) in
+    ``preset``'s layout (default blender): of the committed lights (GET) or the posted ones."""
     from envpaint.io.exr import encode_exr
 
     q = request.query
@@ -103,26 +122,33 @@ async def live_map(request: web.Request, session: Session, lock: asyncio.Lock,
         return _fail(400, f"width must be an even number from {WIDTHS[0]} to {WIDTHS[1]}")
     half = q.get("half", "") in ("1", "true")
     view = session.view  # the committed design, never a preview
+    lights: NDArray = view.lighting.lights
+    if request.method == "POST":
+        posted = await _posted_lights(request, view.basis.size)
+        if isinstance(posted, str):
+            return _fail(400, posted)
+        lights = posted
 
     def render() -> bytes:
-        image = tables.image(view.basis, view.lighting.lights, width, preset)
-        return encode_exr(image, half=half)
+        return encode_exr(tables.image(view.basis, lights, width, preset), half=half)
 
     try:
         async with lock:
             data = await asyncio.to_thread(render)
     except EnvpaintError as exc:
         return _fail(400, str(exc))
-    return web.Response(body=data, content_type="image/x-exr", headers={
-        "Cache-Control": "no-store",
-        "X-Envpaint-Revision": str(view.lighting.header.get("revision", -1))})
+    headers = {"Cache-Control": "no-store"}
+    if request.method == "GET":
+        headers["X-Envpaint-Revision"] = str(view.lighting.header.get("revision", -1))
+    return web.Response(body=data, content_type="image/x-exr", headers=headers)
 
 
 def add_live_map(app: web.Application, session: Session, lock: asyncio.Lock) -> None:
-    """Route GET /api/live-map (before the page's catch-all route)."""
+    """Route GET and POST /api/live-map (before the page's catch-all route)."""
     tables = LobeTables()
 
     async def handler(request: web.Request) -> web.Response:
         return await live_map(request, session, lock, tables)
 
     app.router.add_get("/api/live-map", handler)
+    app.router.add_post("/api/live-map", handler)

@@ -158,7 +158,7 @@ ctl = sys.modules[f"{ADDON}.controller"]
 scene_data = sys.modules[f"{ADDON}.scene_data"]
 prefs = bpy.context.preferences.addons[ADDON].preferences
 prefs.executable, prefs.project_file, prefs.open_browser = EXECUTABLE, PROJECT, False
-prefs.map_width = prefs.import_width = 512
+prefs.map_width = prefs.import_width = 256
 report["materials"] = material_mapping()
 for o in bpy.context.scene.objects:
     o.select_set(o is sphere)
@@ -190,11 +190,12 @@ point = centre + normal * RADIUS * 0.995
 maps_before = len(ctl.STATE.timings)
 stroke = {"brush": "diffuse", "color": [1.4, 0.45, 0.12], "points": [list(point)],
           "radius": 0.2, "eye": list(eye)}
+# the main thread keeps ticking meanwhile, as Blender's would: the ack is read afterwards
 seq = link.send({"type": "stroke.add", "stroke": stroke})
-answer = link.wait(seq)
-assert answer["type"] == "ack", answer
 pump(lambda: len(ctl.STATE.timings) > maps_before and len(link.state["strokes"]) == 1,
      what="the stroke's map")
+answer = link.wait(seq)
+assert answer["type"] == "ack", answer
 painted = ctl.STATE.timings[-1]
 step("painted", timing=painted, revision=link.state["revision"], state=link.state)
 (OUT_DIR / "painted-map.exr").write_bytes(Path(world_image_path()).read_bytes())
@@ -202,6 +203,16 @@ shutil.copy(PROJECT, Path(PROJECT).with_name("painted-snapshot.json"))  # saved 
 
 render(OUT_DIR / "cycles.exr")
 step("rendered")
+
+# two more solved changes (the stroke's colour), for more than one solve -> World figure
+stroke_id = answer["id"]
+for colour in ([1.2, 0.5, 0.2], [1.4, 0.45, 0.12]):
+    maps_before = len(ctl.STATE.timings)
+    seq = link.send({"type": "stroke.update", "id": stroke_id, "changes": {"color": colour}})
+    pump(lambda before=maps_before: len(ctl.STATE.timings) > before,
+         what="the changed stroke's map")
+    assert link.wait(seq)["type"] == "ack"
+    step("recoloured", timing=ctl.STATE.timings[-1])
 
 sphere.location = SPHERE_AT + Vector((0.25, 0.0, 0.0))
 bpy.context.view_layer.update()

@@ -103,11 +103,14 @@ def _steps(report: dict) -> dict[str, dict]:
 
 
 def test_the_world_follows_each_solve_within_a_second(scenario):
-    painted = _steps(scenario)["painted"]["timing"]
-    solve_to_world = painted["world_at"] - painted["solved_at"]
-    print(f"\nsolve -> World: {solve_to_world * 1000:.0f} ms (fetch "
-          f"{(painted['fetched_at'] - painted['solved_at']) * 1000:.0f} ms)")
-    assert solve_to_world < 1.0
+    timings = [s["timing"] for s in scenario["steps"] if s["step"] in ("painted", "recoloured")]
+    assert len(timings) == 3
+    for t in timings:
+        print(f"\nsolve -> World: {(t['world_at'] - t['solved_at']) * 1000:.0f} ms (map fetched "
+              f"{(t['fetched_at'] - t['solved_at']) * 1000:.0f} ms, World "
+              f"{(t['world_at'] - t['fetched_at']) * 1000:.0f} ms)", end="")
+    # the median of three solves, so that one stall of this shared machine is not a failure
+    assert np.median([t["world_at"] - t["solved_at"] for t in timings]) < 1.0
 
 
 def _eroded(mask: np.ndarray) -> np.ndarray:

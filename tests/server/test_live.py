@@ -1,5 +1,5 @@
-"""GET /api/live-map (envpaint/server/live.py): the committed map the Blender link loads, the
-export's image within the lobe cut, following every committed change."""
+"""/api/live-map (envpaint/server/live.py): the map the Blender link loads, the export's image
+within the lobe cut: GET of the committed design after each change, POST of given lights."""
 
 from __future__ import annotations
 
@@ -53,6 +53,16 @@ def test_the_live_map_is_the_committed_design_after_each_change(tmp_path, dist):
             client = await srv.client()
             await client.change({"type": "stroke.add", "stroke": stroke((1.5, 0.2, 0.1))})
             after = await live(srv, width="256", preset="blender")
+            posted_lights = np.random.default_rng(1).uniform(0, 2, (basis.size, 3))
+            async with srv.http.post(f"{srv.base}/api/live-map", params={"width": "128"},
+                                     data=posted_lights.astype("<f4").tobytes(),
+                                     headers={"X-Envpaint-Token": srv.token}) as r:
+                posted = (r.status, await r.read())
+            refused_bodies = []
+            for body in (b"", b"\0" * 12, np.full((basis.size, 3), np.nan, "<f4").tobytes()):
+                async with srv.http.post(f"{srv.base}/api/live-map", data=body,
+                                         headers={"X-Envpaint-Token": srv.token}) as r:
+                    refused_bodies.append(r.status)
             bad = [(await live(srv, **p))[0] for p in (
                 {"width": "32"}, {"width": "2048"}, {"width": "257"}, {"width": "x"},
                 {"preset": "maya"})]
@@ -60,14 +70,21 @@ def test_the_live_map_is_the_committed_design_after_each_change(tmp_path, dist):
                 async with anonymous.get(f"{srv.base}/api/live-map") as r:
                     refused = r.status
             await client.close()
-            return before, lights_before, after, bad, refused
+            return before, lights_before, after, bad, refused, posted_lights, posted, \
+                refused_bodies
 
-    before, lights_before, after, bad, refused = run(go())
     basis = doc.design.basis
+    before, lights_before, after, bad, refused, posted_lights, posted, refused_bodies = \
+        run(go())
     for (status, _revision, data), lights in ((before, lights_before),
                                               (after, doc.design.lighting)):
         assert status == 200
         close(_exr(data, tmp_path), environment_image(basis, lights, 256, preset="blender"),
               rtol=1e-5, atol=_bound(lights))
     assert int(after[1]) > int(before[1])
+    assert posted[0] == 200  # the lights a lighting frame carries, before their save
+    lights32 = posted_lights.astype(np.float32)
+    close(_exr(posted[1], tmp_path), environment_image(basis, lights32, 128, preset="blender"),
+          rtol=1e-5, atol=_bound(lights32))
+    assert refused_bodies == [400] * 3
     assert bad == [400] * 5 and refused == 403

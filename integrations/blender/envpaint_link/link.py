@@ -2,10 +2,12 @@
 
 HTTP requests carry the session's token (``X-Envpaint-Token``); the WebSocket ``/ws`` is
 opened with ``?token=`` and the server's own Origin, and read on a background thread.
-Every committed lighting frame (not a preview, not the partial frame that precedes it)
-makes a second thread fetch ``GET /api/live-map?preset=blender`` (envpaint/server/live.py)
-into the map file; only the newest pending revision is fetched. Blender's main thread takes what
-happened from :meth:`Link.events` (a timer calls it). No bpy here.
+A committed change's lights, from its partial lighting frame (sent as soon as they are
+solved, before the save) or a full frame, make a second thread post them to
+``/api/live-map?preset=blender`` (envpaint/server/live.py) and write the map file it
+answers; only the newest lights pending are fetched. Previews are not followed.
+Blender's main thread takes what happened from :meth:`Link.events` (a timer calls it).
+No bpy here.
 """
 
 from __future__ import annotations
@@ -124,7 +126,7 @@ class Server:
 class Link:
     """One connection: requests, messages, and the map file kept up to date."""
 
-    def __init__(self, url: str, map_folder: str, map_width: int = 512) -> None:
+    def __init__(self, url: str, map_folder: str, map_width: int = 256) -> None:
         self.base, self.token = parse_url(url)
         self.url = f"{self.base}/?token={self.token}"
         self.map_folder = map_folder
@@ -137,8 +139,11 @@ class Link:
         self._seq_lock = threading.Lock()
         self._replies: dict[int, Message] = {}
         self._replied = threading.Condition()
-        self._solved_at: dict[int, float] = {}  # revision -> when its lights arrived
-        self._wanted: tuple[int, float] | None = None  # the newest revision to fetch
+        self._partial_revision: int | None = None
+        self.live_posts = True  # False for a server without POST /api/live-map
+        #: the newest lights to fetch: revision, when they arrived, the frame's coeffs bytes,
+        #: whether they came before the change's save
+        self._wanted: tuple[int, float, bytes | None, bool] | None = None
         self._fetch_wake = threading.Condition()
         self._ws: websocket.WebSocket | None = None
         self._hello = -1
@@ -213,7 +218,7 @@ class Link:
                 if opcode == websocket.ABNF.OPCODE_CLOSE:
                     raise LinkError("the server closed the connection")
                 if opcode == websocket.ABNF.OPCODE_BINARY:
-                    self._frame(decode_header(data))
+                    self._frame(decode_header(data), data)
                 elif opcode == websocket.ABNF.OPCODE_TEXT:
                     self._message(json.loads(data.decode()))
         except (OSError, LinkError, websocket.WebSocketException, ValueError) as exc:
@@ -225,16 +230,25 @@ class Link:
                 with self._replied:
                     self._replied.notify_all()
 
-    def _frame(self, header: Message) -> None:
+    def _frame(self, header: Message, frame: bytes) -> None:
+        """A committed change's lights (its partial frame, as soon as they are solved, or a
+        full frame whose lights no partial frame brought) are fetched as a map."""
         if header.get("type") != "lighting" or header.get("preview"):
             return
         revision = int(header["revision"])
-        now = time.perf_counter()
-        self._solved_at.setdefault(revision, now)
-        if header.get("partial"):
-            return  # the full frame follows once the change is saved: fetch then
+        if header.get("partial") and not self.live_posts:
+            return  # an older server: wait for the committed map, with the full frame
+        if not header.get("partial") and revision == self._partial_revision and \
+                self.live_posts:
+            return  # the same lights as the partial frame just before it
+        self._partial_revision = revision if header.get("partial") else None
+        info = header.get("arrays", {}).get("coeffs", {})
+        coeffs = None
+        if info.get("dtype") == "float32" and len(info.get("shape", ())) == 2:
+            count = int(info["shape"][0]) * int(info["shape"][1])
+            coeffs = frame[info["offset"]:info["offset"] + 4 * count]
         with self._fetch_wake:
-            self._wanted = (revision, self._solved_at.pop(revision))
+            self._wanted = (revision, time.perf_counter(), coeffs, bool(header.get("partial")))
             self._fetch_wake.notify_all()
 
     def _message(self, msg: Message) -> None:
@@ -263,11 +277,12 @@ class Link:
                     self._fetch_wake.wait()
                 if self.closed:
                     return
-                revision, solved_at = self._wanted  # type: ignore[misc]
+                revision, solved_at, coeffs, partial = self._wanted  # type: ignore[misc]
                 self._wanted = None
             path = self.map_path
             try:
-                self.fetch_map(path)
+                if not self.fetch_map(path, lights=coeffs) and partial:
+                    continue  # an older server: the committed map comes with the full frame
             except (LinkError, OSError) as exc:
                 self._events.put(Event("error", {"message": str(exc)}))
                 continue
@@ -275,22 +290,34 @@ class Link:
                                            "solved_at": solved_at,
                                            "fetched_at": time.perf_counter()}))
 
-    def fetch_map(self, path: str, width: int | None = None) -> None:
-        """The committed environment in Blender's layout, as an EXR written atomically:
-        GET /api/live-map (fast), or /api/export from a server without it."""
-        query = {"format": "exr", "preset": "blender", "width": str(width or self.map_width)}
+    def fetch_map(self, path: str, width: int | None = None, lights: bytes | None = None
+                  ) -> bool:
+        """Write the map in Blender's layout to ``path`` (an EXR, atomically): of ``lights``
+        (a lighting frame's coeffs) by POST /api/live-map, else of the committed design.
+        False when the server cannot render given lights (no live map: /api/export, which
+        gives the committed map, was fetched instead)."""
+        # half floats: 11 bits of mantissa (5e-4, far below what a render shows), a tenth of
+        # the bytes and half the encoding time of float32
+        query = {"preset": "blender", "width": str(width or self.map_width), "half": "1"}
+        given = True
         try:
-            data = self.request("GET", "/api/live-map", query=query)
+            if lights is not None:
+                data = self.request("POST", "/api/live-map", query=query, body=lights)
+            else:
+                data = self.request("GET", "/api/live-map", query=query)
         except LinkError as exc:
-            if exc.status != 404:
+            if exc.status not in (404, 405):
                 raise
-            data = self.request("GET", "/api/export", query=query)
+            self.live_posts = False
+            data = self.request("GET", "/api/export", query={**query, "format": "exr"})
+            given = lights is None
         folder = os.path.dirname(os.path.abspath(path))
         os.makedirs(folder, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".envpaint-", suffix=".exr", dir=folder)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
+        return given
 
     # -- HTTP ----------------------------------------------------------------------------
     def request(self, method: str, path: str, *, query: dict[str, str] | None = None,

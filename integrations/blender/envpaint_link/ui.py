@@ -26,7 +26,7 @@ class EnvpaintPreferences(bpy.types.AddonPreferences):
         name="Project file", subtype="FILE_PATH", default="",
         description="An envpaint project (.json) for a started server to open instead")
     map_width: IntProperty(  # type: ignore[valid-type]
-        name="Live map width", default=512, min=64, max=1024, step=2,
+        name="Live map width", default=256, min=64, max=1024, step=2,
         description="Width of the map the live link loads into the World after each solve")
     import_width: IntProperty(  # type: ignore[valid-type]
         name="Imported map width", default=2048, min=64, max=8192, step=2)
