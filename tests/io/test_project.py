@@ -31,6 +31,7 @@ from envpaint.project import (
     SceneSpec,
     SolverSpec,
     StrokeSpec,
+    ViewSpec,
     codec,
     dump_project,
     load_project,
@@ -41,7 +42,7 @@ from envpaint.project import (
 
 SPEC_CLASSES = [
     Project, SceneSpec, ObjectSpec, MaterialSpec, GroundSpec, CameraSpec,
-    LightingSpec, PriorSpec, SolverSpec, StrokeSpec, CompositeSpec,
+    LightingSpec, PriorSpec, SolverSpec, StrokeSpec, CompositeSpec, ViewSpec,
 ]
 
 
@@ -165,7 +166,8 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
              ("materialRoughplastic", MaterialSpec.roughplastic(0.1)),
              ("materialPrincipled", MaterialSpec.principled()),
              ("materialGltf", MaterialSpec.gltf()),
-             ("priorConstant", PriorSpec.constant()), ("priorHdri", PriorSpec.hdri("a.exr"))]
+             ("priorConstant", PriorSpec.constant()), ("priorHdri", PriorSpec.hdri("a.exr")),
+             ("view", ViewSpec())]
     checked = []
     for name, instance in cases:
         for key, prop in defs[name]["properties"].items():
@@ -173,7 +175,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 assert codec.jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 36, checked
+    assert len(checked) == 38, checked
     assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
     assert PriorSpec() == codec._prior(defs["prior"]["default"])
 
