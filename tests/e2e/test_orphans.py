@@ -30,8 +30,8 @@ def _lower_bunny(path) -> None:
     v, f = np.asarray(bunny.vertices), np.asarray(bunny.faces)
     kept = f[(v[f][:, :, 1] < CUT).all(axis=1)]
     lo, hi = v.min(axis=0), v.max(axis=0)
-    specks = np.array([lo, lo + [1e-3, 0, 0], lo + [0, 0, 1e-3],
-                       hi, hi - [1e-3, 0, 0], hi - [0, 0, 1e-3]])
+    dx, dz = np.array([1e-3, 0, 0]), np.array([0, 0, 1e-3])
+    specks = np.array([lo, lo + dx, lo + dz, hi, hi - dx, hi - dz])
     verts = np.vstack([v, specks])
     faces = np.vstack([kept, len(v) + np.array([[0, 1, 2], [3, 4, 5]])])
     path.write_bytes(trimesh.Trimesh(verts, faces, process=False).export(file_type="ply"))
