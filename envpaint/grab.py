@@ -3,15 +3,20 @@ grabbed surface point to the cursor's (maths/grab.py has the maths and the reaso
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from envpaint.maths.grab import grab_direction, grab_rotation
 from envpaint.transfer import SceneTransfer
 
 F64 = NDArray[np.float64]
+
+#: the surface's normal at a grabbed point is the mean over this fraction of the scene's size:
+#: a vertex normal alone varies by tens of degrees across a few pixels of a detailed mesh
+SMOOTHING = 0.02
 
 
 @dataclass(frozen=True)
@@ -23,6 +28,7 @@ class Grab:
     eye: F64
     angles: F64  # the rotation when the drag began
     specular_share: float  # of the grabbed colour: 1 for a pure reflection, 0 for diffuse
+    _tree: cKDTree = field(repr=False, compare=False)
 
     @classmethod
     def begin(cls, transfer: SceneTransfer, lighting: F64, angles: F64, start: int,
@@ -32,11 +38,22 @@ class Grab:
         total = float(np.sum(diffuse) + np.sum(glossy))
         share = float(np.sum(glossy)) / total if total > 0 else 0.0
         return cls(transfer, int(start), np.asarray(eye, np.float64),
-                   np.asarray(angles, np.float64).copy(), share)
+                   np.asarray(angles, np.float64).copy(), share,
+                   cKDTree(transfer.scene.vertices))
+
+    def normal(self, vertex: int) -> F64:
+        """The mean normal of the same object's vertices within SMOOTHING of ``vertex``."""
+        scene = self.transfer.scene
+        near = np.asarray(self._tree.query_ball_point(scene.vertices[vertex],
+                                                      SMOOTHING * scene.extent), np.int64)
+        near = near[scene.vertex_object[near] == scene.vertex_object[vertex]]
+        mean = scene.normals[near].sum(axis=0) if len(near) else scene.normals[vertex]
+        norm = float(np.linalg.norm(mean))
+        return mean / norm if norm > 1e-9 else scene.normals[vertex]
 
     def direction(self, vertex: int) -> F64:
         scene = self.transfer.scene
-        return grab_direction(scene.vertices[vertex], scene.normals[vertex], self.eye,
+        return grab_direction(scene.vertices[vertex], self.normal(vertex), self.eye,
                               self.specular_share)
 
     def to(self, vertex: int) -> F64:
