@@ -119,8 +119,9 @@ class LiveEdits:
         """Grab the light seen at a surface point from ``eye`` (its nearest vertex)."""
         self._settle()
         d = self.design
+        at = vec3(eye)
         grab = Grab.begin(d.transfer, d.lighting, d.rotation, d.nearest_vertex(vec3(point)),
-                          vec3(eye))
+                          at, colour_at=lambda vertex, angles: d.colour_at(vertex, at, angles))
         self._drag = Drag(grab, d.rotation.copy())
 
     def drag_target(self, point: Any) -> None:

@@ -3,7 +3,6 @@ message order, autosave, previews, undo, rotate drags, several clients."""
 
 from __future__ import annotations
 
-import asyncio
 import dataclasses
 import json
 import statistics
@@ -271,34 +270,27 @@ def test_a_rotate_drag_streams_previews_and_commits_one_undo_step(editor, dist):
         async with served(editor, dist) as srv:
             c = await srv.client()
             await c.change({"type": "rotation.set", "rotation": [0, 0, 0]})
-            d = editor.design
-            target = d.colour_at(d.nearest_vertex(grab), np.array(EYE))
-            before = d.colour_at(d.nearest_vertex(drop), np.array(EYE))
             await c.send({"type": "rotate.start", "point": grab.tolist(), "eye": EYE})
-            moves = []
-            for t in np.linspace(0.25, 1.0, 4):
-                moves.append(await c.send({"type": "rotate.move",
-                                           "point": (grab + t * (drop - grab)).tolist()}))
-                await asyncio.sleep(0.05)
-            streamed = await c.until(lambda m: m["type"] == "lighting" and m["preview"]
-                                     and m["seq"] == moves[-1])
+            streamed = []
+            for t in np.linspace(0.25, 1.0, 4):  # each move's preview before the next move
+                move = await c.send({"type": "rotate.move",
+                                     "point": (grab + t * (drop - grab)).tolist()})
+                streamed += await c.until(lambda m, move=move: m["type"] == "lighting"
+                                          and m["preview"] and m["seq"] == move)
             out = await c.change({"type": "rotate.end"})
-            reached = d.colour_at(d.nearest_vertex(drop), np.array(EYE))
             saved = load_project(editor.path).lighting.rotation
             undo = await c.change({"type": "undo"})
-            return before, streamed, out, target, reached, saved, undo
+            return streamed, out, saved, undo
 
-    before, streamed, out, target, reached, saved, undo = run(go())
+    streamed, out, saved, undo = run(go())
     rotations = [m["rotation"] for m in streamed if m["type"] == "lighting"]
     assert len(rotations) >= 2 and rotations[0] != rotations[-1]
     committed = out["state"]["rotation"]
     assert np.abs(committed).max() > 1e-3 and out["lighting"]["preview"] is False
     assert out["lighting"]["rotation"] == committed
-    # the colour under the cursor moved to the grabbed one (the iteration follows the cursor's
-    # path, so it need not reach the exact minimum a straight drag would)
-    error = np.linalg.norm(reached - target) / np.linalg.norm(target)
-    assert error < 0.5 * np.linalg.norm(before - target) / np.linalg.norm(target)
-    assert error < 0.05
+    # where the drag lands is the Document's and the grab's to show (the light carried with
+    # no roll: tests/document/test_rotate_drag.py, tests/test_grab.py, tests/e2e/test_rotate.py);
+    # here: it streams previews, commits once, saves, and one undo takes it all back
     assert saved == tuple(committed)
     assert undo["state"]["rotation"] == [0, 0, 0]  # one step undoes the whole drag
 
