@@ -413,7 +413,7 @@ class Document(LiveEdits, Compositing):
         design = self._build(dataclasses.replace(project, strokes=()), progress, cancel,
                              confirmed=confirmed)
         place_strokes(design, self.design.scene,
-                      [stroke_from_spec(s) for s in self.project.strokes])
+                      [stroke_from_spec(s) for s in self.project.strokes], progress)
 
         def apply() -> None:
             self._keep(key, design)

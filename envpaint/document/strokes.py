@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,9 +21,6 @@ from envpaint.design import Design
 from envpaint.relocate import relocate
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke
-
-if TYPE_CHECKING:
-    from envpaint.document.core import Document
 
 _NUMBERED = re.compile(r"s(\d+)")
 
@@ -40,10 +37,11 @@ def same_surface(a: Scene, b: Scene) -> bool:
             and np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces))
 
 
-def place_strokes(design: Design, old: Scene, strokes: Sequence[Stroke]) -> list[str]:
+def place_strokes(design: Design, old: Scene, strokes: Sequence[Stroke],
+                  report: Callable[[str, float], None] | None = None) -> list[str]:
     """Add ``strokes`` (painted on ``old``) to ``design``, in order: on the same surface as
     they are; else each moved onto the new surface when it lies within 2 % of the scene's
-    size, or orphaned. The ids orphaned."""
+    size, or orphaned. ``report("strokes", fraction)`` after each. The ids orphaned."""
     if same_surface(old, design.scene):
         placed, orphaned = list(strokes), []
     else:
@@ -51,14 +49,16 @@ def place_strokes(design: Design, old: Scene, strokes: Sequence[Stroke]) -> list
         lost = set(moved.orphaned)
         placed = [dataclasses.replace(s, orphaned=s.id in lost) for s in moved.strokes]
         orphaned = moved.orphaned
-    for s in placed:
+    for i, s in enumerate(placed):
         design.add_stroke(s)
+        if report is not None:
+            report("strokes", (i + 1) / len(placed))
     return orphaned
 
 
-def stroke_attainment(doc: Document) -> dict[str, dict[str, Any]]:
+def stroke_attainment(design: Design) -> dict[str, dict[str, Any]]:
     """Each committed stroke's attainment (envpaint/attainment.py) as the protocol's
     StrokeAttainment, by id: status, achieved, miss, conflicts, limits, advice."""
     keep = ("status", "achieved", "miss", "conflicts", "limits", "advice")
-    rows = attainment(doc.design).to_json()["strokes"]
+    rows = attainment(design).to_json()["strokes"]
     return {row["id"]: {k: row[k] for k in keep} for row in rows}

@@ -68,7 +68,7 @@ class Messages:
     def state(self) -> dict[str, Any]:
         doc = self.doc
         p = doc.project
-        reached = stroke_attainment(doc)
+        reached = stroke_attainment(doc.design)
         strokes = [{"id": s.id, "brush": s.brush, "color": list(s.color),
                     "points": [list(q) for q in s.points], "radius": s.radius,
                     "eye": list(s.eye), "rotation": list(s.rotation), "hidden": s.hidden,
