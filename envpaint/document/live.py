@@ -119,9 +119,8 @@ class LiveEdits:
         """Grab the light seen at a surface point from ``eye`` (its nearest vertex)."""
         self._settle()
         d = self.design
-        at = vec3(eye)
         grab = Grab.begin(d.transfer, d.lighting, d.rotation, d.nearest_vertex(vec3(point)),
-                          at, colour_at=lambda vertex, angles: d.colour_at(vertex, at, angles))
+                          vec3(eye))
         self._drag = Drag(grab, d.rotation.copy())
 
     def drag_target(self, point: Any) -> None:

@@ -85,12 +85,13 @@ def test_a_rotate_drag_carries_the_lighting_with_the_cursor(page, server):
     _settled(page)
     after = radiance(page)
     assert abs(np.array(state(page)["rotation"])).max() > 1e-3
-    # paper section 4.3: the colour that was under the grab point is now under the cursor
-    target = near(grab, before)
-    start_gap = np.linalg.norm(near(drop, before) - target)
-    end_gap = np.linalg.norm(near(drop, after) - target)
-    assert start_gap > 0.05 * np.linalg.norm(target), (target, start_gap)  # a gap to close
-    assert end_gap < 0.75 * start_gap, (target, start_gap, end_gap)  # measured: 0.64
+    # the lighting moved with the drag: the colours around both points changed. Where the
+    # grabbed light lands, with no roll, is tests/e2e/test_rotate.py's to show: the drag
+    # carries the light (envpaint/grab.py), not section 4.3's colour match under the cursor,
+    # which brightened the whole model and rolled the environment (issue 12)
+    for point in (grab, drop):
+        moved = np.linalg.norm(near(point, after) - near(point, before))
+        assert moved > 0.02 * np.linalg.norm(near(point, before)), (point, moved)
 
 
 def test_escape_while_painting_brings_the_committed_lights_back(page):
