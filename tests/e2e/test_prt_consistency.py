@@ -143,7 +143,7 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     to_eye = eye - points
     to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
     seen = ~design.caster.occluded(points + 1e-4 * to_eye, to_eye)  # not behind the bunny
-    inside = (np.abs(x) < 0.9) & (np.abs(y) < 0.9) & seen
+    inside = (np.abs(x) < 0.9) & (np.abs(y) < 0.9) & seen & _opaque_ground(design, points)
     assert inside.sum() > 50
     col = np.round((x[inside] + 1) / 2 * 512 - 0.5).astype(int)
     row = np.round((y[inside] + 1) / 2 * 512 - 0.5).astype(int)  # readPixels: bottom row first
@@ -151,6 +151,19 @@ def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
     expected = srgb(radiance[start:][inside] * 0.5)
     assert np.median(np.abs(shown - expected)) < 2 / 255
     assert np.percentile(np.abs(shown - expected), 90) < 4 / 255
+
+
+def _opaque_ground(design, points):
+    """The ground the view draws opaque: within the fade's start (web/src/view/groundFade.ts)
+    of the objects' centre; beyond it the ground blends into the backdrop."""
+    objects = np.concatenate([o.vertices for o in design.scene.objects if not o.ground])
+    lo, hi = objects[:, [0, 2]].min(axis=0), objects[:, [0, 2]].max(axis=0)
+    ground = np.concatenate([o.vertices for o in design.scene.objects if o.ground])
+    g_lo, g_hi = ground[:, [0, 2]].min(axis=0), ground[:, [0, 2]].max(axis=0)
+    centre, reach = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
+    end = max(0.0, float(min(*(centre - g_lo), *(g_hi - centre))))
+    start = min(max(2 * reach, 0.5 * end), 0.85 * end)
+    return np.linalg.norm(points[:, [0, 2]] - centre, axis=1) < start
 
 
 def srgb(linear):
