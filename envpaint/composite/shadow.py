@@ -6,16 +6,23 @@ ground receives with the synthetic object to what it receives without it:
     composite = plate * (D_with . L) / (D_without . L)          (per colour channel)
 
 - ``D_with`` is the scene's precomputed diffuse transfer on the ground's vertices: the
-  object's occlusion is in it (``SceneTransfer.diffuse``).
+  object's occlusion is in it, and with interreflection (``lighting.bounces``) the light the
+  object bounces onto the ground too (``SceneTransfer.diffuse``).
 - ``D_without`` is the ground alone. A flat ground has nothing above it, so its transfer is
   the unoccluded closed form C(n . xi_j) (``materials.tables.clamped_cosine``), the very
   term the precompute starts from before it subtracts what is blocked. A ground that is not
   flat is precomputed on its own instead.
 
+Both sides are the full transport: the ground alone has nothing to bounce light off, so
+its bounced transfer is its direct one. A vertex next to a lit object can receive more
+than it loses (colour bleeding), and then the catcher brightens the photo there: the
+ratio is the radiance with over without, not clipped at 1.
+
 Where the object blocks no direction of a vertex (``SceneTransfer.blocked`` has no bit
-set), the two transfers are the same thing; the vertex's radiance with the object is then
-set to its radiance without it, so the ratio there is exactly 1 and the photo is untouched
-bit for bit. The shadow's strength comes from the solved lights L alone.
+set; a bounce only comes in along a blocked ray), the two transfers are the same thing;
+the vertex's radiance with the object is then set to its radiance without it, so the ratio
+there is exactly 1 and the photo is untouched bit for bit. The shadow's strength comes from
+the solved lights L alone.
 """
 
 from __future__ import annotations
@@ -102,15 +109,15 @@ def unoccluded_transfer(basis: SRBFBasis, normals: F64) -> F32:
 
 
 def shadow_ratio(with_object: F64, without: F64) -> F64:
-    """with / without, in [0, 1]; 1 where the ground receives no light at all.
+    """with / without, at least 0; 1 where the ground receives no light at all.
 
-    Direct light only: the object can only take light away from the ground (with L >= 0,
-    D_with <= D_without term by term), so a ratio above 1, which negative lights of the
-    paper's unconstrained solve could give, is clipped."""
+    Above 1 where the object bounces more light onto the ground than it blocks (D_with
+    holds the interreflection); below 0, which negative lights of the paper's
+    unconstrained solve could give, is clipped: a photo holds no negative light."""
     lit = without > 0
     ratio = np.ones_like(without)
     np.divide(with_object, without, out=ratio, where=lit)
-    return np.clip(ratio, 0.0, 1.0, out=ratio)
+    return np.maximum(ratio, 0.0, out=ratio)
 
 
 def _lambert_radiance(d: F32, lights: F64, albedo: F64) -> F64:

@@ -122,8 +122,13 @@ def test_shadow_ratio_matches_a_hand_computation(key_design, result, plate, hits
         close(result.image[row, col], expected, rtol=2e-6)
         checked.append(with_object / without)
     ratios = np.array(checked)
-    assert ratios.min() < 0.5  # the darkest pixels really are in a shadow
-    assert (ratios < 1).all()
+    assert (ratios[:2] < 0.5).all()  # the darkest pixels really are in a shadow
+    # with interreflection (the default bounces) the lit bunny bounces warm light onto the
+    # ground beside it, more than it blocks there: the catcher brightens the photo, and the
+    # ratio is not clipped at 1 (it was when the transfer held direct light only)
+    assert key_design.bounces > 0
+    brighter = result.image[shadowed] > plate[shadowed] * (1 + 1e-3)
+    assert brighter.any(axis=1).mean() > 0.05, brighter.any(axis=1).mean()
 
 
 def test_key_light_casts_the_shadow_away_from_the_light(key_design, result, plate, hits):

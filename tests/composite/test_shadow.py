@@ -54,7 +54,11 @@ def test_radiance_with_and_without(lambert_transfer, ground):
     eye = np.array([0.0, 1.2, 3.2])
     engine = lambert_transfer.radiance(lights, eye, ground.ids)
     close(with_object, engine, rtol=1e-12, atol=1e-15)
-    assert (with_object <= without * (1 + 1e-12)).all()
+    # the object takes light away (its shadow) and, with interreflection, bounces some back
+    # onto the ground next to it: with exceeds without there (measured: at most 1.22, by
+    # the bunny's key-lit flank), never by more than the object could send
+    ratio = with_object / without
+    assert 1 + 1e-3 < ratio.max() < 1.5
     clear = ~ground.shadowed
     assert np.array_equal(with_object[clear], without[clear])
     # the bunny's own shadow is deep under the key: some vertex loses most of its light
@@ -64,7 +68,8 @@ def test_radiance_with_and_without(lambert_transfer, ground):
 def test_shadow_ratio_rules():
     with_object = np.array([[0.5, 0.0, 2.0], [0.0, 1.0, 3.0]])
     without = np.array([[1.0, 0.0, 1.0], [2.0, -1.0, 3.0]])
-    exact(shadow_ratio(with_object, without), [[0.5, 1.0, 1.0], [0.0, 1.0, 1.0]])
+    # above 1 is kept (the object's bounce can brighten the ground), below 0 clipped
+    exact(shadow_ratio(with_object, without), [[0.5, 1.0, 2.0], [0.0, 1.0, 1.0]])
     x = np.array([[0.123456789, 7.0, 1e-30]])
     assert np.array_equal(shadow_ratio(x, x), np.ones_like(x))  # exactly 1
 
