@@ -25,7 +25,7 @@ from envpaint.io.images import load_image, to_srgb8
 from envpaint.project import composite_from_json
 from envpaint.server import files
 from envpaint.workflow import camera_from_project
-from tests.tolerance import exact
+from tests.tolerance import close, exact
 
 from .conftest import new_project, run, served, stroke
 
@@ -415,8 +415,12 @@ def test_edits_go_on_while_a_composite_renders(editor, dist):
     spec = composite_from_json(_settings(plate="plates/big.png", antialias=3))
     plate = load_plate(editor.folder / spec.plate)
     camera = plate_camera(spec, camera_from_project(editor.project), 480, 320)
-    expected = render_composite(frozen, camera, plate, antialias=3).image
-    exact(_read_exr(body, editor.folder, "race.exr"), expected)
+    expected = render_composite(frozen, camera, plate, antialias=3)
+    got = _read_exr(body, editor.folder, "race.exr")
+    # the design as it was: the stroke added meanwhile moves pixels by percents; a render in
+    # another process-state may differ by one float32 step (30 of 460,800 values seen in CI)
+    close(got, expected.image, rtol=1e-6, atol=1e-7)
+    exact(got[expected.plate_exact], expected.image[expected.plate_exact])
 
 
 def test_the_new_endpoints_need_the_token(editor, dist):
