@@ -339,18 +339,26 @@ def highlight_figures(design: Design, stroke: Stroke, p: np.ndarray) -> dict[str
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(GLOSSY))
 def test_specular_brush_makes_a_sharp_view_dependent_highlight(bunny_transfer, name):
-    """Specular [3, 3, 3], radius 0.05, at SPOT from EYE. Measures:
+    """Specular [3, 3, 3], radius 0.05, at SPOT from EYE, at the default transport (with
+    interreflection). Measures:
     (a) the falloff-weighted mean colour of the painted vertices is 3 within 10%;
-    (b) the median luminance of the eye-facing bunny vertices 0.15-0.3 away is < 50% of the
+    (b) 'ring': the median luminance of the eye-facing bunny vertices 0.15-0.3 away over the
         painted luminance (the median: the bunny has other patches with the same normal,
-        which rightly show the same highlight);
+        which rightly show the same highlight) is < 0.75 and below the diffuse brush's
+        (the paper's Fig. 3: the same stroke with the diffuse brush lights its surroundings
+        more). Not the direct-only bound 0.5 (measured 0.33-0.39 at bounces=0): the bounces
+        carry the key light's glossy and diffuse reflections off the ground and bunny onto
+        the ring, 0.17-0.28 of the painted luminance; the lights themselves are as sharp
+        (the bounces=3 solution rendered direct-only gives 0.37-0.42);
     (c) the brightest vertex within 0.15 of the spot (facing both eyes) moves by > 0.04
         between EYE and EYE2. On the Lambertian bunny it does not move at all
         (test_lambert_highlight_does_not_move)."""
     design, stroke, p, _ = painted(bunny_transfer(name), "specular")
     got = highlight_figures(design, stroke, p)
+    diffuse = highlight_figures(*painted(bunny_transfer(name), "diffuse")[:3])
     close(got["colour"], np.full(3, 3.0), rtol=0.10)
-    assert got["ring"] < 0.5, got
+    assert got["ring"] < 0.75, got
+    assert got["ring"] < diffuse["ring"], (got, diffuse)
     assert got["shift"] > 0.04, got
 
 
