@@ -14,17 +14,23 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.viewport.fixed_model import fixed_radiance
+
 F64 = NDArray[np.float64]
+#: the 'fixed' frame's (meta, arrays) (envpaint/viewport/fixed.py)
+Fixed = tuple[dict[str, Any] | None, dict[str, np.ndarray]]
 
 
 def shade(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64, eye: F64,
-          ids: NDArray[np.int64] | None = None) -> F64:
+          ids: NDArray[np.int64] | None = None, fixed: Fixed | None = None) -> F64:
     """Radiance (m, 3) towards ``eye`` of vertices ``ids`` (all if None), for rotated
-    coefficients (n, 3)."""
+    coefficients (n, 3); ``fixed``: the 'fixed' frame's (meta, arrays), shown."""
     coeffs = np.asarray(coeffs, np.float64).reshape(meta["lights"], 3)
     eye = np.asarray(eye, np.float64)
     ids = np.arange(meta["vertices"]) if ids is None else np.asarray(ids, np.int64)
     out = diffuse_radiance(meta, arrays, coeffs, ids)
+    if fixed is not None and fixed[0] is not None:
+        out += fixed_radiance(meta, arrays, fixed[0], fixed[1], eye, ids)
     for obj in meta["objects"]:
         if not obj["glossy"]:
             continue
@@ -44,13 +50,14 @@ def diffuse_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs
     return (d.astype(np.float64) @ coeffs) * arrays["albedo"][ids].astype(np.float64) / np.pi
 
 
-def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64
-                   ) -> tuple[NDArray[np.int64], F64, F64, F64]:
+def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64,
+                   fixed: Fixed | None = None) -> tuple[NDArray[np.int64], F64, F64, F64]:
     """The viewport's shadow catcher at the ground's vertices, for rotated coefficients
     (n, 3): (ids, with, without, ratio). ``with`` is the radiance pass's diffuse value,
     ``without`` the same formula on ``groundUnoccluded``; ratio = clamp(with / without,
     0, 1) where ``shadowed``, else exactly 1 (the plate). The page interpolates with,
-    without and shadowed over a fragment and divides there."""
+    without and shadowed over a fragment and divides there. With a shown ``fixed`` layer
+    both gain its diffuse share (meta ``groundWithout`` the unblocked value)."""
     ground = meta["ground"]
     if ground is None:
         raise ValueError("the scene has no ground the viewport can catch shadows on")
@@ -60,6 +67,9 @@ def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: 
     with_object = diffuse_radiance(meta, arrays, coeffs, ids)
     row = arrays["groundUnoccluded"].astype(np.float64)
     without = (row @ coeffs) * arrays["albedo"][ids].astype(np.float64) / np.pi
+    if fixed is not None and fixed[0] is not None:  # the base's share: fixedDiffuse, and
+        with_object += fixed[1]["fixedDiffuse"][ids]  # its value where nothing is blocked
+        without += np.asarray(fixed[0]["groundWithout"] or [0.0, 0.0, 0.0], np.float32)
     ratio = np.ones_like(without)
     lit = without > 0
     np.divide(with_object, without, out=ratio, where=lit)

@@ -1,0 +1,106 @@
+"""A numpy model of the shader's fixed-layer terms (radiance.glsl, PRT_FIXED), from the scene
+frame's and the 'fixed' frame's arrays alone (envpaint/viewport/fixed.py).
+
+    fixed(x, w_o) = fixedDiffuse[x]
+                  + sum_level w_level (sum_p a_p(n.w_o) colour_p) * Ftilde(r) * v(x, r)
+
+a_p linear between its bins' centres (clamped, as np.interp), Ftilde bilinear in the Mitsuba
+layout (envpaint/io/envmap.py sample_preset: wraps in u, clamps at the pole rows), v the
+visible fraction of W = exp(lam_v (w.r - 1)) over the directions above the horizon.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+Arrays = dict[str, np.ndarray]
+
+
+def fixed_radiance(meta: dict[str, Any], arrays: Arrays, fixed: dict[str, Any], farrays: Arrays,
+                   eye: F64, ids: NDArray[np.int64]) -> F64:
+    """The fixed layer's radiance (m, 3) towards ``eye`` of vertices ``ids``."""
+    out = farrays["fixedDiffuse"][ids].astype(np.float64)
+    for obj, fobj in zip(meta["objects"], fixed["objects"], strict=True):
+        if fobj is None or not obj["glossy"]:
+            continue
+        lo = obj["vertexOffset"]
+        mine = np.flatnonzero((ids >= lo) & (ids < lo + obj["vertexCount"]))
+        for s in range(0, len(mine), 4096):
+            part = mine[s : s + 4096]
+            out[part] += fixed_glossy(meta, arrays, fobj, farrays, eye, ids[part])
+    return out
+
+
+def fixed_glossy(meta: dict[str, Any], arrays: Arrays, fobj: dict[str, Any], farrays: Arrays,
+                 eye: F64, ids: NDArray[np.int64]) -> F64:
+    """One glossy object's fixed glossy radiance (m, 3) at its vertices ``ids``."""
+    p = arrays["positions"][ids].astype(np.float64)
+    n = arrays["normals"][ids].astype(np.float64)
+    wo = np.asarray(eye, np.float64) - p
+    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+    cos_o = np.sum(wo * n, axis=1)
+    r = 2 * cos_o[:, None] * n - wo
+    dirs = arrays["directions"].astype(np.float64)
+    above = n @ dirs.T > 0
+    blocked = blocked_mask(meta, arrays, ids)
+    seen, hidden = above & ~blocked, above & blocked
+    image = farrays[fobj["glossyArray"]].view(np.float16)
+    albedo = farrays[fobj["albedoArray"]].astype(np.float64)
+    colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
+    weights = arrays["levelWeights"][ids].astype(np.float64)
+    rd = r @ dirs.T
+    out = np.zeros((len(ids), 3))
+    for level, info in enumerate(fobj["levels"]):
+        w = np.exp(info["lamV"] * (rd - 1.0))
+        open_, total = np.sum(w * seen, axis=1), np.sum(w * (seen | hidden), axis=1)
+        v = np.where(total > 0, open_ / np.where(total > 0, total, 1.0), 1.0)
+        a = albedo_lookup(albedo[level], cos_o)  # (m, 4)
+        tint = np.einsum("mp,mpc->mc", a, colours)
+        out += weights[:, level, None] * tint * map_lookup(image, info, r) * v[:, None]
+    return np.where((cos_o > 0)[:, None], out, 0.0)
+
+
+def blocked_mask(meta: dict[str, Any], arrays: Arrays, ids: NDArray[np.int64]) -> NDArray:
+    """(m, 2K) the directions each vertex's blocked run names."""
+    start, count = arrays["blockRange"][ids].astype(np.int64).T
+    owner = np.repeat(np.arange(len(ids)), count)
+    pos = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+    k = arrays["blocked"].ravel()[pos].astype(np.int64) & ((1 << meta["blockedBits"]) - 1)
+    mask = np.zeros((len(ids), meta["directions"]), bool)
+    mask[owner, k] = True
+    return mask
+
+
+def albedo_lookup(table: F64, cos_o: F64) -> F64:
+    """(bins, 4) at cos theta_o: linear between bin centres (i + 0.5) / bins, clamped."""
+    bins = len(table)
+    x = np.clip(cos_o * bins - 0.5, 0.0, bins - 1)
+    i0 = np.floor(x).astype(np.int64)
+    i1 = np.minimum(i0 + 1, bins - 1)
+    t = (x - i0)[:, None]
+    return table[i0] * (1 - t) + table[i1] * t
+
+
+def map_lookup(image: NDArray[np.float16], info: dict[str, Any], r: F64) -> F64:
+    """A level's map (its rows of ``image``) at directions r, as sample_preset("mitsuba")."""
+    width, height, y0 = info["width"], info["height"], info["y"]
+    u = np.mod(np.arctan2(r[:, 0], -r[:, 2]) / (2 * np.pi), 1.0)
+    t = np.arctan2(np.hypot(r[:, 0], r[:, 2]), r[:, 1]) / np.pi
+    x = np.mod(u * width - 0.5, width)
+    y = np.clip(t * (height - 1), 0.0, height - 1)
+    x0 = np.floor(x).astype(np.int64) % width
+    yi = np.minimum(np.floor(y).astype(np.int64), height - 2)
+    fx, fy = (x - np.floor(x))[:, None], (y - yi)[:, None]
+    x1 = (x0 + 1) % width
+    img = image[y0 : y0 + height, :width, :3]
+
+    def at(yy: NDArray, xx: NDArray) -> F64:
+        return img[yy, xx].astype(np.float64)
+
+    top = at(yi, x0) * (1 - fx) + at(yi, x1) * fx
+    bottom = at(yi + 1, x0) * (1 - fx) + at(yi + 1, x1) * fx
+    return top * (1 - fy) + bottom * fy
