@@ -1,0 +1,128 @@
+"""How much of a light each direction sees: coverage in [0, 1] and radiance.
+
+Coverage is worked out in closed form from a direction's signed angular distance ``s`` to
+the light's edge (positive inside), through a smoothstep ramp centred on the edge:
+
+    ramp(s) = smoothstep(1/2 + s / w),    w = sqrt(w_soft² + f²),
+
+where ``w_soft = softness / SMOOTHSTEP_90_10`` makes the 90→10 % fall exactly ``softness``
+wide, and ``f`` is the pixel's footprint across the edge (the lat-long cell's extent
+projected on the edge's normal, ``|n.e_θ| Δθ + |n.e_φ| sinθ Δφ``), so a hard edge is
+antialiased over one pixel and a soft one is blurred by it in quadrature (at 4k the pixel adds
+under 0.1 % to a 1° edge). With no footprint and no softness the ramp is a step.
+
+- Rectangle and strip: the edges are great circles with inward plane normals
+  ``m = sin(alpha) c ∓ cos(alpha) e1`` and ``sin(beta) c ∓ cos(beta) e2``, each at the
+  angular distance ``asin(d.m)``; the coverage is the product of the four ramps, so an edge
+  falls exactly as ``ramp`` away from the corners, and the corners round off.
+- Disc: the cone ``q(d) = sqrt((d.e1/a)² + (d.e2/b)²) − d.c = 0``; the distance is
+  ``atan(−q / |∇q|)`` with ∇q the gradient on the sphere: exact for a round disc, first
+  order for an elliptical one.
+
+Everything is per direction, so the seam and the poles need no special case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from envpaint.lights.shapes import SMOOTHSTEP_90_10, Light
+
+F64 = NDArray[np.float64]
+Footprint = tuple[ArrayLike, ArrayLike]  # (dtheta, dphi) per direction, broadcastable
+
+
+def ramp_width(light: Light) -> float:
+    """The full width (radians) of the smoothstep the softness alone asks for."""
+    return float(light.softness) / SMOOTHSTEP_90_10
+
+
+def coverage(light: Light, dirs: ArrayLike, footprint: Footprint | None = None) -> F64:
+    """Coverage in [0, 1] of unit world directions ``dirs`` (..., 3): returns (...).
+
+    ``footprint`` = (dtheta, dphi), the lat-long cell's polar and azimuthal extent (radians)
+    at each direction, broadcastable to ``dirs.shape[:-1]``; None for point samples.
+    """
+    d = np.asarray(dirs, dtype=np.float64)
+    if light.shape == "disc":
+        return _disc(light, d, footprint)
+    return _rectangle(light, d, footprint)
+
+
+def radiance(light: Light, dirs: ArrayLike, footprint: Footprint | None = None) -> F64:
+    """Linear RGB radiance (..., 3) of the light alone along ``dirs`` (..., 3)."""
+    return coverage(light, dirs, footprint)[..., None] * light.radiance_inside()
+
+
+def edge_normals(light: Light) -> F64:
+    """(4, 3) inward unit normals of the planes of a rectangle's edges (±e1, then ±e2)."""
+    e1, e2, c = light.frame()
+    alpha, beta = light.half_angles()
+    sa, ca, sb, cb = np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)
+    return np.stack([sa * c - ca * e1, sa * c + ca * e1, sb * c - cb * e2, sb * c + cb * e2])
+
+
+def _rectangle(light: Light, d: F64, footprint: Footprint | None) -> F64:
+    soft = ramp_width(light)
+    out = np.ones(d.shape[:-1])
+    for m in edge_normals(light):
+        out *= edge_factor(d @ m, d, m, soft, footprint)
+    return out
+
+
+def edge_factor(dot: F64, d: F64, m: F64, soft: float, footprint: Footprint | None) -> F64:
+    """One rectangle edge's ramp at directions ``d`` (..., 3) with ``dot`` = d.m (...)."""
+    distance = np.arcsin(np.clip(dot, -1.0, 1.0))
+    if footprint is None:
+        return _ramp(distance, soft)
+    # the gradient of asin(d.m) on the sphere points along m's part across d
+    tangent = m - dot[..., None] * d
+    return _ramp(distance, _width(soft, d, tangent, footprint))
+
+
+def max_width(light: Light, footprint: tuple[float, float] | None) -> float:
+    """An upper bound on the ramp's full width over all directions (radians)."""
+    soft = ramp_width(light)
+    return soft if footprint is None else float(np.hypot(soft, sum(footprint)))
+
+
+def _disc(light: Light, d: F64, footprint: Footprint | None) -> F64:
+    e1, e2, c = light.frame()
+    a, b = light.half_extents()
+    x, y = (d @ e1) / a, (d @ e2) / b
+    rho = np.hypot(x, y)
+    q = rho - d @ c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(rho > 0, 1.0 / rho, 0.0)
+    grad = ((x * inv / a)[..., None] * e1 + (y * inv / b)[..., None] * e2) - c
+    grad -= np.sum(grad * d, axis=-1, keepdims=True) * d
+    norm = np.linalg.norm(grad, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distance = np.arctan(np.where(norm > 0, -q / norm, np.where(q < 0, np.inf, -np.inf)))
+    soft = ramp_width(light)
+    width = soft if footprint is None else _width(soft, d, grad, footprint)
+    return _ramp(distance, width)
+
+
+def _width(soft: float, d: F64, tangent: F64, footprint: Footprint) -> F64:
+    """sqrt(soft² + f²) with f the cell's extent across the edge whose normal is ``tangent``."""
+    dtheta, dphi = (np.asarray(v, dtype=np.float64) for v in footprint)
+    norm = np.linalg.norm(tangent, axis=-1)
+    # |n.e_phi| sin(theta) = |n . (Y x d)| = |n_x d_z - n_z d_x|; e_theta takes the rest
+    across = np.abs(tangent[..., 0] * d[..., 2] - tangent[..., 2] * d[..., 0])
+    sin_theta = np.hypot(d[..., 0], d[..., 2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        across = np.where(norm > 0, across / norm, 0.0)
+        along_phi = np.clip(np.where(sin_theta > 0, across / sin_theta, 0.0), 0.0, 1.0)
+    cell = np.sqrt(1.0 - along_phi**2) * dtheta + across * dphi
+    return np.sqrt(soft * soft + cell * cell)
+
+
+def _ramp(distance: F64, width: F64 | float) -> F64:
+    """smoothstep(1/2 + distance / width), a step where width is 0."""
+    width = np.asarray(width, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(width > 0, 0.5 + distance / width, np.where(distance >= 0, 1.0, 0.0))
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
