@@ -13,19 +13,25 @@ is what is shown and exported: P(R(J)) coefficients (maths/rotation.py).
 from __future__ import annotations
 
 import dataclasses
+import threading
 from functools import cached_property
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from envpaint.base.image import BaseMap
+from envpaint.base.layer import FixedLayer, base_projection
+from envpaint.base.shading import FixedShading
 from envpaint.errors import StrokeError
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
 from envpaint.maths.solver import Contribution, LightingSolver, SolverSettings, brush_weights
 from envpaint.maths.srbf import SRBFBasis, lobe_integral, product_integral_slope
+from envpaint.precompute.bounce import bounce_matrix
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import DEFAULT_BOUNCES, Progress, precompute
 from envpaint.precompute.raycast import RayCaster
@@ -61,14 +67,62 @@ class Design:
         self.strokes: dict[str, Stroke] = {}
         self.rotation = np.zeros(3)
         self._rotation_operator: tuple[tuple[float, ...], F64] = ((), np.eye(self.basis.size))
+        self.base: BaseMap | None = None  # a full-resolution HDRI under the lights
+        self._fixed: dict[tuple[float, ...], FixedShading] = {}
+        self._fixed_lock = threading.Lock()
         self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
 
     # -- lights -----------------------------------------------------------------------
     def set_prior(self, coeffs: F64) -> None:
-        """The starting environment (n, 3), e.g. ``constant_prior`` or ``project_samples``."""
+        """The starting environment (n, 3), e.g. ``constant_prior`` or ``project_samples``;
+        lobes only, so a base (``set_base``) is dropped."""
+        if self.base is not None:
+            self.base = None
+            with self._fixed_lock:
+                self._fixed.clear()
         self.solver.prior = np.array(coeffs, dtype=np.float64).reshape(self.basis.size, 3)
         with single_threaded():
             self.coefficients = self.solver.solve()
+
+    def set_base(self, base: BaseMap | None) -> None:
+        """Start from a full-resolution HDRI: its lobe projection becomes the prior and the
+        rest of it the fixed layer (base/layer.py), shaded exactly and exported as loaded.
+        None drops the base (the prior stays as it is)."""
+        self.base = base
+        with self._fixed_lock:
+            self._fixed.clear()
+        if base is not None:
+            self.solver.prior = base_projection(base, self.basis)
+        self._rebuild()  # the strokes' targets depend on the base
+
+    def fixed_at(self, angles: F64 | None = None) -> FixedShading | None:
+        """The base's fixed-layer shading under rotation ``angles`` (the design's if None);
+        None without a base. Built once per rotation (a few are kept)."""
+        if self.base is None:
+            return None
+        angles = self.rotation if angles is None else np.asarray(angles, np.float64)
+        key = tuple(float(a) for a in angles)
+        with self._fixed_lock:
+            if key not in self._fixed:
+                if len(self._fixed) >= 4:
+                    self._fixed.pop(next(iter(self._fixed)))
+                layer = FixedLayer(self.base, self.basis, self.solver.prior, euler_matrix(angles))
+                self._fixed[key] = FixedShading(self.transfer, layer, self.caster,
+                                                bounces=self.bounces,
+                                                bounce_matrix=self._bounce_matrix)
+            return self._fixed[key]
+
+    @property
+    def fixed(self) -> FixedShading | None:
+        """The fixed-layer shading at the design's rotation (None without a base)."""
+        return self.fixed_at()
+
+    @cached_property
+    def _bounce_matrix(self) -> sp.csr_matrix | None:
+        t = self.transfer
+        if t.hits is None or not self.bounces:
+            return None
+        return bounce_matrix(self.scene, t.blocked, t.hits, t.directions)
 
     @property
     def lighting(self) -> F64:
@@ -112,6 +166,9 @@ class Design:
                              self.basis.rotation_operator(euler_matrix(stroke.rotation)))
         w_brush = brush_weights(rows, self.transfer.front(ids), stroke.brush)
         targets = np.broadcast_to(stroke.color, (len(ids), 3))
+        fixed = self.fixed_at(stroke.rotation)
+        if fixed is not None:  # the lobes are to add what the base does not already give
+            targets = targets - fixed.radiance(ids, stroke.eye)
         return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode,
                                   strength=stroke.strength, locked=stroke.locked)
 
@@ -192,15 +249,38 @@ class Design:
 
     # -- output -----------------------------------------------------------------------
     def radiance(self, eye: F64, ids: NDArray[np.int64] | None = None) -> F64:
-        """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights."""
-        return self.transfer.radiance(self.lighting, eye, ids)
+        """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights
+        (and the base's fixed layer)."""
+        out = self.transfer.radiance(self.lighting, eye, ids)
+        fixed = self.fixed
+        if fixed is not None:
+            out += fixed.radiance(np.arange(self.scene.n_vertices) if ids is None else ids, eye)
+        return out
+
+    def change(self, lights: F64 | None = None, angles: F64 | None = None) -> F64:
+        """The coefficients to export on top of the base (n, 3): the displayed ``lights``
+        (this design's if None) minus the base's rotated projection; the lights themselves
+        without a base."""
+        lights = self.lighting if lights is None else lights
+        if self.base is None:
+            return lights
+        angles = self.rotation if angles is None else np.asarray(angles, np.float64)
+        return lights - self.rotated(self.solver.prior, angles)
+
+    def environment_at(self, dirs: F64) -> F64:
+        """The displayed environment's radiance (..., 3) at world directions (..., 3)."""
+        out = self.basis.radiance(self.change(), np.asarray(dirs, np.float64).reshape(-1, 3))
+        if self.base is not None:
+            out += self.base.evaluate(np.reshape(dirs, (-1, 3)), euler_matrix(self.rotation))
+        return np.maximum(out, 0.0).reshape(np.shape(dirs))
 
     def environment(self, width: int, height: int | None = None, *,
                     preset: str = "mitsuba") -> NDArray[np.float32]:
         """The displayed environment as a lat-long image (height, width, 3) in a host's layout."""
         from envpaint.export import environment_image
 
-        return environment_image(self.basis, self.lighting, width, height, preset=preset)
+        return environment_image(self.basis, self.change(), width, height, preset=preset,
+                                 base=self.base, rotation=euler_matrix(self.rotation))
 
 
 def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.base.image import BaseMap
 from envpaint.errors import ImageError
 from envpaint.io.envmap import PRESETS, preset_directions
 from envpaint.maths.blas import single_threaded
@@ -31,10 +32,14 @@ def lobe_factors(basis: SRBFBasis, width: int, height: int, preset: str = "mitsu
 
 
 def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int | None = None,
-                      preset: str = "mitsuba") -> F32:
-    """(height, width, 3) float32 radiance of sum_j l_j G_j in ``preset``'s lat-long layout.
+                      preset: str = "mitsuba", *, base: BaseMap | None = None,
+                      rotation: NDArray | None = None) -> F32:
+    """(height, width, 3) float32 radiance of sum_j l_j G_j in ``preset``'s lat-long layout,
+    plus, with a ``base``, the base image rotated by ``rotation`` (3, 3) at every pixel
+    (then ``coeffs`` are the painted change, which is signed: base/layer.py).
 
-    Negative values, which a rotated projection can leave at the 1e-3 level, are clamped to 0.
+    Negative sums (a rotated projection leaves them at the 1e-3 level; a change that
+    darkens more than the base holds) are clamped to 0.
     """
     if preset not in PRESETS:
         raise ImageError(f"unknown orientation preset {preset!r} (use {', '.join(PRESETS)})")
@@ -50,6 +55,8 @@ def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int
         g = dirs[s : s + step] @ exponent
         np.exp(g, out=g)
         np.matmul(g, lights, out=out[s : s + step])
+        if base is not None:
+            out[s : s + step] += base.evaluate(dirs[s : s + step, :3], rotation)
 
     # Our threads split the rows; BLAS threads on top of them would only contend.
     with single_threaded(), ThreadPoolExecutor(default_threads()) as pool:

@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.design import Design, constant_prior, project_samples
+from envpaint.base.image import BaseMap
+from envpaint.base.layer import base_projection
+from envpaint.design import Design, constant_prior
 from envpaint.errors import ProjectError
 from envpaint.materials.brdf import Lambert
 from envpaint.materials.specs import material_from_spec
@@ -93,13 +95,19 @@ def prior_coefficients(project: Project, basis: SRBFBasis,
                        allowed_roots: Iterable[Path] = ()) -> NDArray[np.float64]:
     """The project's prior (a constant colour, or an HDRI projected) on ``basis``: (n, 3)."""
     prior = project.lighting.prior
-    if prior.type == "hdri":
-        from envpaint.io.envmap import load_environment
-
-        path = resolve_path(project, prior.path or "", allowed_roots=allowed_roots)
-        dirs, solid, values = load_environment(path, prior.preset or "mitsuba")
-        return project_samples(basis, dirs, solid, values)
+    base = base_map(project, allowed_roots)
+    if base is not None:
+        return base_projection(base, basis)
     return constant_prior(basis, tuple(prior.color or (0.5, 0.5, 0.5)))  # type: ignore[arg-type]
+
+
+def base_map(project: Project, allowed_roots: Iterable[Path] = ()) -> BaseMap | None:
+    """The project's HDRI prior at full resolution (None for a constant colour)."""
+    prior = project.lighting.prior
+    if prior.type != "hdri":
+        return None
+    path = resolve_path(project, prior.path or "", allowed_roots=allowed_roots)
+    return BaseMap.load(path, prior.preset or "mitsuba")
 
 
 def design_from_project(project: Project, *, cache: ArrayCache | None = None,
@@ -132,7 +140,11 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
                     cache=cache if cache is not None else ArrayCache(), progress=on_transfer,
                     bounces=lit.bounces)
     stage("transfer", 1.0)
-    design.set_prior(prior_coefficients(project, design.basis, roots))
+    base = base_map(project, roots)
+    if base is None:
+        design.set_prior(prior_coefficients(project, design.basis, roots))
+    else:
+        design.set_base(base)
     design.set_rotation(np.array(lit.rotation))
     for i, spec in enumerate(project.strokes):
         design.add_stroke(stroke_from_spec(spec))

@@ -57,16 +57,20 @@ _LAYOUTS = {
 }
 
 
-def preset_directions(preset: str, width: int, height: int) -> F64:
+def preset_directions(preset: str, width: int, height: int,
+                      rows: tuple[int, int] | None = None) -> F64:
     """World directions (+Y up) of the pixel centres of a map in ``preset``'s layout.
 
     Returns (height, width, 3) float64 unit vectors; [j, i] is row j (from the top),
-    column i (from the left).
+    column i (from the left). ``rows`` (r0, r1) gives only those rows of the grid.
     """
     layout = _layout(preset)
     _check_size(width, height)
     u = (np.arange(width) + 0.5) / width
-    return _directions(layout, u[None, :], _row_t(layout, height)[:, None])
+    t = _row_t(layout, height)
+    if rows is not None:
+        t = t[rows[0] : rows[1]]
+    return _directions(layout, u[None, :], t[:, None])
 
 
 def preset_solid_angles(preset: str, width: int, height: int) -> F64:

@@ -1,0 +1,132 @@
+"""A base HDRI kept at full resolution: the image exactly as loaded, in its own layout.
+
+``evaluate`` and ``raster`` read it through a rotation R (the design's): the rotated map
+is B(R^T w). Lookups are bilinear in float32 and run by blocks of directions, so an 8k
+base is read without float64 copies of it. ``reduced`` gives area-weighted smaller
+versions (cached), on which the lobe projection and the shading's quadratures run.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.errors import InputError
+from envpaint.io.envmap import (
+    PRESETS,
+    directions_to_preset_uv,
+    environment_samples,
+    preset_directions,
+    preset_solid_angles,
+)
+
+F32 = NDArray[np.float32]
+F64 = NDArray[np.float64]
+#: directions per lookup block (bounds the temporaries of an 8k raster)
+BLOCK = 1 << 20
+
+
+class BaseMap:
+    """image : (H, W, 3) linear RGB radiance, finite and >= 0, in ``preset``'s layout."""
+
+    def __init__(self, image: NDArray, preset: str = "mitsuba", *,
+                 source: str | Path | None = None) -> None:
+        if preset not in PRESETS:
+            raise InputError(f"unknown environment preset {preset!r}; "
+                             f"expected one of {', '.join(PRESETS)}", source)
+        img = np.asarray(image)
+        if img.ndim != 3 or img.shape[2] != 3 or min(img.shape[:2]) < 3:
+            raise InputError(f"expected an (H, W, 3) lat-long map, got shape {img.shape}",
+                             source)
+        img = np.ascontiguousarray(img, dtype=np.float32)
+        if not np.all(np.isfinite(img)) or img.min() < 0:
+            raise InputError("an environment map needs finite radiance >= 0", source)
+        self.image, self.preset, self.source = img, preset, source
+        self._reduced: dict[int, BaseMap] = {}
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], preset: str = "mitsuba") -> BaseMap:
+        from envpaint.io.images import load_image
+
+        return cls(load_image(path), preset, source=Path(path))
+
+    @property
+    def height(self) -> int:
+        return int(self.image.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.image.shape[1])
+
+    @cached_property
+    def mean(self) -> F64:
+        """The mean radiance over the sphere (3,)."""
+        omega = preset_solid_angles(self.preset, self.width, self.height)
+        return np.einsum("hw,hwc->c", omega, self.image, dtype=np.float64) / omega.sum()
+
+    def evaluate(self, dirs: NDArray, rotation: F64 | None = None) -> F32:
+        """Radiance (..., 3) float32 of the map rotated by ``rotation`` (3, 3) at world
+        directions (..., 3): bilinear, wrapping in azimuth and clamped at the poles."""
+        dirs = np.asarray(dirs)
+        flat = dirs.reshape(-1, 3)
+        out = np.empty((len(flat), 3), np.float32)
+        for s in range(0, len(flat), BLOCK):
+            d = flat[s : s + BLOCK].astype(np.float64)
+            out[s : s + BLOCK] = self._bilinear(d if rotation is None else d @ rotation)
+        return out.reshape(*dirs.shape[:-1], 3)
+
+    def raster(self, width: int, height: int, preset: str = "mitsuba",
+               rotation: F64 | None = None) -> F32:
+        """The rotated map as a (height, width, 3) float32 image in ``preset``'s layout."""
+        out = np.empty((height, width, 3), np.float32)
+        step = max(1, BLOCK // width)
+        for r0 in range(0, height, step):
+            dirs = preset_directions(preset, width, height, rows=(r0, r0 + step))
+            out[r0 : r0 + step] = self.evaluate(dirs, rotation)
+        return out
+
+    def reduced(self, width: int) -> BaseMap:
+        """An area-weighted copy at most ``width`` wide (self when already as small)."""
+        if self.width <= width:
+            return self
+        if width not in self._reduced:
+            self._reduced[width] = BaseMap(_area_reduce(self.image, self.preset, width),
+                                           self.preset, source=self.source)
+        return self._reduced[width]
+
+    def samples(self) -> tuple[F64, F64, F32]:
+        """Quadrature (dirs (m, 3), solid angles (m,), values (m, 3)) in the map's frame."""
+        return environment_samples(self.image, self.preset, source=self.source)
+
+    def _bilinear(self, d: F64) -> F32:
+        img, (height, width) = self.image, self.image.shape[:2]
+        u, t = directions_to_preset_uv(self.preset, d)
+        x = np.mod(u * width - 0.5, width)
+        centred = self.preset != "mitsuba"
+        y = np.clip(t * height - 0.5 if centred else t * (height - 1), 0.0, height - 1)
+        x0 = np.floor(x).astype(np.int64) % width
+        y0 = np.minimum(np.floor(y).astype(np.int64), height - 2)
+        fx = (x - np.floor(x)).astype(np.float32)[:, None]
+        fy = (y - y0).astype(np.float32)[:, None]
+        x1 = (x0 + 1) % width
+        top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
+        bottom = img[y0 + 1, x0] * (1 - fx) + img[y0 + 1, x1] * fx
+        return top * (1 - fy) + bottom * fy
+
+
+def _area_reduce(image: F32, preset: str, width: int) -> F32:
+    """Solid-angle-weighted means over blocks of texels: a (ceil, width) image whose
+    radiance integrates like the input's (the power of a small sun is kept)."""
+    h, w = image.shape[:2]
+    height = max(3, round(width * h / w))
+    omega = preset_solid_angles(preset, w, h).astype(np.float64)
+    cols = np.linspace(0, w, width + 1).astype(np.int64)[:-1]
+    rows = np.linspace(0, h, height + 1).astype(np.int64)[:-1]
+    weighted = image.astype(np.float64) * omega[..., None]
+    power = np.add.reduceat(np.add.reduceat(weighted, rows, axis=0), cols, axis=1)
+    area = np.add.reduceat(np.add.reduceat(omega, rows, axis=0), cols, axis=1)
+    return (power / np.maximum(area, 1e-30)[..., None]).astype(np.float32)

@@ -1,0 +1,104 @@
+"""The fixed layer F_R: what the environment holds beyond the solved lobes.
+
+    E(w) = max(0, P(R)L . G(w) + F_R(w)),   F_R(w) = B(R^T w) - q . G(w),   q = P(R) P_B
+
+B is the base image at full resolution, P_B its lobe projection (the solver's prior) and
+P(R) the basis rotation operator the design shows its lights with. Unpainted (L = P_B)
+E is B rotated, exactly. F_R is signed: it is the detail the lobes cannot hold (a sun's
+core minus its 20-degree blur), which is shaded exactly (base/shading.py).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envpaint.base.image import BaseMap
+from envpaint.io.envmap import preset_directions
+from envpaint.maths.srbf import SRBFBasis
+
+F32 = NDArray[np.float32]
+F64 = NDArray[np.float64]
+#: width of the quadrature map the unoccluded irradiance is integrated on
+IRRADIANCE_WIDTH = 64
+#: width of the map the visibility rays' directions are drawn from
+IMPORTANCE_WIDTH = 1024
+#: width of the glossy prefiltered maps
+GLOSSY_WIDTH = 512
+
+
+class FixedLayer:
+    """F_R for a base, a basis, the base's projection ``prior`` (n, 3) and a rotation."""
+
+    def __init__(self, base: BaseMap, basis: SRBFBasis, prior: F64, rotation: F64) -> None:
+        self.base, self.basis, self.rotation = base, basis, np.asarray(rotation, np.float64)
+        self.lobes = basis.rotation_operator(self.rotation) @ np.asarray(prior, np.float64)
+
+    def evaluate(self, dirs: NDArray) -> F32:
+        """F_R (..., 3) at world directions (..., 3)."""
+        dirs = np.asarray(dirs, np.float64)
+        flat = dirs.reshape(-1, 3)
+        lobes = self._lobes(flat)
+        return (self.base.evaluate(flat, self.rotation) - lobes).reshape(*dirs.shape[:-1], 3)
+
+    def quadrature(self, width: int) -> tuple[F64, F64, F64]:
+        """F_R on an area-reduced copy of the base: world dirs (m, 3), solid angles (m,)
+        and values (m, 3), the texels' means (a small sun keeps its power)."""
+        dirs, omega, values = self.base.reduced(width).samples()
+        world = dirs @ self.rotation.T
+        return world, omega, (values - self._lobes(world)).astype(np.float64)
+
+    def raster(self, width: int, height: int, preset: str = "mitsuba", *,
+               reduced: int | None = None) -> F32:
+        """F_R as a (height, width, 3) lat-long; ``reduced`` reads an area-reduced base."""
+        base = self.base if reduced is None else self.base.reduced(reduced)
+        dirs = preset_directions(preset, width, height)
+        lobes = self._lobes(dirs.reshape(-1, 3)).reshape(height, width, 3)
+        return base.evaluate(dirs, self.rotation) - lobes
+
+    def _lobes(self, dirs: F64) -> F32:
+        """q . G at directions (m, 3), float32, by blocks: exp(lam (d . xi - 1)) as one
+        product of (d, 1) with (lam xi, -lam)."""
+        lam, n = self.basis.sharpness, self.basis.size
+        exponent = np.vstack([lam * self.basis.centres.T, np.full((1, n), -lam)]).astype(np.float32)
+        coeffs = self.lobes.astype(np.float32)
+        out = np.empty((len(dirs), 3), np.float32)
+        for s in range(0, len(dirs), 16384):
+            d = np.ones((len(dirs[s : s + 16384]), 4), np.float32)
+            d[:, :3] = dirs[s : s + 16384]
+            g = d @ exponent
+            np.exp(g, out=g)
+            out[s : s + 16384] = g @ coeffs
+        return out
+
+    @cached_property
+    def importance(self) -> tuple[F64, F64]:
+        """Directions (M', 3) and weights (M', 3) whose sum of w_s f(d_s) estimates the
+        integral of F_R times any smooth f: distinct texels of the importance map, drawn
+        stratified by |F| luminance times solid angle (deterministic)."""
+        return self.importance_samples(256)
+
+    def importance_samples(self, count: int) -> tuple[F64, F64]:
+        dirs, omega, values = self.quadrature(IMPORTANCE_WIDTH)
+        size = np.abs(values @ np.array([0.2126, 0.7152, 0.0722])) * omega
+        total = float(size.sum())
+        if total <= 0:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        cdf = np.cumsum(size) / total
+        picks = np.searchsorted(cdf, (np.arange(count) + 0.5) / count)
+        texels, hits = np.unique(np.minimum(picks, len(cdf) - 1), return_counts=True)
+        # a texel drawn h times of `count` stands for h / count of |F|'s integral
+        scale = hits * total / (count * size[texels])
+        return dirs[texels], values[texels] * (omega[texels] * scale)[:, None]
+
+
+def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> F64:
+    """P_B (n, 3): the non-negative L2 projection of the base onto the lobes, integrated on
+    an area-reduced copy ``width`` wide (the lobes are 20 degrees wide at 162)."""
+    from envpaint.maths.qp import solve_nonnegative
+
+    dirs, omega, values = base.reduced(width).samples()
+    moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
+    return solve_nonnegative(basis.gram, moments)
