@@ -3,13 +3,16 @@
 Coverage is worked out in closed form from a direction's signed angular distance ``s`` to
 the light's edge (positive inside), through a smoothstep ramp centred on the edge:
 
-    ramp(s) = smoothstep(1/2 + s / w),    w = sqrt(w_soft² + f²),
+    ramp(s) = lerp(t, smoothstep(t), w_soft² / w²),   t = clip(1/2 + s / w),
+    w = sqrt(w_soft² + f²),
 
 where ``w_soft = softness / SMOOTHSTEP_90_10`` makes the 90→10 % fall exactly ``softness``
 wide, and ``f`` is the pixel's footprint across the edge (the lat-long cell's extent
-projected on the edge's normal, ``|n.e_θ| Δθ + |n.e_φ| sinθ Δφ``), so a hard edge is
-antialiased over one pixel and a soft one is blurred by it in quadrature (at 4k the pixel adds
-under 0.1 % to a 1° edge). With no footprint and no softness the ramp is a step.
+projected on the edge's normal, ``|n.e_θ| Δθ + |n.e_φ| sinθ Δφ``). A hard edge is the
+linear ramp of a box filter one pixel wide (its samples keep the edge's position, so the
+map's integral, at any offset); a soft edge is the smoothstep, blurred by the pixel in
+quadrature (at 4k a pixel widens a 0.5° edge by under 1 %). With no footprint and no
+softness the ramp is a step.
 
 - Rectangle and strip: the edges are great circles with inward plane normals
   ``m = sin(alpha) c ∓ cos(alpha) e1`` and ``sin(beta) c ∓ cos(beta) e2``, each at the
@@ -75,10 +78,10 @@ def edge_factor(dot: F64, d: F64, m: F64, soft: float, footprint: Footprint | No
     """One rectangle edge's ramp at directions ``d`` (..., 3) with ``dot`` = d.m (...)."""
     distance = np.arcsin(np.clip(dot, -1.0, 1.0))
     if footprint is None:
-        return _ramp(distance, soft)
+        return _ramp(distance, soft, soft)
     # the gradient of asin(d.m) on the sphere points along m's part across d
     tangent = m - dot[..., None] * d
-    return _ramp(distance, _width(soft, d, tangent, footprint))
+    return _ramp(distance, _width(soft, d, tangent, footprint), soft)
 
 
 def max_width(light: Light, footprint: tuple[float, float] | None) -> float:
@@ -102,7 +105,7 @@ def _disc(light: Light, d: F64, footprint: Footprint | None) -> F64:
         distance = np.arctan(np.where(norm > 0, -q / norm, np.where(q < 0, np.inf, -np.inf)))
     soft = ramp_width(light)
     width = soft if footprint is None else _width(soft, d, grad, footprint)
-    return _ramp(distance, width)
+    return _ramp(distance, width, soft)
 
 
 def _width(soft: float, d: F64, tangent: F64, footprint: Footprint) -> F64:
@@ -119,10 +122,13 @@ def _width(soft: float, d: F64, tangent: F64, footprint: Footprint) -> F64:
     return np.sqrt(soft * soft + cell * cell)
 
 
-def _ramp(distance: F64, width: F64 | float) -> F64:
-    """smoothstep(1/2 + distance / width), a step where width is 0."""
+def _ramp(distance: F64, width: F64 | float, soft: float) -> F64:
+    """The edge profile at ``distance`` from the edge over a ramp ``width`` wide: a blend of
+    smoothstep (the softness's share ``soft² / width²``) and the linear ramp (the pixel's,
+    a box filter, whose samples keep the edge's position at any offset); a step at width 0."""
     width = np.asarray(width, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(width > 0, 0.5 + distance / width, np.where(distance >= 0, 1.0, 0.0))
+        share = np.where(width > 0, (soft * soft) / (width * width), 1.0)
     t = np.clip(t, 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
+    return t + share * (t * t * (3.0 - 2.0 * t) - t)
