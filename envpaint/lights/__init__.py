@@ -6,6 +6,7 @@ from envpaint.lights.field import coverage, radiance
 from envpaint.lights.placement import (
     METHODS,
     facing_direction,
+    map_position,
     place,
     reflected_direction,
     rim_direction,
@@ -22,6 +23,7 @@ __all__ = [
     "coverage",
     "facing_direction",
     "make_light",
+    "map_position",
     "place",
     "radiance",
     "rasterise",

@@ -19,7 +19,8 @@ All from the clicked surface point ``p``, its unit normal ``n`` and the eye (a p
   towards −Y (the light sits above the point).
 
 The inverses for the map canvas: where the cursor's surface point reflects
-(:func:`reflected_direction`, the Reflection centre) and faces (:func:`facing_direction`).
+(:func:`reflected_direction`, the Reflection centre) and faces (:func:`facing_direction`),
+and :func:`map_position`, where a method's direction lands on the lat-long canvas.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envpaint.errors import InputError
+from envpaint.io.envmap import directions_to_preset_uv
 
 F64 = NDArray[np.float64]
 METHODS = ("reflection", "illumination", "rim")
@@ -98,3 +100,13 @@ def place(method: str, point: ArrayLike, normal: ArrayLike, *, eye: ArrayLike | 
     if method == "illumination":
         return facing_direction(normal)
     return rim_direction(normal, v, grazing)
+
+
+def map_position(method: str, point: ArrayLike, normal: ArrayLike, *, preset: str,
+                 eye: ArrayLike | None = None, view: ArrayLike | None = None,
+                 grazing: float = DEFAULT_GRAZING) -> tuple[float, float]:
+    """(u, t) on a lat-long map in ``preset``'s layout (u from the left in [0, 1), t from
+    the top in [0, 1]) of :func:`place`'s direction: the canvas's cursor marker."""
+    u, t = directions_to_preset_uv(preset, place(method, point, normal, eye=eye, view=view,
+                                                 grazing=grazing))
+    return float(u), float(t)
