@@ -1,12 +1,13 @@
 """A numpy model of the shader's fixed-layer terms (radiance.glsl, PRT_FIXED), from the scene
 frame's and the 'fixed' frame's arrays alone (envpaint/viewport/fixed.py).
 
-    fixed(x, w_o) = fixedDiffuse[x]
-                  + sum_level w_level (sum_p a_p(n.w_o) colour_p) * Ftilde(r) * v(x, r)
+    fixed(x, w_o) = fixedDiffuse[x] + sum_p colour_p a_p(n.w_o) S_p
+    S_p = Ftilde_p(r) v_p(x, r)  (narrow),  fixedIrradiance[x] / pi  (broad)
 
-a_p linear between its bins' centres (clamped, as np.interp), Ftilde bilinear in the Mitsuba
-layout (envpaint/io/envmap.py sample_preset: wraps in u, clamps at the pole rows), v the
-visible fraction of W = exp(lam_v (w.r - 1)) over the directions above the horizon.
+a_p linear between its bins' centres (clamped, as np.interp), Ftilde_p bilinear in the
+Mitsuba layout (envpaint/io/envmap.py sample_preset: wraps in u, clamps at the pole rows),
+v_p the visible fraction of exp(lam_p (w.r - 1)) over the directions above the horizon
+(1 where their weight is at most 1e-12), as envpaint/base/shading.py computes it.
 """
 
 from __future__ import annotations
@@ -46,21 +47,22 @@ def fixed_glossy(meta: dict[str, Any], arrays: Arrays, fobj: dict[str, Any], far
     r = 2 * cos_o[:, None] * n - wo
     dirs = arrays["directions"].astype(np.float64)
     above = n @ dirs.T > 0
-    blocked = blocked_mask(meta, arrays, ids)
-    seen, hidden = above & ~blocked, above & blocked
+    seen = above & ~blocked_mask(meta, arrays, ids)
     image = farrays[fobj["glossyArray"]].view(np.float16)
-    albedo = farrays[fobj["albedoArray"]].astype(np.float64)
+    a = albedo_lookup(farrays[fobj["albedoArray"]].astype(np.float64), cos_o)  # (m, 4)
     colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
-    weights = arrays["levelWeights"][ids].astype(np.float64)
+    broad = farrays["fixedIrradiance"][ids].astype(np.float64) / np.pi
     rd = r @ dirs.T
     out = np.zeros((len(ids), 3))
-    for level, info in enumerate(fobj["levels"]):
-        w = np.exp(info["lamV"] * (rd - 1.0))
-        open_, total = np.sum(w * seen, axis=1), np.sum(w * (seen | hidden), axis=1)
-        v = np.where(total > 0, open_ / np.where(total > 0, total, 1.0), 1.0)
-        a = albedo_lookup(albedo[level], cos_o)  # (m, 4)
-        tint = np.einsum("mp,mpc->mc", a, colours)
-        out += weights[:, level, None] * tint * map_lookup(image, info, r) * v[:, None]
+    for c, comp in enumerate(fobj["components"]):
+        if comp["map"] < 0:
+            s = broad
+        else:
+            w = np.exp(comp["lamV"] * (rd - 1.0))
+            total = np.sum(w * above, axis=1)
+            v = np.where(total > 1e-12, np.sum(w * seen, axis=1) / np.maximum(total, 1e-300), 1)
+            s = map_lookup(image, fobj, comp["map"], r) * v[:, None]
+        out += a[:, c, None] * colours[:, c] * s
     return np.where((cos_o > 0)[:, None], out, 0.0)
 
 
@@ -85,9 +87,10 @@ def albedo_lookup(table: F64, cos_o: F64) -> F64:
     return table[i0] * (1 - t) + table[i1] * t
 
 
-def map_lookup(image: NDArray[np.float16], info: dict[str, Any], r: F64) -> F64:
-    """A level's map (its rows of ``image``) at directions r, as sample_preset("mitsuba")."""
-    width, height, y0 = info["width"], info["height"], info["y"]
+def map_lookup(image: NDArray[np.float16], fobj: dict[str, Any], index: int, r: F64) -> F64:
+    """Map ``index`` (its rows of ``image``) at directions r, as sample_preset("mitsuba")."""
+    width, height = fobj["width"], fobj["height"]
+    y0 = index * height
     u = np.mod(np.arctan2(r[:, 0], -r[:, 2]) / (2 * np.pi), 1.0)
     t = np.arctan2(np.hypot(r[:, 0], r[:, 2]), r[:, 1]) / np.pi
     x = np.mod(u * width - 0.5, width)

@@ -57,7 +57,8 @@ def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: 
     ``without`` the same formula on ``groundUnoccluded``; ratio = clamp(with / without,
     0, 1) where ``shadowed``, else exactly 1 (the plate). The page interpolates with,
     without and shadowed over a fragment and divides there. With a shown ``fixed`` layer
-    both gain its diffuse share (meta ``groundWithout`` the unblocked value)."""
+    both gain its diffuse share (meta ``groundWithout`` the unblocked value) and
+    ``fixedShadowed`` marks the vertices its own shadow darkens."""
     ground = meta["ground"]
     if ground is None:
         raise ValueError("the scene has no ground the viewport can catch shadows on")
@@ -74,7 +75,10 @@ def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: 
     lit = without > 0
     np.divide(with_object, without, out=ratio, where=lit)
     ratio = np.clip(ratio, 0.0, 1.0)
-    ratio[arrays["shadowed"][ids] == 0] = 1.0
+    shadowed = arrays["shadowed"][ids] > 0
+    if fixed is not None and fixed[0] is not None:
+        shadowed |= fixed[1]["fixedShadowed"][ids] > 0
+    ratio[~shadowed] = 1.0
     return ids, with_object, without, ratio
 
 
