@@ -149,7 +149,9 @@ def attainment(design: Design) -> Attainment:
                                           s.strength, s.locked)
             continue
         part = solver.part(s.id)
-        achieved = np.einsum("nc,nc->c", part.mean_row, design.coefficients)
+        # what the lobes add to what a base HDRI gives (the solve's target is the rest)
+        achieved = np.einsum("nc,nc->c", part.mean_row, design.coefficients) + (
+            np.asarray(s.color, np.float64) - part.target)
         miss = relative_miss(achieved, s.color)
         if miss <= MET:
             rows[s.id] = StrokeAttainment(s.id, s.brush, target, _vec(achieved), miss, "met",

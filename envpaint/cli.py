@@ -61,9 +61,9 @@ def cmd_precompute(args: argparse.Namespace) -> int:
 
 
 def _write_env(design, out: Path, width: int, preset: str, half: bool) -> Path:
-    from envpaint.export import environment_image, save_environment
+    from envpaint.export import save_environment
 
-    image = environment_image(design.basis, design.lighting, width, preset=preset)
+    image = design.environment(width, preset=preset)
     return save_environment(out, image, half=half)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from collections.abc import Callable
 from functools import cached_property
 from typing import Any
 
@@ -266,6 +267,16 @@ class Design:
             return lights
         angles = self.rotation if angles is None else np.asarray(angles, np.float64)
         return lights - self.rotated(self.solver.prior, angles)
+
+    def exporter(self, lights: F64) -> Callable[[int, str], NDArray[np.float32]]:
+        """The export of these displayed lights at this rotation, as (width, preset) ->
+        lat-long image, for a snapshot that outlives the design's changes."""
+        from envpaint.export import environment_image
+
+        change, base = self.change(lights), self.base
+        rotation = euler_matrix(self.rotation)
+        return lambda width, preset: environment_image(self.basis, change, width, preset=preset,
+                                                       base=base, rotation=rotation)
 
     def environment_at(self, dirs: F64) -> F64:
         """The displayed environment's radiance (..., 3) at world directions (..., 3)."""

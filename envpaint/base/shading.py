@@ -53,7 +53,8 @@ CHUNK = 4096
 class FixedShading:
     """The fixed layer's shading on a transfer's scene.
 
-    irradiance (N, 3) float32: I_x, bounces included; diffuse (N, 3): albedo / pi I_x.
+    irradiance (N, 3) float32: I_x, bounces included; diffuse (N, 3): albedo / pi I_x;
+    unoccluded (N, 3): E(n_x), the irradiance were nothing in the way.
     Per scene object (None where it has no glossy part): ``glossy_maps`` the blurred F_R
     per narrow component, (C, h, w, 3) float32 in the Mitsuba layout (zeros for broad
     components), ``albedo_tables`` (C, 64) a_p, ``narrow`` (C,) bool and ``vis_sharpness``
@@ -106,9 +107,11 @@ class FixedShading:
         points = scene.vertices.astype(np.float32)
         normals = scene.normals.astype(np.float32)
         out = np.empty((scene.n_vertices, 3), np.float32)
+        self.unoccluded = np.empty_like(out)  # E(n_x): the irradiance with nothing in the way
         for s in range(0, scene.n_vertices, CHUNK):
             n = normals[s : s + CHUNK]
-            out[s : s + CHUNK] = np.maximum(n @ q_dirs32.T, 0.0) @ q_power
+            out[s : s + CHUNK] = self.unoccluded[s : s + CHUNK] = (
+                np.maximum(n @ q_dirs32.T, 0.0) @ q_power)
             if len(sdirs) == 0:
                 continue
             cos = n @ s_dirs32.T  # (m, M)

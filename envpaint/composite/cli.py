@@ -88,10 +88,7 @@ def _run(args: argparse.Namespace) -> int:
                                        antialias=args.antialias)
     env_image = None
     if env is not None:
-        from envpaint.export import environment_image
-
-        env_image = environment_image(design.basis, design.lighting, env.width,
-                                      preset=env.preset)
+        env_image = design.environment(env.width, preset=env.preset)
     write_composite(outputs, result.image, exposure=args.exposure or 0.0, env=env,
                     env_image=env_image)
     h, w = result.image.shape[:2]

@@ -112,6 +112,11 @@ def render_composite(design: Design, camera: Camera, plate: NDArray, *,
     if shadow_catcher:
         ground = ground_transfer(design.transfer)
         with_px, without_px, shadowed_vertex = _scatter(ground, lights, scene.n_vertices)
+        fixed = design.fixed
+        if fixed is not None:  # a base HDRI's detail: its sun's shadow is sharp on the ground
+            ids, rho = ground.ids, ground.albedo / np.pi
+            with_px[ids] += fixed.diffuse[ids]
+            without_px[ids] += rho * fixed.unoccluded[ids]
     s = antialias
     fine = Camera(camera.eye, camera.target, camera.up, camera.fov_y, camera.width * s,
                   camera.height * s)
@@ -219,6 +224,7 @@ class _VertexRadiance:
 
     def __init__(self, design: Design, lights: F64, eye: F64) -> None:
         self._transfer, self._lights, self._eye = design.transfer, lights, eye
+        self._fixed = design.fixed
         n = design.scene.n_vertices
         self._values = np.zeros((n, 3))
         self._done = np.zeros(n, bool)
@@ -233,6 +239,8 @@ class _VertexRadiance:
             for b in blocks.tolist():
                 ids = np.arange(b * self.BLOCK, min((b + 1) * self.BLOCK, n))
                 self._values[ids] = self._transfer.radiance(self._lights, self._eye, ids)
+                if self._fixed is not None:
+                    self._values[ids] += self._fixed.radiance(ids, self._eye)
                 self._done[ids] = True
         return self._values
 

@@ -139,9 +139,9 @@ class Compositing:
             raise no_ground_error(self.project)
         _ = self.design.caster  # built here, and shared with the copy
         frozen = copy.copy(self.design)
-        frozen.coefficients = self.design.rotated(  # its own array: the document goes on
-            self.history.current.coefficients, np.array(self.project.lighting.rotation)).copy()
-        frozen.rotation = np.zeros(3)
+        # its own arrays: the document goes on
+        frozen.coefficients = self.history.current.coefficients.copy()
+        frozen.rotation = np.array(self.project.lighting.rotation, np.float64)
         _ = frozen.scene.face_object, frozen.scene.offsets  # cached properties: built here
         return CompositeJob(self.project, spec, self.resolve_plate(spec), frozen)
 
@@ -170,10 +170,9 @@ def render_job(job: CompositeJob, plates: Plates, fmt: str) -> tuple[bytes, str]
 
 def _zip(job: CompositeJob, image: F32, stem: str) -> bytes:
     from envpaint.composite.output import encode_composite
-    from envpaint.export import environment_image
     from envpaint.io.exr import encode_exr
 
-    env = environment_image(job.design.basis, job.design.lighting, ENV_WIDTH, preset="mitsuba")
+    env = job.design.environment(ENV_WIDTH, preset="mitsuba")
     files = {f"{stem}-composite.png": encode_composite(Path("c.png"), image),
              f"{stem}-composite.exr": encode_composite(Path("c.exr"), image),
              f"{stem}-environment.exr": encode_exr(env)}

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from envpaint.base.image import BaseMap
 from envpaint.design import Design, constant_prior
 from envpaint.document.building import (
     Report,
@@ -194,8 +195,7 @@ class Document(LiveEdits, Compositing):
             self._keep(key, design)
         d = self.design
         self._match_strokes(target)
-        if not np.array_equal(d.solver.prior, snap.prior):
-            d.set_prior(snap.prior)
+        self._apply_prior(target.lighting.prior, snap.prior)
         d.set_rotation(np.array(target.lighting.rotation))
         d.coefficients = snap.coefficients.copy()
         self._adopt(target)
@@ -317,11 +317,41 @@ class Document(LiveEdits, Compositing):
 
         self._change(apply)
 
+    def set_prior_image(self, path: str, preset: str = "mitsuba") -> None:
+        """Start from an HDRI (``path`` relative to the project folder, in ``preset``'s
+        layout), kept at full resolution under the lights (base/)."""
+        spec = PriorSpec.hdri(str(path), preset)
+        check_paths(dataclasses.replace(
+            self.project, lighting=dataclasses.replace(self.project.lighting, prior=spec)),
+            self.roots)
+        base = BaseMap.load(self.resolve(spec.path or ""), preset)
+
+        def apply() -> None:
+            self.design.set_base(base)
+            lighting = dataclasses.replace(self.project.lighting, prior=spec)
+            self.project = dataclasses.replace(self.project, lighting=lighting)
+
+        self._change(apply)
+
+    def _apply_prior(self, spec: PriorSpec, coefficients: np.ndarray) -> None:
+        """Make the design's prior ``spec``: its HDRI as the base (loaded again only when
+        it is another file), or these lobe ``coefficients``."""
+        d = self.design
+        if spec.type == "hdri":
+            path = self.resolve(spec.path or "")
+            base = d.base
+            if base is None or base.source != path or base.preset != (spec.preset or "mitsuba"):
+                d.set_base(BaseMap.load(path, spec.preset or "mitsuba"))
+        elif d.base is not None or not np.array_equal(d.solver.prior, coefficients):
+            d.set_prior(coefficients)
+
     def prior_colour(self) -> list[float]:
         """The prior as one linear colour (an image prior: its mean radiance)."""
         prior = self.project.lighting.prior
         if prior.type == "constant" and prior.color is not None:
             return [float(c) for c in prior.color]
+        if self.design.base is not None:
+            return [float(c) for c in self.design.base.mean]
         from envpaint.export import environment_image
 
         env = environment_image(self.design.basis, self.design.solver.prior, 64, 32)
@@ -489,8 +519,7 @@ class Document(LiveEdits, Compositing):
             if design is not self.design:
                 self._keep(key, design)
             self._match_strokes(target)
-            if not np.array_equal(self.design.solver.prior, prior):
-                self.design.set_prior(prior)
+            self._apply_prior(target.lighting.prior, prior)
             self.design.set_rotation(np.array(target.lighting.rotation))
             self._adopt(target)
 

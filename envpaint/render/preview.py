@@ -22,7 +22,6 @@ def render_project(project: Project, design: Design, *, environment: NDArray | N
     from envpaint.workflow import camera_from_project
 
     camera = camera or camera_from_project(project)
-    lights = design.lighting
     if environment is not None:
         from envpaint.design import project_samples
         from envpaint.io.envmap import environment_samples, sample_preset
@@ -30,7 +29,8 @@ def render_project(project: Project, design: Design, *, environment: NDArray | N
         dirs, solid, values = environment_samples(np.asarray(environment), env_preset)
         lights = project_samples(design.basis, dirs, solid, values)
         background = lambda d: sample_preset(environment, env_preset, d)  # noqa: E731
+        colour = design.transfer.radiance(lights, np.asarray(camera.eye))
     else:
-        background = lambda d: design.basis.radiance(lights, d)  # noqa: E731
-    colour = design.transfer.radiance(lights, np.asarray(camera.eye))
+        background = design.environment_at
+        colour = design.radiance(np.asarray(camera.eye))
     return render_image(camera, design.caster, design.scene.faces, colour, background)

@@ -205,7 +205,9 @@ async def export(request: web.Request, session: Session, lock: asyncio.Lock) -> 
     view = session.view  # the committed design, never a preview
 
     def render() -> bytes:
-        image = environment_image(view.basis, view.lighting.lights, width, preset=preset)
+        lit = view.lighting
+        image = (environment_image(view.basis, lit.lights, width, preset=preset)
+                 if lit.environment is None else lit.environment(width, preset))
         return encode_exr(image, half=half) if fmt == "exr" else encode_hdr(image)
 
     try:

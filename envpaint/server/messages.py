@@ -6,6 +6,7 @@ Every message here follows protocol.schema.json; the Document itself knows nothi
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +37,9 @@ class Lighting:
     header: dict[str, Any]
     arrays: dict[str, np.ndarray]
     lights: F64  # the displayed coefficients in float64 (exports are made from these)
+    #: the exported map of these lights (width, preset) -> (width / 2, width, 3), with
+    #: the base HDRI under them if there is one
+    environment: Callable[[int, str], NDArray[np.float32]] | None = None
 
     def frame(self, seq: int) -> bytes:
         return encode_frame({**self.header, "seq": seq}, self.arrays)
@@ -63,7 +67,7 @@ class Messages:
             "solveMs": round(float(solve_ms), 3)}
         if not env:
             header["partial"] = True
-        return Lighting(header, arrays, lights)
+        return Lighting(header, arrays, lights, d.exporter(lights))
 
     def state(self) -> dict[str, Any]:
         doc = self.doc
