@@ -13,7 +13,7 @@ from envpaint.lights.placement import (
     view_direction,
 )
 from envpaint.lights.raster import add_lights, rasterise
-from envpaint.lights.shapes import SHAPES, Light, make_light
+from envpaint.lights.shapes import SHAPES, Light, lights_from_json, lights_to_json, make_light
 
 __all__ = [
     "METHODS",
@@ -22,6 +22,8 @@ __all__ = [
     "add_lights",
     "coverage",
     "facing_direction",
+    "lights_from_json",
+    "lights_to_json",
     "make_light",
     "map_position",
     "place",

@@ -79,9 +79,11 @@ def edge_factor(dot: F64, d: F64, m: F64, soft: float, footprint: Footprint | No
     distance = np.arcsin(np.clip(dot, -1.0, 1.0))
     if footprint is None:
         return _ramp(distance, soft, soft)
-    # the gradient of asin(d.m) on the sphere points along m's part across d
-    tangent = m - dot[..., None] * d
-    return _ramp(distance, _width(soft, d, tangent, footprint), soft)
+    # the gradient of asin(d.m) on the sphere is m - (d.m) d, of length sqrt(1 - (d.m)²); its
+    # part along Y x d is m.(Y x d) = m_x d_z - m_z d_x
+    length = np.sqrt(np.maximum(1.0 - dot * dot, 0.0))
+    across = np.abs(m[0] * d[..., 2] - m[2] * d[..., 0])
+    return _ramp(distance, _cell_width(soft, d, across, length, footprint), soft)
 
 
 def max_width(light: Light, footprint: tuple[float, float] | None) -> float:
@@ -110,13 +112,17 @@ def _disc(light: Light, d: F64, footprint: Footprint | None) -> F64:
 
 def _width(soft: float, d: F64, tangent: F64, footprint: Footprint) -> F64:
     """sqrt(soft² + f²) with f the cell's extent across the edge whose normal is ``tangent``."""
-    dtheta, dphi = (np.asarray(v, dtype=np.float64) for v in footprint)
-    norm = np.linalg.norm(tangent, axis=-1)
-    # |n.e_phi| sin(theta) = |n . (Y x d)| = |n_x d_z - n_z d_x|; e_theta takes the rest
     across = np.abs(tangent[..., 0] * d[..., 2] - tangent[..., 2] * d[..., 0])
+    return _cell_width(soft, d, across, np.linalg.norm(tangent, axis=-1), footprint)
+
+
+def _cell_width(soft: float, d: F64, across: F64, length: F64, footprint: Footprint) -> F64:
+    """sqrt(soft² + f²), f = |n.e_θ| Δθ + |n.e_φ| sinθ Δφ for the unit edge normal
+    n = tangent / length, given across = |tangent . (Y x d)| = |n.e_φ| sinθ x length."""
+    dtheta, dphi = (np.asarray(v, dtype=np.float64) for v in footprint)
     sin_theta = np.hypot(d[..., 0], d[..., 2])
     with np.errstate(divide="ignore", invalid="ignore"):
-        across = np.where(norm > 0, across / norm, 0.0)
+        across = np.where(length > 0, across / length, 0.0)
         along_phi = np.clip(np.where(sin_theta > 0, across / sin_theta, 0.0), 0.0, 1.0)
     cell = np.sqrt(1.0 - along_phi**2) * dtheta + across * dphi
     return np.sqrt(soft * soft + cell * cell)

@@ -215,3 +215,16 @@ def make_light(shape: str = "rectangle", **fields: Any) -> Light:
     """A light of ``shape`` with that shape's default aspect unless ``aspect`` is given."""
     fields.setdefault("aspect", DEFAULT_ASPECT.get(shape, 1.0))
     return Light(shape=shape, **fields)
+
+
+def lights_to_json(lights: list[Light]) -> list[dict[str, Any]]:
+    """A project file's ``lights`` list."""
+    return [light.to_dict() for light in lights]
+
+
+def lights_from_json(docs: Any, *, source: Any = None) -> list[Light]:
+    """Inverse of :func:`lights_to_json`; errors name ``lights[i].field`` and ``source``."""
+    if not isinstance(docs, list):
+        raise InputError(f"lights: expected a list (got {type(docs).__name__})", source)
+    return [Light.from_dict(doc, where=f"lights[{i}]", source=source)
+            for i, doc in enumerate(docs)]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from envpaint.errors import InputError
-from envpaint.lights import Light, make_light, radiance
+from envpaint.lights import Light, lights_from_json, lights_to_json, make_light, radiance
 from envpaint.lights.shapes import MAX_SIZE
 from envpaint.maths.sphere import fibonacci_sphere
 from tests.tolerance import close, exact
@@ -145,3 +145,14 @@ def test_from_dict_errors_name_the_file_and_the_entry() -> None:
         Light.from_dict({"radius": 1}, where="lights[0]")
     with pytest.raises(InputError, match=r"^light: expected an object"):
         Light.from_dict([1, 2])
+
+
+def test_a_list_of_lights_round_trips_and_names_the_entry() -> None:
+    text = json.dumps(lights_to_json(SHAPES))
+    assert lights_from_json(json.loads(text)) == SHAPES
+    docs = json.loads(text)
+    docs[3]["intensity"] = -1
+    with pytest.raises(InputError, match=r"^a\.json: lights\[3\]\.intensity: must be in"):
+        lights_from_json(docs, source="a.json")
+    with pytest.raises(InputError, match=r"^a\.json: lights: expected a list"):
+        lights_from_json({}, source="a.json")
