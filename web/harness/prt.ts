@@ -4,6 +4,7 @@
 import * as THREE from "three";
 import { decodeFrame } from "../src/net/frames";
 import { buildPrtScene, type PrtScene } from "../src/prt";
+import type { PrtFixed } from "../src/prt/fixed";
 import { plateTexture } from "../src/view/background";
 
 type Vec3 = [number, number, number];
@@ -51,8 +52,17 @@ const api = {
     scene.add(prt.group);
     return { buildMs: performance.now() - t0, meshes: prt.meshes.length, renderer: renderer.getContext().getParameter(renderer.getContext().VERSION) };
   },
-  setLighting(coeffs: number[]): void {
-    prt!.setLighting(new Float32Array(coeffs));
+  /** Lights, and the rotation they are at (the fixed layer shows at its own). */
+  setLighting(coeffs: number[], rotation?: Vec3): void {
+    prt!.setLighting(new Float32Array(coeffs), rotation);
+  },
+  /** A 'fixed' frame (envpaint/viewport/fixed.py) from `url`; returns whether it shows. */
+  async loadFixed(url: string): Promise<boolean> {
+    const response = await fetch(url);
+    if (!response.ok) throw new Error(`${url}: HTTP ${response.status}`);
+    const frame = decodeFrame<{ fixed: PrtFixed | null; rotation: Vec3 }>(await response.arrayBuffer());
+    prt!.setFixed(frame.header.fixed, frame.header.rotation, frame.arrays);
+    return prt!.fixedVisible;
   },
   setExposure(stops: number): void {
     prt!.setExposure(stops);

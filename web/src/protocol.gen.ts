@@ -54,6 +54,7 @@ export type Material = {
 export type ServerMessage =
   | SceneFrame
   | LightingFrame
+  | FixedFrame
   | StateMessage
   | Ack
   | ErrorMessage
@@ -564,6 +565,88 @@ export interface LightingFrame {
   partial?: boolean;
 }
 /**
+ * Binary. The base HDRI's fixed layer shaded at rotation (envpaint.viewport.fixed.fixed_payload; docs/viewport.md, The fixed layer), or fixed null without a base. Sent after the scene frame it belongs to (a scene frame drops the page's fixed layer) and whenever it changes; the page shows it while the lighting frame's rotation is this one (hidden during a rotate drag).
+ */
+export interface FixedFrame {
+  type: "fixed";
+  revision: number;
+  rotation: Vec3;
+  fixed: PrtFixed | null;
+  arrays: Arrays;
+}
+export interface PrtFixed {
+  version: 1;
+  vertices: number;
+  albedoBins: number;
+  objects: (PrtFixedObject | null)[];
+  /**
+   * The catching ground's fixed diffuse radiance with nothing above it.
+   */
+  groundWithout: Vec3 | null;
+}
+/**
+ * A glossy object's fixed glossy part: its distinct blurred maps (width x height each, stacked) and per glossy component the map it reads (-1: broad, shaded by fixedIrradiance) and lam_v.
+ */
+export interface PrtFixedObject {
+  glossyArray: string;
+  albedoArray: string;
+  width: number;
+  height: number;
+  /**
+   * @minItems 1
+   * @maxItems 4
+   */
+  components:
+    | [
+        {
+          map: number;
+          lamV: number;
+        }
+      ]
+    | [
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        }
+      ]
+    | [
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        }
+      ]
+    | [
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        },
+        {
+          map: number;
+          lamV: number;
+        }
+      ];
+}
+/**
  * The whole design but its arrays. Sent after every change, to every connected client.
  */
 export interface StateMessage {
@@ -739,7 +822,7 @@ export interface Welcome {
 }
 
 /** The protocol version (x-protocol-version) that hello and welcome carry. */
-export const PROTOCOL_VERSION = 1;
+export const PROTOCOL_VERSION = 2;
 
 /** Requests that may precompute (x-precomputes): the server may answer them with confirm. */
 export const PRECOMPUTING: readonly string[] = ["scene.set","project.open","history.restore","project.example"];

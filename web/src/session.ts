@@ -3,7 +3,7 @@
 // (state.camera in, debounced camera.set out) and the timings the tests read.
 
 import type { App } from "./app";
-import type { CompositeSettings, LightingFrame, SceneFrame, ServerMessage, Vec3, ViewSettings } from "./protocol.gen";
+import type { CompositeSettings, FixedFrame, LightingFrame, SceneFrame, ServerMessage, Vec3, ViewSettings } from "./protocol.gen";
 import type { DecodedArrays } from "./net/frames";
 import { buildPrtScene } from "./prt";
 import type { Outgoing } from "./net/connection";
@@ -79,6 +79,7 @@ export class Session {
     switch (msg.type) {
       case "scene": return this.onScene(msg, arrays ?? {});
       case "lighting": return this.onLighting(msg, arrays ?? {});
+      case "fixed": return this.onFixed(msg, arrays ?? {});
       case "state": {
         store.state = msg;
         const project = `${msg.project.folder}/${msg.project.name}`;
@@ -140,8 +141,9 @@ export class Session {
     prt.setExposure(store.exposure);
     const lit = store.lighting;
     if (lit) {
-      try { prt.setLighting(lit.coeffs); } catch { /* a new basis: wait for its lighting frame */ }
+      try { prt.setLighting(lit.coeffs, lit.frame.rotation); } catch { /* a new basis: wait for its lighting frame */ }
     }
+    // a scene frame drops the fixed layer: the server sends the new scene's after it
     store.emit("scene", { frame, arrays });
   }
 
@@ -162,7 +164,7 @@ export class Session {
     if (arrays.env && env && env.shape.length === 3 && env.data instanceof Float32Array) view.background.setEnv(env.data, env.shape[0], env.shape[1]);
     if (view.prt) {
       try {
-        view.prt.setLighting(coeffs);
+        view.prt.setLighting(coeffs, frame.rotation);
       } catch (err) {
         messages.error(`The viewport could not apply the lighting: ${(err as Error).message}`);
       }
@@ -182,6 +184,19 @@ export class Session {
     }
     view.requestRender();
     store.emit("lighting", { frame, arrays });
+  }
+
+  /** The base HDRI's fixed layer for the scene shown (prt/fixed.ts): shown while the lights
+   * are at its rotation, so hidden during a rotate drag until the release's layer comes. */
+  private onFixed(frame: FixedFrame, arrays: DecodedArrays): void {
+    const { view, messages } = this.app;
+    if (!view.prt) return;
+    try {
+      view.prt.setFixed(frame.fixed, frame.rotation, arrays);
+    } catch (err) {
+      messages.error(`The viewport could not apply the base HDRI: ${(err as Error).message}`);
+    }
+    view.requestRender();
   }
 
   /** The project's saved view settings: applied when it opens, or when another page changed

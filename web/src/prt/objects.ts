@@ -11,6 +11,7 @@ import passVert from "./pass.vert.glsl?raw";
 import radianceGlsl from "./radiance.glsl?raw";
 import { lightChunks, partDefines } from "./chunks";
 import { floatVolume, type PrtGlossyObject, type PrtMeta, type PrtObjectMeta } from "./data";
+import { emptyFixedTextures, type FixedLayer } from "./fixed";
 
 export interface PrtObject {
   meta: PrtObjectMeta;
@@ -47,6 +48,8 @@ export interface ObjectContext {
   groundIndex: number;
   /** Per-vertex: in the object's shadow (the shadow catcher's vertices). */
   shadowed: Uint8Array | null;
+  /** The base HDRI's fixed layer: the buffers its attributes view (fixed.ts). */
+  fixed: FixedLayer;
 }
 
 export interface SceneArrays {
@@ -86,7 +89,10 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
     prtVertexOffset: { value: v0 },
     prtTarget: { value: new THREE.Vector2(ctx.target.width, ctx.target.height) },
   };
-  const defines: Record<string, string | number> = {};
+  // the fixed layer (fixed.ts): compiled in always, shown by prtFixedWeight
+  const defines: Record<string, string | number> = { PRT_FIXED: 1 };
+  passGeometry.setAttribute("prtFixedDiffuse", attr(ctx.fixed.diffuse, 3));
+  uniforms.prtFixedWeight = { value: 0 };
   const textures: THREE.Texture[] = [];
   if (om.glossy) addGlossy(ctx, om, passGeometry, attr, uniforms, defines, textures);
   const pass = new THREE.ShaderMaterial({
@@ -207,6 +213,16 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
     prtLevelShape: { value: levels.map((l) => new THREE.Vector4(l.nO, l.nXi, l.nPhi, l.thetaMax)) },
     prtLevelZ: { value: levels.map((l) => l.z) },
     prtBrdf: { value: brdf.params.map((p) => new THREE.Vector4(p[0], p[1], p[2], p[3])) },
+  });
+  passGeometry.setAttribute("prtFixedIrradiance", attr(ctx.fixed.irradiance, 3));
+  const empty = emptyFixedTextures();
+  textures.push(empty.maps, empty.albedo);
+  Object.assign(uniforms, {
+    prtFixedMaps: { value: empty.maps },
+    prtFixedAlbedo: { value: empty.albedo },
+    prtFixedMapY: { value: new THREE.Vector4(-1, -1, -1, -1) },
+    prtFixedLam: { value: new THREE.Vector4() },
+    prtFixedMapSize: { value: new THREE.Vector2(1, 2) },
   });
   if (ctx.bounce) {
     defines.PRT_BOUNCE = 1;

@@ -10,7 +10,11 @@
 // mode="nearest")), the sums from the precompute's Fibonacci directions and blocked bits.
 // L_d(hit) is the diffuse radiance (albedo / pi D l, the diffuse pass's target) where the
 // blocked ray met its triangle, by the hit's barycentrics (the glossy bounce, PRT_BOUNCE).
-// Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY,
+// With PRT_FIXED, the base HDRI's fixed layer (envpaint/viewport/fixed.py) times
+// prtFixedWeight (0: hidden): its diffuse radiance, and per glossy component p
+// colour_p a_p(n.w_o) (Ftilde_p(r) v_p(x, r) narrow | irradiance / pi broad), v_p the open
+// share of exp(lam_p (w.r - 1)) over the directions above the horizon (fixed_model.py).
+// Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY, PRT_FIXED,
 // PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
 // PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
 
@@ -26,6 +30,10 @@ uniform sampler2D prtLights;     // RGBA32F rows: 0 coefficients, 1 centres, 2-4
 uniform int prtLightCount;
 uniform int prtVertexOffset;     // this object's first vertex in the scene
 in vec3 prtAlbedo;
+#ifdef PRT_FIXED
+in vec3 prtFixedDiffuse;         // the fixed layer's diffuse radiance
+uniform float prtFixedWeight;    // 1 shown, 0 hidden
+#endif
 
 #ifdef PRT_GLOSSY
 #include <prt_brdf>
@@ -68,6 +76,52 @@ vec3 hitRadiance(uint face, vec3 o, vec3 w) {
   vec3 tv = o - p0;
   float u = dot(tv, pv) / det, v = dot(w, cross(tv, e1)) / det;
   return (1.0 - u - v) * vertexDiffuse(tri.x) + u * vertexDiffuse(tri.y) + v * vertexDiffuse(tri.z);
+}
+#endif
+
+#ifdef PRT_FIXED
+in vec3 prtFixedIrradiance;      // I_x: a broad component's share is colour a_p I_x / pi
+uniform sampler2D prtFixedMaps;  // RGBA16F: the distinct blurred maps, Mitsuba layout, stacked
+uniform sampler2D prtFixedAlbedo; // RGBA32F (bins, 1): a_p at cos theta_o = (i + 0.5) / bins
+uniform vec4 prtFixedMapY;       // per component: its map's first row, -1 broad
+uniform vec4 prtFixedLam;        // per component: lam_v
+uniform vec2 prtFixedMapSize;    // width, height of one map
+
+// Ftilde at direction r, bilinear as io/envmap.py sample_preset("mitsuba") (wraps in u)
+vec3 fixedMap(float y0, vec3 r) {
+  float w = prtFixedMapSize.x, h = prtFixedMapSize.y;
+  float u = atan(r.x, -r.z) / (2.0 * PI);
+  u -= floor(u);
+  float t = atan(length(r.xz), r.y) / PI;
+  float x = u * w - 0.5;
+  x -= w * floor(x / w);
+  float y = clamp(t * (h - 1.0), 0.0, h - 1.0);
+  float fx0 = floor(x);
+  int iw = int(w);
+  int x0 = int(fx0) % iw, x1 = (x0 + 1) % iw;
+  int yi = min(int(floor(y)), int(h) - 2);
+  float fx = x - fx0, fy = y - float(yi);
+  int row = int(y0) + yi;
+  vec3 top = mix(texelFetch(prtFixedMaps, ivec2(x0, row), 0).rgb, texelFetch(prtFixedMaps, ivec2(x1, row), 0).rgb, fx);
+  vec3 bottom = mix(texelFetch(prtFixedMaps, ivec2(x0, row + 1), 0).rgb, texelFetch(prtFixedMaps, ivec2(x1, row + 1), 0).rgb, fx);
+  return mix(top, bottom, fy);
+}
+
+// the fixed layer's glossy radiance, from the exp(lam (w.r - 1)) sums over the open and
+// the blocked directions above the horizon
+vec3 fixedGlossy(vec3 r, float cosO, vec4 open, vec4 hidden) {
+  int bins = textureSize(prtFixedAlbedo, 0).x;
+  float xa = clamp(cosO * float(bins) - 0.5, 0.0, float(bins - 1));
+  int i0 = min(int(floor(xa)), bins - 2);
+  vec4 a = mix(texelFetch(prtFixedAlbedo, ivec2(i0, 0), 0), texelFetch(prtFixedAlbedo, ivec2(i0 + 1, 0), 0), xa - float(i0));
+  vec4 total = open + hidden;
+  vec4 v = mix(vec4(1.0), open / max(total, vec4(1e-37)), vec4(greaterThan(total, vec4(1e-12))));
+  vec3 broad = prtFixedIrradiance / PI;
+  vec3 s0 = prtFixedMapY.x >= 0.0 ? fixedMap(prtFixedMapY.x, r) * v.x : broad;
+  vec3 s1 = prtFixedMapY.y >= 0.0 ? fixedMap(prtFixedMapY.y, r) * v.y : broad;
+  vec3 s2 = prtFixedMapY.z >= 0.0 ? fixedMap(prtFixedMapY.z, r) * v.z : broad;
+  vec3 s3 = prtFixedMapY.w >= 0.0 ? fixedMap(prtFixedMapY.w, r) * v.w : broad;
+  return a.x * prtColour0 * s0 + a.y * prtColour1 * s1 + a.z * prtColour2 * s2 + a.w * prtColour3 * s3;
 }
 #endif
 
@@ -146,6 +200,11 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
   PRT_PART bcB[PRT_MAX_BLOCKED];
 #endif
   vec3 bounce = vec3(0.0);
+#ifdef PRT_FIXED
+  bool fixedOn = prtFixedWeight > 0.0;
+  vec3 fR = 2.0 * cosO * n - wo;
+  vec4 fOpen = vec4(0.0), fHidden = vec4(0.0);
+#endif
   int start = int(prtBlockRange.x);
   int count = min(int(prtBlockRange.y), PRT_MAX_BLOCKED);
   uint mask = (1u << uint(prtBlockedBits)) - 1u;
@@ -155,6 +214,9 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
     int k = int(entry & mask);
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     bk[i] = k;
+#ifdef PRT_FIXED
+    if (fixedOn && dot(n, w) > 0.0) fHidden += exp(prtFixedLam * (dot(w, fR) - 1.0));
+#endif
     vec4 ca = glossyParts(la, n, w, wo) * prtQuadrature;
     bcA[i] = ca.PRT_SWIZZLE;
     vec4 lit = wa * ca;
@@ -180,6 +242,9 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     if (dot(n, w) <= 0.0) continue;
     sk[seen] = k;
+#ifdef PRT_FIXED
+    if (fixedOn) fOpen += exp(prtFixedLam * (dot(w, fR) - 1.0));
+#endif
     scA[seen] = (glossyParts(la, n, w, wo) * prtQuadrature).PRT_SWIZZLE;
 #if PRT_LEVELS > 1
     scB[seen] = (lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0)).PRT_SWIZZLE;
@@ -203,7 +268,11 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
   // for each chunk of lights: the lobe's sums over the blocked and the seen directions,
   // then each light's glossy transfer (prt/chunks.ts writes this)
 #pragma prt_light_chunks
-  return acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
+  vec3 result = acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
+#ifdef PRT_FIXED
+  if (fixedOn) result += prtFixedWeight * fixedGlossy(fR, cosO, fOpen, fHidden);
+#endif
+  return result;
 }
 #endif
 
@@ -228,6 +297,9 @@ vec3 prtRadiance(int id, vec3 p, vec3 n, vec3 eye) {
   wo /= max(length(wo), 1e-12);
   float cosO = dot(wo, n);
   if (cosO > 0.0) radiance += glossyRadiance(p, n, wo, cosO);
+#endif
+#ifdef PRT_FIXED
+  radiance += prtFixedWeight * prtFixedDiffuse;
 #endif
   return radiance;
 }

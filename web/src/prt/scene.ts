@@ -11,6 +11,7 @@ import * as THREE from "three";
 import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
 import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
 import { buildDiffusePass, buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
+import { combinedShadowed, FixedLayer, type PrtFixed, sameRotation } from "./fixed";
 import { groundFade, type Box2 } from "../view/groundFade";
 
 /** Texels a row of the position and face textures (radiance.glsl's vertexPosition). */
@@ -48,7 +49,15 @@ export class PrtScene {
   private lightingVersion = 0;
   private stops = 0;
   private without: [number, number, number] | null = null;
+  private lobeWithout: [number, number, number] | null = null;
   private readonly eye = new THREE.Vector3();
+  /** The base HDRI's fixed layer, its textures, and the displayed lights' rotation. */
+  private readonly fixed: FixedLayer;
+  private readonly fixedTextures: THREE.Texture[] = [];
+  private lightRotation: number[] | null = null;
+  private fixedShown = false;
+  /** The ground's own shadow flags (the scene frame's), before the fixed layer's. */
+  private baseShadowed: Uint8Array | null = null;
 
   /** Builds the scene from a scene frame's `gpu` metadata and its arrays (docs/protocol.md). */
   constructor(metaIn: unknown, arrays: Record<string, ArrayInput>) {
@@ -107,9 +116,11 @@ export class PrtScene {
       this.shared.push(bounce.positions, bounce.faces);
       this.sizes.push(["positions", ROW, bounce.positions.image.height], ["faces", ROW, bounce.faces.image.height]);
     }
+    this.fixed = new FixedLayer(meta.vertices);
     const ctx: ObjectContext = {
       meta, arrays: data, get, diffuse, lights: this.lights.texture, directions, blocked, lobes,
       target: this.target, bounce, viewport: new THREE.Vector4(), groundIndex: this.groundIndex, shadowed,
+      fixed: this.fixed,
     };
     if (bounce) {
       const points = buildDiffusePass(ctx, bounce.diffuse);
@@ -139,14 +150,73 @@ export class PrtScene {
     }
   }
 
-  /** New lights: coefficients flat (lights, 3). */
-  setLighting(coeffsIn: Float32Array | ArrayInput): void {
+  /** New lights: coefficients flat (lights, 3), and the rotation they are at (the lighting
+   * frame's; undefined: as before), which says whether the fixed layer is shown. */
+  setLighting(coeffsIn: Float32Array | ArrayInput, rotation?: ArrayLike<number>): void {
     const coeffs = arrayView(coeffsIn as ArrayInput) as Float32Array;
     this.lights.set(coeffs);
     this.lightingVersion++;
+    if (rotation !== undefined) this.lightRotation = Array.from(rotation);
     if (this.unoccluded && this.groundIndex >= 0) {
       const a = this.meta.objects[this.groundIndex].vertexOffset * 3;
-      this.without = groundWithout(this.unoccluded, coeffs, this.albedo.subarray(a, a + 3));
+      this.lobeWithout = groundWithout(this.unoccluded, coeffs, this.albedo.subarray(a, a + 3));
+    }
+    this.applyFixed();
+  }
+
+  /** A 'fixed' frame: the base HDRI's fixed layer shaded at `rotation` (null: no base). */
+  setFixed(meta: PrtFixed | null, rotation: ArrayLike<number>, arrays: Record<string, ArrayInput>): void {
+    const values = this.fixed.load(meta, Array.from(rotation), arrays);
+    for (const t of this.fixedTextures) t.dispose();
+    this.fixedTextures.length = 0;
+    for (const [index, o] of this.objects.entries()) {
+      const geometry = o.points.geometry;
+      for (const name of ["prtFixedDiffuse", "prtFixedIrradiance"]) {
+        const a = geometry.getAttribute(name);
+        if (a) a.needsUpdate = true;
+      }
+      if (!o.meta.glossy) continue;
+      const u = o.pass.uniforms;
+      const v = values[index] ?? null;
+      u.prtFixedMapY.value.set(...(v ? v.mapY : [-1, -1, -1, -1]));
+      if (!v) continue;
+      const maps = dataTexture(v.maps, v.size[0], v.mapRows, THREE.RGBAFormat, THREE.HalfFloatType);
+      const albedo = dataTexture(v.albedo, v.bins, 1, THREE.RGBAFormat, THREE.FloatType);
+      this.fixedTextures.push(maps, albedo);
+      u.prtFixedMaps.value = maps;
+      u.prtFixedAlbedo.value = albedo;
+      u.prtFixedLam.value.set(...v.lam);
+      u.prtFixedMapSize.value.set(...v.size);
+    }
+    this.applyFixed(true);
+  }
+
+  /** Whether the fixed layer is shown: a layer, at the displayed lights' rotation. */
+  get fixedVisible(): boolean {
+    return this.fixed.meta !== null && sameRotation(this.fixed.rotation, this.lightRotation);
+  }
+
+  /** The passes' fixed weight and the ground's without and shadow flags, for fixedVisible. */
+  private applyFixed(changed = false): void {
+    const shown = this.fixedVisible;
+    if (shown !== this.fixedShown || changed) {
+      this.fixedShown = shown;
+      for (const o of this.objects) o.pass.uniforms.prtFixedWeight.value = shown ? 1 : 0;
+      this.lightingVersion++;
+      if (this.groundIndex >= 0) {
+        const ground = this.objects[this.groundIndex];
+        const attr = ground.mesh.geometry.getAttribute("prtShadowed") as THREE.BufferAttribute;
+        const v0 = ground.meta.vertexOffset, v1 = v0 + ground.meta.vertexCount;
+        const base = this.baseShadowed ??= (attr.array as Uint8Array).slice();
+        const own = shown && this.fixed.shadowed ? this.fixed.shadowed.subarray(v0, v1) : null;
+        (attr.array as Uint8Array).set(combinedShadowed(base, own));
+        attr.needsUpdate = true;
+      }
+    }
+    const lobes = this.lobeWithout;
+    if (lobes && this.groundIndex >= 0) {
+      const extra = (shown ? this.fixed.meta?.groundWithout : null) ?? [0, 0, 0];
+      this.without = [0, 1, 2].map((c) => lobes[c] + extra[c]) as [number, number, number];
       this.uniforms(this.objects[this.groundIndex]).prtWithout.value.set(...this.without);
     }
   }
@@ -204,6 +274,7 @@ export class PrtScene {
       for (const t of o.textures) t.dispose();
     }
     for (const t of this.shared) t.dispose();
+    for (const t of this.fixedTextures) t.dispose();
     this.target.dispose();
     if (this.diffusePass) {
       this.diffusePass.points.geometry.dispose();

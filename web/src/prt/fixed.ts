@@ -1,0 +1,98 @@
+// The base HDRI's fixed layer as the PRT pass reads it (a 'fixed' frame, envpaint/viewport/
+// fixed.py; docs/viewport.md, "The fixed layer"): per-vertex diffuse radiance and irradiance
+// as vertex attributes, per glossy object its blurred maps (RGBA16F) and albedo table.
+// Shown while the displayed lights' rotation is the one the layer was shaded at.
+
+import * as THREE from "three";
+import { type ArrayInput, arrayView, dataTexture } from "./data";
+import type { PrtFixed, PrtFixedObject } from "../protocol.gen";
+
+export type { PrtFixed, PrtFixedObject } from "../protocol.gen";
+
+/** A glossy object's fixed uniforms: per component its map's first row (-1 broad or
+ * unused) and lam_v, one map's size. */
+export interface FixedObjectValues {
+  mapY: [number, number, number, number];
+  lam: [number, number, number, number];
+  size: [number, number];
+  maps: Uint16Array;
+  mapRows: number;
+  albedo: Float32Array;
+  bins: number;
+}
+
+/** The same rotation (the lighting frame's and the fixed frame's `rotation`). */
+export function sameRotation(a: ArrayLike<number> | null | undefined, b: ArrayLike<number> | null | undefined): boolean {
+  if (!a || !b || a.length !== b.length) return false;
+  for (let i = 0; i < a.length; i++) if (Math.abs(a[i] - b[i]) > 1e-9) return false;
+  return true;
+}
+
+/** The uniforms' values for one object of a fixed frame (null: no fixed glossy part). */
+export function fixedObjectValues(obj: PrtFixedObject | null, bins: number,
+  get: (name: string) => ArrayBufferView): FixedObjectValues | null {
+  if (!obj) return null;
+  const { width, height, components } = obj;
+  const maps = get(obj.glossyArray) as Uint16Array;
+  const albedo = get(obj.albedoArray) as Float32Array;
+  if (!(maps instanceof Uint16Array) || maps.length % (width * height * 4) !== 0) throw new Error(`PRT: fixed maps '${obj.glossyArray}' are not ${width}x${height} RGBA half floats`);
+  if (!(albedo instanceof Float32Array) || albedo.length !== bins * 4) throw new Error(`PRT: fixed albedo '${obj.albedoArray}' is not ${bins} RGBA floats`);
+  const mapRows = maps.length / (width * 4);
+  const mapY: [number, number, number, number] = [-1, -1, -1, -1];
+  const lam: [number, number, number, number] = [0, 0, 0, 0];
+  components.forEach((c, p) => {
+    if (c.map >= 0 && (c.map + 1) * height > mapRows) throw new Error(`PRT: fixed map ${c.map} of '${obj.glossyArray}' is missing`);
+    mapY[p] = c.map >= 0 ? c.map * height : -1;
+    lam[p] = c.lamV;
+  });
+  return { mapY, lam, size: [width, height], maps, mapRows, albedo, bins };
+}
+
+/** The ground's shadow flags with the fixed layer's own shadow (either one). */
+export function combinedShadowed(base: Uint8Array, fixed: Uint8Array | null): Uint8Array {
+  if (!fixed) return base.slice();
+  return base.map((b, i) => (b || fixed[i] ? 1 : 0));
+}
+
+/** Placeholder textures for a pass compiled before any fixed frame (read only when shown). */
+export function emptyFixedTextures(): { maps: THREE.DataTexture; albedo: THREE.DataTexture } {
+  return {
+    maps: dataTexture(new Uint16Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.HalfFloatType),
+    albedo: dataTexture(new Float32Array(4 * 2), 2, 1, THREE.RGBAFormat, THREE.FloatType),
+  };
+}
+
+/** The scene's fixed layer: the per-vertex buffers the passes' attributes view. */
+export class FixedLayer {
+  readonly diffuse: Float32Array;
+  readonly irradiance: Float32Array;
+  meta: PrtFixed | null = null;
+  rotation: number[] | null = null;
+  shadowed: Uint8Array | null = null;
+
+  constructor(readonly vertices: number) {
+    this.diffuse = new Float32Array(vertices * 3);
+    this.irradiance = new Float32Array(vertices * 3);
+  }
+
+  /** A fixed frame's meta (null: none) and arrays; returns each object's values. */
+  load(meta: PrtFixed | null, rotation: number[], arrays: Record<string, ArrayInput>): (FixedObjectValues | null)[] {
+    const get = (name: string): ArrayBufferView => {
+      if (!(name in arrays)) throw new Error(`PRT: the fixed frame has no array '${name}'`);
+      return arrayView(arrays[name]);
+    };
+    if (meta && meta.vertices !== this.vertices) throw new Error(`PRT: a fixed layer of ${meta.vertices} vertices for a ${this.vertices}-vertex scene`);
+    const values = meta ? meta.objects.map((o) => fixedObjectValues(o, meta.albedoBins, get)) : [];
+    const diffuse = meta ? (get("fixedDiffuse") as Float32Array) : null;
+    const irradiance = meta ? (get("fixedIrradiance") as Float32Array) : null;
+    for (const [a, what] of [[diffuse, "fixedDiffuse"], [irradiance, "fixedIrradiance"]] as const) {
+      if (a && a.length !== this.vertices * 3) throw new Error(`PRT: ${what} has ${a.length / 3} vertices for ${this.vertices}`);
+    }
+    this.diffuse.set(diffuse ?? new Float32Array(this.vertices * 3));
+    this.irradiance.set(irradiance ?? new Float32Array(this.vertices * 3));
+    this.shadowed = meta && "fixedShadowed" in arrays ? (get("fixedShadowed") as Uint8Array) : null;
+    this.meta = meta;
+    this.rotation = meta ? [...rotation] : null;
+    return values;
+  }
+}

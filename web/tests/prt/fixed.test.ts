@@ -1,0 +1,82 @@
+// The fixed layer's inputs to the PRT pass (src/prt/fixed.ts): what a 'fixed' frame
+// (envpaint/viewport/fixed.py) becomes in the shader's uniforms and attribute buffers.
+import { describe, expect, it } from "vitest";
+import { combinedShadowed, FixedLayer, fixedObjectValues, sameRotation, type PrtFixed } from "../../src/prt/fixed";
+
+const bins = 4;
+const width = 4, height = 3;
+
+function frame(vertices: number) {
+  const meta: PrtFixed = {
+    version: 1, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3],
+    objects: [{ glossyArray: "fixedGlossy.0", albedoArray: "fixedAlbedo.0", width, height,
+      components: [{ map: 0, lamV: 30 }, { map: 1, lamV: 12 }, { map: -1, lamV: 1.5 }] }, null],
+  };
+  const arrays = {
+    fixedDiffuse: Float32Array.from({ length: vertices * 3 }, (_, i) => i / 10),
+    fixedIrradiance: Float32Array.from({ length: vertices * 3 }, (_, i) => 1 + i),
+    fixedShadowed: Uint8Array.from({ length: vertices }, (_, i) => i % 2),
+    "fixedGlossy.0": new Uint16Array(2 * height * width * 4),
+    "fixedAlbedo.0": new Float32Array(bins * 4),
+  };
+  return { meta, arrays };
+}
+
+describe("fixedObjectValues", () => {
+  it("each component's map row (its index times the map height), -1 broad and unused; lam_v padded with 0", () => {
+    const { meta, arrays } = frame(5);
+    const v = fixedObjectValues(meta.objects[0], bins, (n) => arrays[n as keyof typeof arrays])!;
+    expect(v.mapY).toEqual([0, height, -1, -1]);
+    expect(v.lam).toEqual([30, 12, 1.5, 0]);
+    expect(v.size).toEqual([width, height]);
+    expect(v.mapRows).toBe(2 * height);
+    expect(fixedObjectValues(null, bins, () => new Float32Array())).toBeNull();
+  });
+
+  it("refuses maps of another size, a missing map and an albedo table of other bins", () => {
+    const { meta, arrays } = frame(5);
+    const get = (over: Record<string, ArrayBufferView>) => (n: string) => ({ ...arrays, ...over })[n] as ArrayBufferView;
+    expect(() => fixedObjectValues(meta.objects[0], bins, get({ "fixedGlossy.0": new Uint16Array(7) }))).toThrow(/not 4x3 RGBA half floats/);
+    expect(() => fixedObjectValues(meta.objects[0], bins, get({ "fixedGlossy.0": new Uint16Array(height * width * 4) }))).toThrow(/fixed map 1 .* is missing/);
+    expect(() => fixedObjectValues(meta.objects[0], 8, get({}))).toThrow(/not 8 RGBA floats/);
+  });
+});
+
+describe("FixedLayer", () => {
+  it("fills the attribute buffers from the frame, and zeroes them for no base", () => {
+    const layer = new FixedLayer(5);
+    const { meta, arrays } = frame(5);
+    const values = layer.load(meta, [0, 0.5, 0], arrays);
+    expect(values.length).toBe(2);
+    expect(values[1]).toBeNull();
+    expect(Array.from(layer.diffuse)).toEqual(Array.from(arrays.fixedDiffuse));
+    expect(Array.from(layer.irradiance)).toEqual(Array.from(arrays.fixedIrradiance));
+    expect(layer.rotation).toEqual([0, 0.5, 0]);
+    expect(layer.load(null, [0, 0, 0], {})).toEqual([]);
+    expect(layer.diffuse.every((x) => x === 0) && layer.irradiance.every((x) => x === 0)).toBe(true);
+    expect(layer.meta).toBeNull();
+    expect(layer.rotation).toBeNull();
+  });
+
+  it("refuses a layer of another scene", () => {
+    const { meta, arrays } = frame(5);
+    expect(() => new FixedLayer(6).load(meta, [0, 0, 0], arrays)).toThrow(/5 vertices for a 6-vertex scene/);
+  });
+});
+
+describe("when the layer shows", () => {
+  it("at the lights' rotation only (hidden during a drag, until the release's layer)", () => {
+    expect(sameRotation([0, 0.5, 0], [0, 0.5, 0])).toBe(true);
+    expect(sameRotation([0, 0.5, 0], [0, 0.5 + 1e-6, 0])).toBe(false);
+    expect(sameRotation(null, [0, 0, 0])).toBe(false);
+    expect(sameRotation([0, 0, 0], undefined)).toBe(false);
+  });
+
+  it("the ground is shadowed where either the scene frame or the layer says so", () => {
+    const base = Uint8Array.from([0, 1, 0, 1]);
+    expect(Array.from(combinedShadowed(base, Uint8Array.from([0, 0, 1, 1])))).toEqual([0, 1, 1, 1]);
+    const copy = combinedShadowed(base, null);
+    expect(Array.from(copy)).toEqual([0, 1, 0, 1]);
+    expect(copy).not.toBe(base);
+  });
+});
