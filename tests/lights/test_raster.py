@@ -167,3 +167,28 @@ def test_a_hard_edge_is_one_pixel_wide() -> None:
     ramp = (row > 0.0) & (row < 1.0)
     assert 0 < ramp.sum() <= 4  # one partial pixel per edge, two at most
     assert lit.size * pixel == pytest.approx(30 * DEG, abs=2 * pixel)
+
+
+@pytest.mark.parametrize("centre", [(0.0, 0.0, 1.0), (0.5, 0.8, -0.3), (0.1, -0.95, 0.1)])
+def test_a_hard_edge_spans_one_pixel_in_any_direction(centre) -> None:
+    """A hard edge is a box filter one pixel wide in the file's own pixels, whatever its angle
+    and latitude: a partial pixel of coverage c >= 1/2 has an 8-neighbour at 0 (the one a
+    diagonal step across the edge reaches, at c - 1), one below 1/2 a neighbour at 1. All but
+    the pixels at the corners pass (two edges cross there)."""
+    light = Light(size=40 * DEG, aspect=0.6, rotation=0.5, centre=centre)
+    image = rasterise([light], "mitsuba", 1024, 512, dtype=np.float64)[..., 0]
+    padded = np.pad(np.pad(image, ((0, 0), (1, 1)), mode="wrap"), ((1, 1), (0, 0)),
+                    mode="edge")  # u wraps; the poles repeat
+    shifts = [padded[1 + dy:padded.shape[0] - 1 + dy, 1 + dx:padded.shape[1] - 1 + dx]
+              for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx]
+    low, high = np.min(shifts, axis=0), np.max(shifts, axis=0)
+    e1, e2, c = light.frame()
+    a, b = light.half_extents()
+    corners = np.stack([c + sa * a * e1 + sb * b * e2 for sa in (-1, 1) for sb in (-1, 1)])
+    corners /= np.linalg.norm(corners, axis=1, keepdims=True)
+    near = (preset_directions("mitsuba", 1024, 512) @ corners.T).max(axis=-1) > np.cos(
+        3 * 2 * np.pi / 1024)  # within three pixels of a corner
+    partial = (image > 1e-9) & (image < 1 - 1e-9) & ~near
+    ok = np.where(image >= 0.5, low <= 1e-9, high >= 1 - 1e-9)
+    assert partial.sum() > 300
+    assert ok[partial].all(), np.argwhere(partial & ~ok)[:5].tolist()
