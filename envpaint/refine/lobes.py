@@ -35,8 +35,9 @@ I64 = NDArray[np.int64]
 #: icosphere subdivisions of the fine levels: 2562, 10242 and 40962 lights
 FINE_LEVELS = (4, 5, 6)
 #: a stroke asks for the fine lobes within this many (material + lobe) widths of a mirror
-#: direction; at 3 widths a Gaussian of that width is down to exp(-4.5) = 1 %
-CAP_WIDTHS = 3.0
+#: direction; 2 widths hold 86 % of a 2-D Gaussian of that width (the rest is smooth tail,
+#: which the coarse lights carry)
+CAP_WIDTHS = 2.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,13 +13,14 @@ smaller than a coarse lobe's: one scale for both would pin the fine lights).
 
 Only the fine lobes some current specular stroke asked for take part (``active``): taking
 a stroke out gives the solution without it. Lobes are kept, in the order asked, once asked
-(``index``), so a stroke's rows and blocks never need recomputing, only extending.
+(``index``), so a stroke's rows never need recomputing, only extending (done when the
+system is next built, so that many strokes added at once cost one extension each).
 """
 
 from __future__ import annotations
 
 from collections.abc import Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,7 +29,7 @@ from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.solver import LightingSolver, brush_weights
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.raycast import RayCaster
-from envpaint.refine.blocks import FineBlocks, fine_blocks
+from envpaint.refine.blocks import WeightedRows, is_grey, weighted_rows
 from envpaint.refine.lobes import FineLevel, asked_lobes, material_width, refinable, scene_level
 from envpaint.refine.rows import FineTransfer
 from envpaint.scene import Scene
@@ -49,11 +50,13 @@ class _Stroke:
     strength: float
     locked: bool
     asks: I64  # positions in Refinement.index this stroke asked for
-    support: I64 = field(default_factory=lambda: np.zeros(0, np.int64))  # nonzero columns
-    fine: F64 | None = None  # (m, s, 3) rows on the support
-    front: NDArray[np.bool_] | None = None  # (m, s)
-    known: int = 0  # index positions examined so far
-    blocks: FineBlocks | None = None
+    fine: F64  # (m, known, 3) rows for index positions [0, known)
+    weighted: WeightedRows | None = None  # of the joined rows [coarse, fine]
+    weight: F64 | None = None  # (known,) strength x falloff-weighted mean brush weight
+
+    @property
+    def known(self) -> int:
+        return self.fine.shape[1]
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,9 @@ class Refinement:
         if self.level is None or self.transfer is None:
             return
         ids = np.asarray(ids, dtype=np.int64)
+        if len(ids) == 0:
+            self._strokes.pop(key, None)
+            return
         rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
         self._strokes.pop(key, None)
         asks = np.zeros(0, np.int64)
@@ -98,13 +104,12 @@ class Refinement:
             self.index = np.concatenate([self.index, wanted[~known]])
             where = {int(c): i for i, c in enumerate(self.index)}
             asks = np.array([where[int(c)] for c in wanted], dtype=np.int64)
-        stroke = _Stroke(ids, np.asarray(eye, np.float64), rot, brush,
-                         np.asarray(coarse_rows, np.float64),
+        coarse = np.asarray(coarse_rows, np.float64)
+        stroke = _Stroke(ids, np.asarray(eye, np.float64), rot, brush, coarse,
                          np.broadcast_to(np.asarray(targets, np.float64), (len(ids), 3)),
-                         np.asarray(falloff, np.float64), float(strength), bool(locked), asks)
+                         np.asarray(falloff, np.float64), float(strength), bool(locked), asks,
+                         np.zeros((len(ids), 0, 3)))
         self._strokes[key] = stroke
-        for s in self._strokes.values():
-            self._extend(s)
 
     def remove(self, key: Hashable) -> None:
         self._strokes.pop(key, None)
@@ -123,25 +128,38 @@ class Refinement:
                   and (w := material_width(o.material)) is not None]
         return min(widths) if widths else None
 
-    def _extend(self, s: _Stroke) -> None:
-        """Rows and blocks of stroke s for the index positions it has not yet seen."""
-        if s.known == len(self.index) or len(s.ids) == 0:
-            return
+    def _extend_all(self) -> None:
+        """Rows of every stroke for the index positions it has not seen yet: one ray batch
+        per (eye, rotation, positions) group."""
+        groups: dict[tuple[bytes, bytes, int], list[_Stroke]] = {}
+        for st in self._strokes.values():
+            if st.known < len(self.index) or st.weighted is None:
+                key = (st.eye.tobytes(), st.rotation.tobytes(), st.known)
+                groups.setdefault(key, []).append(st)
+        for group in groups.values():
+            first = group[0]
+            new = np.arange(first.known, len(self.index))
+            rows = self._rows(np.concatenate([g.ids for g in group]), first.eye,
+                              first.rotation, new)
+            bounds = np.cumsum([0] + [len(g.ids) for g in group])
+            for g, a, b in zip(group, bounds[:-1], bounds[1:], strict=True):
+                self._update(g, rows[a:b], new)
+
+    def _rows(self, ids: I64, eye: F64, rotation: F64, positions: I64) -> F64:
         assert self.level is not None and self.transfer is not None
-        new = np.arange(s.known, len(self.index))
-        axes = self.level.centres[self.index[new]] @ s.rotation.T  # R xi, world
-        rows = self.transfer.rows(s.ids, s.eye, axes)
-        s.known = len(self.index)
-        lit = np.flatnonzero(np.any(rows != 0, axis=(0, 2)))
-        if len(lit) == 0:
-            return
-        front = (self.scene.normals[s.ids] @ axes[lit].T) > 0
-        s.support = np.concatenate([s.support, new[lit]])
-        s.fine = rows[:, lit] if s.fine is None else np.concatenate([s.fine, rows[:, lit]], 1)
-        s.front = front if s.front is None else np.concatenate([s.front, front], 1)
-        s.blocks = fine_blocks(s.coarse, s.fine, s.targets, s.falloff,
-                               brush_weights(s.fine, s.front, s.brush),  # type: ignore[arg-type]
-                               strength=s.strength, locked=s.locked)
+        axes = self.level.centres[self.index[positions]] @ rotation.T  # R xi, world
+        return self.transfer.rows(ids, eye, axes)
+
+    def _update(self, s: _Stroke, rows: F64, new: I64) -> None:
+        assert self.level is not None
+        s.fine = np.concatenate([s.fine, rows], axis=1)
+        joined = np.concatenate([s.coarse, s.fine], axis=1)
+        s.weighted = weighted_rows(joined, s.targets, s.falloff, strength=s.strength,
+                                   locked=s.locked)
+        axes = self.level.centres[self.index[: s.known]] @ s.rotation.T
+        front = (self.scene.normals[s.ids] @ axes.T) > 0
+        w = brush_weights(s.fine, front, s.brush)  # type: ignore[arg-type]
+        s.weight = s.strength * (s.falloff @ w) / float(s.falloff.sum())
 
     # -- the joint solve ----------------------------------------------------------------
     @property
@@ -159,42 +177,41 @@ class Refinement:
     def system(self, solver: LightingSolver) -> tuple[F64, F64, I64]:
         """The joint normal equations (a (C, n + e, n + e), b (n + e, 3)) over the coarse
         lights and the active fine lobes (their index positions, (e,), last)."""
+        self._extend_all()
         a, b = solver.system()
         n, active = solver.n, self.active
         e = len(active)
         keys = [k for k in solver.keys if k in self._strokes]
         mass = sum(solver.part(k).mass for k in solver.keys)
-        channels = max([len(a)] + [len(self._strokes[k].blocks.cross)  # type: ignore[union-attr]
-                                   for k in keys if self._strokes[k].blocks is not None])
-        joint = np.zeros((channels, n + e, n + e))
+        parts = [self._strokes[k] for k in keys]
+        grey = len(a) == 1 and all(is_grey(p.weighted.rows) for p in parts if p.weighted)
+        channels = [0] if grey else [0, 1, 2]
+        joint = np.zeros((len(channels), n + e, n + e))
         joint[:, :n, :n] = a
         rhs = np.zeros((n + e, 3))
         rhs[:n] = b
-        weight, trace = np.zeros(e), np.zeros(e)
-        slot = np.full(len(self.index), -1)
-        slot[active] = np.arange(e)
-        for k in keys:
-            s = self._strokes[k]
-            if s.blocks is None:
-                continue
-            at = slot[s.support]
-            keep = np.flatnonzero(at >= 0)
-            if len(keep) == 0:
-                continue
-            cols, blocks = n + at[keep], s.blocks
-            cross = blocks.cross[:, :, keep] / mass
-            joint[:, :n, cols] += cross
-            joint[:, cols, :n] += cross.transpose(0, 2, 1)
-            joint[:, cols[:, None], cols[None, :]] += blocks.fine[:, keep][:, :, keep] / mass
-            rhs[cols] += blocks.moment[keep] / mass
-            weight[at[keep]] += blocks.weight[keep]
-            trace[at[keep]] += blocks.trace[keep]
-        if e and mass > 0:
-            settings = solver.settings
-            scale = max(float(trace.sum()) / (mass * e), 1e-30)
-            reg = float(settings.kappa or 0.0) * scale * (weight / mass + settings.floor) ** 2
-            idx = np.arange(n, n + e)
-            joint[:, idx, idx] += np.maximum(reg, 1e-12 * scale)
+        if e == 0 or not parts or mass <= 0:
+            return joint, rhs, active
+        cols = np.concatenate([np.arange(n), n + active])
+        stacked = np.concatenate([p.weighted.rows[:, cols] for p in parts
+                                  if p.weighted is not None])
+        values = np.concatenate([p.weighted.values for p in parts if p.weighted is not None])
+        for i, c in enumerate(channels):
+            x = stacked[..., c]
+            fine = x[:, n:]
+            cross = x[:, :n].T @ fine / mass
+            joint[i, :n, n:] = cross
+            joint[i, n:, :n] = cross.T
+            joint[i, n:, n:] = fine.T @ fine / mass
+        rhs[n:] = np.einsum("rec,rc->ec", stacked[:, n:], values) / mass
+        weight = sum(p.weight[active] for p in parts if p.weight is not None)
+        trace = sum(p.weighted.trace[n + active] for p in parts if p.weighted is not None)
+        settings = solver.settings
+        scale = max(float(np.sum(trace)) / (mass * e), 1e-30)
+        reg = float(settings.kappa or 0.0) * scale * (np.asarray(weight) / mass
+                                                      + settings.floor) ** 2
+        idx = np.arange(n, n + e)
+        joint[:, idx, idx] += np.maximum(reg, 1e-12 * scale)
         return joint, rhs, active
 
     def solve(self, solver: LightingSolver) -> RefinedSolution:
