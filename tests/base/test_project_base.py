@@ -36,7 +36,7 @@ def sunset_project(folder: Path, preset: str, rotation: tuple[float, float, floa
 
 
 @pytest.mark.parametrize("preset", ["mitsuba", "blender"])
-def test_hdri_prior_exports_as_the_file(tmp_path: Path, cache, preset: str) -> None:  # type: ignore[no-untyped-def]
+def test_hdri_prior_exports_as_the_file(tmp_path: Path, cache, preset: str) -> None:
     project = load_project(sunset_project(tmp_path, preset, (0.0, 0.0, 0.0)))
     design = design_from_project(project, cache=cache)
     assert design.base is not None and design.base.image.shape == (HEIGHT, WIDTH, 3)
@@ -44,9 +44,9 @@ def test_hdri_prior_exports_as_the_file(tmp_path: Path, cache, preset: str) -> N
           maps.image("sunset", WIDTH, HEIGHT, preset), preset)
 
 
-def test_rotated_hdri_prior_survives_a_save_and_reopen(tmp_path: Path, cache) -> None:  # type: ignore[no-untyped-def]
+def test_rotated_hdri_prior_survives_a_save_and_reopen(tmp_path: Path, cache) -> None:
     preset, rotation = "mitsuba", euler_matrix(ANGLES)
-    project = load_project(sunset_project(tmp_path, preset, tuple(ANGLES)))  # type: ignore[arg-type]
+    project = load_project(sunset_project(tmp_path, preset, tuple(ANGLES)))
     design = design_from_project(project, cache=cache)
     img = maps.image("sunset", WIDTH, HEIGHT, preset)
     expected = sample_preset(img, preset, preset_directions(preset, WIDTH, HEIGHT) @ rotation)

@@ -35,14 +35,14 @@ SIZES = ((256, 128), (1024, 512))
 
 
 @pytest.fixture(scope="module")
-def transfer(cache):  # type: ignore[no-untyped-def]
+def transfer(cache):
     """The default bunny on a coarse ground, 162 lobes, 64 samples: one per module."""
     return Design(default_scene(ground_resolution=11), basis_size=162, samples=64,
                   cache=cache).transfer
 
 
 @pytest.fixture
-def design(transfer) -> Design:  # type: ignore[no-untyped-def]
+def design(transfer) -> Design:
     return Design(transfer.scene, transfer=transfer)
 
 
