@@ -1,0 +1,148 @@
+"""The browser's fixed layer (a base HDRI, issue 14; web/src/prt/fixed.ts, radiance.glsl
+PRT_FIXED) in headless Chromium on SwiftShader, against the numpy model of the shader
+(envpaint/viewport/shader_model.py) and the engine (SceneTransfer.radiance plus
+FixedShading.radiance), per vertex; and the frame time with and without it."""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import threading
+from collections.abc import Iterator
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from envpaint.base.image import BaseMap
+from envpaint.project import load_project
+from envpaint.server.frames import encode_frame
+from envpaint.viewport.fixed import fixed_payload
+from envpaint.viewport.payload import scene_payload
+from envpaint.viewport.shader_model import shade
+from envpaint.workflow import design_from_project, example_project_path
+from tests.e2e.test_prt_consistency import (
+    ARGS,
+    CHROMIUM,
+    DIST,
+    EYES,
+    HARNESS,
+    TARGET,
+    readback,
+    relative_error,
+)
+from tests.viewport.test_fixed import sunset
+
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.slow,  # about 7 minutes on SwiftShader, most of it compiling and timing
+    pytest.mark.skipif(not CHROMIUM.exists(), reason="no /usr/bin/chromium"),
+    pytest.mark.skipif(not HARNESS.exists(), reason="web/dist is not built (npm run build)"),
+]
+ROTATION = [0.0, 0.0, 0.0]
+
+
+class _Handler(http.server.SimpleHTTPRequestHandler):
+    files: ClassVar[dict[str, bytes]] = {}
+
+    def log_message(self, *args) -> None:
+        pass
+
+    def do_GET(self) -> None:
+        body = self.files.get(self.path.split("?")[0])
+        if body is None:
+            super().do_GET()
+            return
+        self.send_response(200)
+        self.send_header("Content-Type", "application/octet-stream")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+
+@pytest.fixture(scope="module")
+def design():
+    design = design_from_project(load_project(example_project_path()))
+    design.set_base(BaseMap(sunset()))
+    return design
+
+
+@pytest.fixture(scope="module")
+def frames(design):
+    meta, arrays = scene_payload(design)
+    fmeta, farrays = fixed_payload(design)
+    scene = encode_frame({"type": "scene", "revision": 0, "gpu": meta}, arrays)
+    fixed = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
+                          "fixed": fmeta}, farrays)
+    print(f"scene frame {len(scene) / 1e6:.2f} MB, fixed frame {len(fixed) / 1e6:.2f} MB "
+          f"({', '.join(f'{k} {v.nbytes / 1e6:.2f}' for k, v in farrays.items())})")
+    return (meta, arrays), (fmeta, farrays), {"/scene.bin": scene, "/fixed.bin": fixed}
+
+
+@pytest.fixture(scope="module")
+def page(frames) -> Iterator:
+    from playwright.sync_api import sync_playwright
+
+    handler = type("Handler", (_Handler,), {"files": frames[2]})
+    server = http.server.ThreadingHTTPServer(
+        ("127.0.0.1", 0), functools.partial(handler, directory=str(DIST)))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    site = f"http://127.0.0.1:{server.server_address[1]}"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        page = browser.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.set_default_timeout(600_000)
+        page.goto(f"{site}/harness/prt.html")
+        page.wait_for_function("window.prt !== undefined")
+        page.evaluate("url => window.prt.load(url)", f"{site}/scene.bin")
+        page.errors = errors  # type: ignore[attr-defined]
+        page.site = site  # type: ignore[attr-defined]
+        yield page
+        browser.close()
+    server.shutdown()
+    server.server_close()
+
+
+def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
+    (meta, arrays), fixed, _ = frames
+    coeffs = np.random.default_rng(7).uniform(0.0, 0.3, (design.basis.size, 3))
+    page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs.ravel().tolist(), ROTATION])
+    assert page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/fixed.bin")
+    for eye in EYES:
+        gpu = readback(page, eye)
+        model = shade(meta, arrays, coeffs, np.array(eye), fixed=fixed)
+        ids = np.arange(design.scene.n_vertices)
+        engine = design.transfer.radiance(coeffs, np.array(eye)) + design.fixed.radiance(
+            ids, np.array(eye))
+        scale = np.percentile(np.abs(engine).max(axis=1), 99)
+        for name, ref in (("model", model), ("engine", engine)):
+            err = relative_error(gpu, ref)
+            print(f"eye {eye} vs {name}: relative error max {err.max():.4%}, 99th "
+                  f"{np.percentile(err, 99):.4%}, abs max {np.abs(gpu - ref).max() / scale:.2e}"
+                  " of the 99th percentile")
+            assert err.max() < 0.01
+            assert np.abs(gpu - ref).max() < 1e-3 * scale
+    # another rotation (a drag): the lobe part alone, as the scene frame alone shades it
+    page.evaluate("([c, r]) => window.prt.setLighting(c, r)",
+                  [coeffs.ravel().tolist(), [0, 0.3, 0]])
+    hidden = readback(page, EYES[0])
+    plain = design.transfer.radiance(coeffs, np.array(EYES[0]))
+    assert relative_error(hidden, plain).max() < 0.01
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
+def test_frame_time_with_and_without_the_fixed_layer(page, design):
+    """Figures for the report (docs/viewport.md), not a bound: see test_prt_consistency."""
+    coeffs = np.full(design.basis.size * 3, 0.2).tolist()
+    times = {}
+    for name, rotation in (("without", [0, 0.3, 0]), ("with", ROTATION),
+                           ("without again", [0, 0.3, 0])):
+        page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs, rotation])
+        times[name] = page.evaluate("([e, t]) => window.prt.time(e, t, 3)", [EYES[0], TARGET])
+    print("frame time (median ms): "
+          + ", ".join(f"{k} {v['median']:.0f}" for k, v in times.items()))
+    assert all(np.isfinite(v["median"]) and v["median"] > 0 for v in times.values())
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
