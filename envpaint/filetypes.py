@@ -36,6 +36,6 @@ def _load() -> dict[str, FileType]:
 
 
 TYPES = _load()
-MESH, GLTF, BRDF, IMAGE, PLATE, PROJECT = (TYPES[k] for k in (
-    "mesh", "gltf", "brdf", "image", "plate", "project"))
+MESH, GLTF, BRDF, IMAGE, PLATE, PROJECT, ENVIRONMENT = (TYPES[k] for k in (
+    "mesh", "gltf", "brdf", "image", "plate", "project", "environment"))
 

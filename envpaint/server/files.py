@@ -17,12 +17,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from aiohttp import web
 
 from envpaint.composite.plate import MAX_PIXELS, check_size, load_plate, plate_size
 from envpaint.document import limits
 from envpaint.errors import EnvpaintError, InputError
-from envpaint.filetypes import BRDF, IMAGE, MESH, PLATE
+from envpaint.filetypes import BRDF, ENVIRONMENT, IMAGE, MESH, PLATE
 from envpaint.io.envmap import PRESETS
 from envpaint.io.images import load_image
 from envpaint.io.mesh import load_mesh
@@ -31,10 +32,23 @@ from envpaint.server.session import Session
 
 EXPORT_WIDTHS = (64, 8192)
 DEFAULT_UPLOAD_LIMIT = 200 * 1024 * 1024
+#: the largest base HDRI: the largest export (8192 x 4096), 400 MB as float32
+ENVIRONMENT_PIXELS = 8192 * 4096
 
 
 def _load_brdf(path: Path) -> Any:
     return load_merl(path)
+
+
+def load_environment_upload(path: Path) -> Any:
+    """A base HDRI as the Document will load it (envpaint/base/image.py): an (H, W, 3)
+    lat-long map of finite radiance >= 0."""
+    image = load_image(path)
+    if image.ndim != 3 or image.shape[2] != 3 or min(image.shape[:2]) < 3:
+        raise InputError(f"expected an (H, W, 3) lat-long map, got shape {image.shape}", path)
+    if not np.all(np.isfinite(image)) or image.min() < 0:
+        raise InputError("an environment map needs finite radiance >= 0", path)
+    return image
 
 
 #: kind -> (folder in the project, allowed endings, loader); folders and endings come from
@@ -42,7 +56,7 @@ def _load_brdf(path: Path) -> Any:
 UPLOADS: dict[str, tuple[str, tuple[str, ...], Callable[[Path], Any]]] = {
     t.kind: (t.folder, t.endings, loader)
     for t, loader in ((MESH, load_mesh), (BRDF, _load_brdf), (IMAGE, load_image),
-                      (PLATE, load_plate))
+                      (PLATE, load_plate), (ENVIRONMENT, load_environment_upload))
 }
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
@@ -122,6 +136,10 @@ async def upload(request: web.Request, session: Session, limit: int) -> web.Resp
             refused = await asyncio.to_thread(_plate_header, tmp, name)
             if refused is not None:
                 return refused
+        if kind == "environment":
+            refused = await asyncio.to_thread(_environment_header, tmp, name)
+            if refused is not None:
+                return refused
         try:
             loaded = await asyncio.to_thread(loader, tmp)
         except InputError as exc:
@@ -159,6 +177,19 @@ def _plate_header(tmp: Path, name: str) -> web.Response | None:
     except InputError as exc:
         return _fail(413 if width * height > MAX_PIXELS else 400,
                      f"{name}: {_reason(exc, tmp, name)}")
+    return None
+
+
+def _environment_header(tmp: Path, name: str) -> web.Response | None:
+    """A refusal for a base HDRI whose header is unreadable (400) or gives more than
+    ENVIRONMENT_PIXELS (413), else None."""
+    try:
+        width, height = plate_size(tmp)
+    except InputError as exc:
+        return _fail(400, f"{name}: {_reason(exc, tmp, name)}")
+    if width * height > ENVIRONMENT_PIXELS:
+        return _fail(413, f"{name}: {width}x{height} pixels is over the largest environment "
+                          f"map, 8192x4096")
     return None
 
 

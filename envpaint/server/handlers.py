@@ -109,6 +109,7 @@ HANDLERS: dict[str, Callable[..., Any]] = {
     "redo": lambda doc, c: doc.redo(c.progress),
     "rotation.set": lambda doc, c: doc.set_rotation(c.msg["rotation"]),
     "prior.set": lambda doc, c: doc.set_prior(c.msg["color"]),
+    "prior.image": lambda doc, c: doc.set_prior_image(c.msg["path"], c.msg["preset"]),
     "camera.set": lambda doc, c: doc.set_camera(c.msg["eye"], c.msg["target"], c.msg["fov_y"]),
     "composite.set": lambda doc, c: doc.set_composite(c.msg["composite"]),
     "view.set": lambda doc, c: doc.set_view(c.msg["view"]),

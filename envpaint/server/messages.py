@@ -14,10 +14,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.document import Document, default_name, stroke_attainment
+from envpaint.maths.rotation import euler_matrix
 from envpaint.project import composite_to_json
 from envpaint.project.codec import jsonable
 from envpaint.server.frames import encode_frame
-from envpaint.viewport import EnvironmentPreview, scene_payload
+from envpaint.viewport import ENV_SIZE, EnvironmentPreview, scene_payload
 
 F64 = NDArray[np.float64]
 
@@ -45,6 +46,13 @@ class Lighting:
         return encode_frame({**self.header, "seq": seq}, self.arrays)
 
 
+def _prior_image(project: Any) -> dict[str, str] | None:
+    prior = project.lighting.prior
+    if prior.type != "hdri" or prior.path is None:
+        return None
+    return {"path": str(prior.path), "preset": prior.preset or "mitsuba"}
+
+
 class Messages:
     """The messages of one document (it keeps the environment preview's lobes)."""
 
@@ -60,7 +68,7 @@ class Messages:
         lights = d.lighting.copy()
         arrays: dict[str, np.ndarray] = {"coeffs": lights.astype(np.float32)}
         if env:
-            arrays["env"] = self._environment(d.basis, lights)
+            arrays["env"] = self.environment_preview(lights)
         header: dict[str, Any] = {
             "type": "lighting", "revision": self.doc.revision if revision is None else revision,
             "preview": preview, "rotation": _list3(d.rotation),
@@ -68,6 +76,17 @@ class Messages:
         if not env:
             header["partial"] = True
         return Lighting(header, arrays, lights, d.exporter(lights))
+
+    def environment_preview(self, lights: F64) -> NDArray[np.float32]:
+        """The lighting frame's env: the displayed ``lights`` (n, 3), and with a base HDRI
+        the base at the design's rotation under their change (an area-reduced copy at the
+        preview's width, so a small sun is neither missed nor aliased)."""
+        d = self.doc.design
+        if d.base is None:
+            return self._environment(d.basis, lights)
+        width, height = ENV_SIZE
+        base = d.base.reduced(width).raster(width, height, "mitsuba", euler_matrix(d.rotation))
+        return self._environment(d.basis, d.change(lights), add=base)
 
     def state(self) -> dict[str, Any]:
         doc = self.doc
@@ -83,6 +102,7 @@ class Messages:
         return {"type": "state", "revision": doc.revision, "strokes": strokes,
                 "canUndo": doc.can_undo, "canRedo": doc.can_redo,
                 "rotation": list(p.lighting.rotation), "prior": doc.prior_colour(),
+                "priorImage": _prior_image(p),
                 "scene": doc.scene_settings(),
                 "project": {"name": doc.path.stem, "folder": str(doc.folder)},
                 "camera": {"eye": list(c.eye), "target": list(c.target), "fov_y": c.fov_y},

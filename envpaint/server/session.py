@@ -12,7 +12,11 @@ in order of priority:
    superseded while a solve ran is never solved;
 3. the pending rotate target, then the drag's iteration towards it, ~30 ms at a time, each
    batch answered by a lighting frame;
-4. when nothing else is waiting, taking the last preview's stroke out of the design again
+4. a base HDRI's fixed layer at the committed rotation (a 'fixed' frame to every page),
+   once it is not the one the pages have, but never while a rotate drag is under way: it
+   casts rays (a second or more), so a drag shows the lobes alone and its release is
+   shaded once, after the release's own frames;
+5. when nothing else is waiting, taking the last preview's stroke out of the design again
    (``preview.drop``, sent when the painting is cancelled, does it at once and sends the
    committed lights back).
 
@@ -43,6 +47,7 @@ from aiohttp import web
 from envpaint.document import Document, NeedsConfirmation
 from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
+from envpaint.server.fixed_frames import FixedKey, fixed_frame, fixed_key
 from envpaint.server.handlers import HANDLERS, Call, Message
 from envpaint.server.messages import Lighting, Messages, to_json
 from envpaint.server.protocol import ProtocolError, lanes, parse_client_message, protocol_version
@@ -107,6 +112,8 @@ class View:
     state: str
     lighting: Lighting
     basis: SRBFBasis
+    #: the 'fixed' frame the pages have and what it shows (None: no base, none sent)
+    fixed: tuple[FixedKey, bytes] | None = None
 
 
 @dataclass
@@ -144,6 +151,8 @@ class Stats:
 
     previews_solved: int = 0
     drag_frames: int = 0
+    fixed_frames: int = 0
+    fixed_ms: list[float] = field(default_factory=list)  # building each, on the worker
     edits: int = 0
     timings: dict[str, list[float]] = field(default_factory=dict)  # seconds, per type
     first_lights: dict[str, list[float]] = field(default_factory=dict)  # to the early frame
@@ -162,6 +171,7 @@ class Session:
         self._preview: tuple[Client, Message] | None = None
         self._target: tuple[Client, Message] | None = None
         self._dragger: tuple[Client, int] | None = None
+        self._in_drag = False  # between rotate.start and the edit that settles it
         self._cancel = threading.Event()
         self._precomputing = False
         self._wake = asyncio.Event()
@@ -234,6 +244,8 @@ class Session:
         client.put(view.scene)
         client.put(view.state)
         client.put(view.lighting.frame(seq))
+        if view.fixed is not None and view.fixed[1] and view.fixed[0] == fixed_key(self.doc):
+            client.put(view.fixed[1])
         client.greeted = True
         self.clients.add(client)
 
@@ -314,11 +326,31 @@ class Session:
             if lit is not None:
                 self.stats.drag_frames += 1
                 client.put(lit.frame(seq), preview=True)
+        elif not self._in_drag and self._fixed_due():
+            await self._send_fixed()
         elif doc.previewing:  # previews stopped: back to the committed design
             await self._call(doc.clear_preview)
         else:
             self._wake.clear()
             await self._wake.wait()
+
+    def _fixed_due(self) -> bool:
+        """The pages' fixed layer is not the committed design's."""
+        have = self.view.fixed[0] if self.view.fixed is not None else None
+        return have != fixed_key(self.doc)
+
+    async def _send_fixed(self) -> None:
+        try:
+            key, frame, ms = await self._call(fixed_frame, self.doc)
+        except EnvpaintError as exc:  # e.g. a base whose shading fails: say so, once
+            self.view.fixed = (fixed_key(self.doc), b"")
+            self.broadcast({"type": "error", "message": f"the base HDRI's shading: {exc}"})
+            return
+        self.stats.fixed_frames += 1
+        self.stats.fixed_ms.append(ms)
+        self.view.fixed = (key, frame)
+        for c in list(self.clients):
+            c.put(frame)
 
     def _drag_frame(self) -> Lighting | None:  # on the worker
         ms = self.doc.drag_steps()
@@ -339,6 +371,7 @@ class Session:
             client.error(msg["seq"], f"internal error: {type(exc).__name__}: {exc}")
             return
         self.stats.previews_solved += 1
+        self._in_drag = False  # a preview abandons any drag
         client.put(lit.frame(msg["seq"]), preview=True)
 
     async def _edit(self, job: Job) -> None:
@@ -349,13 +382,16 @@ class Session:
             self._cancel.clear()
             self._precomputing = True
         early = self._early_lights(client, seq, kind, received) if lane.changes_lights else None
+        self._in_drag = kind == "rotate.start"  # any other edit settles a drag first
         try:
             out = await self._call(self._apply, job, self._progress(client), early)
         except NeedsConfirmation as exc:
+            self._in_drag = False
             client.send({"type": "confirm", "seq": seq, "request": kind,
                          "message": str(exc), "estimate": exc.estimate.as_json()})
             return
         except Exception as exc:
+            self._in_drag = False
             if not isinstance(exc, EnvpaintError):
                 log.exception("%s failed", kind)
                 exc = InputError(f"internal error: {type(exc).__name__}: {exc}")
@@ -370,8 +406,9 @@ class Session:
                                 "done": True}, client)
         self.stats.edits += 1
         client.send(out.answer)
-        if out.scene is not None:
+        if out.scene is not None:  # the pages drop their fixed layer with it
             self.view.scene = out.scene
+            self.view.fixed = None
             for c in self._audience(client):
                 c.put(out.scene)
         if out.state is not None:

@@ -25,7 +25,10 @@ class EnvironmentPreview:
         self._basis: SRBFBasis | None = None
         self._lobes = np.zeros((0, 0), np.float32)
 
-    def __call__(self, basis: SRBFBasis, lights: NDArray[np.float64]) -> NDArray[np.float32]:
+    def __call__(self, basis: SRBFBasis, lights: NDArray[np.float64], *,
+                 add: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+        """``add``: (h, w, 3) radiance added before the clamp (a base HDRI under the signed
+        change its lights are)."""
         w, h = self.size
         if self._basis is not basis:
             dirs, exponent = lobe_factors(basis, w, h, "mitsuba")
@@ -34,5 +37,7 @@ class EnvironmentPreview:
             self._basis, self._lobes = basis, lobes
         with single_threaded():  # a thin product; BLAS threads would only spin afterwards
             out = self._lobes @ np.asarray(lights, dtype=np.float32)
+        if add is not None:
+            out += np.asarray(add, np.float32).reshape(h * w, 3)
         np.maximum(out, 0.0, out=out)
         return out.reshape(h, w, 3)

@@ -19,6 +19,7 @@ export type ClientMessage =
   | RotateEnd
   | RotationSet
   | PriorSet
+  | PriorImage
   | SceneSet
   | PrecomputeCancel
   | CameraSet
@@ -186,12 +187,21 @@ export interface RotationSet {
   rotation: Vec3;
 }
 /**
- * A constant prior environment of this linear colour.
+ * A constant prior environment of this linear colour (a base HDRI is dropped).
  */
 export interface PriorSet {
   type: "prior.set";
   seq: Seq;
   color: Vec3;
+}
+/**
+ * Start from this HDRI, kept at full resolution under the lights (a base HDRI, envpaint/base): path inside the project folder (as the upload of kind 'environment' answered), preset its lat-long layout. Undoable; the fixed layer follows in a 'fixed' frame.
+ */
+export interface PriorImage {
+  type: "prior.image";
+  seq: Seq;
+  path: string;
+  preset: "mitsuba" | "threejs" | "blender";
 }
 /**
  * Change objects, materials, ground or basis. Precompute streams progress, then a new scene frame. Strokes are kept. A long or large precompute is answered by confirm instead, until it is sent again with confirm: true.
@@ -549,7 +559,7 @@ export interface ArrayInfo {
   offset: number;
 }
 /**
- * Binary. arrays.coeffs: (n, 3) float32 displayed (rotated) light coefficients; arrays.env: (h, w, 3) float32 linear lat-long preview in the Mitsuba layout. seq is the request it answers (-1 if none).
+ * Binary. arrays.coeffs: (n, 3) float32 displayed (rotated) light coefficients; arrays.env: (h, w, 3) float32 linear lat-long preview in the Mitsuba layout of the displayed environment (a base HDRI's included, at the lights' rotation). seq is the request it answers (-1 if none).
  */
 export interface LightingFrame {
   type: "lighting";
@@ -657,6 +667,13 @@ export interface StateMessage {
   canRedo: boolean;
   rotation: Vec3;
   prior: Vec3;
+  /**
+   * The base HDRI the design starts from (prior.image), or null for a constant prior (prior is then its colour; with an image, its mean).
+   */
+  priorImage?: null | {
+    path: string;
+    preset: "mitsuba" | "threejs" | "blender";
+  };
   scene: SceneSettings;
   project: {
     name: string;
