@@ -14,6 +14,7 @@ export interface FileType {
 export const MESH: FileType = table.mesh;
 export const PLATE: FileType = table.plate;
 export const BRDF: FileType = table.brdf;
+export const ENVIRONMENT: FileType = table.environment;
 
 /** The ending of a file name, lower case with its dot ("" without one). */
 export function endingOf(name: string): string {

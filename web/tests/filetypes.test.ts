@@ -1,12 +1,13 @@
 import { describe, expect, it } from "vitest";
 import table from "../../envpaint/data/filetypes.json";
-import { acceptOf, BRDF, endingOf, isOfType, MESH, PLATE } from "../src/filetypes";
+import { acceptOf, BRDF, endingOf, ENVIRONMENT, isOfType, MESH, PLATE } from "../src/filetypes";
 
 describe("file types (envpaint/data/filetypes.json)", () => {
   it("are the engine's table", () => {
     expect(MESH.endings).toEqual(table.mesh.endings);
     expect(PLATE.endings).toEqual(table.plate.endings);
     expect(BRDF.endings).toEqual([".binary"]);
+    expect(ENVIRONMENT.endings).toEqual([".exr", ".hdr"]); // the base HDRIs the engine keeps
     expect(MESH.endings).toContain(".gltf"); // the page once took a .gltf the upload refused
   });
 

@@ -1,6 +1,6 @@
 // HTTP calls to the engine; every one carries the session token in X-Envpaint-Token.
 
-export type UploadKind = "mesh" | "brdf" | "image" | "plate";
+export type UploadKind = "mesh" | "brdf" | "image" | "plate" | "environment";
 
 export class HttpError extends Error {
   constructor(message: string) {
