@@ -123,7 +123,7 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
             print(f"eye {eye} vs {name}: relative error max {err.max():.4%}, 99th "
                   f"{np.percentile(err, 99):.4%}, abs max {np.abs(gpu - ref).max() / scale:.2e}"
                   " of the 99th percentile")
-            assert err.max() < 0.01
+            assert err.max() < 1e-3  # measured 0.013% (engine); a v-less coat: 0.84%
             assert np.abs(gpu - ref).max() < 1e-3 * scale
     # another rotation (a drag): the lobe part alone, as the scene frame alone shades it
     page.evaluate("([c, r]) => window.prt.setLighting(c, r)",
