@@ -62,7 +62,7 @@ def test_bad_environment_uploads_are_refused_in_one_line(editor, dist, monkeypat
     assert "finite" in out["nan"][1]["error"]
     assert out["broken"][0] == 400 and out["broken"][1]["error"].startswith("broken.exr: ")
     assert out["too large"][0] == 413 and "64x32" in out["too large"][1]["error"]
-    for status, body in out.values():
+    for _status, body in out.values():
         assert "\n" not in body["error"] and ".upload-" not in body["error"], body
     environments = editor.folder / "environments"
     assert not environments.exists() or not list(environments.iterdir())
@@ -99,7 +99,7 @@ def test_start_from_an_hdri_drag_it_and_go_back(editor, dist, sunset, monkeypatc
             based.append(editor.design.base)
             before_drag = list(shaded)
             await c.send({"type": "rotate.start", "point": grab.tolist(), "eye": EYE})
-            frames = []
+            frames: list[dict] = []
             for t in np.linspace(0.25, 1.0, 4):
                 move = await c.send({"type": "rotate.move",
                                      "point": (grab + t * (drop - grab)).tolist()})
@@ -113,8 +113,9 @@ def test_start_from_an_hdri_drag_it_and_go_back(editor, dist, sunset, monkeypatc
             back = (await c.until(lambda m: m["type"] == "fixed"))[-1]
             undo_base = await c.change({"type": "undo"})
             dropped = (await c.until(lambda m: m["type"] == "fixed"))[-1]
-            return (initial, answer, bad, started, first, before_drag, frames, during_drag, released,
-                    after, late, undo_drag, back, undo_base, dropped, srv.running.session.stats)
+            return (initial, answer, bad, started, first, before_drag, frames, during_drag,
+                    released, after, late, undo_drag, back, undo_base, dropped,
+                    srv.running.session.stats)
 
     (initial, answer, bad, started, first, before_drag, frames, during_drag, released, after, late,
      undo_drag, back, undo_base, dropped, stats) = run(go())

@@ -37,6 +37,8 @@ export interface Hooks {
   horizonRow(): number | null;
   cameraLocked(): boolean;
   groundWithout(): [number, number, number] | null;
+  /** Whether the base HDRI's fixed layer is shown (a 'fixed' frame at the lights' rotation). */
+  fixedVisible(): boolean;
   readPixels(): { width: number; height: number; rgba: string };
 }
 
@@ -77,6 +79,7 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
     horizonRow: () => view.plate.horizonRow,
     cameraLocked: () => store.cameraLocked,
     groundWithout: () => view.prt?.groundWithout() ?? null,
+    fixedVisible: () => view.prt?.fixedVisible ?? false,
     readPixels: () => {
       // render and read in the same task: the drawing buffer still holds the frame
       view.renderNow();
