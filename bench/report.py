@@ -20,6 +20,7 @@ TITLES = {
     "rotation": "Rotation (section 4.3 drag)",
     "forward": "Forward render per frame",
     "export": "Export",
+    "base": "Base HDRI at full resolution (issue 14)",
     "composite": "Composite into a photo",
     "peer": "Target matching and the Mitsuba 3 peer",
 }

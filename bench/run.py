@@ -26,7 +26,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 # ruff: noqa: E402
-from bench import browser, output, peer, precompute, report, solve, tables
+from bench import base, browser, output, peer, precompute, report, solve, tables
 from bench.common import Results, log, machine_facts
 from envpaint.design import Design
 from envpaint.materials.brdf import GGX
@@ -34,8 +34,10 @@ from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import default_scene
 
 SECTIONS = ("limits", "precompute", "tables", "solve", "stroke", "rotation", "forward",
-            "export", "composite", "peer")
-QUICK_SKIPS = {"tables"}  # the precompute's breakdown already times the one table quick mode uses
+            "export", "base", "composite", "peer")
+# tables: the precompute's breakdown already times the one table quick mode uses;
+# base: 4k and 8k exports (tests/base/test_bench_base.py runs it small)
+QUICK_SKIPS = {"tables", "base"}
 DEFAULT_DOC = ROOT / "docs" / "benchmarks.md"
 
 
@@ -75,7 +77,7 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     guarded("tables", lambda: tables.run_tables(results, quick))
 
     designs: dict[int, Design] = {}
-    sizes = {162} if only & {"solve", "stroke", "rotation", "forward", "export",
+    sizes = {162} if only & {"solve", "stroke", "rotation", "forward", "export", "base",
                              "composite"} else set()
     if not quick:
         sizes |= {642} if only & {"solve", "stroke", "rotation", "forward"} else set()
@@ -113,6 +115,7 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
     guarded("export", lambda: output.run_export(results, designs[162], tmp, (1024, 2048)
                                                 if quick else (1024, 2048, 4096),
                                                 2 if quick else 5))
+    guarded("base", lambda: base.run_base(results, designs[162], tmp, quick=quick, rng=rng))
     guarded("composite", lambda: output.run_composite(
         results, designs[162], ((480, 320),) if quick else ((960, 540), (1920, 1080)),
         2 if quick else 3))
