@@ -17,7 +17,7 @@ from pathlib import Path
 from envpaint import cliargs
 from envpaint.cliargs import Parser, finite, whole
 from envpaint.errors import EnvpaintError
-from envpaint.filetypes import MESH
+from envpaint.filetypes import ENVIRONMENT, MESH
 from envpaint.io.envmap import PRESETS
 from envpaint.io.history import DEFAULT_KEEP
 from envpaint.io.images import LOAD_TYPES, SAVE_TYPES
@@ -50,6 +50,8 @@ def _load(args: argparse.Namespace):
         lighting = dataclasses.replace(project.lighting, bounces=args.bounces)
         project = dataclasses.replace(project, lighting=lighting)
     design = design_from_project(project, progress=_progress(args))
+    if getattr(args, "base_map", None) is not None:  # --base: the strokes on this HDRI
+        design.set_base(args.base_map)
     return project, design
 
 
@@ -73,10 +75,22 @@ def _print_attainment(design) -> None:
     print(attainment(design).table())
 
 
+def _check_base(args: argparse.Namespace) -> None:
+    """--base loaded now: a bad HDRI is refused before the precompute."""
+    if args.base_preset is not None and args.base is None:
+        raise cliargs.Usage(f"--base-preset {args.base_preset} applies to --base, which is "
+                            "not given")
+    if args.base is not None:
+        from envpaint.base.image import BaseMap
+
+        args.base_map = BaseMap.load(args.base, args.base_preset or "mitsuba")
+
+
 def check_solve(args: argparse.Namespace) -> None:
     if args.half and Path(args.output).suffix.lower() != ".exr":
         raise cliargs.Usage("--half applies to an .exr output only")
     cliargs.writable_file(args.output)
+    _check_base(args)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -117,6 +131,7 @@ def check_export(args: argparse.Namespace) -> None:
     if args.half and "exr" not in args.formats:
         raise cliargs.Usage("--half applies to the exr format, which --formats leaves out")
     cliargs.writable_folder(args.output)
+    _check_base(args)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -160,6 +175,14 @@ def _env_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--half", action="store_true", help="half-float EXR (smaller file)")
 
 
+def _base_options(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--base", metavar="HDRI", type=cliargs.suffixes(ENVIRONMENT.endings),
+                   help="start from this HDR environment map (.exr or .hdr, lat-long) instead "
+                   "of the project's prior: kept at full resolution, the strokes paint on it")
+    s.add_argument("--base-preset", choices=PRESETS,
+                   help="layout of --base: mitsuba (default), threejs or blender")
+
+
 def _add_commands(sub: argparse._SubParsersAction) -> None:
     def command(name: str, help_: str, fn: Callable, check: Callable | None = None,
                 project: str | None = "required") -> argparse.ArgumentParser:
@@ -181,6 +204,7 @@ def _add_commands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("-o", "--output", required=True, metavar="OUT",
                    type=cliargs.suffixes((".exr", ".hdr")), help="OUT.exr or OUT.hdr")
     _env_options(s)
+    _base_options(s)
     s = command("render", "render the project's camera view", cmd_render, check_render)
     s.add_argument("-o", "--output", required=True, metavar="OUT",
                    type=cliargs.suffixes(SAVE_TYPES), help="OUT.png, OUT.exr or OUT.hdr")
@@ -197,11 +221,13 @@ def _add_commands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--formats", nargs="+", default=["exr", "hdr"], choices=["exr", "hdr"],
                    help="environment map formats to write (default: exr hdr)")
     _env_options(s)
+    _base_options(s)
     s = command("demo", "solve the bundled example and write env.exr and preview.png",
                 cmd_export, check_export, project=None)
     _export_options(s, default="envpaint-demo")
     s.add_argument("--width", type=ENV_WIDTH, default=2048, metavar="W", help=WIDTH_HELP)
-    s.set_defaults(project=None, formats=["exr"], half=False, preset="mitsuba")
+    s.set_defaults(project=None, formats=["exr"], half=False, preset="mitsuba", base=None,
+                   base_preset=None)
     _add_serve(sub)
 
 

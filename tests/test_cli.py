@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from envpaint.cli import main
-from envpaint.io.exr import load_exr
+from envpaint.io.exr import load_exr, save_exr
 from envpaint.workflow import example_project_path
 from tests.tolerance import close
 
@@ -48,6 +48,22 @@ def test_solve_render_export(tmp_path):
                  "--width", "128", "--preset", "blender"]) == 0
     assert {p.name for p in (tmp_path / "out").iterdir()} == {"env.exr", "env.hdr",
                                                                "preview.png"}
+
+
+def test_solve_from_a_base_hdri(tmp_path):
+    """--base: an unpainted design exports the HDRI itself (in its own layout, Blender's)."""
+    from tests.base import maps
+    from tests.base.compare import near, peak_ratio, relative_l1
+
+    project = _bad_project(tmp_path, lambda doc: doc.__setitem__("strokes", []))
+    expected = maps.write(tmp_path / "sky.exr", "sunset", 512, preset="blender")
+    assert main(["--quiet", "solve", str(project), "-o", str(tmp_path / "env.exr"),
+                 "--width", "512", "--preset", "blender", "--base", str(tmp_path / "sky.exr"),
+                 "--base-preset", "blender"]) == 0
+    env = load_exr(tmp_path / "env.exr")
+    assert relative_l1(env, expected, "blender") <= 0.02
+    sun = near(maps.SUN_DIRECTION, "blender", 512, 256, 2.0)
+    assert abs(peak_ratio(env, expected, sun) - 1.0) <= 0.05
 
 
 def _bad_project(tmp_path, edit) -> Path:
@@ -213,6 +229,20 @@ BAD_ARGS = {  # case: (arguments, what the one line must say); {tmp}: the test's
     "solve -o in a missing folder": (["solve", P, "-o", "{tmp}/no/env.exr"],
                                      "cannot write: the folder {tmp}/no does not exist"),
     "solve -o is a folder": (["solve", P, "-o", "{tmp}/dir.exr"], "a folder is there"),
+    "solve --base .png": (["solve", P, "-o", "{tmp}/e.exr", "--base", "{tmp}/t.png"],
+                          "--base: {tmp}/t.png: the name must end in .exr or .hdr"),
+    "solve --base missing": (["solve", P, "-o", "{tmp}/e.exr", "--base", "{tmp}/none.exr"],
+                             "none.exr: EXR: cannot read file: No such file"),
+    "solve --base not an EXR": (["solve", P, "-o", "{tmp}/e.exr", "--base", "{tmp}/bad.exr"],
+                                "bad.exr: EXR: not an OpenEXR file"),
+    "solve --base negative": (["solve", P, "-o", "{tmp}/e.exr", "--base", "{tmp}/neg.exr"],
+                              "neg.exr: an environment map needs finite radiance >= 0"),
+    "solve --base-preset without --base": (["solve", P, "-o", "{tmp}/e.exr", "--base-preset",
+                                            "blender"], "--base-preset blender applies to --base"),
+    "solve --base-preset maya": (["solve", P, "-o", "{tmp}/e.exr", "--base", "{tmp}/neg.exr",
+                                  "--base-preset", "maya"], "invalid choice: 'maya'"),
+    "export --base .hdr missing": (["export", P, "-o", "{tmp}/o", "--base", "{tmp}/none.hdr"],
+                                   "none.hdr: "),
     "render --env-preset maya without --env": (["render", P, "-o", "{tmp}/r.png", "--env-preset",
                                                 "maya"], "invalid choice: 'maya'"),
     "render --env-preset without --env": (["render", P, "-o", "{tmp}/r.png", "--env-preset",
@@ -295,6 +325,10 @@ def _inputs(tmp_path: Path) -> None:
     (tmp_path / "notes.txt").write_text("not an image\n")
     (tmp_path / "t.png").write_text("not an image\n")
     (tmp_path / "dir.exr").mkdir()
+    (tmp_path / "bad.exr").write_text("not an exr\n")
+    negative = np.ones((8, 16, 3), np.float32)
+    negative[2, 3, 0] = -1.0
+    save_exr(tmp_path / "neg.exr", negative)
     write_small_project(tmp_path / "c", {"plate": "plate.png"})
     Image.new("RGB", (32, 24), (90, 120, 150)).save(tmp_path / "c" / "plate.png")
 
