@@ -47,6 +47,7 @@ class BaseMap:
             raise InputError("an environment map needs finite radiance >= 0", source)
         self.image, self.preset, self.source = img, preset, source
         self._reduced: dict[int, BaseMap] = {}
+        self._centroids: dict[int, tuple[F64, F64, F32]] = {}
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], preset: str = "mitsuba") -> BaseMap:
@@ -102,6 +103,17 @@ class BaseMap:
         """Quadrature (dirs (m, 3), solid angles (m,), values (m, 3)) in the map's frame."""
         return environment_samples(self.image, self.preset, source=self.source)
 
+    def reduced_samples(self, width: int) -> tuple[F64, F64, F32]:
+        """``reduced(width).samples()``, each texel placed at the centroid of the power it
+        holds rather than at its centre: a sun smaller than a texel stays where it is."""
+        key = -width
+        if key not in self._centroids:
+            dirs, omega, values = self.reduced(width).samples()
+            if self.width > width:
+                dirs = _power_centroids(self.image, self.preset, width, dirs)
+            self._centroids[key] = (dirs, omega, values)
+        return self._centroids[key]
+
     def _bilinear(self, d: F64) -> F32:
         img, (height, width) = self.image, self.image.shape[:2]
         u, t = directions_to_preset_uv(self.preset, d)
@@ -118,14 +130,35 @@ class BaseMap:
         return top * (1 - fy) + bottom * fy
 
 
+def _blocks(preset: str, w: int, h: int, width: int) -> tuple[NDArray, NDArray, F64]:
+    """The block edges of ``_area_reduce`` (rows, columns) and the texels' solid angles."""
+    height = max(3, round(width * h / w))
+    cols = np.linspace(0, w, width + 1).astype(np.int64)[:-1]
+    rows = np.linspace(0, h, height + 1).astype(np.int64)[:-1]
+    return rows, cols, preset_solid_angles(preset, w, h).astype(np.float64)
+
+
+def _power_centroids(image: F32, preset: str, width: int, centres: F64) -> F64:
+    """Per block of ``_area_reduce``: the unit mean direction weighted by luminance times
+    solid angle, (m, 3); the block's centre where it holds no power."""
+    h, w = image.shape[:2]
+    rows, cols, omega = _blocks(preset, w, h, width)
+    weight = (image @ np.array([0.2126, 0.7152, 0.0722], np.float32)) * omega
+    out = np.empty((len(rows), len(cols), 3))
+    for r0, r1 in zip(rows, [*rows[1:], h], strict=True):  # by bands: no (H, W, 3) float64
+        d = preset_directions(preset, w, h, rows=(int(r0), int(r1)))
+        band = (d * weight[r0:r1, :, None]).sum(axis=0)  # (W, 3)
+        out[np.searchsorted(rows, r0)] = np.add.reduceat(band, cols, axis=0)
+    norm = np.linalg.norm(out, axis=2, keepdims=True).reshape(-1, 1)
+    flat = out.reshape(-1, 3)
+    return np.where(norm > 1e-30, flat / np.maximum(norm, 1e-30), centres)
+
+
 def _area_reduce(image: F32, preset: str, width: int) -> F32:
     """Solid-angle-weighted means over blocks of texels: a (ceil, width) image whose
     radiance integrates like the input's (the power of a small sun is kept)."""
     h, w = image.shape[:2]
-    height = max(3, round(width * h / w))
-    omega = preset_solid_angles(preset, w, h).astype(np.float64)
-    cols = np.linspace(0, w, width + 1).astype(np.int64)[:-1]
-    rows = np.linspace(0, h, height + 1).astype(np.int64)[:-1]
+    rows, cols, omega = _blocks(preset, w, h, width)
     weighted = image.astype(np.float64) * omega[..., None]
     power = np.add.reduceat(np.add.reduceat(weighted, rows, axis=0), cols, axis=1)
     area = np.add.reduceat(np.add.reduceat(omega, rows, axis=0), cols, axis=1)

@@ -46,9 +46,25 @@ class FixedLayer:
     def quadrature(self, width: int) -> tuple[F64, F64, F64]:
         """F_R on an area-reduced copy of the base: world dirs (m, 3), solid angles (m,)
         and values (m, 3), the texels' means (a small sun keeps its power)."""
-        dirs, omega, values = self.base.reduced(width).samples()
+        dirs, omega, values = self.base.reduced_samples(width)
         world = dirs @ self.rotation.T
         return world, omega, (values - self._lobes(world)).astype(np.float64)
+
+    def unoccluded_irradiance(self, normals: F64, width: int) -> F32:
+        """E(n) = int F_R max(0, n . w) dw (m, 3) float32: the base by quadrature on its
+        ``width``-wide reduction (texels at their power's centroids), minus the lobes'
+        part exactly, sum_j q_j C(n . xi_j) (materials/tables.clamped_cosine)."""
+        from envpaint.materials.tables import clamped_cosine
+
+        dirs, omega, values = self.base.reduced_samples(width)
+        world = (dirs @ self.rotation.T).astype(np.float32)
+        power = (omega[:, None] * values).astype(np.float32)
+        out = np.empty((len(normals), 3), np.float32)
+        for s in range(0, len(normals), 4096):
+            n = np.asarray(normals[s : s + 4096], np.float64)
+            lobes = clamped_cosine(self.basis.sharpness, n @ self.basis.centres.T) @ self.lobes
+            out[s : s + 4096] = np.maximum(n.astype(np.float32) @ world.T, 0.0) @ power - lobes
+        return out
 
     def raster(self, width: int, height: int, preset: str = "mitsuba", *,
                reduced: int | None = None) -> F32:
@@ -99,6 +115,6 @@ def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> F64:
     an area-reduced copy ``width`` wide (the lobes are 20 degrees wide at 162)."""
     from envpaint.maths.qp import solve_nonnegative
 
-    dirs, omega, values = base.reduced(width).samples()
+    dirs, omega, values = base.reduced_samples(width)
     moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
     return solve_nonnegative(basis.gram, moments)
