@@ -1,14 +1,21 @@
 """The exact shading of the fixed layer F_R (base/layer.py) at every vertex.
 
-Diffuse, view-independent: the irradiance I_x of F_R with visibility, then interreflected
-with the precompute's bounce matrix like the lobes' D (Sloan et al. 2002):
+Diffuse, view-independent. F_R = B(R^T w) - q . G, and the lobes' part goes through the
+transfer's own D (bounces included), so that unpainted, lobes plus fixed layer shade B
+itself and D's quadrature error cancels (it did not when F_R was integrated alone: the
+negative ring F_R has around a sun cancels the lobes' blurred sun, 10 % mean error):
 
-    I_x = E(n_x) - sum_s blocked(x, d_s) max(0, n_x . d_s) w_s
+    I_x = bounce(I_x(B)) - D_x q
+    I_x(B) = sum_peak max(0, n . d_t) P_t open(x, d_t)
+           + sum_cells max(0, n . c_q) P_q - sum_k blocked_xk max(0, n . w_k) P_k
 
-E is the unoccluded irradiance, integrated on a 128-wide area-reduced copy of F; the
-blocked part is estimated with occlusion rays along the layer's importance directions
-d_s (weights w_s, drawn by |F|, so a sun casts a sharp shadow). A vertex's Lambertian
-radiance is albedo / pi * I.
+on a 512-wide area-reduced B: the peak texels (each holding more than a tenth of a
+precompute direction's mean power: a sun, a softbox) are cast as occlusion rays (at most
+256, drawn stratified by power), so a sun casts a sharp shadow; the rest is integrated
+unoccluded on 1024 Fibonacci cells at their power centroids, and its blocked part on the
+precompute's own 2K directions and blocked bits (P_k the power of the texels nearest
+w_k). ``unoccluded`` is E(n_x) of F_R (the lobes' part exactly, with
+materials/tables.clamped_cosine). A Lambertian vertex's radiance is albedo / pi * I.
 
 Glossy, per component p of the vertex's material (prefilter.py):
 
@@ -29,12 +36,15 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
-from envpaint.base.layer import GLOSSY_WIDTH, IRRADIANCE_WIDTH, FixedLayer
+from envpaint.base.layer import GLOSSY_WIDTH, FixedLayer
 from envpaint.base.prefilter import albedo_at, blur, directional_albedo, lobe_width
 from envpaint.cores import default_threads
 from envpaint.io.envmap import sample_preset
 from envpaint.materials.brdf import Material
+from envpaint.materials.tables import clamped_cosine
+from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.precompute.bounce import interreflect, vertex_albedo
 from envpaint.precompute.diffuse import RAY_OFFSET
 from envpaint.precompute.raycast import RayCaster
@@ -48,13 +58,24 @@ BROAD = 0.4
 #: the sharpest visibility weight the 2K precompute directions resolve
 VIS_SHARPNESS = 56.0
 CHUNK = 4096
+#: width of the area-reduced base the diffuse integrals read (texels of 0.7 degrees)
+DIFFUSE_WIDTH = 512
+#: a texel holding more power than this share of a precompute direction's mean is a peak
+#: (about 25 times the map's mean radiance: a sun, the studio's softboxes, not a sky)
+PEAK_SHARE = 0.1
+#: at most this many peak texels are traced (more are drawn stratified by power)
+PEAK_RAYS = 256
+#: cells of the unoccluded quadrature of the rest
+UNOCCLUDED_CELLS = 1024
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 class FixedShading:
     """The fixed layer's shading on a transfer's scene.
 
     irradiance (N, 3) float32: I_x, bounces included; diffuse (N, 3): albedo / pi I_x;
-    unoccluded (N, 3): E(n_x), the irradiance were nothing in the way.
+    unoccluded (N, 3): E(n_x), the irradiance were nothing in the way (``unoccluded_at``
+    for any normal).
     Per scene object (None where it has no glossy part): ``glossy_maps`` the blurred F_R
     per narrow component, (C, h, w, 3) float32 in the Mitsuba layout (zeros for broad
     components), ``albedo_tables`` (C, 64) a_p, ``narrow`` (C,) bool and ``vis_sharpness``
@@ -65,12 +86,14 @@ class FixedShading:
                  bounces: int = 0, bounce_matrix: sp.csr_matrix | None = None) -> None:
         self.transfer, self.layer = transfer, layer
         scene = transfer.scene
-        direct = self._direct_irradiance(caster)
+        base = self._base_irradiance(caster)  # float64: it cancels against D q
         albedo = vertex_albedo(scene)
         if bounces and bounce_matrix is not None:
+            direct = base.astype(np.float32)
             total = interreflect(direct, bounce_matrix, albedo, bounces)
-            direct = total if total.ndim == 2 else np.einsum("ncc->nc", total)
-        self.irradiance = np.ascontiguousarray(direct, np.float32)
+            total = total if total.ndim == 2 else np.einsum("ncc->nc", total)
+            base = base + (total - direct)  # the bounced light alone, in float32
+        self.irradiance = np.ascontiguousarray(base - self._lobe_irradiance(), np.float32)
         self.diffuse = (albedo / np.pi * self.irradiance).astype(np.float32)
         self.glossy_maps: list[F32 | None] = []
         self.albedo_tables: list[F32 | None] = []
@@ -96,32 +119,64 @@ class FixedShading:
             self.vis_sharpness.append(np.minimum(1.0 / sigma**2, VIS_SHARPNESS))
 
     # -- diffuse ----------------------------------------------------------------------
-    def _direct_irradiance(self, caster: RayCaster) -> F32:
-        scene = self.transfer.scene
-        qdirs, omega, values = self.layer.quadrature(IRRADIANCE_WIDTH)
-        q_dirs32 = qdirs.astype(np.float32)
-        q_power = (omega[:, None] * values).astype(np.float32)
-        sdirs, weights = self.layer.importance
-        s_dirs32, s_w32 = sdirs.astype(np.float32), weights.astype(np.float32)
+    def _base_irradiance(self, caster: RayCaster) -> F64:
+        """I_x(B) (N, 3) without bounces, and ``unoccluded`` E(n_x) of F_R."""
+        t, layer = self.transfer, self.layer
+        scene = t.scene
+        dirs, omega, values = layer.base.reduced(DIFFUSE_WIDTH).samples()
+        world = dirs @ layer.rotation.T
+        power = omega[:, None] * values.astype(np.float64)
+        size = power @ LUMINANCE
+        rest, peak, scale = _peak_texels(size, len(t.directions))
+        p_dirs, p_power = world[peak], power[peak] * scale[:, None]
+        p_dirs32, p_power32 = p_dirs.astype(np.float32), p_power.astype(np.float32)
+        q_dirs, q_power = _cells(world[rest], size[rest], power[rest],
+                                 fibonacci_sphere(UNOCCLUDED_CELLS))
+        _, k_power = _cells(world[rest], size[rest], power[rest], t.directions)
+        # the unoccluded quadrature: the rest's cells and the peak texels, one set
+        self._open = (np.vstack([q_dirs, p_dirs]), np.vstack([q_power, p_power]))
+        k_dirs32, k_power32 = t.directions.astype(np.float32), k_power.astype(np.float32)
         offset = np.float32(RAY_OFFSET * scene.extent)
         points = scene.vertices.astype(np.float32)
         normals = scene.normals.astype(np.float32)
-        out = np.empty((scene.n_vertices, 3), np.float32)
-        self.unoccluded = np.empty_like(out)  # E(n_x): the irradiance with nothing in the way
+        out = np.empty((scene.n_vertices, 3))
+        self.unoccluded = np.empty((scene.n_vertices, 3), np.float32)
         for s in range(0, scene.n_vertices, CHUNK):
             n = normals[s : s + CHUNK]
-            out[s : s + CHUNK] = self.unoccluded[s : s + CHUNK] = (
-                np.maximum(n @ q_dirs32.T, 0.0) @ q_power)
-            if len(sdirs) == 0:
-                continue
-            cos = n @ s_dirs32.T  # (m, M)
+            unoccluded = self._unoccluded_base(scene.normals[s : s + CHUNK])
+            self.unoccluded[s : s + CHUNK] = unoccluded - self._unoccluded_lobes(
+                scene.normals[s : s + CHUNK])
+            bits = np.unpackbits(t.blocked[s : s + CHUNK], axis=1,
+                                 count=len(t.directions)).astype(np.float32)
+            blocked = (bits * np.maximum(n @ k_dirs32.T, 0.0)) @ k_power32
+            cos = n @ p_dirs32.T  # (m, M)
             vi, ki = np.nonzero(cos > 0)
-            origins = (points[s : s + CHUNK] + offset * n)[vi]
-            hit = caster.occluded(origins, s_dirs32[ki])
-            blocked = np.zeros(cos.shape, np.float32)
-            blocked[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
-            out[s : s + CHUNK] -= blocked @ s_w32
+            hit = caster.occluded((points[s : s + CHUNK] + offset * n)[vi], p_dirs32[ki])
+            shadow = np.zeros(cos.shape, np.float32)
+            shadow[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
+            out[s : s + CHUNK] = unoccluded - blocked - shadow @ p_power32
         return out
+
+    def unoccluded_at(self, normals: F64) -> F32:
+        """E(n) (m, 3) of F_R for any normals (m, 3), as ``unoccluded`` holds it at the
+        vertices: what a surface of that normal receives with nothing in the way."""
+        n = np.asarray(normals, np.float64).reshape(-1, 3)
+        return (self._unoccluded_base(n) - self._unoccluded_lobes(n)).astype(np.float32)
+
+    def _unoccluded_base(self, n: F64) -> F64:
+        dirs, power = self._open
+        return np.maximum(n @ dirs.T, 0.0) @ power
+
+    def _unoccluded_lobes(self, n: F64) -> F64:
+        basis = self.layer.basis
+        return clamped_cosine(basis.sharpness, n @ basis.centres.T) @ self.layer.lobes
+
+    def _lobe_irradiance(self) -> F64:
+        """D q (N, 3): the lobes' part of F_R through the transfer's own D (bounced)."""
+        t, q = self.transfer, self.layer.lobes
+        if t.diffuse_rgb is not None:
+            return np.einsum("njc,jc->nc", t.diffuse_rgb, q)
+        return t.diffuse.astype(np.float64) @ q
 
     # -- glossy -----------------------------------------------------------------------
     def radiance(self, ids: I64, eye: F64) -> F64:
@@ -197,3 +252,33 @@ def _lobe_colours(material: Material, local: I64) -> F64:
         return np.asarray(per_vertex[1][local], np.float64)
     lobes = np.asarray(material.lobe_colours, np.float64)
     return np.broadcast_to(lobes, (len(local), *lobes.shape))
+
+
+def _peak_texels(size: F64, directions: int) -> tuple[NDArray[np.bool_], I64, F64]:
+    """The peak: texels each holding more than PEAK_SHARE of a precompute direction's mean
+    power ``size`` (luminance times solid angle). Returns the rest (a mask), the peak
+    texels to trace (P,) and their weights (P,): all of them with weight 1, or when there
+    are more than PEAK_RAYS, PEAK_RAYS drawn stratified by power (deterministic), each
+    standing for its share of the peak's power."""
+    total = float(size.sum())
+    rest = size <= PEAK_SHARE * total / directions
+    peak = np.flatnonzero(~rest)
+    if len(peak) <= PEAK_RAYS:
+        return rest, peak, np.ones(len(peak))
+    cdf = np.cumsum(size[peak])
+    picks = np.searchsorted(cdf, (np.arange(PEAK_RAYS) + 0.5) * (cdf[-1] / PEAK_RAYS))
+    texels, hits = np.unique(np.minimum(picks, len(peak) - 1), return_counts=True)
+    weights = hits * (cdf[-1] / PEAK_RAYS) / size[peak[texels]]
+    return rest, peak[texels], weights.astype(np.float64)
+
+
+def _cells(dirs: F64, size: F64, power: F64, centres: F64) -> tuple[F64, F64]:
+    """Texels gathered to their nearest of ``centres`` (k, 3): each cell's power (k, 3)
+    and the centroid of its luminance (k, 3), the centre where it holds none."""
+    _, cell = cKDTree(centres).query(dirs)
+    k = len(centres)
+    summed: F64 = np.stack([np.bincount(cell, power[:, c], minlength=k) for c in range(3)], 1)
+    moment = np.stack([np.bincount(cell, size * dirs[:, c], minlength=k) for c in range(3)], 1)
+    norm = np.linalg.norm(moment, axis=1, keepdims=True)
+    centroid = np.divide(moment, norm, out=centres.copy(), where=norm > 1e-30)
+    return centroid, summed

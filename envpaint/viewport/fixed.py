@@ -27,7 +27,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.base.layer import IRRADIANCE_WIDTH
 from envpaint.design import Design
 from envpaint.errors import InputError
 from envpaint.viewport.payload import ground_arrays
@@ -110,10 +109,7 @@ def _ground_without(design: Design, fixed: Any, diffuse: NDArray[np.float32]
     flags = np.zeros(design.scene.n_vertices, np.uint8)
     if ground is None:
         return None, flags
-    dirs, omega, values = fixed.layer.quadrature(IRRADIANCE_WIDTH)
-    power = (omega[:, None] * values).astype(np.float32)
-    normal = np.asarray(ground["normal"], np.float32)
-    irradiance = np.maximum(dirs.astype(np.float32) @ normal, 0.0) @ power
+    irradiance = fixed.unoccluded_at(np.asarray(ground["normal"], np.float64))[0]
     k = ground["object"]
     albedo = np.asarray(design.scene.objects[k].material.albedo, np.float32)
     without = (albedo / np.float32(np.pi) * irradiance).astype(np.float32)
