@@ -27,6 +27,10 @@ from envpaint.base.image import BaseMap
 from envpaint.base.layer import FixedLayer, base_projection
 from envpaint.base.shading import FixedShading
 from envpaint.errors import StrokeError
+from envpaint.lights.field import radiance as light_radiance
+from envpaint.lights.placed import PlacedLight, rotated
+from envpaint.lights.placement import place
+from envpaint.lights.shapes import Light
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.rotation import DragSolver, euler_derivatives, euler_matrix
@@ -41,6 +45,8 @@ from envpaint.strokes import Stroke, coverage
 from envpaint.transfer import SceneTransfer
 
 F64 = NDArray[np.float64]
+#: width of the map placed lights are drawn into for shading when there is no base
+LIGHTS_WIDTH = 2048
 
 
 class Design:
@@ -69,6 +75,7 @@ class Design:
         self.rotation = np.zeros(3)
         self._rotation_operator: tuple[tuple[float, ...], F64] = ((), np.eye(self.basis.size))
         self.base: BaseMap | None = None  # a full-resolution HDRI under the lights
+        self.lights: dict[str, PlacedLight] = {}  # placed lights, fixed in the solve
         self._fixed: dict[tuple[float, ...], FixedShading] = {}
         self._fixed_lock = threading.Lock()
         self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
@@ -96,10 +103,72 @@ class Design:
             self.solver.prior = base_projection(base, self.basis)
         self._rebuild()  # the strokes' targets depend on the base
 
+    # -- placed lights -----------------------------------------------------------------
+    def add_light(self, light_id: str, light: Light, *, name: str = "",
+                  hidden: bool = False) -> F64:
+        """Add (or replace, by id) a placed light, in the environment's frame, and re-solve:
+        the strokes solve for what the lights do not already give."""
+        self.lights[light_id] = PlacedLight(light, name, hidden)
+        return self._lights_changed()
+
+    def update_light(self, light_id: str, **changes: Any) -> F64:
+        """Change a light's fields (Light's), ``name`` or ``hidden``, and re-solve."""
+        if light_id not in self.lights:
+            raise StrokeError(f"no light with id {light_id!r}")
+        placed = self.lights[light_id]
+        own = {k: changes.pop(k) for k in ("name", "hidden") if k in changes}
+        light = dataclasses.replace(placed.light, **changes) if changes else placed.light
+        self.lights[light_id] = dataclasses.replace(placed, light=light, **own)
+        return self.coefficients if set(own) <= {"name"} and not changes else (
+            self._lights_changed())
+
+    def remove_light(self, light_id: str) -> F64:
+        if self.lights.pop(light_id, None) is None:
+            raise StrokeError(f"no light with id {light_id!r}")
+        return self._lights_changed()
+
+    def placed_light(self, method: str, point: F64, normal: F64, eye: F64,
+                     **shape: Any) -> Light:
+        """A light placed from a clicked surface point as it shows now (envpaint.lights
+        .place: reflection, illumination or rim), returned in the environment's frame."""
+        x, y, z = (float(c) for c in place(method, point, normal, eye=eye))
+        world = Light(centre=(x, y, z), **shape)
+        return rotated(world, euler_matrix(self.rotation).T)
+
+    def shown_lights(self, angles: F64 | None = None) -> list[Light]:
+        """The lights not hidden, as they show under rotation ``angles`` (the design's)."""
+        r = euler_matrix(self.rotation if angles is None else np.asarray(angles, np.float64))
+        return [rotated(p.light, r) for p in self.lights.values() if not p.hidden]
+
+    def _lights_changed(self) -> F64:
+        with self._fixed_lock:
+            self._fixed.clear()
+        self._rebuild()
+        return self.coefficients
+
+    def _layer_map(self) -> tuple[BaseMap, F64]:
+        """The map the fixed layer reads (the base, with the lights drawn into it) and the
+        lobes it takes off (the base's projection; none without a base)."""
+        lights = [p.light for p in self.lights.values() if not p.hidden]
+        base = self.base
+        if not lights:
+            assert base is not None
+            return base, self.solver.prior
+        from envpaint.lights import add_lights
+
+        if base is None:
+            image = np.zeros((LIGHTS_WIDTH // 2, LIGHTS_WIDTH, 3), np.float32)
+            add_lights(image, lights, "mitsuba")
+            return BaseMap(image, "mitsuba"), np.zeros_like(self.solver.prior)
+        image = base.image.copy()
+        add_lights(image, lights, base.preset)
+        return BaseMap(image, base.preset, source=base.source), self.solver.prior
+
     def fixed_at(self, angles: F64 | None = None) -> FixedShading | None:
-        """The base's fixed-layer shading under rotation ``angles`` (the design's if None);
-        None without a base. Built once per rotation (a few are kept)."""
-        if self.base is None:
+        """The fixed layer's shading (the base's detail and the placed lights) under
+        rotation ``angles`` (the design's if None); None when there is neither. Built once
+        per rotation (a few are kept)."""
+        if self.base is None and not any(not p.hidden for p in self.lights.values()):
             return None
         angles = self.rotation if angles is None else np.asarray(angles, np.float64)
         key = tuple(float(a) for a in angles)
@@ -107,7 +176,8 @@ class Design:
             if key not in self._fixed:
                 if len(self._fixed) >= 4:
                     self._fixed.pop(next(iter(self._fixed)))
-                layer = FixedLayer(self.base, self.basis, self.solver.prior, euler_matrix(angles))
+                image, lobes = self._layer_map()
+                layer = FixedLayer(image, self.basis, lobes, euler_matrix(angles))
                 self._fixed[key] = FixedShading(self.transfer, layer, self.caster,
                                                 bounces=self.bounces,
                                                 bounce_matrix=self._bounce_matrix)
@@ -274,15 +344,29 @@ class Design:
         from envpaint.export import environment_image
 
         change, base = self.change(lights), self.base
-        rotation = euler_matrix(self.rotation)
-        return lambda width, preset: environment_image(self.basis, change, width, preset=preset,
-                                                       base=base, rotation=rotation)
+        rotation, shown = euler_matrix(self.rotation), self.shown_lights()
+        return lambda width, preset: self._with_lights(environment_image(
+            self.basis, change, width, preset=preset, base=base, rotation=rotation),
+            preset, shown)
+
+    @staticmethod
+    def _with_lights(image: NDArray[np.float32], preset: str, lights: list[Light]
+                     ) -> NDArray[np.float32]:
+        """The placed lights drawn sharply into an exported map (in place)."""
+        if lights:
+            from envpaint.lights import add_lights
+
+            add_lights(image, lights, preset)
+        return image
 
     def environment_at(self, dirs: F64) -> F64:
         """The displayed environment's radiance (..., 3) at world directions (..., 3)."""
-        out = self.basis.radiance(self.change(), np.asarray(dirs, np.float64).reshape(-1, 3))
+        flat = np.asarray(dirs, np.float64).reshape(-1, 3)
+        out = self.basis.radiance(self.change(), flat)
         if self.base is not None:
-            out += self.base.evaluate(np.reshape(dirs, (-1, 3)), euler_matrix(self.rotation))
+            out += self.base.evaluate(flat, euler_matrix(self.rotation))
+        for light in self.shown_lights():
+            out += light_radiance(light, flat)
         return np.maximum(out, 0.0).reshape(np.shape(dirs))
 
     def environment(self, width: int, height: int | None = None, *,
@@ -290,8 +374,9 @@ class Design:
         """The displayed environment as a lat-long image (height, width, 3) in a host's layout."""
         from envpaint.export import environment_image
 
-        return environment_image(self.basis, self.change(), width, height, preset=preset,
-                                 base=self.base, rotation=euler_matrix(self.rotation))
+        image = environment_image(self.basis, self.change(), width, height, preset=preset,
+                                  base=self.base, rotation=euler_matrix(self.rotation))
+        return self._with_lights(image, preset, self.shown_lights())
 
 
 def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:
