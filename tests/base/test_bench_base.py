@@ -14,7 +14,7 @@ from envpaint.design import Design
 from envpaint.scene import default_scene
 
 
-@pytest.mark.slow  # ~25 s: two loads, exports and releases on the whole bunny
+@pytest.mark.slow  # ~30 s: two loads, exports and releases on the whole bunny
 def test_base_rows_are_measured(cache, tmp_path: Path) -> None:
     results = Results()
     shared = Design(default_scene(ground_resolution=11), samples=64, cache=cache)
