@@ -13,6 +13,10 @@ export type ClientMessage =
   | StrokeRemove
   | OrphansRemove
   | Undo
+  | LightAdd
+  | LightUpdate
+  | LightRemove
+  | LightPresetApply
   | Redo
   | RotateStart
   | RotateMove
@@ -45,6 +49,19 @@ export type Brush = "diffuse" | "specular";
  */
 export type Vec3 = [number, number, number];
 /**
+ * Where a click places a light (envpaint/lights/placement.py): reflection, its mirror direction (a mirror shows the light's centre at the point); illumination, along the normal; rim, behind the point at a grazing 15 degrees.
+ */
+export type LightMethod = "reflection" | "illumination" | "rim";
+export type LightShape = "rectangle" | "strip" | "disc";
+export type LightPreset = "three-point" | "product-strip" | "soft-overhead";
+/**
+ * Default: the origin.
+ *
+ * @minItems 3
+ * @maxItems 3
+ */
+export type Vec31 = [number, number, number];
+/**
  * Validated per type: one entry in the enum, the allOf and $defs per type.
  */
 export type Material = {
@@ -66,6 +83,13 @@ export type ServerMessage =
   | PlateColour
   | Welcome;
 export type PrtObjectMeta = PrtDiffuseObject | PrtGlossyObject;
+/**
+ * Unit direction, world frame, as shown at the committed rotation.
+ *
+ * @minItems 3
+ * @maxItems 3
+ */
+export type Vec32 = [number, number, number];
 
 /**
  * First message of a connection. The server answers with welcome, then, if the protocol versions agree, scene, state and lighting; otherwise an error saying to reload the page.
@@ -152,6 +176,93 @@ export interface OrphansRemove {
 export interface Undo {
   type: "undo";
   seq: Seq;
+}
+/**
+ * Place a light where a click on the model puts it (the light tool, L): the centre from method, point, normal and eye (world, as shown now); the shape's fields as given, the rest their defaults. One undoable change; fixed in the solve (the strokes solve for the rest) and shaded in a 'fixed' frame. The ack's id is the new light's. Bad values are one error line naming the field.
+ */
+export interface LightAdd {
+  type: "light.add";
+  seq: Seq;
+  method: LightMethod;
+  point: Vec3;
+  normal: Vec3;
+  eye: Vec3;
+  shape?: LightShape;
+  /**
+   * Full angular width, radians (default 30 degrees).
+   */
+  size?: number;
+  /**
+   * Height / width (default: the shape's, 0.15 for a strip).
+   */
+  aspect?: number;
+  /**
+   * Roll about the centre, radians.
+   */
+  rotation?: number;
+  /**
+   * 90->10 % edge width, radians.
+   */
+  softness?: number;
+  colour?: Vec3;
+  intensity?: number;
+  name?: string;
+}
+/**
+ * Change a light: the fields given (world frame, as shown now, like state.lights), one undoable change. Move it by centre (a unit direction: a drag on the map canvas) or by place (a click or drag on the model, placed as light.add does). A drag sends one light.update on release (each is an undo step and a re-solve); the page draws the dragged light itself meanwhile. name and hidden alone do not re-solve the strokes.
+ */
+export interface LightUpdate {
+  type: "light.update";
+  seq: Seq;
+  id: string;
+  centre?: Vec3;
+  place?: LightPlacement;
+  hidden?: boolean;
+  shape?: LightShape;
+  /**
+   * Full angular width, radians (default 30 degrees).
+   */
+  size?: number;
+  /**
+   * Height / width (default: the shape's, 0.15 for a strip).
+   */
+  aspect?: number;
+  /**
+   * Roll about the centre, radians.
+   */
+  rotation?: number;
+  /**
+   * 90->10 % edge width, radians.
+   */
+  softness?: number;
+  colour?: Vec3;
+  intensity?: number;
+  name?: string;
+}
+/**
+ * A click on the model: the surface point, its normal and the eye, world frame; the server places the light's centre by method.
+ */
+export interface LightPlacement {
+  method: LightMethod;
+  point: Vec3;
+  normal: Vec3;
+  eye: Vec3;
+}
+export interface LightRemove {
+  type: "light.remove";
+  seq: Seq;
+  id: string;
+}
+/**
+ * Add a preset's lights, placed relative to the view (from target towards eye, world): three-point (key 45 degrees to the side and above, fill opposite and dimmer, rim behind), product-strip (two tall strips either side and a softbox above), soft-overhead (one big soft disc above). One undoable change; replace: true removes the other lights in the same step. The ack's ids are the new lights'.
+ */
+export interface LightPresetApply {
+  type: "light.preset";
+  seq: Seq;
+  name: LightPreset;
+  eye: Vec3;
+  target?: Vec31;
+  replace?: boolean;
 }
 export interface Redo {
   type: "redo";
@@ -559,7 +670,7 @@ export interface ArrayInfo {
   offset: number;
 }
 /**
- * Binary. arrays.coeffs: (n, 3) float32 displayed (rotated) light coefficients; arrays.env: (h, w, 3) float32 linear lat-long preview in the Mitsuba layout of the displayed environment (a base HDRI's included, at the lights' rotation). seq is the request it answers (-1 if none).
+ * Binary. arrays.coeffs: (n, 3) float32 displayed (rotated) light coefficients; arrays.env: (h, w, 3) float32 linear lat-long preview in the Mitsuba layout of the displayed environment (a base HDRI's and the placed lights included, at the lights' rotation). seq is the request it answers (-1 if none).
  */
 export interface LightingFrame {
   type: "lighting";
@@ -575,7 +686,7 @@ export interface LightingFrame {
   partial?: boolean;
 }
 /**
- * Binary. The base HDRI's fixed layer shaded at rotation (envpaint.viewport.fixed.fixed_payload; docs/viewport.md, The fixed layer), or fixed null without a base. Sent after the scene frame it belongs to (a scene frame drops the page's fixed layer) and whenever it changes; the page shows it while the lighting frame's rotation is this one (hidden during a rotate drag).
+ * Binary. The fixed layer (a base HDRI and the placed lights not hidden) shaded at rotation (envpaint.viewport.fixed.fixed_payload; docs/viewport.md, The fixed layer), or fixed null with neither. Sent after the scene frame it belongs to (a scene frame drops the page's fixed layer) and whenever it changes; the page shows it while the lighting frame's rotation is this one (hidden during a rotate drag).
  */
 export interface FixedFrame {
   type: "fixed";
@@ -663,6 +774,10 @@ export interface StateMessage {
   type: "state";
   revision: number;
   strokes: StrokeState[];
+  /**
+   * The placed lights, in the order added (a preset's in its order).
+   */
+  lights: LightState[];
   canUndo: boolean;
   canRedo: boolean;
   rotation: Vec3;
@@ -730,6 +845,25 @@ export interface StrokeAttainment {
   advice: string[];
 }
 /**
+ * A placed light as it shows now (envpaint/lights/shapes.py): world frame (+Y up) at the committed rotation; angles in radians. size is the full angular width, aspect height/width, rotation the roll about its centre (0: width along the horizon, positive counter-clockwise on the map canvas), softness the 90->10 % edge width; colour x intensity is its radiance.
+ */
+export interface LightState {
+  id: string;
+  /**
+   * The light's own name, or 'Light N' from its id.
+   */
+  name: string;
+  hidden: boolean;
+  shape: LightShape;
+  centre: Vec32;
+  size: number;
+  aspect: number;
+  rotation: number;
+  softness: number;
+  colour: Vec3;
+  intensity: number;
+}
+/**
  * The composite as the engine renders it: the plate's size (GET /api/plate serves it for display) and the camera matched to it (envpaint.composite.render.plate_camera), which the viewport uses while the plate is shown.
  */
 export interface CompositeState {
@@ -758,6 +892,10 @@ export interface Ack {
    * history.keep: a version was added.
    */
   kept?: boolean;
+  /**
+   * light.preset: the new lights' ids.
+   */
+  ids?: string[];
 }
 /**
  * A request failed; nothing changed. message is one line for the user.
@@ -839,7 +977,7 @@ export interface Welcome {
 }
 
 /** The protocol version (x-protocol-version) that hello and welcome carry. */
-export const PROTOCOL_VERSION = 2;
+export const PROTOCOL_VERSION = 3;
 
 /** Requests that may precompute (x-precomputes): the server may answer them with confirm. */
 export const PRECOMPUTING: readonly string[] = ["scene.set","project.open","history.restore","project.example"];
