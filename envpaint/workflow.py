@@ -3,8 +3,9 @@ designer's documents share.
 
 :func:`design_from_project` is the one builder of a Design from a project: load the scene,
 let a caller look at it (``admit``), precompute or load the transfer from the cache, set
-the prior and the rotation, replay the strokes. :func:`scene_key` says which projects can
-share a Design's transfer; :func:`project_with_design` writes a Design back.
+the prior and the rotation, add the placed lights, replay the strokes. :func:`scene_key`
+says which projects can share a Design's transfer; :func:`project_with_design` writes a
+Design back.
 """
 
 from __future__ import annotations
@@ -21,13 +22,15 @@ from envpaint.base.image import BaseMap
 from envpaint.base.layer import base_projection
 from envpaint.design import Design, constant_prior
 from envpaint.errors import ProjectError
+from envpaint.lights.placed import PlacedLight
 from envpaint.materials.brdf import Lambert
 from envpaint.materials.specs import material_from_spec
 from envpaint.maths.solver import SolverSettings
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import Progress
-from envpaint.project import Project, StrokeSpec, resolve_path
+from envpaint.project import LightSpec, Project, StrokeSpec, resolve_path
+from envpaint.project.checks import light_of
 from envpaint.render.camera import Camera
 from envpaint.scene import Scene, ground_plane, load_gltf_objects, load_object
 from envpaint.strokes import Stroke
@@ -83,6 +86,18 @@ def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
                       tuple(_vec3(p) for p in stroke.points), stroke.radius, _vec3(stroke.eye),
                       _vec3(stroke.rotation), stroke.hidden, stroke.strength, stroke.locked,
                       stroke.name, stroke.orphaned)
+
+
+def placed_from_spec(spec: LightSpec) -> PlacedLight:
+    """A project's light entry as the design holds it (environment frame)."""
+    return PlacedLight(light_of(spec, spec.id), spec.name or "", spec.hidden)
+
+
+def light_to_spec(light_id: str, placed: PlacedLight) -> LightSpec:
+    light = placed.light
+    return LightSpec(light_id, placed.name or None, placed.hidden, light.shape,
+                     light.centre, light.size, light.aspect, light.rotation, light.softness,
+                     light.colour, light.intensity)
 
 
 def scene_key(project: Project) -> tuple[Any, ...]:
@@ -146,6 +161,9 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
     else:
         design.set_base(base)
     design.set_rotation(np.array(lit.rotation))
+    for light in lit.lights:  # fixed in the solve: before the strokes that solve around them
+        placed = placed_from_spec(light)
+        design.add_light(light.id, placed.light, name=placed.name, hidden=placed.hidden)
     for i, spec in enumerate(project.strokes):
         design.add_stroke(stroke_from_spec(spec))
         stage("strokes", (i + 1) / len(project.strokes))
@@ -153,8 +171,9 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
 
 
 def project_with_design(project: Project, design: Design) -> Project:
-    """The project updated with the design's strokes and rotation."""
-    lighting = dataclasses.replace(project.lighting,
-                                   rotation=_vec3(design.rotation))
+    """The project updated with the design's strokes, placed lights and rotation."""
+    lights = tuple(light_to_spec(i, p) for i, p in design.lights.items())
+    lighting = dataclasses.replace(project.lighting, rotation=_vec3(design.rotation),
+                                   lights=lights)
     strokes = tuple(stroke_to_spec(s) for s in design.strokes.values())
     return dataclasses.replace(project, lighting=lighting, strokes=strokes)

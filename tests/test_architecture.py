@@ -109,15 +109,19 @@ def test_the_graph_sees_deferred_type_checking_and_relative_imports(tmp_path: Pa
 
 def test_the_project_format_imports_no_feature() -> None:
     """The file-format layers sit below the features: envpaint.io needs nothing above it,
-    envpaint.project only envpaint.io (and the plain modules errors, filetypes)."""
+    envpaint.project only envpaint.io and envpaint.lights (the placed lights' value objects,
+    which check a project's lighting.lights; themselves on envpaint.io alone), and the
+    plain modules errors, filetypes."""
     graph = import_graph()
+    plain = {"envpaint.errors", "envpaint.filetypes"}
     for module in graph:
         below = {layer(m) for m in reachable(graph, module)} - {layer(module)}
         if layer(module) == "envpaint.io":
-            assert below <= {"envpaint.errors", "envpaint.filetypes"}, (module, below)
+            assert below <= plain, (module, below)
+        if layer(module) == "envpaint.lights":
+            assert below <= {"envpaint.io", *plain}, (module, below)
         if layer(module) == "envpaint.project":
-            assert below <= {"envpaint.io", "envpaint.errors", "envpaint.filetypes"}, (
-                module, below)
+            assert below <= {"envpaint.io", "envpaint.lights", *plain}, (module, below)
 
 
 @pytest.mark.parametrize("path", sorted(ENGINE.rglob("*.py")),

@@ -5,17 +5,18 @@ session calls it from its one worker thread). Every applied change is saved to t
 file (atomically) before the method returns; a change that fails, or whose save fails, is
 rolled back, so the design in memory and on disk stay the one last acknowledged.
 
-Undo keeps, per history entry, the whole project (strokes, rotation, prior, scene) and the
-exact solved coefficients: restoring an entry re-applies the difference of stroke sets and
-then puts back the cached coefficients, so an undo is bit-identical to the state it returns
-to (the solver's warm start would otherwise leave round-off differences).
+Undo keeps, per history entry, the whole project (strokes, placed lights, rotation, prior,
+scene) and the exact solved coefficients: restoring an entry re-applies the difference of
+light and stroke sets and then puts back the cached coefficients, so an undo is
+bit-identical to the state it returns to (the solver's warm start would otherwise leave
+round-off differences).
 
 Every save keeps the file's previous content as a version (``keep_versions``, in
 ``.envpaint-history/`` beside it, see envpaint.io.history); ``restore_version`` makes one
 of them the design again, as one undoable change. Every file a project names (meshes,
 BRDFs, the prior's image) must lie inside the project folder or one of ``allowed_roots``.
 Previews and the rotate drag are envpaint.document.live, the plate and the composite
-envpaint.document.composite.
+envpaint.document.composite, the placed lights and their presets envpaint.document.lights.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from envpaint.document.building import (
 )
 from envpaint.document.composite import Compositing, matched_camera
 from envpaint.document.history import EditHistory, Snapshot
+from envpaint.document.lights import LightEdits
 from envpaint.document.live import Drag, LiveEdits, vec3
 from envpaint.document.plates import Plates
 from envpaint.document.strokes import default_name, place_strokes
@@ -74,7 +76,7 @@ def _list3(v: Any) -> list[float]:
     return [float(x) for x in np.asarray(v, dtype=np.float64).reshape(3)]
 
 
-class Document(LiveEdits, Compositing):
+class Document(LiveEdits, Compositing, LightEdits):
     """The open design. ``revision`` counts applied changes (it never goes back).
 
     ``on_solved``, when set, is called once a change is solved and before it is saved (the
@@ -194,6 +196,7 @@ class Document(LiveEdits, Compositing):
                 design = self._build(dataclasses.replace(target, strokes=()), progress)
             self._keep(key, design)
         d = self.design
+        self._match_lights(target)
         self._match_strokes(target)
         self._apply_prior(target.lighting.prior, snap.prior)
         d.set_rotation(np.array(target.lighting.rotation))
@@ -518,6 +521,7 @@ class Document(LiveEdits, Compositing):
         def apply() -> None:
             if design is not self.design:
                 self._keep(key, design)
+            self._match_lights(target)
             self._match_strokes(target)
             self._apply_prior(target.lighting.prior, prior)
             self.design.set_rotation(np.array(target.lighting.rotation))

@@ -89,6 +89,8 @@ class Light:
             raise InputError(f"{w}.shape: expected one of {', '.join(SHAPES)} "
                              f"(got {self.shape!r})")
         centre = np.asarray(_vec3(self.centre, f"{w}.centre"))
+        if np.abs(centre).max() > 1e150:  # |c|² would overflow to inf and c / |c| to 0
+            centre = centre / np.abs(centre).max()
         norm = float(np.linalg.norm(centre))
         if norm < 1e-12:
             raise InputError(f"{w}.centre: must be a non-zero direction (got {self.centre!r})")

@@ -35,6 +35,7 @@ from envpaint.project.model import (
     CompositeSpec,
     GroundSpec,
     LightingSpec,
+    LightSpec,
     MaterialSpec,
     ObjectSpec,
     PriorSpec,
@@ -57,8 +58,8 @@ from envpaint.project.versions import History, Version, list_versions, restore_v
 __all__ = [
     "BACKDROPS", "BUILTIN_MESHES", "FORMAT", "MATERIAL_PRESETS", "MATERIAL_TYPES",
     "MAX_ANTIALIAS", "MAX_BYTES", "STROKE_TEXTS", "VERSION",
-    "CameraSpec", "CompositeSpec", "GroundSpec", "History", "LightingSpec", "MaterialSpec",
-    "ObjectSpec", "PriorSpec", "Project", "SceneSpec", "SolverSpec", "StrokeSpec",
+    "CameraSpec", "CompositeSpec", "GroundSpec", "History", "LightSpec", "LightingSpec",
+    "MaterialSpec", "ObjectSpec", "PriorSpec", "Project", "SceneSpec", "SolverSpec", "StrokeSpec",
     "StrokeTexts", "Version", "ViewSpec",
     "check_paths", "composite_from_json", "composite_to_json", "dump_project",
     "list_versions", "load_project", "parse_project", "project_schema", "resolve_path",

@@ -1,9 +1,10 @@
 """Semantic checks: what a schema cannot say about a schema-valid project.
 
-Unique object names and stroke ids, known builtin meshes, an affine invertible transform,
-a non-degenerate camera, path syntax, ``albedo + specular <= 1`` for the analytic glossy
-materials, ``"gltf"`` materials only on glTF/GLB meshes, and in the composite settings at
-most one of tilt and horizon and a target apart from the eye.
+Unique object names, stroke ids and light ids, known builtin meshes, an affine invertible
+transform, a non-degenerate camera, path syntax, ``albedo + specular <= 1`` for the
+analytic glossy materials, ``"gltf"`` materials only on glTF/GLB meshes, placed lights as
+envpaint.lights accepts them, and in the composite settings at most one of tilt and
+horizon and a target apart from the eye.
 """
 
 from __future__ import annotations
@@ -14,14 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from envpaint.errors import ProjectError
+from envpaint.errors import InputError, ProjectError
 from envpaint.filetypes import GLTF
+from envpaint.lights.shapes import Light
 from envpaint.project.messages import show
 from envpaint.project.model import (
     BUILTIN_MESHES,
     BUILTIN_PREFIX,
     CameraSpec,
     CompositeSpec,
+    LightSpec,
     MaterialSpec,
     Project,
 )
@@ -82,7 +85,32 @@ def _first_problem(p: Project) -> tuple[str, str] | None:
             first = f"strokes[{ids[stroke.id]}]"
             return f"strokes[{i}].id", f"duplicate id {show(stroke.id)} (also {first})"
         ids[stroke.id] = i
+    return _lights_problem(p.lighting.lights)
+
+
+def _lights_problem(lights: tuple[LightSpec, ...]) -> tuple[str, str] | None:
+    """Unique ids, and each light as envpaint.lights.Light checks it (size, aspect,
+    softness against its size, a non-zero centre)."""
+    ids: dict[str, int] = {}
+    for i, spec in enumerate(lights):
+        where = f"lighting.lights[{i}]"
+        if spec.id in ids:
+            first = f"lighting.lights[{ids[spec.id]}]"
+            return f"{where}.id", f"duplicate id {show(spec.id)} (also {first})"
+        ids[spec.id] = i
+        try:
+            light_of(spec, where)
+        except InputError as exc:
+            field, _, message = str(exc).partition(": ")
+            return field, message
     return None
+
+
+def light_of(spec: LightSpec, where: str = "light") -> Light:
+    """The light a project's entry describes (InputError naming ``where`` if bad)."""
+    return Light(shape=spec.shape, centre=spec.centre, size=spec.size, aspect=spec.aspect,
+                 rotation=spec.rotation, softness=spec.softness, colour=spec.colour,
+                 intensity=spec.intensity, where=where)
 
 
 def _material_problem(m: MaterialSpec, mesh: str) -> tuple[str, str] | None:

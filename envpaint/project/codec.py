@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from envpaint.lights.shapes import DEFAULT_ASPECT
 from envpaint.project.model import (
     FORMAT,
     VERSION,
@@ -24,6 +25,7 @@ from envpaint.project.model import (
     CompositeSpec,
     GroundSpec,
     LightingSpec,
+    LightSpec,
     MaterialSpec,
     ObjectSpec,
     PriorSpec,
@@ -80,6 +82,14 @@ def _prior(doc: dict[str, Any]) -> PriorSpec:
     return (PriorSpec.hdri if doc["type"] == "hdri" else PriorSpec.constant)(**args)
 
 
+def _light(doc: dict[str, Any]) -> LightSpec:
+    """A placed light; a missing aspect is its shape's (a strip's is long and thin)."""
+    spec = _build(LightSpec, doc)
+    if "aspect" not in doc:
+        spec = dataclasses.replace(spec, aspect=DEFAULT_ASPECT.get(spec.shape, 1.0))
+    return spec
+
+
 def from_json(doc: dict[str, Any], path: Path | None) -> Project:
     """Build a Project from a schema-valid document, filling in defaults."""
 
@@ -89,7 +99,8 @@ def from_json(doc: dict[str, Any], path: Path | None) -> Project:
         return SceneSpec(objects, None if ground is None else _build(GroundSpec, ground))
 
     def lighting(d: dict[str, Any]) -> LightingSpec:
-        return _build(LightingSpec, d, prior=_prior, solver=lambda s: _build(SolverSpec, s))
+        return _build(LightingSpec, d, prior=_prior, solver=lambda s: _build(SolverSpec, s),
+                      lights=lambda ls: tuple(_light(x) for x in ls))
 
     return Project(
         scene=scene(doc["scene"]) if "scene" in doc else SceneSpec.default(),
@@ -102,7 +113,7 @@ def from_json(doc: dict[str, Any], path: Path | None) -> Project:
     )
 
 
-_SPARSE = (MaterialSpec, PriorSpec, SolverSpec, CompositeSpec, StrokeSpec)  # None: "not
+_SPARSE = (MaterialSpec, PriorSpec, SolverSpec, CompositeSpec, StrokeSpec, LightSpec)  # None: "not
 # used", "default" or "not given": left out
 
 
@@ -152,6 +163,8 @@ def to_json(project: Project) -> dict[str, Any]:
     for optional in ("composite", "view"):
         if body[optional] is None:
             del body[optional]
+    if not body["lighting"]["lights"]:
+        del body["lighting"]["lights"]  # a project without lights is written as before
     return {"format": FORMAT, "version": VERSION, **body}
 
 

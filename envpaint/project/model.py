@@ -262,6 +262,29 @@ class LightingSpec:
     prior: PriorSpec = field(default_factory=PriorSpec)
     solver: SolverSpec = field(default_factory=SolverSpec)
     bounces: int = 3
+    lights: tuple[LightSpec, ...] = ()
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    """A placed light (``lighting.lights``; envpaint.lights.Light has the meaning of each
+    shape field), in the environment's frame: it turns with ``lighting.rotation``.
+
+    ``name`` None: the page shows one from the id; ``hidden``: kept, not lit or exported.
+    Angles (size, rotation, softness) in radians.
+    """
+
+    id: str
+    name: str | None = None
+    hidden: bool = False
+    shape: str = "rectangle"
+    centre: Vec3 = (0.0, 0.0, 1.0)
+    size: float = 0.5235987755982988  # 30 degrees
+    aspect: float = 1.0
+    rotation: float = 0.0
+    softness: float = 0.0
+    colour: RGB = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,10 @@
-"""The 'fixed' frame: a base HDRI's fixed layer (envpaint/base, issue 14) shaded at the
-committed rotation, as the pages get it (envpaint.viewport.fixed.fixed_payload).
+"""The 'fixed' frame: the fixed layer (a base HDRI, envpaint/base, issue 14, and the placed
+lights, issue 15) shaded at the committed rotation, as the pages get it
+(envpaint.viewport.fixed.fixed_payload).
 
-``fixed_key(doc)`` names what such a frame shows: the design, its base and the committed
-rotation (None without a base, which is what a page has after a scene frame). The
+``fixed_key(doc)`` names what such a frame shows: the design, its base, its lights not
+hidden and the committed rotation (None with neither base nor lights, which is what a
+page has after a scene frame). The
 session sends a new frame whenever the key changes, outside rotate drags: building one
 casts the layer's visibility rays (``Design.fixed_at``, a second or more), so a drag
 shows the lobes alone and the release is shaded once. A drag never asks for it: its
@@ -21,17 +23,19 @@ from envpaint.document import Document
 from envpaint.server.frames import encode_frame
 from envpaint.viewport.fixed import fixed_payload
 
-#: (design, base, committed rotation), the first two by identity (weak: a dropped base
-#: is not kept alive by the frame the pages last saw)
+#: (design, base, lights, committed rotation), the first two by identity (weak: a dropped
+#: base is not kept alive by the frame the pages last saw)
 FixedKey = tuple[Any, ...] | None
 
 
 def fixed_key(doc: Document) -> FixedKey:
     design = doc.design
-    if design.base is None:
+    lights = tuple((lid, p.light) for lid, p in design.lights.items() if not p.hidden)
+    if design.base is None and not lights:
         return None
     rotation = tuple(float(a) for a in doc.project.lighting.rotation)
-    return weakref.ref(design), weakref.ref(design.base), rotation
+    base = None if design.base is None else weakref.ref(design.base)
+    return weakref.ref(design), base, lights, rotation
 
 
 def fixed_frame(doc: Document) -> tuple[FixedKey, bytes, float]:
@@ -43,8 +47,9 @@ def fixed_frame(doc: Document) -> tuple[FixedKey, bytes, float]:
     angles = np.array(doc.project.lighting.rotation, np.float64)
     meta: dict[str, Any] | None = None
     arrays: dict[str, np.ndarray] = {}
-    if design.base is not None:
-        meta, arrays = fixed_payload(design, design.fixed_at(angles))
+    fixed = design.fixed_at(angles)
+    if fixed is not None:
+        meta, arrays = fixed_payload(design, fixed)
     frame = encode_frame({"type": "fixed", "revision": doc.revision,
                           "rotation": [float(a) for a in angles], "fixed": meta}, arrays)
     return key, frame, (time.perf_counter() - t0) * 1e3

@@ -85,6 +85,27 @@ def _stroke_add(doc: Document, call: Call) -> None:
     call.ack["id"] = doc.add_stroke(call.msg["stroke"])
 
 
+_SHAPE = ("shape", "size", "aspect", "rotation", "softness", "colour", "intensity")
+
+
+def _light_add(doc: Document, call: Call) -> None:
+    m = call.msg
+    call.ack["id"] = doc.add_light(m["method"], m["point"], m["normal"], m["eye"],
+                                   name=m.get("name"), **{k: m[k] for k in _SHAPE if k in m})
+
+
+def _light_update(doc: Document, call: Call) -> None:
+    m = call.msg
+    fields = ("centre", "place", "name", "hidden", *_SHAPE)
+    doc.update_light(m["id"], **{k: m[k] for k in fields if k in m})
+
+
+def _light_preset(doc: Document, call: Call) -> None:
+    m = call.msg
+    call.ack["ids"] = doc.apply_preset(m["name"], m["eye"], m.get("target", (0.0, 0.0, 0.0)),
+                                       replace=bool(m.get("replace", False)))
+
+
 def _on_loop(name: str) -> Callable[[Session, Client, Message], None]:
     """A now-lane entry: the session's method ``name`` (it may start a side task)."""
     def run(session: Session, client: Client, msg: Message) -> None:
@@ -105,6 +126,10 @@ HANDLERS: dict[str, Callable[..., Any]] = {
     "stroke.update": lambda doc, c: doc.update_stroke(c.msg["id"], c.msg["changes"]),
     "stroke.remove": lambda doc, c: doc.remove_stroke(c.msg["id"]),
     "orphans.remove": lambda doc, c: doc.remove_orphaned(),
+    "light.add": _light_add,
+    "light.update": _light_update,
+    "light.remove": lambda doc, c: doc.remove_light(c.msg["id"]),
+    "light.preset": _light_preset,
     "undo": lambda doc, c: doc.undo(c.progress),
     "redo": lambda doc, c: doc.redo(c.progress),
     "rotation.set": lambda doc, c: doc.set_rotation(c.msg["rotation"]),

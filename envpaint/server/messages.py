@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envpaint.document import Document, default_name, stroke_attainment
+from envpaint.lights import add_lights
 from envpaint.maths.rotation import euler_matrix
 from envpaint.project import composite_to_json
 from envpaint.project.codec import jsonable
@@ -80,13 +81,21 @@ class Messages:
     def environment_preview(self, lights: F64) -> NDArray[np.float32]:
         """The lighting frame's env: the displayed ``lights`` (n, 3), and with a base HDRI
         the base at the design's rotation under their change (an area-reduced copy at the
-        preview's width, so a small sun is neither missed nor aliased)."""
+        preview's width, so a small sun is neither missed nor aliased); the placed lights
+        drawn in as they show at the design's rotation."""
         d = self.doc.design
         if d.base is None:
-            return self._environment(d.basis, lights)
-        width, height = ENV_SIZE
-        base = d.base.reduced(width).raster(width, height, "mitsuba", euler_matrix(d.rotation))
-        return self._environment(d.basis, d.change(lights), add=base)
+            env = self._environment(d.basis, lights)
+        else:
+            width, height = ENV_SIZE
+            base = d.base.reduced(width).raster(width, height, "mitsuba",
+                                                euler_matrix(d.rotation))
+            env = self._environment(d.basis, d.change(lights), add=base)
+        shown = d.shown_lights()
+        if shown:  # the placed lights, sharp, at the preview's own size
+            env = env.copy()
+            add_lights(env, shown, "mitsuba")
+        return env
 
     def state(self) -> dict[str, Any]:
         doc = self.doc
@@ -100,6 +109,7 @@ class Messages:
                    for s in p.strokes]
         c = p.camera
         return {"type": "state", "revision": doc.revision, "strokes": strokes,
+                "lights": doc.light_states(),
                 "canUndo": doc.can_undo, "canRedo": doc.can_redo,
                 "rotation": list(p.lighting.rotation), "prior": doc.prior_colour(),
                 "priorImage": _prior_image(p),

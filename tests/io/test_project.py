@@ -24,6 +24,7 @@ from envpaint.project import (
     CompositeSpec,
     GroundSpec,
     LightingSpec,
+    LightSpec,
     MaterialSpec,
     ObjectSpec,
     PriorSpec,
@@ -42,7 +43,7 @@ from envpaint.project import (
 
 SPEC_CLASSES = [
     Project, SceneSpec, ObjectSpec, MaterialSpec, GroundSpec, CameraSpec,
-    LightingSpec, PriorSpec, SolverSpec, StrokeSpec, CompositeSpec, ViewSpec,
+    LightingSpec, PriorSpec, SolverSpec, StrokeSpec, CompositeSpec, ViewSpec, LightSpec,
 ]
 
 
@@ -91,6 +92,8 @@ def full_project() -> Project:
         basis=642, samples=512, rotation=(0.1, -0.2, 3.0),
         prior=PriorSpec.hdri("hdri/studio.exr", "blender"),
         solver=SolverSpec("paper", 1e-4, 0.0),
+        lights=(LightSpec("key", "Key", False, "strip", (0.6, 0.0, 0.8), 0.4, 0.2, 0.3, 0.05,
+                          (1.0, 0.9, 0.8), 20.0), LightSpec("rim", hidden=True)),
     )
     strokes = (stroke(0), stroke(1, brush="specular", color=(12.0, 11.0, 9.5), hidden=True,
                                  rotation=(0.0, 0.5, 0.0)), stroke(2))
@@ -154,7 +157,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
         return prop.get("default", ...) if isinstance(prop, dict) else ...
 
     cases = [("camera", CameraSpec()), ("ground", GroundSpec()), ("solver", SolverSpec()),
-             ("lighting", LightingSpec()), ("stroke", stroke()),
+             ("lighting", LightingSpec()), ("stroke", stroke()), ("light", LightSpec("a")),
              ("materialLambert", MaterialSpec.lambert()),
              ("materialGgx", MaterialSpec.ggx_dielectric(0.5)),
              ("materialGgxDielectric", MaterialSpec.ggx_dielectric(0.5)),
@@ -174,8 +177,9 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
             if (default := default_of(prop)) is not ...:
                 assert codec.jsonable(getattr(instance, key)) == default, (name, key)
                 checked.append(f"{name}.{key}")
-    # all the schema's defaults (solver.kappa has none: it depends on the mode)
-    assert len(checked) == 38, checked
+    # all the schema's defaults (solver.kappa has none: it depends on the mode, nor
+    # light.aspect: it depends on the shape)
+    assert len(checked) == 45, checked
     assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
     assert PriorSpec() == codec._prior(defs["prior"]["default"])
 
