@@ -2,6 +2,7 @@
 
 import type { App } from "./app";
 import type { StateMessage, Vec3 } from "./protocol.gen";
+import type { MapCanvas } from "./ui/mapCanvas";
 import type { GpuPacer } from "./view/pacer";
 
 export interface Hooks {
@@ -40,6 +41,10 @@ export interface Hooks {
   /** Whether the base HDRI's fixed layer is shown (a 'fixed' frame at the lights' rotation). */
   fixedVisible(): boolean;
   readPixels(): { width: number; height: number; rgba: string };
+  /** Client position of a world direction on the Lights panel's map canvas. */
+  mapToScreen(d: Vec3): [number, number];
+  /** The light tool's hover marker on the map (world direction), or null. */
+  lightMarker(): Vec3 | null;
 }
 
 function base64(bytes: Uint8Array): string {
@@ -48,8 +53,10 @@ function base64(bytes: Uint8Array): string {
   return btoa(s);
 }
 
-export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: Vec3, target: Vec3, fov: number) => void): Hooks {
+export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: Vec3, target: Vec3, fov: number) => void, map: MapCanvas): Hooks {
   const { store, view } = app;
+  let marker: Vec3 | null = null;
+  store.on("lightMarker", (d) => { marker = d; });
   const hooks: Hooks = {
     get state() { return store.state; },
     get revision() { return store.state?.revision ?? -1; },
@@ -80,6 +87,8 @@ export function installHooks(app: App, isReady: () => boolean, setCamera: (eye: 
     cameraLocked: () => store.cameraLocked,
     groundWithout: () => view.prt?.groundWithout() ?? null,
     fixedVisible: () => view.prt?.fixedVisible ?? false,
+    mapToScreen: (d) => map.toClient(d),
+    lightMarker: () => marker,
     readPixels: () => {
       // render and read in the same task: the drawing buffer still holds the frame
       view.renderNow();

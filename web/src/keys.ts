@@ -1,6 +1,6 @@
 // Keyboard shortcuts: one table drives both the key handling and the help overlay.
 
-export type ToolId = "diffuse" | "specular" | "eyedropper" | "rotate" | "orbit" | "move";
+export type ToolId = "diffuse" | "specular" | "eyedropper" | "rotate" | "orbit" | "move" | "light";
 
 export type Command =
   | { kind: "tool"; tool: ToolId }
@@ -32,6 +32,7 @@ export const SHORTCUTS: { keys: string[]; label: string; group: string }[] = [
   { group: "Tools", keys: ["R"], label: "Rotate lighting (drag a highlight or shadow)" },
   { group: "Tools", keys: ["O"], label: "Orbit" },
   { group: "Tools", keys: ["M"], label: "Move the selected stroke" },
+  { group: "Tools", keys: ["L"], label: "Place a light (Reflection, Illumination or Rim); Shift+click moves the selected one" },
   { group: "Brush", keys: ["["], label: "Smaller brush" },
   { group: "Brush", keys: ["]"], label: "Larger brush" },
   { group: "View", keys: ["Left drag"], label: "Paint / use tool (orbit with the orbit tool)" },
@@ -43,14 +44,14 @@ export const SHORTCUTS: { keys: string[]; label: string; group: string }[] = [
   { group: "View", keys: ["F"], label: "Frame the object" },
   { group: "Edit", keys: ["Ctrl+Z"], label: "Undo" },
   { group: "Edit", keys: ["Ctrl+Shift+Z", "Ctrl+Y"], label: "Redo" },
-  { group: "Edit", keys: ["Delete"], label: "Delete the selected stroke" },
-  { group: "Edit", keys: ["H"], label: "Hide / show the selected stroke" },
+  { group: "Edit", keys: ["Delete"], label: "Delete the selected stroke or light" },
+  { group: "Edit", keys: ["H"], label: "Hide / show the selected stroke or light" },
   { group: "Edit", keys: ["Ctrl+S"], label: "Keep a version (see Versions)" },
   { group: "Help", keys: ["?", "F1"], label: "This help" },
   { group: "Help", keys: ["Esc"], label: "Close help, deselect" },
 ];
 
-const TOOL_KEYS: Record<string, ToolId> = { b: "diffuse", s: "specular", i: "eyedropper", r: "rotate", o: "orbit", m: "move" };
+const TOOL_KEYS: Record<string, ToolId> = { b: "diffuse", s: "specular", i: "eyedropper", r: "rotate", o: "orbit", m: "move", l: "light" };
 
 /**
  * The command for a key press, or null. `editable` is true while a text field has focus:

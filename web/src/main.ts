@@ -15,6 +15,8 @@ import { environmentPanel } from "./ui/environment";
 import { filesPanel } from "./ui/files";
 import { helpOverlay } from "./ui/help";
 import { historyPanel } from "./ui/history";
+import { lightsPanel } from "./ui/lights";
+import { MapCanvas } from "./ui/mapCanvas";
 import { photoPanel, PlatePicks } from "./ui/photo";
 import { Messages } from "./ui/message";
 import { progressBar, ScenePanel } from "./ui/scene";
@@ -77,11 +79,13 @@ function start(root: HTMLElement): void {
   const tools = new ToolController(app, circle);
   const help = helpOverlay();
   const scene = new ScenePanel(app);
+  const map = new MapCanvas(app);
   viewEl.append(circle, banner, progressBar(app), h("div", { class: "drop-hint", "data-testid": "drop-hint" }, "Drop a mesh (OBJ, PLY, STL, GLB) or a photo (PNG, JPEG, EXR, HDR)"));
 
   const sidebar = h("aside", { class: "sidebar", "data-testid": "sidebar" },
     panel("Brush", "brush", brushPanel(app)),
     panel("Strokes", "strokes", strokesPanel(app)),
+    panel("Lights", "lights", lightsPanel(app, map)),
     panel("Environment", "environment", environmentPanel(app)),
     panel("Scene", "scene", scene.el),
     panel("Photo", "photo", photo.el),
@@ -101,7 +105,7 @@ function start(root: HTMLElement): void {
   };
   installShortcuts(app, { toggleHelp: (open) => help.toggle(open), helpOpen: () => help.open, cancelTool: () => tools.cancel(), resetView, frame });
   installDrop(app, root, { mesh: (f) => scene.openMesh(f), plate: (f) => photo.load(f) });
-  installHooks(app, () => session!.ready, (eye, target, fov) => session!.applyCamera(eye, target, fov, true));
+  installHooks(app, () => session!.ready, (eye, target, fov) => session!.applyCamera(eye, target, fov, true), map);
   conn.start();
 }
 

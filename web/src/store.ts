@@ -1,7 +1,7 @@
 // The page's state: the latest server messages plus the user's local choices (tool, brush,
 // exposure, selection). Modules subscribe to named events; nothing else is shared.
 
-import type { LightingFrame, Progress, SceneFrame, StateMessage, StrokeState } from "./protocol.gen";
+import type { LightingFrame, LightMethod, LightShape, LightState, Progress, SceneFrame, StateMessage, StrokeState, Vec3 } from "./protocol.gen";
 import type { DecodedArray, DecodedArrays } from "./net/frames";
 import type { ToolId } from "./keys";
 import type { ConnectionStatus } from "./net/connection";
@@ -20,6 +20,15 @@ export interface Events {
   backdrop: BackdropMode;
   selection: string | null;
   cameraLocked: boolean;
+  lightTool: LightToolSettings;
+  /** Where the surface point under the light tool's cursor sends a light (world), or null. */
+  lightMarker: Vec3 | null;
+}
+
+/** The light tool's choices: how a click places the light, and its shape. */
+export interface LightToolSettings {
+  method: LightMethod;
+  shape: LightShape;
 }
 
 export interface BrushSettings {
@@ -44,6 +53,7 @@ export class Store {
   selected: string | null = null;
   /** Orbit, pan and zoom are off (painting still works), e.g. while matching a photo. */
   cameraLocked = false;
+  lightTool: LightToolSettings = { method: "reflection", shape: "rectangle" };
   private handlers = new Map<keyof Events, Handler<never>[]>();
 
   on<K extends keyof Events>(name: K, fn: Handler<Events[K]>): void {
@@ -93,5 +103,14 @@ export class Store {
 
   stroke(id: string | null): StrokeState | null {
     return this.state?.strokes.find((s) => s.id === id) ?? null;
+  }
+
+  light(id: string | null): LightState | null {
+    return this.state?.lights?.find((l) => l.id === id) ?? null;
+  }
+
+  setLightTool(changes: Partial<LightToolSettings>): void {
+    this.lightTool = { ...this.lightTool, ...changes };
+    this.emit("lightTool", this.lightTool);
   }
 }

@@ -11,6 +11,7 @@ describe("tool shortcuts", () => {
     expect(commandFor(key("r"), false)).toEqual({ kind: "tool", tool: "rotate" });
     expect(commandFor(key("o"), false)).toEqual({ kind: "tool", tool: "orbit" });
     expect(commandFor(key("m"), false)).toEqual({ kind: "tool", tool: "move" });
+    expect(commandFor(key("l"), false)).toEqual({ kind: "tool", tool: "light" });
     expect(commandFor(key("B"), false)).toEqual({ kind: "tool", tool: "diffuse" }); // caps lock
   });
 
@@ -49,7 +50,7 @@ describe("undo keys", () => {
 
   it("the help table lists a key for every command kind the mapper returns", () => {
     const listed = SHORTCUTS.flatMap((s) => s.keys).join(" ");
-    for (const k of ["B", "S", "I", "R", "O", "M", "[", "]", "Ctrl+Z", "Ctrl+Shift+Z", "Ctrl+Y", "?", "F1", "Delete", "H", "Home", "Esc"]) {
+    for (const k of ["B", "S", "I", "R", "O", "M", "L", "[", "]", "Ctrl+Z", "Ctrl+Shift+Z", "Ctrl+Y", "?", "F1", "Delete", "H", "Home", "Esc"]) {
       expect(listed).toContain(k);
     }
   });

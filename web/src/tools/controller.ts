@@ -5,6 +5,7 @@ import type { App } from "../app";
 import type { ToolId } from "../keys";
 import { BrushTool } from "./brush";
 import { EyedropperTool } from "./eyedropper";
+import { LightTool } from "./light";
 import { MoveTool } from "./move";
 import { RotateTool } from "./rotate";
 import type { Tool } from "./tool";
@@ -33,6 +34,7 @@ export class ToolController {
       rotate: new RotateTool(app),
       orbit: orbitTool,
       move: new MoveTool(app),
+      light: new LightTool(app),
     };
     this.active = this.tools[app.store.tool];
     const canvas = app.view.renderer.domElement;
@@ -41,7 +43,7 @@ export class ToolController {
     canvas.addEventListener("pointerup", (e) => this.onUp(e));
     canvas.addEventListener("pointercancel", () => this.cancel());
     canvas.addEventListener("lostpointercapture", (e) => { if (e.pointerId === this.dragging) this.cancel(); });
-    canvas.addEventListener("pointerleave", () => { this.lastPointer.inside = false; this.updateCircle(); });
+    canvas.addEventListener("pointerleave", () => { this.lastPointer.inside = false; this.updateCircle(); this.active.hover?.(null); });
     app.store.on("tool", (id) => this.activate(id));
     app.store.on("brush", () => this.updateCircle());
     this.activate(app.store.tool);
@@ -57,6 +59,7 @@ export class ToolController {
   private activate(id: ToolId): void {
     if (this.tools[id] === this.active && this.app.view.renderer.domElement.style.cursor) return; // the same tool again
     if (this.dragging !== null) this.cancel();
+    this.active.hover?.(null);
     this.active = this.tools[id];
     this.app.view.setLeftButton(this.active.leftButton);
     this.app.view.renderer.domElement.style.cursor = this.active.cursor;
@@ -75,6 +78,7 @@ export class ToolController {
     this.lastPointer = { x: e.clientX, y: e.clientY, inside: true };
     this.updateCircle();
     if (e.pointerId === this.dragging) this.active.move?.(e);
+    else if (this.dragging === null && e.buttons === 0) this.active.hover?.(e);
   }
 
   private onUp(e: PointerEvent): void {

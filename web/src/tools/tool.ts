@@ -15,6 +15,8 @@ export interface Tool {
   up?(e: PointerEvent): void;
   /** The pointer was lost or the tool changed mid-drag. */
   cancel?(): void;
+  /** The pointer moves over the view with no button down; `null`: it left, or the tool changed. */
+  hover?(e: PointerEvent | null): void;
 }
 
 /** Calls `fn` with the newest value at most once per animation frame. */

@@ -9,12 +9,13 @@ import type { StrokeChanges, StrokeState } from "../protocol.gen";
 import { colourWithIntensity, cssColour, splitHdr, type RGB } from "../colour";
 import { h, icon } from "./dom";
 import { ICONS } from "./icons";
+import { lightRow } from "./lights";
 import { reachedLabel, reasons } from "./strokeReport";
 
 export function strokesPanel(app: App): HTMLElement {
   const { store, conn } = app;
   const list = h("ul", { class: "stroke-list", "data-testid": "stroke-list", role: "listbox", "aria-label": "Strokes" });
-  const empty = h("p", { class: "muted small empty", "data-testid": "stroke-empty" }, "No strokes yet. Pick a brush (B or S) and paint on the model.");
+  const empty = h("p", { class: "muted small empty", "data-testid": "stroke-empty" }, "No strokes or lights yet. Pick a brush (B or S) and paint on the model, or place a light (L).");
   const orphans = h("button", {
     type: "button", class: "btn small danger", "data-testid": "remove-orphaned", hidden: true,
     title: "Remove every stroke the mesh change left off the surface (undoable)",
@@ -118,11 +119,12 @@ export function strokesPanel(app: App): HTMLElement {
     const active = document.activeElement;
     const typing = active instanceof HTMLInputElement && active.type === "text" && list.contains(active);
     const strokes = store.state?.strokes ?? [];
-    if (store.selected && !strokes.some((s) => s.id === store.selected)) store.select(null);
+    const lights = store.state?.lights ?? [];
+    if (store.selected && !strokes.some((s) => s.id === store.selected) && !lights.some((l) => l.id === store.selected)) store.select(null);
     const names = new Map(strokes.map((s) => [s.id, s.name]));
     if (typing) return;
-    list.replaceChildren(...strokes.map((s) => rowFor(s, names)));
-    empty.hidden = strokes.length > 0;
+    list.replaceChildren(...strokes.map((s) => rowFor(s, names)), ...lights.map((l) => lightRow(app, l)));
+    empty.hidden = strokes.length + lights.length > 0;
     const orphaned = strokes.filter((s) => s.orphaned).length;
     orphans.hidden = orphaned === 0;
     orphans.textContent = `Remove all orphaned (${orphaned})`;
@@ -136,14 +138,16 @@ function fmt(rgb: readonly number[]): string {
   return rgb.map((c) => c.toFixed(3)).join(" ");
 }
 
-/** Toggles the selected stroke's visibility (the H key). */
+/** Toggles the selected stroke's or light's visibility (the H key). */
 export function toggleSelectedHidden(app: App): void {
-  const s = app.store.stroke(app.store.selected);
+  const s = app.store.stroke(app.store.selected), l = app.store.light(app.store.selected);
   if (s) app.conn.send({ type: "stroke.update", id: s.id, changes: { hidden: !s.hidden } });
+  else if (l) app.conn.send({ type: "light.update", id: l.id, hidden: !l.hidden });
 }
 
-/** Deletes the selected stroke (the Delete key). */
+/** Deletes the selected stroke or light (the Delete key). */
 export function deleteSelected(app: App): void {
-  const s = app.store.stroke(app.store.selected);
+  const s = app.store.stroke(app.store.selected), l = app.store.light(app.store.selected);
   if (s) app.conn.send({ type: "stroke.remove", id: s.id });
+  else if (l) app.conn.send({ type: "light.remove", id: l.id });
 }

@@ -12,6 +12,7 @@ const TOOLS: { id: ToolId; label: string; key: string }[] = [
   { id: "eyedropper", label: "Eyedropper", key: "I" },
   { id: "rotate", label: "Rotate lighting", key: "R" },
   { id: "move", label: "Move stroke", key: "M" },
+  { id: "light", label: "Place a light", key: "L" },
   { id: "orbit", label: "Orbit", key: "O" },
 ];
 

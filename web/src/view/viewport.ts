@@ -21,6 +21,8 @@ export interface Hit {
   point: Vec3;
   /** Distance from the eye to the hit point, world units. */
   distance: number;
+  /** The unit shading normal there (interpolated from the vertices'), world, facing the eye. */
+  normal: Vec3;
 }
 
 /** True on a CPU rasteriser (SwiftShader, llvmpipe), where multisampling costs more than it is worth. */
@@ -266,7 +268,10 @@ export class Viewport {
     const hits = this.raycaster.intersectObjects(this.prt.meshes.filter((m) => m.visible), false);
     if (hits.length === 0) return null;
     const hit = hits.reduce((a, b) => (b.distance < a.distance ? b : a));
-    return { point: hit.point.toArray() as Vec3, distance: hit.distance };
+    const local = hit.normal ?? hit.face?.normal ?? new THREE.Vector3(0, 1, 0);
+    const normal = local.clone().applyMatrix3(new THREE.Matrix3().getNormalMatrix(hit.object.matrixWorld)).normalize();
+    if (normal.dot(this.raycaster.ray.direction) > 0) normal.negate();
+    return { point: hit.point.toArray() as Vec3, distance: hit.distance, normal: normal.toArray() as Vec3 };
   }
 
   /** Client (CSS pixel) coordinates of a world point. */

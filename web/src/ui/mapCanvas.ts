@@ -1,0 +1,230 @@
+// The map canvas: the current environment in lat-long (the lighting frame's 'env' preview,
+// Mitsuba layout, at the view's exposure) with every placed light's outline where it shows
+// (state.lights, world frame; turned live with a rotate drag). A press on a light selects it,
+// a drag moves it and its release sends one light.update with the new centre; meanwhile the
+// canvas draws the dragged light itself. The light tool's hover marker (store.lightMarker)
+// shows where the surface point under the cursor would send a light.
+
+import type { App } from "../app";
+import type { LightState, Vec3 } from "../protocol.gen";
+import {
+  canvasToMap, contains, directionToMap, imageRows, mapToCanvas, mapToDirection, outline, polylines, rotate, rotateBack, type V3,
+} from "../tools/lightMath";
+import { h } from "./dom";
+import { toneMap } from "./environment";
+
+/** Within this many CSS px of a light's centre a press picks it, outside its shape too. */
+const PICK_PX = 10;
+
+interface Drag {
+  id: string;
+  pointer: number;
+  /** Canvas offset of the light's centre from the pointer at the press. */
+  dx: number;
+  dy: number;
+  startX: number;
+  startY: number;
+  centre: Vec3 | null;
+}
+
+export class MapCanvas {
+  readonly el: HTMLCanvasElement;
+  private readonly ctx: CanvasRenderingContext2D;
+  private readonly image = document.createElement("canvas");
+  private marker: Vec3 | null = null;
+  private drag: Drag | null = null;
+  /** A released drag's centre, drawn until the state that answers it comes. */
+  private pending: { id: string; centre: Vec3 } | null = null;
+  private frame = 0;
+
+  constructor(private readonly app: App) {
+    this.el = h("canvas", {
+      class: "light-map", "data-testid": "light-map", role: "img", tabindex: 0,
+      "aria-label": "Map of the environment (lat-long, up at the top, +Z at the centre) with the placed lights",
+      title: "The environment with its lights: drag a light to move it",
+    });
+    this.ctx = this.el.getContext("2d")!;
+    const { store } = app;
+    store.on("lighting", ({ arrays }) => { if (arrays.env) this.drawImage(); this.request(); });
+    store.on("exposure", () => { this.drawImage(); this.request(); });
+    store.on("state", () => { this.pending = null; this.request(); });
+    store.on("selection", () => this.request());
+    store.on("lightMarker", (d) => { this.marker = d; this.request(); });
+    this.el.addEventListener("pointerdown", (e) => this.down(e));
+    this.el.addEventListener("pointermove", (e) => this.move(e));
+    this.el.addEventListener("pointerup", (e) => this.up(e));
+    this.el.addEventListener("pointercancel", () => this.cancel());
+    this.el.addEventListener("lostpointercapture", () => this.cancel());
+    new ResizeObserver(() => this.request()).observe(this.el);
+  }
+
+  /** Client (CSS px) position of a world direction on the canvas. */
+  toClient(d: V3): [number, number] {
+    const r = this.el.getBoundingClientRect();
+    const { u, t } = directionToMap(d);
+    const [x, y] = mapToCanvas(u, t, r.width, r.height);
+    return [r.left + x, r.top + y];
+  }
+
+  /** The light as drawn now: the dragged one at its drag position. */
+  private shown(l: LightState): LightState {
+    if (this.drag?.id === l.id && this.drag.centre) return { ...l, centre: this.drag.centre };
+    return this.pending?.id === l.id ? { ...l, centre: this.pending.centre } : l;
+  }
+
+  /** World directions as displayed: state.lights are at the committed rotation, the
+   * preview at the lighting frame's (they differ during a rotate drag). */
+  private displayed(d: V3): V3 {
+    const committed = this.app.store.state?.rotation, live = this.app.store.lighting?.frame.rotation;
+    if (!committed || !live || committed.every((v, k) => v === live[k])) return d;
+    return rotate(live as V3, rotateBack(committed as V3, d));
+  }
+
+  private drawImage(): void {
+    const env = this.app.store.lighting?.env;
+    if (!env || env.shape.length !== 3) return;
+    const [rows, cols] = env.shape;
+    if (this.image.width !== cols || this.image.height !== rows) { this.image.width = cols; this.image.height = rows; }
+    const ictx = this.image.getContext("2d")!;
+    const img = ictx.createImageData(cols, rows);
+    toneMap(env.data, cols, rows, this.app.store.exposure, img.data);
+    ictx.putImageData(img, 0, 0);
+  }
+
+  private request(): void {
+    if (!this.frame) this.frame = requestAnimationFrame(() => { this.frame = 0; this.draw(); });
+  }
+
+  private draw(): void {
+    const { el, ctx } = this;
+    const ratio = window.devicePixelRatio || 1;
+    const w = el.clientWidth, hgt = el.clientHeight;
+    if (!w || !hgt) return;
+    if (el.width !== Math.round(w * ratio) || el.height !== Math.round(hgt * ratio)) {
+      el.width = Math.round(w * ratio); el.height = Math.round(hgt * ratio);
+    }
+    ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
+    ctx.fillStyle = "#000";
+    ctx.fillRect(0, 0, w, hgt);
+    if (this.image.height > 1) {
+      const band = imageRows(this.image.height, hgt);
+      ctx.imageSmoothingEnabled = true;
+      ctx.drawImage(this.image, 0, band.top, w, band.height);
+    }
+    const selected = this.app.store.selected;
+    for (const light of this.app.store.state?.lights ?? []) {
+      const l = this.shown(light);
+      const on = l.id === selected;
+      ctx.setLineDash(l.hidden ? [4, 3] : []);
+      ctx.lineWidth = on ? 2 : 1.25;
+      ctx.strokeStyle = on ? "#7fb6ff" : "rgba(255, 214, 102, 0.95)";
+      for (const line of polylines(outline(l).map((d) => this.displayed(d)), w, hgt)) {
+        ctx.beginPath();
+        line.forEach(([x, y], k) => (k ? ctx.lineTo(x, y) : ctx.moveTo(x, y)));
+        ctx.stroke();
+      }
+      const { u, t } = directionToMap(this.displayed(l.centre));
+      const [cx, cy] = mapToCanvas(u, t, w, hgt);
+      ctx.setLineDash([]);
+      ctx.fillStyle = ctx.strokeStyle;
+      ctx.beginPath(); ctx.arc(cx, cy, on ? 3 : 2, 0, 2 * Math.PI); ctx.fill();
+    }
+    if (this.marker) {
+      const { u, t } = directionToMap(this.marker);
+      const [x, y] = mapToCanvas(u, t, w, hgt);
+      ctx.setLineDash([]);
+      ctx.lineWidth = 1.5;
+      ctx.strokeStyle = "#ff5fd2";
+      ctx.beginPath();
+      ctx.arc(x, y, 6, 0, 2 * Math.PI);
+      ctx.moveTo(x - 10, y); ctx.lineTo(x - 3, y); ctx.moveTo(x + 3, y); ctx.lineTo(x + 10, y);
+      ctx.moveTo(x, y - 10); ctx.lineTo(x, y - 3); ctx.moveTo(x, y + 3); ctx.lineTo(x, y + 10);
+      ctx.stroke();
+    }
+    this.el.dataset.lights = String(this.app.store.state?.lights?.length ?? 0);
+    this.el.dataset.marker = this.marker ? "shown" : "none";
+  }
+
+  /** The light under a canvas position (CSS px): the last drawn containing it, else the
+   * nearest centre within PICK_PX. */
+  private lightAt(x: number, y: number): LightState | null {
+    const w = this.el.clientWidth, hgt = this.el.clientHeight;
+    const { u, t } = canvasToMap(x, y, w, hgt);
+    const d = mapToDirection(u, t);
+    const lights = this.app.store.state?.lights ?? [];
+    for (let k = lights.length - 1; k >= 0; k--) {
+      if (contains({ ...lights[k], centre: this.displayed(lights[k].centre) }, d)) return lights[k];
+    }
+    let best: LightState | null = null, bestD = PICK_PX;
+    for (const l of lights) {
+      const m = directionToMap(this.displayed(l.centre));
+      const [cx, cy] = mapToCanvas(m.u, m.t, w, hgt);
+      const dist = Math.min(...[-w, 0, w].map((s) => Math.hypot(cx + s - x, cy - y)));
+      if (dist < bestD) { bestD = dist; best = l; }
+    }
+    return best;
+  }
+
+  private local(e: PointerEvent): [number, number] {
+    const r = this.el.getBoundingClientRect();
+    return [e.clientX - r.left, e.clientY - r.top];
+  }
+
+  private down(e: PointerEvent): void {
+    if (e.button !== 0) return;
+    const [x, y] = this.local(e);
+    const light = this.lightAt(x, y);
+    const { store } = this.app;
+    if (!light) { if (store.light(store.selected)) store.select(null); return; }
+    store.select(light.id);
+    const m = directionToMap(this.displayed(light.centre));
+    const [cx, cy] = mapToCanvas(m.u, m.t, this.el.clientWidth, this.el.clientHeight);
+    let dx = cx - x;
+    if (Math.abs(dx) > this.el.clientWidth / 2) dx -= Math.sign(dx) * this.el.clientWidth; // pressed across the seam
+    this.drag = { id: light.id, pointer: e.pointerId, dx, dy: cy - y, startX: x, startY: y, centre: null };
+    this.el.setPointerCapture(e.pointerId);
+    this.el.style.cursor = "grabbing";
+  }
+
+  private move(e: PointerEvent): void {
+    const d = this.drag;
+    const [x, y] = this.local(e);
+    if (!d || e.pointerId !== d.pointer) {
+      this.el.style.cursor = this.lightAt(x, y) ? "grab" : "";
+      return;
+    }
+    if (!d.centre && Math.hypot(x - d.startX, y - d.startY) < 2) return;
+    const { u, t } = canvasToMap(x + d.dx, y + d.dy, this.el.clientWidth, this.el.clientHeight);
+    // the canvas shows the preview's rotation: back to the committed one, which the update is in
+    d.centre = this.committed(mapToDirection(u, t)) as Vec3;
+    this.request();
+  }
+
+  private up(e: PointerEvent): void {
+    const d = this.drag;
+    if (!d || e.pointerId !== d.pointer) return;
+    this.move(e);
+    this.drag = null;
+    this.el.style.cursor = "";
+    if (d.centre) {
+      this.pending = { id: d.id, centre: d.centre };
+      this.app.conn.request({ type: "light.update", id: d.id, centre: d.centre }).reply
+        .catch((err: unknown) => { this.pending = null; this.request(); this.app.fail(err); });
+    }
+    this.request();
+  }
+
+  private cancel(): void {
+    if (!this.drag) return;
+    this.drag = null;
+    this.el.style.cursor = "";
+    this.request();
+  }
+
+  /** Inverse of displayed(). */
+  private committed(d: V3): V3 {
+    const committed = this.app.store.state?.rotation, live = this.app.store.lighting?.frame.rotation;
+    if (!committed || !live || committed.every((v, k) => v === live[k])) return d;
+    return rotate(committed as V3, rotateBack(live as V3, d));
+  }
+}
