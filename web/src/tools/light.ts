@@ -38,7 +38,19 @@ export class LightTool implements Tool {
   readonly hint = "Light: click the model to place a light (Reflection, Illumination or Rim; Light panel). Shift+click moves the selected light.";
   private readonly marker = perFrame<{ x: number; y: number }>(({ x, y }) => this.mark(x, y));
 
-  constructor(private readonly app: App) {}
+  /** The light just placed: selected once a state lists it (the ack comes before the state). */
+  private toSelect: string | null = null;
+
+  constructor(private readonly app: App) {
+    app.store.on("state", () => this.selectPlaced());
+  }
+
+  private selectPlaced(): void {
+    if (this.toSelect && this.app.store.light(this.toSelect)) {
+      this.app.store.select(this.toSelect);
+      this.toSelect = null;
+    }
+  }
 
   down(e: PointerEvent): void {
     const { view, store, conn, messages } = this.app;
@@ -52,7 +64,7 @@ export class LightTool implements Tool {
       conn.request(lightPlaceMessage(selected.id, store.lightTool, hit, view.eye)).reply.catch(this.app.fail);
       return;
     }
-    conn.request(lightAddMessage(store.lightTool, hit, view.eye)).reply.then((ack) => { if (ack.id) store.select(ack.id); }, this.app.fail);
+    conn.request(lightAddMessage(store.lightTool, hit, view.eye)).reply.then((ack) => { this.toSelect = ack.id ?? null; this.selectPlaced(); }, this.app.fail);
   }
 
   hover(e: PointerEvent | null): void {

@@ -1,0 +1,156 @@
+"""Placed lights in the real page (issue 15): the light tool places a rectangle in Reflection
+mode where the hover marker said it would go, its row in the Strokes list resizes and
+brightens it, a drag on the Lights panel's map canvas moves it, undo brings it back, and
+GET /api/export shows the light's region bright each time (at the new place after the
+drag, the old place back to the prior) while the list follows."""
+
+from __future__ import annotations
+
+import math
+import urllib.request
+
+import numpy as np
+import pytest
+
+from envpaint.io.envmap import preset_directions, sample_preset
+from envpaint.io.exr import parse_exr
+from envpaint.lights.shapes import Light
+from tests.base.compare import LUMINANCE, relative_l1
+
+from . import ui
+from .conftest import screen, state
+
+WIDTH, PRESET = 1024, "mitsuba"
+BUNNY_CENTRE = (0.0, 0.45, 0.1)
+SIZE_DEG, INTENSITY = 50.0, 8.0
+
+
+def _export(server) -> np.ndarray:
+    request = urllib.request.Request(
+        f"{server.origin}/api/export?format=exr&width={WIDTH}&preset={PRESET}",
+        headers={"X-Envpaint-Token": server.token})
+    with urllib.request.urlopen(request, timeout=300) as answer:
+        return parse_exr(answer.read())
+
+
+def _light(s: dict) -> Light:
+    return Light(**{k: s[k] for k in ("shape", "centre", "size", "aspect", "rotation",
+                                      "softness", "colour", "intensity")})
+
+
+def _inside(light: Light, scale: float = 0.7) -> np.ndarray:
+    """The export's pixels inside the light's shape shrunk by ``scale`` (clear of its edge)."""
+    dirs = preset_directions(PRESET, WIDTH, WIDTH // 2)
+    e1, e2, c = light.frame()
+    along = dirs @ c
+    a, b = light.half_extents()
+    x, y = (dirs @ e1) / np.maximum(along, 1e-9), (dirs @ e2) / np.maximum(along, 1e-9)
+    return (along > 0) & (np.abs(x) <= scale * a) & (np.abs(y) <= scale * b)
+
+
+def _far(*lights: Light) -> np.ndarray:
+    """Pixels more than a full light width from every centre given."""
+    dirs = preset_directions(PRESET, WIDTH, WIDTH // 2)
+    return np.all([dirs @ np.asarray(lt.centre) < math.cos(lt.size) for lt in lights], axis=0)
+
+
+def _luminance(image: np.ndarray, mask: np.ndarray) -> float:
+    return float((image[mask].astype(np.float64) @ LUMINANCE).mean())
+
+
+def _angle(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.acos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
+
+
+def _rows(page) -> list[str]:
+    return page.eval_on_selector_all(ui.testid("light-row"),
+                                     "rows => rows.map(r => r.dataset.lightId)")
+
+
+def _wait_light(page, condition: str) -> dict:
+    page.wait_for_function("(() => { const l = window.envpaint.state.lights; "
+                           f"return {condition}; }})()")
+    ui.wait_view_current(page)
+    return state(page)
+
+
+@pytest.mark.slow
+def test_place_resize_drag_undo_and_export(page, server):
+    prior = _export(server)
+
+    # the light tool, Reflection, a rectangle: hovering shows where the point reflects
+    page.keyboard.press("l")
+    page.wait_for_function("window.envpaint.tool === 'light'")
+    page.locator(ui.testid("light-tool-method")).select_option("reflection")
+    page.locator(ui.testid("light-tool-shape")).select_option("rectangle")
+    x, y = screen(page, BUNNY_CENTRE)
+    page.mouse.move(x - 3, y)
+    page.mouse.move(x, y)
+    page.wait_for_function("window.envpaint.lightMarker() !== null")
+    marker = page.evaluate("window.envpaint.lightMarker()")
+    assert page.locator(ui.testid("light-map")).get_attribute("data-marker") == "shown"
+    page.mouse.click(x, y)
+    placed = _wait_light(page, "l.length === 1")["lights"][0]
+    assert _angle(placed["centre"], marker) < 1.0  # the server's Reflection = the marker
+    assert _rows(page) == [placed["id"]]
+    row = page.locator(f"[data-light-id={placed['id']}]")
+    assert row.get_attribute("aria-selected") == "true"  # the new light is selected
+
+    # resize and brighten it in its row: one light.update each
+    for field, value in (("light-size", SIZE_DEG), ("light-intensity", INTENSITY)):
+        box = row.locator(ui.testid(field))
+        box.fill(str(value))
+        box.press("Enter")
+    size = math.radians(SIZE_DEG)
+    lit = _wait_light(page, f"l.length === 1 && l[0].intensity === {INTENSITY}"
+                            f" && Math.abs(l[0].size - {size}) < 1e-6")["lights"][0]
+    assert page.locator(ui.testid("light-size")).input_value() == str(int(SIZE_DEG))
+    first = _light(lit)
+    exported = _export(server)
+    at_first = _inside(first)
+    assert _luminance(exported, at_first) > 4 * _luminance(prior, at_first)
+    assert relative_l1(exported, prior, PRESET, _far(first)) <= 0.02
+
+    # drag it on the map canvas, a quarter turn about +Y
+    c = np.asarray(lit["centre"])
+    target = np.array([c[2], c[1], -c[0]])  # Ry(90°) c: u moves a quarter of the width
+    canvas = page.locator(ui.testid("light-map"))
+    canvas.scroll_into_view_if_needed()
+    start = page.evaluate("d => window.envpaint.mapToScreen(d)", c.tolist())
+    end = page.evaluate("d => window.envpaint.mapToScreen(d)", target.tolist())
+    page.mouse.move(*start)
+    page.mouse.down()
+    page.mouse.move(*end, steps=12)
+    page.mouse.up()
+    x0 = repr(float(c[0]))
+    moved = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x0}) > 1e-3")
+    moved = moved["lights"][0]
+    assert _angle(moved["centre"], target) < 2.0  # a canvas pixel is ~1.3 degrees
+    assert _rows(page) == [placed["id"]] and moved["size"] == lit["size"]
+    second = _light(moved)
+    dragged = _export(server)
+    at_second = _inside(second)
+    assert _luminance(dragged, at_second) > 4 * _luminance(prior, at_second)
+    assert relative_l1(dragged, prior, PRESET, at_first) <= 0.02  # the old place: the prior again
+    assert relative_l1(dragged, prior, PRESET, _far(first, second)) <= 0.02
+    # the page's own map (the env preview the canvas draws) has it there too
+    shape = page.evaluate("window.envpaint.envShape()")
+    preview = np.array(page.evaluate("Array.from(window.envpaint.env())")).reshape(shape)
+    shown = sample_preset(preview, PRESET, np.array([second.centre, first.centre])) @ LUMINANCE
+    assert shown[0] > 4 * shown[1]
+
+    # undo: back where it was, the list still one row; then to no light at all
+    page.locator(ui.testid("undo")).click()
+    back = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x0}) < 1e-9")
+    back = back["lights"][0]
+    assert _angle(back["centre"], lit["centre"]) < 1e-4 and _rows(page) == [placed["id"]]
+    undone = _export(server)
+    assert relative_l1(undone, exported, PRESET) <= 0.01
+    for _ in range(3):  # the intensity, the size, the placement
+        revision = page.evaluate("window.envpaint.revision")
+        page.locator(ui.testid("undo")).click()
+        page.wait_for_function(f"window.envpaint.revision > {revision}")
+    _wait_light(page, "l.length === 0")
+    assert _rows(page) == []
+    assert relative_l1(_export(server), prior, PRESET) <= 0.01
