@@ -156,10 +156,14 @@ def _power_centroids(image: F32, preset: str, width: int, centres: F64) -> F64:
 
 def _area_reduce(image: F32, preset: str, width: int) -> F32:
     """Solid-angle-weighted means over blocks of texels: a (ceil, width) image whose
-    radiance integrates like the input's (the power of a small sun is kept)."""
+    radiance integrates like the input's (the power of a small sun is kept). By bands of
+    rows, so an 8k map is never copied whole in float64."""
     h, w = image.shape[:2]
     rows, cols, omega = _blocks(preset, w, h, width)
-    weighted = image.astype(np.float64) * omega[..., None]
-    power = np.add.reduceat(np.add.reduceat(weighted, rows, axis=0), cols, axis=1)
-    area = np.add.reduceat(np.add.reduceat(omega, rows, axis=0), cols, axis=1)
-    return (power / np.maximum(area, 1e-30)[..., None]).astype(np.float32)
+    out = np.empty((len(rows), len(cols), 3), np.float32)
+    for k, (r0, r1) in enumerate(zip(rows, [*rows[1:], h], strict=True)):
+        band = image[r0:r1].astype(np.float64) * omega[r0:r1, :, None]
+        power = np.add.reduceat(band.sum(axis=0), cols, axis=0)  # (width, 3)
+        area = np.add.reduceat(omega[r0:r1].sum(axis=0), cols)
+        out[k] = power / np.maximum(area, 1e-30)[:, None]
+    return out
