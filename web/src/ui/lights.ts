@@ -1,7 +1,7 @@
 // Placed lights on the page: the Lights panel (the light tool's method and shape, the
 // presets, the map canvas) and a light's row in the Strokes list (name, hide, delete, colour,
-// intensity, shape, size, aspect, rotation, softness; each change one light.update, one undo
-// step, the row redrawn from the state that answers it).
+// intensity, shape; the selected light's size, aspect, rotation, softness and intensity; each
+// change one light.update, one undo step, the row redrawn from the state that answers it).
 
 import type { App } from "../app";
 import type { LightMethod, LightPreset, LightShape, LightState, LightUpdate } from "../protocol.gen";
@@ -27,7 +27,7 @@ export function lightsPanel(app: App, map: MapCanvas): HTMLElement {
     (v) => store.setLightTool({ shape: v as LightShape }), "Shape of a new light");
   store.on("lightTool", (s) => { method.value = s.method; shape.value = s.shape; });
   const replace = h("input", { type: "checkbox", "data-testid": "light-preset-replace", "aria-label": "Replace the lights" });
-  const preset = select("light-preset", [["", "Add a preset…"], ...PRESETS], "", (v) => {
+  const preset = select("light-preset", [["", "Preset…"], ...PRESETS], "", (v) => {
     preset.value = "";
     if (!v) return;
     conn.request({ ...presetMessage(v as LightPreset, view.eye, view.target), replace: replace.checked }).reply.catch(app.fail);
@@ -35,7 +35,7 @@ export function lightsPanel(app: App, map: MapCanvas): HTMLElement {
   return h("div", { class: "stack" },
     row("Place by", h("div", { class: "inline" }, method, shape)),
     row("Presets", h("div", { class: "inline" }, preset,
-      h("label", { class: "inline muted small", title: "The preset replaces the lights placed so far" }, replace, "replace"))),
+      h("label", { class: "preset-replace muted small", title: "The preset replaces the lights placed so far" }, replace, "replace"))),
     h("div", { class: "env-frame" }, map.el),
     h("p", { class: "muted small" }, "L, then click the model: the light goes where the point reflects (Reflection), faces (Illumination) or behind it (Rim). Drag a light on the map to move it."),
   );
@@ -122,9 +122,10 @@ export function lightRow(app: App, l: LightState): HTMLElement {
     });
     return h("label", { class: "light-param small", title }, h("span", { class: "muted" }, label), input);
   });
-  li.append(
+  li.append(...[
     h("div", { class: "stroke-line" }, h("span", { class: "chip light", title: "A placed light" }, icon(ICONS.light)), colour, name, shape, vis, del),
-    h("div", { class: "stroke-line tools light-params" }, ...fields),
-  );
+    // the shape's numbers for the selected light only: a preset's three lights stay short
+    selected ? h("div", { class: "stroke-line tools light-params" }, ...fields) : null,
+  ].filter((el): el is HTMLDivElement => el !== null));
   return li;
 }
