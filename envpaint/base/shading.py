@@ -11,11 +11,12 @@ negative ring F_R has around a sun cancels the lobes' blurred sun, 10 % mean err
 
 on a 512-wide area-reduced B: the peak texels (each holding more than a tenth of a
 precompute direction's mean power: a sun, a softbox) are cast as occlusion rays (at most
-256, drawn stratified by power), so a sun casts a sharp shadow; the rest is integrated
-unoccluded on 1024 Fibonacci cells at their power centroids, and its blocked part on the
-precompute's own 2K directions and blocked bits (P_k the power of the texels nearest
-w_k). ``unoccluded`` is E(n_x) of F_R (the lobes' part exactly, with
-materials/tables.clamped_cosine). A Lambertian vertex's radiance is albedo / pi * I.
+256, drawn stratified by power; not from vertices the precompute found wholly open), so
+a sun casts a sharp shadow; the rest is integrated unoccluded on 1024 Fibonacci cells at
+their power centroids, and its blocked part on the precompute's own 2K directions and
+blocked bits (P_k the power of the texels nearest w_k). ``unoccluded`` is E(n_x) of F_R
+(the lobes' part exactly, materials/tables.clamped_cosine). A Lambertian vertex's
+radiance is albedo / pi * I.
 
 Glossy, per component p of the vertex's material (prefilter.py):
 
@@ -150,7 +151,9 @@ class FixedShading:
                                  count=len(t.directions)).astype(np.float32)
             blocked = (bits * np.maximum(n @ k_dirs32.T, 0.0)) @ k_power32
             cos = n @ p_dirs32.T  # (m, M)
-            vi, ki = np.nonzero(cos > 0)
+            # a vertex none of whose precompute directions is blocked casts no peak ray
+            seen_blocked = np.any(t.blocked[s : s + CHUNK] != 0, axis=1)
+            vi, ki = np.nonzero((cos > 0) & seen_blocked[:, None])
             hit = caster.occluded((points[s : s + CHUNK] + offset * n)[vi], p_dirs32[ki])
             shadow = np.zeros(cos.shape, np.float32)
             shadow[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]

@@ -15,10 +15,19 @@ Error per vertex: |envpaint - mitsuba|_1 / |mitsuba|_1 over RGB (test_mitsuba_fo
 still reached: attainment "met", and in Mitsuba's own render of each stroke's vertices from
 its paint eye the falloff-weighted mean is within attainment.MET of its colour.
 
-Measured (bc81fb2; run with -s): bunny / ground mean 0.7 / 0.8 % (direct, sunset), 1.0 /
-1.6 % (direct, studio). Before (the layer's F_R integrated alone, 64-wide quadrature and
-256 importance rays): 10.0 / 17.1 % and 3.7 / 3.4 %. With the fixed term off (the lobes
-alone, ``test_the_fixed_layer_is_needed``) the bunny is 180 % off under the sunset.
+Measured (run with -s), bunny / ground mean (median, p90): sunset direct 0.73 (0.26,
+1.5) / 0.90 (0.37, 1.1) %, path 1.5 (0.66, 3.2) / 2.4 (1.3, 5.0) % (the one case above the
+mean goal: the sunlit bunny's bounce onto the ground goes through the precompute's 512
+directions); studio direct 0.84 / 1.4 %, path 1.4 / 1.7 %. The strokes: 0.2-4.6 % off in
+Mitsuba. The old fixed shading (F_R integrated alone: 64-wide quadrature, 256 importance
+rays) failed these gates: sunset 5.7 / 7.1 % direct, 3.7 / 4.4 % path; the lobes alone
+(``test_the_fixed_layer_is_needed``) are 106 / 38 % off.
+
+The prior: main's base_projection (an L2 fit) holds a 20-degree blur of the sun in the
+lobes; a stroke that lowers them makes B + change < 0 around the sun, which the export
+clips and the view does not (0.35 % of the power, the bunny 1.6 % mean and 5.8 % p90 off
+Mitsuba; 7.4 % with a 40 % darkening). ``prior_under`` (lobes held under B) keeps the sum
+>= 0 and is what these cases use; a darkening then reaches only the light the lobes hold.
 
 Glossy (GGX metal alpha 0.25 and 0.1) is measured here too and does not meet the 5 %
 goal yet: the split-sum of prefilter.py (a Gaussian of the lobe's median width around the
