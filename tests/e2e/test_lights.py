@@ -1,12 +1,14 @@
 """Placed lights in the real page (issue 15): the light tool places a rectangle in Reflection
 mode where the hover marker said it would go, its row in the Strokes list resizes and
-brightens it, a drag on the Lights panel's map canvas moves it, undo brings it back, and
+brightens it, a drag on the Lights panel's map canvas moves it (on the model too: the
+view's shading follows), undo brings it back, and
 GET /api/export shows the light's region bright each time (at the new place after the
 drag, the old place back to the prior) while the list follows."""
 
 from __future__ import annotations
 
 import math
+import time
 import urllib.request
 
 import numpy as np
@@ -18,7 +20,7 @@ from envpaint.lights.shapes import Light
 from tests.base.compare import LUMINANCE, relative_l1
 
 from . import ui
-from .conftest import screen, state
+from .conftest import radiance, screen, state
 
 WIDTH, PRESET = 1024, "mitsuba"
 BUNNY_CENTRE = (0.0, 0.45, 0.1)
@@ -68,6 +70,18 @@ def _rows(page) -> list[str]:
                                      "rows => rows.map(r => r.dataset.lightId)")
 
 
+def _shading_changes(page, before: np.ndarray, *, timeout: float = 180.0) -> float:
+    """Waits until the view's shading differs from ``before`` (its fixed layer re-shaded by
+    the server's 'fixed' frame); returns the largest change."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        change = float(np.abs(radiance(page) - before).max())
+        if page.evaluate("window.envpaint.fixedVisible()") and change > 0.05:
+            return change
+        time.sleep(1.0)
+    raise AssertionError("the view's shading did not follow the light")
+
+
 def _wait_light(page, condition: str) -> dict:
     page.wait_for_function("(() => { const l = window.envpaint.state.lights; "
                            f"return {condition}; }})()")
@@ -78,6 +92,7 @@ def _wait_light(page, condition: str) -> dict:
 @pytest.mark.slow
 def test_place_resize_drag_undo_and_export(page, server):
     prior = _export(server)
+    unlit = radiance(page)
 
     # the light tool, Reflection, a rectangle: hovering shows where the point reflects
     page.keyboard.press("l")
@@ -107,6 +122,8 @@ def test_place_resize_drag_undo_and_export(page, server):
                             f" && Math.abs(l[0].size - {size}) < 1e-6")["lights"][0]
     assert page.locator(ui.testid("light-size")).input_value() == str(int(SIZE_DEG))
     first = _light(lit)
+    _shading_changes(page, unlit)  # the light shades the model (the fixed layer)
+    shaded = radiance(page)
     exported = _export(server)
     at_first = _inside(first)
     assert _luminance(exported, at_first) > 4 * _luminance(prior, at_first)
@@ -129,6 +146,7 @@ def test_place_resize_drag_undo_and_export(page, server):
     assert _angle(moved["centre"], target) < 2.0  # a canvas pixel is ~1.3 degrees
     assert _rows(page) == [placed["id"]] and moved["size"] == lit["size"]
     second = _light(moved)
+    _shading_changes(page, shaded)  # and moves on the model too
     dragged = _export(server)
     at_second = _inside(second)
     assert _luminance(dragged, at_second) > 4 * _luminance(prior, at_second)
@@ -153,4 +171,5 @@ def test_place_resize_drag_undo_and_export(page, server):
         page.wait_for_function(f"window.envpaint.revision > {revision}")
     _wait_light(page, "l.length === 0")
     assert _rows(page) == []
+    page.wait_for_function("!window.envpaint.fixedVisible()")
     assert relative_l1(_export(server), prior, PRESET) <= 0.01
