@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from envpaint.base.image import BaseMap
 from envpaint.io.envmap import preset_directions
-from envpaint.maths.srbf import SRBFBasis
+from envpaint.maths.srbf import SRBFBasis, lobe_integral
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -110,11 +110,28 @@ class FixedLayer:
         return dirs[texels], values[texels] * (omega[texels] * scale)[:, None]
 
 
-def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> F64:
-    """P_B (n, 3): the non-negative L2 projection of the base onto the lobes, integrated on
-    an area-reduced copy ``width`` wide (the lobes are 20 degrees wide at 162)."""
-    from envpaint.maths.qp import solve_nonnegative
+def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 64) -> F64:
+    """P_B (n, 3): the most light the lobes can hold under the base, q . G <= B.
 
-    dirs, omega, values = base.reduced_samples(width)
-    moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
-    return solve_nonnegative(basis.gram, moments)
+    A linear programme per channel: maximise the lobes' integral subject to q >= 0 and
+    q . G at a ``width``-wide grid below B's local minimum there (B filtered by a minimum
+    over the grid's cell). Then F_R = B - q . G >= 0, so B + (L - q) . G >= 0 for every
+    L >= 0: the painted environment never goes negative and an export never clips what
+    the view shows. An L2 fit would put a 20-degree blur of a sun in the lobes, which a
+    darkening stroke lowers below zero around the sun (0.35 % of the power clipped in
+    tests/reference/test_mitsuba_base.py). A darkening reaches only light the lobes hold.
+    """
+    from scipy.ndimage import minimum_filter
+    from scipy.optimize import linprog
+
+    small = base.reduced(4 * width)
+    size = (2 * (small.height // width) + 1, 2 * (small.width // width) + 1, 1)
+    low = BaseMap(minimum_filter(small.image, size=size, mode="nearest"), base.preset)
+    dirs = preset_directions(base.preset, width, width // 2).reshape(-1, 3)
+    bound, rows = low.evaluate(dirs).astype(np.float64), basis.evaluate(dirs)
+    gain = -np.full(basis.size, float(np.asarray(lobe_integral(basis.sharpness))))
+    out = []
+    for c in range(3):
+        found = linprog(gain, A_ub=rows, b_ub=bound[:, c], bounds=(0, None), method="highs")
+        out.append(found.x if found.status == 0 else np.zeros(basis.size))
+    return np.stack(out, axis=1)

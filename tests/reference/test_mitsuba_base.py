@@ -26,8 +26,9 @@ rays) failed these gates: sunset 5.7 / 7.1 % direct, 3.7 / 4.4 % path; the lobes
 The prior: main's base_projection (an L2 fit) holds a 20-degree blur of the sun in the
 lobes; a stroke that lowers them makes B + change < 0 around the sun, which the export
 clips and the view does not (0.35 % of the power, the bunny 1.6 % mean and 5.8 % p90 off
-Mitsuba; 7.4 % with a 40 % darkening). ``prior_under`` (lobes held under B) keeps the sum
->= 0 and is what these cases use; a darkening then reaches only the light the lobes hold.
+Mitsuba; 7.4 % with a 40 % darkening). base_projection now holds the lobes under B (a
+linear programme), which keeps the sum >= 0; a darkening reaches only the light the lobes
+hold. The "L2" case patches the old fit back in to show the clipping.
 
 Glossy (GGX metal alpha 0.25 and 0.1) is measured here too and does not meet the 5 %
 goal yet: the split-sum of prefilter.py (a Gaussian of the lobe's median width around the
@@ -40,8 +41,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.ndimage import minimum_filter
-from scipy.optimize import linprog
 
 import envpaint.design as design_module
 from envpaint.attainment import MET, attainment, relative_miss
@@ -50,7 +49,7 @@ from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
 from envpaint.materials.brdf import GGX, Lambert, Material
 from envpaint.maths.rotation import euler_matrix
-from envpaint.maths.srbf import SRBFBasis, lobe_integral
+from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import Scene, default_scene
 from envpaint.strokes import Brush, Stroke
@@ -110,19 +109,14 @@ def paint(d: Design, env: str) -> list[Stroke]:
     return strokes
 
 
-def prior_under(base: BaseMap, basis: SRBFBasis, width: int = 64) -> np.ndarray:
-    """The most light (n, 3) the lobes can hold with q . G <= B everywhere: a linear
-    programme per channel, B's local minimum bounding q . G at a width-wide grid. Under it
-    F_R = B - q . G >= 0, so B + (L - q) . G >= 0 for every L >= 0 and the export never
-    clips; base_projection's L2 fit puts a 20-degree blur of the sun in the lobes, and a
-    stroke that lowers them makes B + change negative around the sun."""
-    size = (2 * (base.height // width) + 1, 2 * (base.width // width) + 1, 1)
-    low = BaseMap(minimum_filter(base.image, size=size, mode="nearest"), base.preset)
-    dirs = preset_directions(base.preset, width, width // 2).reshape(-1, 3)
-    bound, rows = low.evaluate(dirs), basis.evaluate(dirs)
-    gain = -np.full(basis.size, float(lobe_integral(basis.sharpness)))
-    return np.stack([linprog(gain, A_ub=rows, b_ub=bound[:, c], bounds=(0, None),
-                             method="highs").x for c in range(3)], axis=1)
+def l2_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> np.ndarray:
+    """The non-negative L2 fit of the base onto the lobes: the prior before
+    base_projection held the lobes under B (it clips: see the positivity test)."""
+    from envpaint.maths.qp import solve_nonnegative
+
+    dirs, omega, values = base.reduced_samples(width)
+    moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
+    return solve_nonnegative(basis.gram, moments)
 
 
 def mitsuba_radiance(scene: Scene, image: np.ndarray, ids: np.ndarray, eye: np.ndarray,
@@ -149,8 +143,8 @@ class Case:
                                            ground_resolution=GROUND_RESOLUTION),
                              basis_size=162, samples=256, cache=cache, bounces=bounces)
         with pytest.MonkeyPatch.context() as patch:  # the prior set_base gives the lobes
-            if prior == "under B":
-                patch.setattr(design_module, "base_projection", prior_under)
+            if prior == "L2":
+                patch.setattr(design_module, "base_projection", l2_projection)
             self.design.set_base(BaseMap(maps.image(env, WIDTH), "mitsuba"))
         self.strokes = paint(self.design, env)
         self.image = self.design.environment(WIDTH)
