@@ -109,7 +109,9 @@ def test_shader_model_is_the_engine(example, eye):
     magnitude.irradiance = np.abs(fixed.irradiance)
     bound = HALF * magnitude.glossy(ids, eye) + 1e-6 * np.abs(engine).max()
     glossy = fixed.glossy(ids, eye)[ids < meta["objects"][0]["vertexCount"]]
-    assert (np.abs(glossy).max(axis=1) > 0.1 * np.abs(glossy).max()).mean() > 0.1
+    # not a trivial comparison: the glossy term is large at a few % of the bunny (6.9 %
+    # since the broad coat component reads the base's own irradiance)
+    assert (np.abs(glossy).max(axis=1) > 0.1 * np.abs(glossy).max()).mean() > 0.03
     close(model, engine, rtol=0, atol=bound)
 
 
@@ -148,7 +150,9 @@ def test_shadow_catcher_with_a_base(example):
     assert not flags[:ground].any()
     open_ = ground + np.flatnonzero((arrays["shadowed"][ground:] == 0) & (flags[ground:] == 0))
     sun_only = ground + np.flatnonzero((arrays["shadowed"][ground:] == 0) & (flags[ground:] > 0))
-    assert len(open_) > 10 and len(sun_only) > 0
+    # the layer casts rays only from vertices some precompute direction finds blocked
+    # (base/shading.py), so a vertex the precompute calls open is open to the sun too
+    assert len(open_) > 10 and len(sun_only) == 0
     close(diffuse[open_], np.broadcast_to(fmeta["groundWithout"], (len(open_), 3)),
           rtol=1e-5)
     ids, with_, without, ratio = shadow_catcher(meta, arrays, lights, fixed=(fmeta, farrays))
@@ -157,4 +161,5 @@ def test_shadow_catcher_with_a_base(example):
     close(without - without0, np.broadcast_to(fmeta["groundWithout"], without.shape),
           rtol=0, atol=1e-6)
     exact(ratio[open_ - ground], 1.0)
-    assert (ratio[sun_only - ground] < 1).any()
+    shadowed = ground + np.flatnonzero(flags[ground:] > 0)
+    assert len(shadowed) > 0 and (ratio[shadowed - ground] < 1).all()
