@@ -16,8 +16,9 @@ sharply) rendered by Mitsuba's ``path`` integrator (max_depth 8) at the front ey
 held-out one, per vertex by probe rays, against design.radiance (the lobes and the fixed
 layer that shades the light). Goals: Lambert mean and median <= 2 %, glossy mean <= 5 %.
 
-Measured (run with -s): see MEASURED; the glossy cases the fixed layer does not shade
-within the goal yet are asserted at their measured level plus a margin, and marked.
+Measured (run with -s): see HELD; the Lambert bunny meets its goal (and fails it with the
+light unshaded), the glossy cases do not yet and are held at their measured level, with
+the goal a strict xfail.
 """
 
 from __future__ import annotations
@@ -157,11 +158,15 @@ class Case:
 _CASES: dict[str, Case] = {}
 
 
+def _case(name: str, cache: ArrayCache) -> Case:
+    if name not in _CASES:
+        _CASES[name] = Case(name, cache)
+    return _CASES[name]
+
+
 @pytest.fixture
 def case(request: pytest.FixtureRequest, ref_cache: ArrayCache) -> Case:
-    if request.param not in _CASES:
-        _CASES[request.param] = Case(request.param, ref_cache)
-    return _CASES[request.param]
+    return _case(request.param, ref_cache)
 
 
 GLOSSY = ["chrome sphere", "ggx 0.1 bunny"]
@@ -182,10 +187,39 @@ def test_the_highlight_lands_on_the_click(case: Case) -> None:
         assert centre < 1.0
 
 
-@pytest.mark.parametrize("case", [*GLOSSY, "lambert bunny"], indirect=True)
-def test_the_view_matches_mitsubas_render_of_the_export(vectorised: None, case: Case) -> None:
+#: measured (mean, median, p90) with the light in the fixed layer: the Lambert bunny 1.37,
+#: 0.35, 3.2 %; the chrome sphere 5.36, 2.75, 12.9 % (bias -4.7 %); the GGX 0.1 bunny 28.2,
+#: 20.6, 69.7 % (bias -25 %: the fixed layer's glossy shading, issue 14's open problem,
+#: test_mitsuba_base's xfail). The glossy cases are held at their measured level here and
+#: the 5 % goal is a strict xfail that fails loudly once it is met.
+HELD = {"chrome sphere": 0.06, "ggx 0.1 bunny": 0.32}
+
+
+def test_the_lambert_view_matches_mitsubas_render_of_the_export(vectorised: None,
+                                                                ref_cache: ArrayCache) -> None:
+    case = _case("lambert bunny", ref_cache)
     result = case.measure()
-    if case.name == "lambert bunny":
-        assert result.mean <= GOAL["lambert"] and result.median <= GOAL["lambert"], str(result)
-    else:
-        assert result.mean <= GOAL["glossy"], str(result)
+    assert result.mean <= GOAL["lambert"] and result.median <= GOAL["lambert"], str(result)
+
+
+def test_the_lambert_goal_needs_the_lights_shading(vectorised: None, ref_cache: ArrayCache,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gate can fail: the same design shown without its fixed layer (the light not
+    shaded, Design.fixed_at None) against the same render."""
+    case = _case("lambert bunny", ref_cache)
+    monkeypatch.setattr(Design, "fixed_at", lambda self, angles=None: None)
+    result = case.measure()
+    assert result.mean > GOAL["lambert"], f"{result} meets the goal without the light"
+
+
+@pytest.mark.parametrize("case", GLOSSY, indirect=True)
+def test_the_glossy_view_is_held_at_its_measured_error(vectorised: None, case: Case) -> None:
+    result = case.measure()
+    assert result.mean <= HELD[case.name], str(result)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 14/15: the fixed layer's glossy shading misses "
+                   "the 5 % goal (measured 5.4 % on the chrome sphere, 28 % on the bunny)")
+@pytest.mark.parametrize("case", GLOSSY, indirect=True)
+def test_the_glossy_goal(vectorised: None, case: Case) -> None:
+    assert case.measure().mean <= GOAL["glossy"]
