@@ -42,7 +42,7 @@ def pytest_configure(config: pytest.Config) -> None:
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]):
     outcome = yield
     report = outcome.get_result()
-    if report.skipped and os.environ.get(FLAG):
+    if report.skipped and os.environ.get(FLAG) and not hasattr(report, "wasxfail"):
         reason = _reason(report.longrepr)
         marked = item.get_closest_marker("reference") is not None
         if _is_reference(item.nodeid, reason, marked):

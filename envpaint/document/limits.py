@@ -96,7 +96,9 @@ def estimate(vertices: int, faces: int, lights: int, samples: int, *, cached: bo
     """The estimate for a scene of that size (``cached``: its transfer is in the cache, so
     only loading and packing remain)."""
     rays = 0 if cached else vertices * samples * RAYS_PER_SAMPLE
-    quick = cached or (rays <= SMALL_RAYS and vertices * lights <= SMALL_RAYS)
+    # a cached scene is only loaded and packed: rated like the same scene uncached, less
+    # its rays (slow rates for it could rate it above an uncached one)
+    quick = rays <= SMALL_RAYS and vertices * lights <= SMALL_RAYS
     per_ray, per_entry = SLOW_RATES if quick else measured_rates(lights, samples)
     seconds = rays * per_ray + vertices * lights * per_entry
     memory = scene_bytes(vertices, faces, lights)

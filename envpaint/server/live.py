@@ -129,7 +129,11 @@ async def live_map(request: web.Request, session: Session, lock: asyncio.Lock,
             return _fail(400, posted)
         lights = posted
 
+    layered = view.lighting.layered
+
     def render() -> bytes:
+        if layered is not None:  # a base HDRI or placed lights: the export's own map
+            return encode_exr(layered(np.asarray(lights, np.float64))(width, preset), half=half)
         return encode_exr(tables.image(view.basis, lights, width, preset), half=half)
 
     try:

@@ -42,6 +42,9 @@ class Lighting:
     #: the exported map of these lights (width, preset) -> (width / 2, width, 3), with
     #: the base HDRI under them if there is one
     environment: Callable[[int, str], NDArray[np.float32]] | None = None
+    #: the same for other lights of this design (a live map of posted coefficients), set
+    #: when the map holds more than the lobes (a base HDRI or placed lights)
+    layered: Callable[[F64], Callable[[int, str], NDArray[np.float32]]] | None = None
 
     def frame(self, seq: int) -> bytes:
         return encode_frame({**self.header, "seq": seq}, self.arrays)
@@ -76,7 +79,8 @@ class Messages:
             "solveMs": round(float(solve_ms), 3)}
         if not env:
             header["partial"] = True
-        return Lighting(header, arrays, lights, d.exporter(lights))
+        layered = d.exporter if d.base is not None or d.shown_lights() else None
+        return Lighting(header, arrays, lights, d.exporter(lights), layered)
 
     def environment_preview(self, lights: F64) -> NDArray[np.float32]:
         """The lighting frame's env: the displayed ``lights`` (n, 3), and with a base HDRI

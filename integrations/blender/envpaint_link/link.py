@@ -34,7 +34,7 @@ import websocket  # websocket-client, bundled with the extension as a wheel
 URL = re.compile(r"^http://(127\.0\.0\.1|localhost|\[::1\]):(\d+)/\?token=([A-Za-z0-9_\-]+)$")
 HTTP_TIMEOUT = 30.0
 #: the protocol this add-on speaks (protocol.schema.json's x-protocol-version); hello says so
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 3
 Message = dict[str, Any]
 
 
