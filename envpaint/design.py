@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from envpaint.base.image import BaseMap
-from envpaint.base.layer import FixedLayer, base_projection
+from envpaint.base.layer import FixedLayer, base_projection, projection_under
 from envpaint.base.shading import FixedShading
 from envpaint.errors import StrokeError
 from envpaint.lights.field import radiance as light_radiance
@@ -92,15 +92,16 @@ class Design:
         with single_threaded():
             self.coefficients = self.solver.solve()
 
-    def set_base(self, base: BaseMap | None) -> None:
+    def set_base(self, base: BaseMap | None, *, under: bool = False) -> None:
         """Start from a full-resolution HDRI: its lobe projection becomes the prior and the
         rest of it the fixed layer (base/layer.py), shaded exactly and exported as loaded.
         None drops the base (the prior stays as it is)."""
         self.base = base
         with self._fixed_lock:
             self._fixed.clear()
-        if base is not None:
-            self.solver.prior = base_projection(base, self.basis)
+        if base is not None:  # under: the lobes held under B (base/layer.projection_under)
+            self.solver.prior = (projection_under if under else base_projection)(base,
+                                                                                 self.basis)
         self._rebuild()  # the strokes' targets depend on the base
 
     # -- placed lights -----------------------------------------------------------------

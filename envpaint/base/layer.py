@@ -110,7 +110,20 @@ class FixedLayer:
         return dirs[texels], values[texels] * (omega[texels] * scale)[:, None]
 
 
-def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 64) -> F64:
+def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> F64:
+    """P_B (n, 3): the non-negative L2 projection of the base onto the lobes, integrated on
+    an area-reduced copy ``width`` wide (texels at their power's centroid). The lobes then
+    hold a 20-degree blur of a sun, which the rotate drag grabs; a stroke that darkens
+    around a sun can make B + change < 0 there, which an export clips (``projection_under``
+    rules that out)."""
+    from envpaint.maths.qp import solve_nonnegative
+
+    dirs, omega, values = base.reduced_samples(width)
+    moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
+    return solve_nonnegative(basis.gram, moments)
+
+
+def projection_under(base: BaseMap, basis: SRBFBasis, width: int = 64) -> F64:
     """P_B (n, 3): the most light the lobes can hold under the base, q . G <= B.
 
     A linear programme per channel: maximise the lobes' integral subject to q >= 0 and
@@ -119,7 +132,9 @@ def base_projection(base: BaseMap, basis: SRBFBasis, width: int = 64) -> F64:
     L >= 0: the painted environment never goes negative and an export never clips what
     the view shows. An L2 fit would put a 20-degree blur of a sun in the lobes, which a
     darkening stroke lowers below zero around the sun (0.35 % of the power clipped in
-    tests/reference/test_mitsuba_base.py). A darkening reaches only light the lobes hold.
+    tests/reference/test_mitsuba_base.py). A darkening reaches only light the lobes hold,
+    and the lobes then carry almost none of a sun, which a rotate drag (lobes only) needs
+    to grab its highlight: so it is an option (Design.set_base(under=True)).
     """
     from scipy.ndimage import minimum_filter
     from scipy.optimize import linprog

@@ -26,9 +26,11 @@ rays) failed these gates: sunset 5.7 / 7.1 % direct, 3.7 / 4.4 % path; the lobes
 The prior: main's base_projection (an L2 fit) holds a 20-degree blur of the sun in the
 lobes; a stroke that lowers them makes B + change < 0 around the sun, which the export
 clips and the view does not (0.35 % of the power, the bunny 1.6 % mean and 5.8 % p90 off
-Mitsuba; 7.4 % with a 40 % darkening). base_projection now holds the lobes under B (a
-linear programme), which keeps the sum >= 0; a darkening reaches only the light the lobes
-hold. The "L2" case patches the old fit back in to show the clipping.
+Mitsuba; 7.4 % with a 40 % darkening). ``set_base(under=True)`` holds the lobes under B
+(base/layer.projection_under, a linear programme), which keeps the sum >= 0, and is what
+these cases use; a darkening reaches only the light the lobes hold. The default stays the
+L2 fit, whose lobes carry a blurred sun for the rotate drag to grab; the "L2" case shows
+its clipping.
 
 Glossy (GGX metal alpha 0.25 and 0.1) is measured here too and does not meet the 5 %
 goal yet: the split-sum of prefilter.py (a Gaussian of the lobe's median width around the
@@ -42,14 +44,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import envpaint.design as design_module
 from envpaint.attainment import MET, attainment, relative_miss
 from envpaint.base.image import BaseMap
 from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
 from envpaint.materials.brdf import GGX, Lambert, Material
 from envpaint.maths.rotation import euler_matrix
-from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import Scene, default_scene
 from envpaint.strokes import Brush, Stroke
@@ -109,16 +109,6 @@ def paint(d: Design, env: str) -> list[Stroke]:
     return strokes
 
 
-def l2_projection(base: BaseMap, basis: SRBFBasis, width: int = 512) -> np.ndarray:
-    """The non-negative L2 fit of the base onto the lobes: the prior before
-    base_projection held the lobes under B (it clips: see the positivity test)."""
-    from envpaint.maths.qp import solve_nonnegative
-
-    dirs, omega, values = base.reduced_samples(width)
-    moments = basis.evaluate(dirs).T @ (omega[:, None] * values.astype(np.float64))
-    return solve_nonnegative(basis.gram, moments)
-
-
 def mitsuba_radiance(scene: Scene, image: np.ndarray, ids: np.ndarray, eye: np.ndarray,
                      bounces: int) -> tuple[np.ndarray, np.ndarray]:
     """Mitsuba's radiance towards ``eye`` at ``ids``: ``direct`` at bounces=0, else ``path``."""
@@ -142,10 +132,9 @@ class Case:
         self.design = Design(default_scene(MATERIALS[material],
                                            ground_resolution=GROUND_RESOLUTION),
                              basis_size=162, samples=256, cache=cache, bounces=bounces)
-        with pytest.MonkeyPatch.context() as patch:  # the prior set_base gives the lobes
-            if prior == "L2":
-                patch.setattr(design_module, "base_projection", l2_projection)
-            self.design.set_base(BaseMap(maps.image(env, WIDTH), "mitsuba"))
+        # the prior: the lobes held under B, or the default L2 fit (which can clip)
+        self.design.set_base(BaseMap(maps.image(env, WIDTH), "mitsuba"),
+                             under=prior == "under B")
         self.strokes = paint(self.design, env)
         self.image = self.design.environment(WIDTH)
         self.reference: dict[int, tuple[list[np.ndarray], np.ndarray, np.ndarray]] = {}
