@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from envpaint.materials.brdf import Material
+from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import GlossyTable
 from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 from envpaint.maths.srbf import SRBFBasis
@@ -76,13 +76,7 @@ class SceneTransfer:
         k = int(self.scene.vertex_object[ids[0]])
         table, material = self.tables[k], self.scene.objects[k].material
         local = ids - self.scene.offsets[k]
-        per_vertex = material.vertex_colours()
-        if per_vertex is None:
-            albedo = np.broadcast_to(np.asarray(material.albedo, np.float64), (len(ids), 3))
-            lobes = material.lobe_colours
-            colours = np.broadcast_to(lobes, (len(ids), *lobes.shape))
-        else:
-            albedo, colours = per_vertex[0][local], per_vertex[1][local]
+        albedo, colours = colours_at(material, local)
         lambert = self._diffuse_rows(ids) * (albedo / np.pi)[:, None, :]
         bounce = np.zeros_like(lambert)
         if table is None:

@@ -43,7 +43,7 @@ from envpaint.base.layer import GLOSSY_WIDTH, FixedLayer
 from envpaint.base.prefilter import albedo_at, blur, directional_albedo, lobe_width
 from envpaint.cores import default_threads
 from envpaint.io.envmap import sample_preset
-from envpaint.materials.brdf import Material
+from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.precompute.bounce import interreflect, vertex_albedo
@@ -216,7 +216,7 @@ class FixedShading:
         cos_o = np.einsum("mc,mc->m", wo, n)
         r = 2 * cos_o[:, None] * n - wo
         a = albedo_at(table, cos_o)  # (m, C)
-        colours = _lobe_colours(material, ids - scene.offsets[k])  # (m, C, 3)
+        colours = np.asarray(colours_at(material, ids - scene.offsets[k])[1], np.float64)
         irradiance = self.irradiance[ids].astype(np.float64) / np.pi
         out = np.zeros((len(ids), 3))
         for c in range(len(narrow)):
@@ -247,14 +247,6 @@ def _mean_level(material: Material) -> Material:
         return material
     mats, weights = levels
     return mats[int(np.argmax(weights.mean(axis=0)))]
-
-
-def _lobe_colours(material: Material, local: I64) -> F64:
-    per_vertex = material.vertex_colours()
-    if per_vertex is not None:
-        return np.asarray(per_vertex[1][local], np.float64)
-    lobes = np.asarray(material.lobe_colours, np.float64)
-    return np.broadcast_to(lobes, (len(local), *lobes.shape))
 
 
 def _peak_texels(size: F64, directions: int) -> tuple[NDArray[np.bool_], I64, F64]:

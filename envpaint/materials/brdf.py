@@ -76,6 +76,17 @@ class Material:
         return None
 
 
+def colours_at(material: Material, local: NDArray[np.int64]) -> tuple[F64, F64]:
+    """The Lambertian albedo (m, 3) and lobe colours (m, C, 3) at an object's vertices
+    ``local`` (their indices within the object): per vertex for a textured material."""
+    per_vertex = material.vertex_colours()
+    if per_vertex is not None:
+        return per_vertex[0][local], per_vertex[1][local]
+    albedo = np.broadcast_to(np.asarray(material.albedo, np.float64), (len(local), 3))
+    lobes = material.lobe_colours
+    return albedo, np.broadcast_to(lobes, (len(local), *lobes.shape))
+
+
 @dataclass(frozen=True)
 class Lambert(Material):
     pass

@@ -20,7 +20,7 @@ import json
 import numpy as np
 from numpy.typing import NDArray
 
-from envpaint.materials.brdf import Material
+from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import GlossyTable, clamped_cosine
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.diffuse import RAY_OFFSET
@@ -87,13 +87,7 @@ class FineTransfer:
         local = ids - self.scene.offsets[k]
         n = self.scene.normals[ids]
         cos_xi = n @ axes.T
-        per_vertex = material.vertex_colours()
-        if per_vertex is None:
-            albedo = np.broadcast_to(np.asarray(material.albedo, np.float64), (len(ids), 3))
-            lobes = material.lobe_colours
-            colours = np.broadcast_to(lobes, (len(ids), *lobes.shape))
-        else:
-            albedo, colours = per_vertex[0][local], per_vertex[1][local]
+        albedo, colours = colours_at(material, local)
         out = clamped_cosine(self.sharpness, cos_xi)[..., None] * (albedo / np.pi)[:, None, :]
         table = self.table(material) if material.glossy else None
         if table is None:
