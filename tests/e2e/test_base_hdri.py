@@ -5,7 +5,6 @@ outside the stroke's reach with the sun kept; undo takes the stroke, then the HD
 
 from __future__ import annotations
 
-import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,6 @@ import pytest
 from scipy.spatial import cKDTree
 
 from envpaint.io.envmap import preset_directions, preset_solid_angles
-from envpaint.io.exr import parse_exr
 from envpaint.precompute.raycast import RayCaster
 from envpaint.project import load_project
 from envpaint.strokes import Stroke, coverage
@@ -45,11 +43,7 @@ def _reduced(image: np.ndarray, width: int) -> np.ndarray:
 
 
 def _export(server) -> np.ndarray:
-    request = urllib.request.Request(
-        f"{server.origin}/api/export?format=exr&width={WIDTH}&preset={PRESET}",
-        headers={"X-Envpaint-Token": server.token})
-    with urllib.request.urlopen(request, timeout=300) as answer:
-        return parse_exr(answer.read())
+    return ui.export_map(server, WIDTH, PRESET)
 
 
 def _far_side(server, spec: dict) -> np.ndarray:

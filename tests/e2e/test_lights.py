@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import math
 import time
-import urllib.request
 
 import numpy as np
 import pytest
 
 from envpaint.io.envmap import preset_directions, sample_preset
-from envpaint.io.exr import parse_exr
 from envpaint.lights.shapes import Light
 from tests.base.compare import LUMINANCE, relative_l1
 
@@ -28,11 +26,7 @@ SIZE_DEG, INTENSITY = 50.0, 8.0
 
 
 def _export(server) -> np.ndarray:
-    request = urllib.request.Request(
-        f"{server.origin}/api/export?format=exr&width={WIDTH}&preset={PRESET}",
-        headers={"X-Envpaint-Token": server.token})
-    with urllib.request.urlopen(request, timeout=300) as answer:
-        return parse_exr(answer.read())
+    return ui.export_map(server, WIDTH, PRESET)
 
 
 def _light(s: dict) -> Light:

@@ -141,3 +141,16 @@ def idle_view(page, seconds: float, *, tries: int = 10) -> None:
             return
         drawn = now
     raise AssertionError(f"the view kept drawing: never {seconds} s without a frame")
+
+
+def export_map(server, width: int, preset: str):  # type: ignore[no-untyped-def]
+    """The design's exported map as the page's Export gets it (GET /api/export, EXR)."""
+    import urllib.request
+
+    from envpaint.io.exr import parse_exr
+
+    request = urllib.request.Request(
+        f"{server.origin}/api/export?format=exr&width={width}&preset={preset}",
+        headers={"X-Envpaint-Token": server.token})
+    with urllib.request.urlopen(request, timeout=300) as answer:
+        return parse_exr(answer.read())
