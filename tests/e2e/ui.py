@@ -143,7 +143,7 @@ def idle_view(page, seconds: float, *, tries: int = 10) -> None:
     raise AssertionError(f"the view kept drawing: never {seconds} s without a frame")
 
 
-def export_map(server, width: int, preset: str):  # type: ignore[no-untyped-def]
+def export_map(server, width: int, preset: str):
     """The design's exported map as the page's Export gets it (GET /api/export, EXR)."""
     import urllib.request
 
