@@ -28,7 +28,7 @@ from envpaint.workflow import example_project_path, scene_from_project
 
 from . import ui
 from .conftest import drag, open_designer, screen, start_server, state, wait_revision_above
-from .ui import choose_tool, wait_view_current
+from .ui import choose_tool, wait_fixed_shown
 
 SPOT = np.array([0.31, 0.33, 0.30])  # a smooth, camera-facing part of the bunny's flank
 EXPOSURE = -1.0  # keeps the highlight below white, so its colour can be told apart
@@ -142,6 +142,7 @@ def test_a_dragged_highlight_lands_under_the_released_cursor(browser, sun_server
     try:
         page.locator(ui.testid("backdrop")).select_option("grey")
         _set_exposure(page, EXPOSURE)
+        wait_fixed_shown(page)  # the sun as loaded, not only its lobes (a race otherwise)
         image, rect = _pixels(page)
         # the highlight: the brightest pixel within 40 px of where the sun is mirrored
         centre = _to_pixel(rect, image, *screen(page, SPOT))
@@ -161,7 +162,7 @@ def test_a_dragged_highlight_lands_under_the_released_cursor(browser, sun_server
         drag(page, [a, *[(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
                          for t in np.linspace(0.2, 1, 5)]], steps=3)
         wait_revision_above(page, revision, timeout=400_000)
-        wait_view_current(page)
+        wait_fixed_shown(page)  # rebuilt at the released rotation
         image, rect = _pixels(page)
         after = _matching(image, grabbed)
         rotation = state(page)["rotation"]

@@ -118,6 +118,13 @@ def wait_view_current(page) -> None:
                            timeout=180_000)
 
 
+def wait_fixed_shown(page) -> None:
+    """Until the view shows the latest lights and the base HDRI's fixed layer at their
+    rotation (the fixed frame follows the lighting one, and is rebuilt after a rotation)."""
+    page.wait_for_function("window.envpaint.lightingRevision === window.envpaint.revision"
+                           " && window.envpaint.fixedVisible()", timeout=300_000)
+
+
 def drop_file(page, name: str, data: bytes, mime: str = "application/octet-stream") -> None:
     """Drop a file on the page, as dragging it from the desktop does."""
     page.evaluate("""([name, bytes, mime]) => {
