@@ -23,6 +23,11 @@ export interface Events {
   lightTool: LightToolSettings;
   /** Where the surface point under the light tool's cursor sends a light (world), or null. */
   lightMarker: Vec3 | null;
+  /** A light the light tool drags on the model: where it would go now (world); released:
+   * sent, shown there until the state that answers it. null: none (cancelled or failed). */
+  lightDrag: { id: string; centre: Vec3; released: boolean } | null;
+  /** The stroke whose region the pointer is over on the map canvas, or null. */
+  mapHover: string | null;
 }
 
 /** The light tool's choices: how a click places the light, and its shape. */

@@ -37,7 +37,7 @@ export function lightsPanel(app: App, map: MapCanvas): HTMLElement {
     row("Presets", h("div", { class: "inline" }, preset,
       h("label", { class: "preset-replace muted small", title: "The preset replaces the lights placed so far" }, replace, "replace"))),
     h("div", { class: "env-frame" }, map.el),
-    h("p", { class: "muted small" }, "L, then click the model: the light goes where the point reflects (Reflection), faces (Illumination) or behind it (Rim). Drag a light on the map to move it."),
+    h("p", { class: "muted small" }, "L, then click the model: the light goes where the point reflects (Reflection), faces (Illumination) or behind it (Rim). Drag the selected light on the model or on the map to move it; click a stroke's region on the map to select the stroke."),
   );
 }
 

@@ -1,17 +1,24 @@
 // The map canvas: the current environment in lat-long (the lighting frame's 'env' preview,
 // Mitsuba layout, at the view's exposure) with every placed light's outline where it shows
-// (state.lights, world frame; turned live with a rotate drag). A press on a light selects it,
-// a drag moves it and its release sends one light.update with the new centre; meanwhile the
-// canvas draws the dragged light itself. The light tool's hover marker (store.lightMarker)
-// shows where the surface point under the cursor would send a light.
+// (state.lights, world frame; turned live with a rotate drag) and, under them, every
+// stroke's region (where on the sphere it asks for light, ui/strokeRegion.ts) as a faint
+// blob in its colour. A press on a light selects it, a drag moves it and its release sends
+// one light.update with the new centre; meanwhile the canvas draws the dragged light itself
+// (as it does a light the light tool drags on the model: store.lightDrag). A press on a
+// region selects its stroke, hovering it marks the stroke's row. The light tool's hover
+// marker (store.lightMarker) shows where the surface point under the cursor would send a light.
 
 import type { App } from "../app";
-import type { LightState, Vec3 } from "../protocol.gen";
+import type { LightState, StrokeState, Vec3 } from "../protocol.gen";
+import { cssColour, type RGB } from "../colour";
 import {
   canvasToMap, contains, directionToMap, imageRows, mapToCanvas, mapToDirection, outline, polylines, rotate, rotateBack, type V3,
 } from "../tools/lightMath";
 import { h } from "./dom";
 import { toneMap } from "./environment";
+import { cellAt, regionCells, regionEdges, REGION_COLS, REGION_ROWS, strokeDirections } from "./strokeRegion";
+
+const TITLE = "The environment with its lights and the strokes' regions: drag a light to move it, click a region to select its stroke";
 
 /** Within this many CSS px of a light's centre a press picks it, outside its shape too. */
 const PICK_PX = 10;
@@ -27,6 +34,15 @@ interface Drag {
   centre: Vec3 | null;
 }
 
+/** A stroke's region: its directions (environment frame) and their cells as last drawn. */
+interface Region {
+  key: string;
+  directions: V3[];
+  turn: string;
+  cells: Uint8Array;
+  count: number;
+}
+
 export class MapCanvas {
   readonly el: HTMLCanvasElement;
   private readonly ctx: CanvasRenderingContext2D;
@@ -36,12 +52,17 @@ export class MapCanvas {
   /** A released drag's centre, drawn until the state that answers it comes. */
   private pending: { id: string; centre: Vec3 } | null = null;
   private frame = 0;
+  private readonly regions = new Map<string, Region>();
+  /** The stroke whose region the pointer is over. */
+  private hovered: string | null = null;
+  /** A light the light tool is dragging on the model. */
+  private toolDrag: { id: string; centre: Vec3 } | null = null;
 
   constructor(private readonly app: App) {
     this.el = h("canvas", {
       class: "light-map", "data-testid": "light-map", role: "img", tabindex: 0,
       "aria-label": "Map of the environment (lat-long, up at the top, +Z at the centre) with the placed lights",
-      title: "The environment with its lights: drag a light to move it",
+      title: TITLE,
     });
     this.ctx = this.el.getContext("2d")!;
     const { store } = app;
@@ -50,11 +71,19 @@ export class MapCanvas {
     store.on("state", () => { this.pending = null; this.request(); });
     store.on("selection", () => this.request());
     store.on("lightMarker", (d) => { this.marker = d; this.request(); });
+    store.on("scene", () => { this.regions.clear(); this.request(); });
+    store.on("lightDrag", (d) => {
+      if (d?.released) this.pending = { id: d.id, centre: d.centre };
+      else if (!d) this.pending = null; // cancelled, or its update failed
+      this.toolDrag = d && !d.released ? { id: d.id, centre: d.centre } : null;
+      this.request();
+    });
     this.el.addEventListener("pointerdown", (e) => this.down(e));
     this.el.addEventListener("pointermove", (e) => this.move(e));
     this.el.addEventListener("pointerup", (e) => this.up(e));
     this.el.addEventListener("pointercancel", () => this.cancel());
     this.el.addEventListener("lostpointercapture", () => this.cancel());
+    this.el.addEventListener("pointerleave", () => this.hover(null));
     new ResizeObserver(() => this.request()).observe(this.el);
   }
 
@@ -69,6 +98,7 @@ export class MapCanvas {
   /** The light as drawn now: the dragged one at its drag position. */
   private shown(l: LightState): LightState {
     if (this.drag?.id === l.id && this.drag.centre) return { ...l, centre: this.drag.centre };
+    if (this.toolDrag?.id === l.id) return { ...l, centre: this.toolDrag.centre };
     return this.pending?.id === l.id ? { ...l, centre: this.pending.centre } : l;
   }
 
@@ -112,6 +142,7 @@ export class MapCanvas {
       ctx.drawImage(this.image, 0, band.top, w, band.height);
     }
     const selected = this.app.store.selected;
+    this.drawRegions(w, hgt, selected);
     for (const light of this.app.store.state?.lights ?? []) {
       const l = this.shown(light);
       const on = l.id === selected;
@@ -145,6 +176,90 @@ export class MapCanvas {
     this.el.dataset.marker = this.marker ? "shown" : "none";
   }
 
+  /** The region of a stroke, its directions computed again when the stroke or the scene
+   * changed, its cells when the rotation shown did. */
+  private region(s: StrokeState): Region | null {
+    const arrays = this.app.store.scene?.arrays;
+    const positions = arrays?.positions?.data, normals = arrays?.normals?.data;
+    if (!positions || !normals) return null;
+    const key = JSON.stringify([s.brush, s.radius, s.eye, s.rotation, s.points]);
+    let r = this.regions.get(s.id);
+    if (!r || r.key !== key) {
+      r = { key, directions: strokeDirections(s, positions, normals), turn: "", cells: new Uint8Array(0), count: 0 };
+      this.regions.set(s.id, r);
+    }
+    const angles = (this.app.store.lighting?.frame.rotation ?? this.app.store.state?.rotation ?? null) as V3 | null;
+    const turn = JSON.stringify(angles);
+    if (r.turn !== turn) {
+      r.cells = regionCells(r.directions, angles);
+      r.count = r.cells.reduce((a, b) => a + b, 0);
+      r.turn = turn;
+    }
+    return r;
+  }
+
+  /** The strokes drawn with a region (not orphaned), in list order. */
+  private regionStrokes(): { stroke: StrokeState; region: Region }[] {
+    const strokes = this.app.store.state?.strokes ?? [];
+    const live = new Set(strokes.map((s) => s.id));
+    for (const id of [...this.regions.keys()]) if (!live.has(id)) this.regions.delete(id);
+    const out: { stroke: StrokeState; region: Region }[] = [];
+    for (const stroke of strokes) {
+      if (stroke.orphaned) continue;
+      const region = this.region(stroke);
+      if (region && region.count) out.push({ stroke, region });
+    }
+    return out;
+  }
+
+  private drawRegions(w: number, hgt: number, selected: string | null): void {
+    const { ctx } = this;
+    const cw = w / REGION_COLS, ch = hgt / REGION_ROWS;
+    const shown = this.regionStrokes();
+    // the selected and the hovered stroke's regions last, on top
+    const rank = (id: string) => (id === selected ? 2 : id === this.hovered ? 1 : 0);
+    shown.sort((a, b) => rank(a.stroke.id) - rank(b.stroke.id));
+    for (const { stroke, region } of shown) {
+      const on = stroke.id === selected, over = stroke.id === this.hovered;
+      const colour = cssColour(stroke.color as RGB);
+      ctx.globalAlpha = stroke.hidden ? 0.12 : on || over ? 0.45 : 0.25;
+      ctx.fillStyle = colour;
+      for (let k = 0; k < region.cells.length; k++) {
+        if (region.cells[k]) ctx.fillRect((k % REGION_COLS) * cw, Math.floor(k / REGION_COLS) * ch, cw + 0.5, ch + 0.5);
+      }
+      ctx.globalAlpha = stroke.hidden ? 0.4 : 0.9;
+      ctx.setLineDash(stroke.hidden ? [3, 3] : []);
+      ctx.lineWidth = on ? 2 : 1;
+      // a dark (shadow) stroke's outline in grey, so it shows on a dark map
+      ctx.strokeStyle = on ? "#7fb6ff" : luminance(stroke.color) < 0.05 ? "#9aa4b2" : colour;
+      ctx.beginPath();
+      for (const [x0, y0, x1, y1] of regionEdges(region.cells, w, hgt)) { ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); }
+      ctx.stroke();
+    }
+    ctx.globalAlpha = 1;
+    this.el.dataset.regions = shown.map((s) => s.stroke.id).join(" ");
+    this.el.dataset.hovered = this.hovered ?? "";
+  }
+
+  /** The stroke whose region holds a canvas position (CSS px): the smallest region there. */
+  private strokeAt(x: number, y: number): string | null {
+    const cell = cellAt(x, y, this.el.clientWidth, this.el.clientHeight);
+    let best: string | null = null, bestCount = Infinity;
+    for (const { stroke, region } of this.regionStrokes()) {
+      if (region.cells[cell] && region.count < bestCount) { best = stroke.id; bestCount = region.count; }
+    }
+    return best;
+  }
+
+  private hover(id: string | null): void {
+    if (id === this.hovered) return;
+    this.hovered = id;
+    this.app.store.emit("mapHover", id);
+    const s = this.app.store.stroke(id);
+    this.el.title = s ? `${s.name}: click to select it` : TITLE;
+    this.request();
+  }
+
   /** The light under a canvas position (CSS px): the last drawn containing it, else the
    * nearest centre within PICK_PX. */
   private lightAt(x: number, y: number): LightState | null {
@@ -175,7 +290,12 @@ export class MapCanvas {
     const [x, y] = this.local(e);
     const light = this.lightAt(x, y);
     const { store } = this.app;
-    if (!light) { if (store.light(store.selected)) store.select(null); return; }
+    if (!light) {
+      const stroke = this.strokeAt(x, y);
+      if (stroke) store.select(stroke);
+      else if (store.selected) store.select(null);
+      return;
+    }
     store.select(light.id);
     const m = directionToMap(this.displayed(light.centre));
     const [cx, cy] = mapToCanvas(m.u, m.t, this.el.clientWidth, this.el.clientHeight);
@@ -190,7 +310,9 @@ export class MapCanvas {
     const d = this.drag;
     const [x, y] = this.local(e);
     if (!d || e.pointerId !== d.pointer) {
-      this.el.style.cursor = this.lightAt(x, y) ? "grab" : "";
+      const light = this.lightAt(x, y), stroke = light ? null : this.strokeAt(x, y);
+      this.el.style.cursor = light ? "grab" : stroke ? "pointer" : "";
+      this.hover(stroke);
       return;
     }
     if (!d.centre && Math.hypot(x - d.startX, y - d.startY) < 2) return;
@@ -227,4 +349,8 @@ export class MapCanvas {
     if (!committed || !live || committed.every((v, k) => v === live[k])) return d;
     return rotate(committed as V3, rotateBack(live as V3, d));
   }
+}
+
+function luminance(rgb: readonly number[]): number {
+  return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
 }

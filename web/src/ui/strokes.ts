@@ -2,7 +2,8 @@
 // (click: a colour picker) next to the colour the lights reach and the percentage reached;
 // a missed stroke's row opens to say why. Name, strength, lock, brush and visibility are
 // edited in place. Edits go to the server as stroke.update / stroke.remove / orphans.remove
-// (each one undo step); the list redraws from the state that answers them.
+// (each one undo step); the list redraws from the state that answers them. A row shows the
+// stroke selected or hovered on the map canvas (its region there).
 
 import type { App } from "../app";
 import type { StrokeChanges, StrokeState } from "../protocol.gen";
@@ -114,6 +115,11 @@ export function strokesPanel(app: App): HTMLElement {
     return li;
   };
 
+  let hovered: string | null = null;
+  const markHovered = () => {
+    for (const row of list.querySelectorAll<HTMLElement>(".stroke-row")) row.classList.toggle("map-hover", row.dataset.strokeId === hovered);
+  };
+
   const render = () => {
     // a rename being typed survives a redraw of the list
     const active = document.activeElement;
@@ -124,13 +130,20 @@ export function strokesPanel(app: App): HTMLElement {
     const names = new Map(strokes.map((s) => [s.id, s.name]));
     if (typing) return;
     list.replaceChildren(...strokes.map((s) => rowFor(s, names)), ...lights.map((l) => lightRow(app, l)));
+    markHovered();
     empty.hidden = strokes.length + lights.length > 0;
     const orphaned = strokes.filter((s) => s.orphaned).length;
     orphans.hidden = orphaned === 0;
     orphans.textContent = `Remove all orphaned (${orphaned})`;
   };
   store.on("state", render);
-  store.on("selection", render);
+  store.on("selection", () => {
+    render();
+    // a stroke or light picked on the map canvas: its row comes into sight
+    list.querySelector<HTMLElement>(".stroke-row.selected")?.scrollIntoView?.({ block: "nearest" });
+  });
+  // the stroke whose region the pointer is over on the map canvas
+  store.on("mapHover", (id) => { hovered = id; markHovered(); });
   return h("div", { class: "stack" }, orphans, list, empty);
 }
 

@@ -1,5 +1,9 @@
 import { describe, expect, it } from "vitest";
-import { lightAddMessage, lightPlaceMessage, presetMessage } from "../../src/tools/light";
+import type { App } from "../../src/app";
+import type { StateMessage, Vec3 } from "../../src/protocol.gen";
+import { Store } from "../../src/store";
+import { LightTool, lightAddMessage, lightPlaceMessage, presetMessage } from "../../src/tools/light";
+import { placedDirection, type V3 } from "../../src/tools/lightMath";
 import { METHODS, PRESETS, SHAPES } from "../../src/ui/lights";
 import schema from "../../../envpaint/server/protocol.schema.json";
 
@@ -40,5 +44,74 @@ describe("the light tool's messages", () => {
     expect(METHODS.map(([m]) => m).sort()).toEqual(en("LightMethod"));
     expect(SHAPES.map(([s]) => s).sort()).toEqual(en("LightShape"));
     expect(PRESETS.map(([p]) => p).sort()).toEqual(en("LightPreset"));
+  });
+});
+
+describe("the light tool on the model", () => {
+  const selectedLight = {
+    id: "l1", name: "Light 1", hidden: false, shape: "rectangle" as const, centre: [0, 0, 1] as V3, size: 0.5, aspect: 1,
+    rotation: 0, softness: 0, colour: [1, 1, 1] as V3, intensity: 1,
+  };
+
+  /** A LightTool on a fake page: the model is hit everywhere, its normal tilting with x. */
+  function setup(selected: boolean) {
+    const frames: FrameRequestCallback[] = [];
+    globalThis.requestAnimationFrame = (fn) => { frames.push(fn); return frames.length; };
+    globalThis.cancelAnimationFrame = () => undefined;
+    const store = new Store();
+    store.state = { lights: selected ? [selectedLight] : [], strokes: [] } as unknown as StateMessage;
+    if (selected) store.selected = "l1";
+    const sent: Record<string, unknown>[] = [];
+    const drags: unknown[] = [];
+    store.on("lightDrag", (d) => drags.push(d));
+    const hitAt = (x: number) => ({ point: [x / 100, 0.4, 0.5] as Vec3, normal: [Math.sin(x / 100), 0, Math.cos(x / 100)] as Vec3 });
+    const app = {
+      store,
+      conn: { request: (m: Record<string, unknown>) => { sent.push(m); return { seq: sent.length, reply: Promise.resolve({ type: "ack", seq: 0, id: "l2" }) }; } },
+      view: { raycast: (x: number) => hitAt(x), eye: [0, 0.4, 3] as V3 },
+      messages: { info: () => undefined },
+      fail: (err: unknown) => { throw err; },
+    } as unknown as App;
+    const tool = new LightTool(app);
+    const ev = (x: number, extra: Partial<PointerEvent> = {}) => ({ clientX: x, clientY: 100, shiftKey: false, ...extra }) as PointerEvent;
+    return { tool, sent, drags, hitAt, ev, store };
+  }
+
+  it("a drag with a light selected re-places it once, at the release, by the tool's method", () => {
+    const { tool, sent, drags, hitAt, ev } = setup(true);
+    tool.down(ev(10));
+    for (const x of [12, 20, 30, 40]) tool.move(ev(x));
+    expect(sent).toEqual([]); // nothing sent while it moves
+    tool.up(ev(50));
+    expect(sent).toEqual([lightPlaceMessage("l1", { method: "reflection", shape: "rectangle" }, hitAt(50), [0, 0.4, 3])]);
+    // the map canvas was shown it on the way, and where it lands
+    const last = drags.at(-1) as { id: string; centre: V3; released: boolean };
+    expect(last.released).toBe(true);
+    expect(last.centre).toEqual(placedDirection("reflection", hitAt(50).point, hitAt(50).normal, [0, 0.4, 3]));
+    expect(drags.some((d) => (d as { released: boolean }).released === false)).toBe(true);
+  });
+
+  it("a click adds a light even with one selected; Shift+click re-places the selected one", () => {
+    const { tool, sent, hitAt, ev } = setup(true);
+    tool.down(ev(10));
+    tool.move(ev(12)); // under DRAG_PX: still a click
+    tool.up(ev(12));
+    expect(sent).toEqual([lightAddMessage({ method: "reflection", shape: "rectangle" }, hitAt(10), [0, 0.4, 3])]);
+    tool.down(ev(30, { shiftKey: true }));
+    tool.up(ev(30));
+    expect(sent[1]).toEqual(lightPlaceMessage("l1", { method: "reflection", shape: "rectangle" }, hitAt(30), [0, 0.4, 3]));
+  });
+
+  it("with no light selected a press adds one at once; a cancelled drag sends nothing", () => {
+    const none = setup(false);
+    none.tool.down(none.ev(10));
+    expect(none.sent.map((m) => m.type)).toEqual(["light.add"]);
+    const { tool, sent, drags, ev } = setup(true);
+    tool.down(ev(10));
+    tool.move(ev(40));
+    tool.cancel();
+    tool.up(ev(40));
+    expect(sent).toEqual([]);
+    expect(drags.at(-1)).toBeNull();
   });
 });
