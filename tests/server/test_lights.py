@@ -5,12 +5,16 @@ preview drawing them, and a 'fixed' frame after every change of them."""
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from envpaint.document import Document
 from envpaint.io.envmap import directions_to_preset_uv
+from envpaint.server.protocol import _def_validator, parse_client_message
+from tests.tolerance import close
 
 from .conftest import EYE, ON_BUNNY, new_project, run, served
 
@@ -84,3 +88,72 @@ def test_place_move_preset_undo_and_remove(editor, dist):
     assert out["remove"]["state"]["lights"] == []
     assert out["remove.fixed"]["fixed"] is None  # no base, no lights: no fixed layer
     assert editor.project.lighting.lights == ()
+
+
+PROTOCOL_DOC = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
+SEQ = 100  # the blocks' seq, past the client's hello
+FENCE = re.compile(r"^```json (message|answer|state\.lights)\n(.*?)^```$", re.M | re.S)
+
+
+def _doc_blocks() -> list[tuple[str, dict]]:
+    """The (kind, JSON) blocks of docs/protocol.md's placed-lights section, in order."""
+    text = PROTOCOL_DOC.read_text(encoding="utf-8")
+    start = text.index("## Placed lights")
+    section = text[start:text.index("\n## ", start + 1)]
+    return [(m.group(1), json.loads(m.group(2))) for m in FENCE.finditer(section)]
+
+
+@pytest.mark.slow
+def test_the_protocol_docs_light_session_runs_and_a_rename_undoes(tmp_path, dist):
+    """docs/protocol.md's light blocks, sent in order to a fresh design: each message is
+    valid and applied, each answer shown is the one the server gives, the state.lights
+    shown is the first light's; then a rename and its undo."""
+    blocks = _doc_blocks()
+    assert [k for k, _ in blocks].count("message") >= 5, blocks
+    kinds = {m["type"] for k, m in blocks if k == "message"}
+    assert kinds == {"light.add", "light.update", "light.remove", "light.preset"}
+    assert any("name" in m for k, m in blocks if k == "message")  # the rename is documented
+    for kind, msg in blocks:  # the messages as the server's own check reads them
+        if kind == "message":
+            parse_client_message(json.dumps(msg))
+    shown_state = next(m for k, m in blocks if k == "state.lights")
+    errors = list(_def_validator("LightState").iter_errors(shown_state))
+    assert not errors, errors[0].message
+    path = new_project(tmp_path)
+    doc = json.loads(path.read_text())
+    doc["strokes"] = doc["strokes"][:1]
+    path.write_text(json.dumps(doc))
+    editor = Document.open(path)
+
+    async def go():
+        async with served(editor, dist) as srv:
+            c = await srv.client()
+            answers: list[tuple[dict, dict]] = []
+            last: dict[str, dict] = {}
+            for kind, msg in blocks:
+                if kind == "message":
+                    last = await c.change({**msg, "seq": msg["seq"] + SEQ})
+                    assert "error" not in last, (msg, last.get("error"))
+                elif kind == "answer":
+                    ack = {k: v for k, v in last["ack"].items() if not k.startswith("_")}
+                    answers.append((msg, {**ack, "seq": ack["seq"] - SEQ}))
+            lights = last["state"]["lights"]
+            c.seq = 2 * SEQ
+            renamed = await c.change({"type": "light.update", "id": "l1", "name": "Rim strip"})
+            undone = await c.change({"type": "undo"})
+            return answers, lights, renamed["state"]["lights"], undone["state"]["lights"]
+
+    answers, lights, renamed, undone = run(go())
+    for shown, got in answers:
+        assert got == shown
+    first = lights[0]
+    assert set(first) == set(shown_state) and first["id"] == shown_state["id"]
+    for k, v in shown_state.items():
+        if isinstance(v, (list, float)):
+            close(first[k], v, rtol=0, atol=1e-8, err_msg=k)
+        else:
+            assert first[k] == v, k
+    assert [lt["id"] for lt in lights] == ["l1", "l2", "l4"]  # l3 removed
+    assert renamed[0]["name"] == "Rim strip" and renamed[1:] == lights[1:]
+    assert undone == lights and undone[0]["name"] == "Key softbox"
+    assert editor.project.lighting.lights[0].name == "Key softbox"

@@ -174,6 +174,7 @@ export class MapCanvas {
     }
     this.el.dataset.lights = String(this.app.store.state?.lights?.length ?? 0);
     this.el.dataset.marker = this.marker ? "shown" : "none";
+    this.el.dataset.dragging = this.drag?.centre ? this.drag.id : this.toolDrag?.id ?? "";
   }
 
   /** The region of a stroke, its directions computed again when the stroke or the scene
@@ -239,6 +240,7 @@ export class MapCanvas {
     ctx.globalAlpha = 1;
     this.el.dataset.regions = shown.map((s) => s.stroke.id).join(" ");
     this.el.dataset.hovered = this.hovered ?? "";
+    this.el.dataset.selectedRegion = shown.some((s) => s.stroke.id === selected) ? selected! : "";
   }
 
   /** The stroke whose region holds a canvas position (CSS px): the smallest region there. */
