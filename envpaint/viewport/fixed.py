@@ -18,6 +18,18 @@ Arrays:
                                      Mitsuba layout, stacked down the rows
     fixedAlbedo.K (64, 4) f32        directional albedo a_p at cos theta_o = (i + 0.5) / 64,
                                      the components in the channels
+    fixedPeaks (2, P, 4) f32         the light-sampled peaks (FixedShading.peaks): row 0 the
+                                     world directions d_s, row 1 the power P_s (RGB)
+    fixedPeakBlocked (N, W) u32      W = ceil(P / 32) words a vertex: bit s % 32 (value
+                                     1 << (s % 32)) of word s // 32 set when d_s is blocked
+
+A sampled component c (meta objects[K].sampled[c]) adds, where n.w_o > 0,
+
+    colour_c sum_s (1 - blocked_xs) f_c(d_s, w_o) cos P_s
+
+with f_c the BRDF of the object's level ``level`` (the engine's middle one) and its map the
+blur of F_R without the peaks. Meta ``peaks`` is null (and the two arrays absent) when
+nothing is light-sampled.
 """
 
 from __future__ import annotations
@@ -32,9 +44,11 @@ from envpaint.errors import InputError
 from envpaint.viewport.payload import ground_arrays
 from envpaint.viewport.tables import MAX_COMPONENTS
 
-VERSION = 1
+VERSION = 2
 #: bins of a directional albedo table over cos theta_o
 ALBEDO_BINS = 64
+#: most light-sampled peaks a frame carries (the page's texture width, its loop)
+MAX_PEAKS = 1024
 
 
 def fixed_payload(design: Design, fixed: Any = None
@@ -87,14 +101,69 @@ def fixed_payload(design: Design, fixed: Any = None
         albedo[:, :comps] = table.T
         arrays[f"fixedGlossy.{k}"] = np.ascontiguousarray(image.view(np.uint16))
         arrays[f"fixedAlbedo.{k}"] = albedo
+        sampled = _sampled(fixed, k, comps, obj.name)
         objects.append({"glossyArray": f"fixedGlossy.{k}", "albedoArray": f"fixedAlbedo.{k}",
-                        "width": w, "height": h,
+                        "width": w, "height": h, "level": _middle_level(obj.material),
+                        "sampled": sampled,
                         "components": [{"map": i, "lamV": float(x)}
                                        for i, x in zip(index, lam, strict=True)]})
     without, arrays["fixedShadowed"] = _ground_without(design, fixed, arrays["fixedDiffuse"])
+    peaks = None
+    if any(o is not None and any(o["sampled"]) for o in objects):
+        peaks = _peak_arrays(fixed, scene.n_vertices, arrays)
     meta = {"version": VERSION, "vertices": scene.n_vertices, "albedoBins": ALBEDO_BINS,
-            "objects": objects, "groundWithout": without}
+            "objects": objects, "groundWithout": without, "peaks": peaks}
     return meta, arrays
+
+
+def _middle_level(material: Any) -> int:
+    """The roughness level the fixed layer shades with (base/shading.py: the level of the
+    largest mean weight), 0 without levels."""
+    levels = material.levels()
+    return 0 if levels is None else int(np.argmax(np.asarray(levels[1]).mean(axis=0)))
+
+
+def _sampled(fixed: Any, k: int, comps: int, name: str) -> list[bool]:
+    """Object k's per-component 'light-samples the peaks' flags (all False without)."""
+    flags = getattr(fixed, "sampled", None)
+    mine = None if flags is None else flags[k]
+    if mine is None:
+        return [False] * comps
+    mine = np.asarray(mine)
+    if mine.shape != (comps,) or mine.dtype != np.bool_:
+        raise InputError(f"the fixed layer of {name!r}: sampled flags {mine.shape} "
+                         f"{mine.dtype}, expected ({comps},) bool")
+    if mine.any() and getattr(fixed, "peaks", None) is None:
+        raise InputError(f"the fixed layer of {name!r} samples peaks it does not have")
+    return [bool(x) for x in mine]
+
+
+def _peak_arrays(fixed: Any, vertices: int, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """``fixedPeaks`` and ``fixedPeakBlocked`` into ``arrays``; the meta's ``peaks``."""
+    peaks = fixed.peaks
+    dirs = np.asarray(peaks.directions, np.float64)
+    power = np.asarray(peaks.power, np.float64)
+    blocked = np.asarray(peaks.blocked)
+    count = len(dirs)
+    bytes_ = (count + 7) // 8
+    if (dirs.shape != (count, 3) or power.shape != (count, 3) or not 0 < count <= MAX_PEAKS
+            or blocked.shape != (vertices, bytes_) or blocked.dtype != np.uint8
+            or not (np.isfinite(dirs).all() and np.isfinite(power).all())):
+        raise InputError(f"the fixed layer's peaks: directions {dirs.shape}, power "
+                         f"{power.shape}, blocked {blocked.shape} {blocked.dtype}; expected "
+                         f"(P, 3), (P, 3), ({vertices}, ceil(P / 8)) uint8, 0 < P <= "
+                         f"{MAX_PEAKS}, finite")
+    table = np.zeros((2, count, 4), np.float32)
+    table[0, :, :3], table[1, :, :3] = dirs, power
+    words = (count + 31) // 32
+    bits = np.zeros((vertices, words * 32), np.uint32)
+    bits[:, :count] = np.unpackbits(blocked, axis=1, count=count)
+    packed = (bits.reshape(vertices, words, 32) << np.arange(32, dtype=np.uint32)).sum(
+        axis=2, dtype=np.uint32)
+    arrays["fixedPeaks"] = table
+    arrays["fixedPeakBlocked"] = np.ascontiguousarray(packed)
+    return {"count": count, "words": words, "directionsArray": "fixedPeaks",
+            "blockedArray": "fixedPeakBlocked"}
 
 
 def _ground_without(design: Design, fixed: Any, diffuse: NDArray[np.float32]

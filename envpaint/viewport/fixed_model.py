@@ -7,7 +7,13 @@ frame's and the 'fixed' frame's arrays alone (envpaint/viewport/fixed.py).
 a_p linear between its bins' centres (clamped, as np.interp), Ftilde_p bilinear in the
 Mitsuba layout (envpaint/io/envmap.py sample_preset: wraps in u, clamps at the pole rows),
 v_p the visible fraction of exp(lam_p (w.r - 1)) over the directions above the horizon
-(1 where their weight is at most 1e-12), as envpaint/base/shading.py computes it.
+(1 where their weight is at most 1e-12), as envpaint/base/shading.py computes it. A
+component that light-samples the peaks (fixed meta objects[K].sampled) adds
+
+    colour_p sum_s (1 - bit_xs) f_p(d_s, w_o) cos P_s
+
+(radiance.glsl fixedPeaks: the sums per component, then the colours), f_p from brdf.glsl's
+code (brdf_model.brdf_parts) at the object's ``level``, the bits from fixedPeakBlocked.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from envpaint.viewport.brdf_model import brdf_parts
 
 F64 = NDArray[np.float64]
 Arrays = dict[str, np.ndarray]
@@ -33,7 +41,35 @@ def fixed_radiance(meta: dict[str, Any], arrays: Arrays, fixed: dict[str, Any], 
         for s in range(0, len(mine), 4096):
             part = mine[s : s + 4096]
             out[part] += fixed_glossy(meta, arrays, fobj, farrays, eye, ids[part])
+            if fixed.get("peaks") and any(fobj["sampled"]):
+                out[part] += fixed_peaks(obj, arrays, fixed, fobj, farrays, eye, ids[part])
     return out
+
+
+def fixed_peaks(obj: dict[str, Any], arrays: Arrays, fixed: dict[str, Any],
+                fobj: dict[str, Any], farrays: Arrays, eye: F64, ids: NDArray[np.int64]) -> F64:
+    """The sampled components' light (m, 3) from the peaks not blocked at vertices ``ids``
+    of the glossy object ``obj`` (the scene meta's): zero where n.w_o <= 0."""
+    peaks = fixed["peaks"]
+    count = peaks["count"]
+    table = farrays[peaks["directionsArray"]].astype(np.float64)
+    dirs, power = table[0, :, :3], table[1, :, :3]
+    words = farrays[peaks["blockedArray"]][ids].astype(np.int64)  # (m, W)
+    s = np.arange(count)
+    blocked = (words[:, s >> 5] >> (s & 31)) & 1  # (m, P)
+    p = arrays["positions"][ids].astype(np.float64)
+    n = arrays["normals"][ids].astype(np.float64)
+    wo = np.asarray(eye, np.float64) - p
+    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+    cos_o = np.sum(wo * n, axis=1)
+    vi, si = np.nonzero((blocked == 0) & (n @ dirs.T > 0))
+    f = brdf_parts(obj["brdf"], fobj["level"], arrays, n[vi], dirs[si], wo[vi])  # (r, 4)
+    f *= np.asarray(fobj["sampled"] + [False] * (4 - len(fobj["sampled"])), np.float64)
+    q = np.zeros((len(ids), 4, 3))
+    np.add.at(q, vi, f[:, :, None] * power[si][:, None, :])
+    colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
+    out = np.sum(q * colours, axis=1)
+    return np.where((cos_o > 0)[:, None], out, 0.0)
 
 
 def fixed_glossy(meta: dict[str, Any], arrays: Arrays, fobj: dict[str, Any], farrays: Arrays,

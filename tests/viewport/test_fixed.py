@@ -1,11 +1,14 @@
 """The viewport's fixed layer (a base HDRI, issue 14): the 'fixed' frame's arrays
 (envpaint/viewport/fixed.py) and the numpy model of the shader's fixed terms
 (fixed_model.py, shader_model.shade(fixed=...)) against the engine's FixedShading
-(envpaint/base/shading.py) on the example scene under a generated sunset HDRI."""
+(envpaint/base/shading.py) on the example scene under a generated sunset HDRI; and with
+light-sampled peaks (FixedShading.peaks, .sampled) set by hand: a ring of directions
+round the sun, some of each vertex's rays blocked."""
 
 from __future__ import annotations
 
 import copy
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,9 +16,11 @@ import pytest
 from envpaint.base.image import BaseMap
 from envpaint.errors import InputError
 from envpaint.io.envmap import preset_directions
+from envpaint.materials.brdf import colours_at
+from envpaint.maths.sphere import tangent_frames
 from envpaint.project import load_project
 from envpaint.viewport.fixed import ALBEDO_BINS, fixed_payload
-from envpaint.viewport.fixed_model import fixed_radiance
+from envpaint.viewport.fixed_model import fixed_peaks, fixed_radiance
 from envpaint.viewport.payload import scene_payload
 from envpaint.viewport.shader_model import shade, shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
@@ -23,15 +28,52 @@ from tests.tolerance import close, exact
 
 EYES = (np.array([0.0, 1.2, 3.2]), np.array([2.5, 0.6, -1.8]))
 HALF = 2.0**-11  # float16 unit roundoff
+SUN = np.array([0.5, 0.6, -0.62]) / np.linalg.norm([0.5, 0.6, -0.62])
+PEAKS = 40  # two words of bits a vertex
 
 
 def sunset(width: int = 256, height: int = 128) -> np.ndarray:
     """A sky gradient and a small sun, in the Mitsuba layout."""
     d = preset_directions("mitsuba", width, height)
-    sun = np.array([0.5, 0.6, -0.62]) / np.linalg.norm([0.5, 0.6, -0.62])
+    sun = SUN
     sky = 0.2 + 0.3 * np.clip(d[..., 1:2], 0, 1) * np.array([0.4, 0.6, 1.0])
     disc = 40 * np.exp(2000 * (d @ sun - 1))[..., None] * np.array([1.0, 0.9, 0.7])
     return (sky + disc).astype(np.float32)
+
+
+def hand_peaks(fixed, n_vertices: int, seed: int = 3):
+    """``fixed`` with PEAKS peaks round the sun (power 0.02-0.05 each), a fifth of each
+    vertex's rays blocked at random, and the bunny's coat components 0 and 2 sampled (the
+    broad one too: the frame does what the flags say)."""
+    rng = np.random.default_rng(seed)
+    dirs = SUN + 0.15 * rng.normal(size=(PEAKS, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    power = rng.uniform(0.02, 0.05, (PEAKS, 3))
+    bits = rng.uniform(size=(n_vertices, PEAKS)) < 0.2
+    out = copy.copy(fixed)
+    out.peaks = SimpleNamespace(directions=dirs, power=power,
+                                blocked=np.packbits(bits, axis=1))
+    out.sampled = [np.array([True, False, True]), None]
+    return out, bits
+
+
+def peak_sum(design, peaked, bits, ids, eye):
+    """The contract's sum_c colour_c sum_s (1 - bit) f_c(d_s, w_o) P_s (m, 3) over the
+    sampled components, from the material's own glossy_parts in the tangent frame."""
+    scene = design.scene
+    material = scene.objects[0].material
+    n, p = scene.normals[ids], scene.vertices[ids]
+    wo = eye - p
+    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
+    t, b = tangent_frames(n)
+    frame = np.stack([t, b, n], axis=1)
+    wi = np.einsum("mij,pj->mpi", frame, peaked.peaks.directions)
+    parts = material.glossy_parts(wi, np.einsum("mij,mj->mi", frame, wo)[:, None])
+    parts = parts * peaked.sampled[0] * ~bits[ids][:, :, None]
+    colours = colours_at(material, ids - scene.offsets[0])[1]  # (m, C, 3)
+    per = np.einsum("mpc,pk->mck", parts, peaked.peaks.power)
+    return np.where((np.sum(n * wo, axis=1) > 0)[:, None], np.einsum("mck,mck->mk", per,
+                                                                      colours), 0.0)
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +98,9 @@ def test_fixed_frame_layout(example):
     design, meta, _, _, (fmeta, farrays) = example
     fixed = design.fixed
     for name, a in farrays.items():
-        assert a.flags.c_contiguous and a.dtype.name in ("float32", "uint16", "uint8"), name
+        assert a.flags.c_contiguous and a.dtype.name in ("float32", "uint16", "uint8",
+                                                         "uint32"), name
+        assert a.dtype.name != "uint32" or name == "fixedPeakBlocked"
     exact(farrays["fixedDiffuse"], fixed.diffuse)
     exact(farrays["fixedIrradiance"], fixed.irradiance)
     assert fmeta["vertices"] == meta["vertices"] and fmeta["objects"][1] is None
@@ -73,6 +117,23 @@ def test_fixed_frame_layout(example):
     albedo = farrays[bunny["albedoArray"]]
     assert albedo.shape == (ALBEDO_BINS, 4) and (albedo[:, 3] == 0).all()
     exact(albedo[:, :3], fixed.albedo_tables[0].T)
+
+
+def test_the_sunset_samples_its_sun(example):
+    """The engine light-samples the sun for the coat's two narrow components; the frame
+    carries its peaks, and none without sampled components."""
+    design, _, _, _, (fmeta, farrays) = example
+    fixed = design.fixed
+    assert fmeta["objects"][0]["sampled"] == [bool(x) for x in fixed.sampled[0]] == [
+        True, True, False]
+    assert fmeta["peaks"]["count"] == len(fixed.peaks.directions) > 0
+    exact(farrays["fixedPeaks"][0, :, :3], fixed.peaks.directions.astype(np.float32))
+    plain = copy.copy(fixed)
+    plain.peaks, plain.sampled = None, [None, None]
+    pmeta, parrays = fixed_payload(design, plain)
+    assert pmeta is not None and pmeta["peaks"] is None
+    assert "fixedPeaks" not in parrays and "fixedPeakBlocked" not in parrays
+    assert pmeta["objects"][0]["sampled"] == [False, False, False]
 
 
 def test_identical_maps_are_sent_once(example):
@@ -109,9 +170,11 @@ def test_shader_model_is_the_engine(example, eye):
     magnitude.irradiance = np.abs(fixed.irradiance)
     bound = HALF * magnitude.glossy(ids, eye) + 1e-6 * np.abs(engine).max()
     glossy = fixed.glossy(ids, eye)[ids < meta["objects"][0]["vertexCount"]]
-    # not a trivial comparison: the glossy term is large at a few % of the bunny (6.9 %
-    # since the broad coat component reads the base's own irradiance)
-    assert (np.abs(glossy).max(axis=1) > 0.1 * np.abs(glossy).max()).mean() > 0.03
+    # not a trivial comparison: the glossy term is large at a good share of the bunny
+    # (the sun's highlight, light-sampled, is its largest value by far)
+    top = np.abs(glossy).max(axis=1)
+    print(f"{(top > 0.1 * np.percentile(top, 99)).mean():.1%} of the bunny")
+    assert (top > 0.1 * np.percentile(top, 99)).mean() > 0.03
     close(model, engine, rtol=0, atol=bound)
 
 
@@ -163,3 +226,67 @@ def test_shadow_catcher_with_a_base(example):
     exact(ratio[open_ - ground], 1.0)
     shadowed = ground + np.flatnonzero(flags[ground:] > 0)
     assert len(shadowed) > 0 and (ratio[shadowed - ground] < 1).all()
+
+
+@pytest.fixture(scope="module")
+def peaked(example):
+    design = example[0]
+    fixed, bits = hand_peaks(design.fixed, design.scene.n_vertices)
+    return fixed, bits, fixed_payload(design, fixed)
+
+
+def test_peaks_layout(example, peaked):
+    meta = example[1]
+    fixed, bits, (fmeta, farrays) = peaked
+    peaks = fmeta["peaks"]
+    assert peaks["count"] == PEAKS and peaks["words"] == 2
+    table = farrays[peaks["directionsArray"]]
+    assert table.dtype == np.float32 and table.shape == (2, PEAKS, 4) and (table[..., 3] == 0).all()
+    exact(table[0, :, :3], fixed.peaks.directions.astype(np.float32))
+    exact(table[1, :, :3], fixed.peaks.power.astype(np.float32))
+    words = farrays[peaks["blockedArray"]]
+    assert words.dtype == np.uint32 and words.shape == (meta["vertices"], 2)
+    s = np.arange(PEAKS)
+    exact((words[:, s // 32] >> (s % 32)) & 1, bits.astype(np.uint32))
+    assert fmeta["objects"][0]["sampled"] == [True, False, True]
+    assert fmeta["objects"][0]["level"] == 0
+
+
+def test_peaks_of_another_shape_are_refused(example, peaked):
+    design, *_ = example
+    fixed = copy.copy(peaked[0])
+    fixed.peaks = SimpleNamespace(directions=fixed.peaks.directions,
+                                  power=fixed.peaks.power, blocked=fixed.peaks.blocked[:, :2])
+    with pytest.raises(InputError, match="fixed layer's peaks"):
+        fixed_payload(design, fixed)
+    fixed.sampled = [np.array([True, False]), None]
+    with pytest.raises(InputError, match="sampled flags"):
+        fixed_payload(design, fixed)
+    fixed.peaks, fixed.sampled = None, [np.array([True, False, False]), None]
+    with pytest.raises(InputError, match="samples peaks it does not have"):
+        fixed_payload(design, fixed)
+
+
+@pytest.mark.parametrize("eye", EYES, ids=["front", "back"])
+def test_model_peak_sum_is_the_contract(example, peaked, eye):
+    """The model's peak sum (brdf.glsl's code on the frame's float32 directions, power and
+    words) against the contract's sum from the material's own glossy_parts, for peaks
+    across two words, random bits and sampled flags set by hand."""
+    design, meta, arrays, *_ = example
+    fixed, bits, (fmeta, farrays) = peaked
+    ids = np.arange(0, meta["objects"][0]["vertexCount"], 3)
+    expected = peak_sum(design, fixed, bits, ids, eye)
+    model = fixed_peaks(meta["objects"][0], arrays, fmeta, fmeta["objects"][0], farrays,
+                        eye, ids)
+    # not trivial: the peaks light a good share of the bunny
+    assert (np.abs(expected).max(axis=1) > 0.05 * np.abs(expected).max()).mean() > 0.03
+    close(model, expected, rtol=1e-4, atol=1e-6 * np.abs(expected).max())
+
+
+def test_the_peaks_matter(example):
+    """Without its peak sum the model would be far from the engine on the sunlit coat."""
+    design, meta, arrays, _, (fmeta, farrays) = example
+    ids = np.arange(0, meta["objects"][0]["vertexCount"], 5)
+    engine = design.fixed.radiance(ids, EYES[0])
+    without = fixed_radiance(meta, arrays, {**fmeta, "peaks": None}, farrays, EYES[0], ids)
+    assert np.abs(without - engine).max() > 0.1 * np.abs(engine).max()

@@ -696,7 +696,7 @@ export interface FixedFrame {
   arrays: Arrays;
 }
 export interface PrtFixed {
-  version: 1;
+  version: 2;
   vertices: number;
   albedoBins: number;
   objects: (PrtFixedObject | null)[];
@@ -704,15 +704,22 @@ export interface PrtFixed {
    * The catching ground's fixed diffuse radiance with nothing above it.
    */
   groundWithout: Vec3 | null;
+  peaks: PrtFixedPeaks | null;
 }
 /**
- * A glossy object's fixed glossy part: its distinct blurred maps (width x height each, stacked) and per glossy component the map it reads (-1: broad, shaded by fixedIrradiance) and lam_v.
+ * A glossy object's fixed glossy part: its distinct blurred maps (width x height each, stacked) and per glossy component the map it reads (-1: broad, shaded by fixedIrradiance) and lam_v; sampled[c]: component c adds colour_c sum_s (1 - blocked) f_c(d_s, w_o) cos power_s over the peaks (its map then lacks them), f_c of roughness level `level` (the scene frame's brdf.params index).
  */
 export interface PrtFixedObject {
   glossyArray: string;
   albedoArray: string;
   width: number;
   height: number;
+  level: number;
+  /**
+   * @minItems 1
+   * @maxItems 4
+   */
+  sampled: [boolean] | [boolean, boolean] | [boolean, boolean, boolean] | [boolean, boolean, boolean, boolean];
   /**
    * @minItems 1
    * @maxItems 4
@@ -766,6 +773,15 @@ export interface PrtFixedObject {
           lamV: number;
         }
       ];
+}
+/**
+ * The fixed layer's light-sampled peaks (null: none): directionsArray (2, count, 4) float32, row 0 the world directions, row 1 their power (RGB, radiance x solid angle); blockedArray (vertices, words) uint32, bit s % 32 of word s // 32 set where the vertex's ray towards peak s is blocked.
+ */
+export interface PrtFixedPeaks {
+  count: number;
+  words: number;
+  directionsArray: string;
+  blockedArray: string;
 }
 /**
  * The whole design but its arrays. Sent after every change, to every connected client.

@@ -1,13 +1,20 @@
 // The base HDRI's fixed layer as the PRT pass reads it (a 'fixed' frame, envpaint/viewport/
 // fixed.py; docs/viewport.md, "The fixed layer"): per-vertex diffuse radiance and irradiance
-// as vertex attributes, per glossy object its blurred maps (RGBA16F) and albedo table.
-// Shown while the displayed lights' rotation is the one the layer was shaded at.
+// as vertex attributes, per glossy object its blurred maps (RGBA16F) and albedo table, and
+// the light-sampled peaks (directions, power, each vertex's blocked bits) its sampled
+// components add. Shown while the displayed lights' rotation is the one the layer was
+// shaded at.
 
 import * as THREE from "three";
 import { type ArrayInput, arrayView, dataTexture } from "./data";
 import type { PrtFixed, PrtFixedObject } from "../protocol.gen";
 
 export type { PrtFixed, PrtFixedObject } from "../protocol.gen";
+
+/** The 'fixed' frame's data version this page reads (envpaint/viewport/fixed.py VERSION). */
+export const FIXED_VERSION = 2;
+/** Words a row of the peaks' blocked-bits texture (radiance.glsl's fixedPeaks). */
+export const PEAK_ROW = 4096;
 
 /** A glossy object's fixed uniforms: per component its map's first row (-1 broad or
  * unused) and lam_v, one map's size. */
@@ -19,6 +26,19 @@ export interface FixedObjectValues {
   mapRows: number;
   albedo: Float32Array;
   bins: number;
+  /** 1 per component that light-samples the peaks, and the BRDF level it uses. */
+  sampled: [number, number, number, number];
+  level: number;
+}
+
+/** The peaks as textures' data: (count, 2) RGBA32F directions over power, and the
+ * vertices' blocked words, `words` a vertex, PEAK_ROW a row (zero padded). */
+export interface FixedPeaks {
+  count: number;
+  words: number;
+  table: Float32Array;
+  blocked: Uint32Array;
+  rows: number;
 }
 
 /** The same rotation (the lighting frame's and the fixed frame's `rotation`). */
@@ -45,7 +65,25 @@ export function fixedObjectValues(obj: PrtFixedObject | null, bins: number,
     mapY[p] = c.map >= 0 ? c.map * height : -1;
     lam[p] = c.lamV;
   });
-  return { mapY, lam, size: [width, height], maps, mapRows, albedo, bins };
+  const sampled: [number, number, number, number] = [0, 0, 0, 0];
+  if (obj.sampled.length !== components.length) throw new Error(`PRT: fixed object '${obj.glossyArray}' has ${obj.sampled.length} sampled flags for ${components.length} components`);
+  obj.sampled.forEach((s, p) => { sampled[p] = s ? 1 : 0; });
+  return { mapY, lam, size: [width, height], maps, mapRows, albedo, bins, sampled, level: obj.level };
+}
+
+/** The peaks' texture data of a fixed frame (null: none), checked against its meta. */
+export function fixedPeaks(meta: PrtFixed, get: (name: string) => ArrayBufferView): FixedPeaks | null {
+  const p = meta.peaks;
+  if (!p) return null;
+  const table = get(p.directionsArray) as Float32Array;
+  const words = get(p.blockedArray) as Uint32Array;
+  if (p.words !== Math.ceil(p.count / 32)) throw new Error(`PRT: ${p.count} fixed peaks in ${p.words} words a vertex`);
+  if (!(table instanceof Float32Array) || table.length !== p.count * 8) throw new Error(`PRT: fixed peaks '${p.directionsArray}' are not 2 x ${p.count} RGBA floats`);
+  if (!(words instanceof Uint32Array) || words.length !== meta.vertices * p.words) throw new Error(`PRT: fixed peak bits '${p.blockedArray}' are not ${meta.vertices} x ${p.words} words`);
+  const rows = Math.max(1, Math.ceil(words.length / PEAK_ROW));
+  const blocked = new Uint32Array(rows * PEAK_ROW);
+  blocked.set(words);
+  return { count: p.count, words: p.words, table, blocked, rows };
 }
 
 /** The ground's shadow flags with the fixed layer's own shadow (either one). */
@@ -55,10 +93,12 @@ export function combinedShadowed(base: Uint8Array, fixed: Uint8Array | null): Ui
 }
 
 /** Placeholder textures for a pass compiled before any fixed frame (read only when shown). */
-export function emptyFixedTextures(): { maps: THREE.DataTexture; albedo: THREE.DataTexture } {
+export function emptyFixedTextures(): Record<"maps" | "albedo" | "peaks" | "peakBlocked", THREE.DataTexture> {
   return {
     maps: dataTexture(new Uint16Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.HalfFloatType),
     albedo: dataTexture(new Float32Array(4 * 2), 2, 1, THREE.RGBAFormat, THREE.FloatType),
+    peaks: dataTexture(new Float32Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.FloatType),
+    peakBlocked: dataTexture(new Uint32Array(1), 1, 1, THREE.RedIntegerFormat, THREE.UnsignedIntType, "R32UI"),
   };
 }
 
@@ -69,6 +109,7 @@ export class FixedLayer {
   meta: PrtFixed | null = null;
   rotation: number[] | null = null;
   shadowed: Uint8Array | null = null;
+  peaks: FixedPeaks | null = null;
 
   constructor(readonly vertices: number) {
     this.diffuse = new Float32Array(vertices * 3);
@@ -81,6 +122,7 @@ export class FixedLayer {
       if (!(name in arrays)) throw new Error(`PRT: the fixed frame has no array '${name}'`);
       return arrayView(arrays[name]);
     };
+    if (meta && meta.version !== FIXED_VERSION) throw new Error(`PRT: unsupported fixed layer version ${String(meta.version)}`);
     if (meta && meta.vertices !== this.vertices) throw new Error(`PRT: a fixed layer of ${meta.vertices} vertices for a ${this.vertices}-vertex scene`);
     const values = meta ? meta.objects.map((o) => fixedObjectValues(o, meta.albedoBins, get)) : [];
     const diffuse = meta ? (get("fixedDiffuse") as Float32Array) : null;
@@ -90,6 +132,7 @@ export class FixedLayer {
     }
     this.diffuse.set(diffuse ?? new Float32Array(this.vertices * 3));
     this.irradiance.set(irradiance ?? new Float32Array(this.vertices * 3));
+    this.peaks = meta ? fixedPeaks(meta, get) : null;
     this.shadowed = meta && "fixedShadowed" in arrays ? (get("fixedShadowed") as Uint8Array) : null;
     this.meta = meta;
     this.rotation = meta ? [...rotation] : null;

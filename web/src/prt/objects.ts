@@ -216,13 +216,19 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
   });
   passGeometry.setAttribute("prtFixedIrradiance", attr(ctx.fixed.irradiance, 3));
   const empty = emptyFixedTextures();
-  textures.push(empty.maps, empty.albedo);
+  textures.push(empty.maps, empty.albedo, empty.peaks, empty.peakBlocked);
   Object.assign(uniforms, {
     prtFixedMaps: { value: empty.maps },
     prtFixedAlbedo: { value: empty.albedo },
     prtFixedMapY: { value: new THREE.Vector4(-1, -1, -1, -1) },
     prtFixedLam: { value: new THREE.Vector4() },
     prtFixedMapSize: { value: new THREE.Vector2(1, 2) },
+    prtFixedPeaks: { value: empty.peaks },
+    prtFixedPeakBlocked: { value: empty.peakBlocked },
+    prtFixedPeakCount: { value: 0 },
+    prtFixedPeakWords: { value: 1 },
+    prtFixedSampled: { value: new THREE.Vector4() },
+    prtFixedLevel: { value: 0 },
   });
   if (ctx.bounce) {
     defines.PRT_BOUNCE = 1;

@@ -13,7 +13,9 @@
 // With PRT_FIXED, the base HDRI's fixed layer (envpaint/viewport/fixed.py) times
 // prtFixedWeight (0: hidden): its diffuse radiance, and per glossy component p
 // colour_p a_p(n.w_o) (Ftilde_p(r) v_p(x, r) narrow | irradiance / pi broad), v_p the open
-// share of exp(lam_p (w.r - 1)) over the directions above the horizon (fixed_model.py).
+// share of exp(lam_p (w.r - 1)) over the directions above the horizon (fixed_model.py);
+// a component that light-samples the layer's peaks adds colour_p sum_s (1 - blocked_s)
+// f_p(d_s, w_o) cos P_s (fixedPeaks; its map then lacks them).
 // Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY, PRT_FIXED,
 // PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
 // PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
@@ -122,6 +124,36 @@ vec3 fixedGlossy(vec3 r, float cosO, vec4 open, vec4 hidden) {
   vec3 s2 = prtFixedMapY.z >= 0.0 ? fixedMap(prtFixedMapY.z, r) * v.z : broad;
   vec3 s3 = prtFixedMapY.w >= 0.0 ? fixedMap(prtFixedMapY.w, r) * v.w : broad;
   return a.x * prtColour0 * s0 + a.y * prtColour1 * s1 + a.z * prtColour2 * s2 + a.w * prtColour3 * s3;
+}
+
+uniform sampler2D prtFixedPeaks;       // RGBA32F (P, 2): row 0 directions d_s, row 1 power P_s
+uniform usampler2D prtFixedPeakBlocked; // R32UI: per vertex prtFixedPeakWords words, 4096 a row
+uniform int prtFixedPeakCount;         // P; 0 when no component samples the peaks
+uniform int prtFixedPeakWords;
+uniform vec4 prtFixedSampled;          // 1 per sampled component
+uniform int prtFixedLevel;             // the BRDF level the layer shades with
+
+// the sampled components' light from the peaks the vertex's rays did not find blocked:
+// sum_p colour_p sum_s (1 - bit_s) f_p(d_s, w_o) cos P_s
+vec3 fixedPeaks(int id, vec3 n, vec3 wo) {
+  vec3 q0 = vec3(0.0), q1 = vec3(0.0), q2 = vec3(0.0), q3 = vec3(0.0);
+  uint bits = 0u;
+  for (int s = 0; s < prtFixedPeakCount; s++) {
+    if ((s & 31) == 0) {
+      int e = id * prtFixedPeakWords + (s >> 5);
+      bits = texelFetch(prtFixedPeakBlocked, ivec2(e % 4096, e / 4096), 0).r;
+    }
+    if ((bits & (1u << uint(s & 31))) != 0u) continue;
+    vec3 d = texelFetch(prtFixedPeaks, ivec2(s, 0), 0).xyz;
+    if (dot(n, d) <= 0.0) continue;
+    vec4 f = glossyParts(prtFixedLevel, n, d, wo) * prtFixedSampled;
+    vec3 power = texelFetch(prtFixedPeaks, ivec2(s, 1), 0).rgb;
+    q0 += f.x * power;
+    q1 += f.y * power;
+    q2 += f.z * power;
+    q3 += f.w * power;
+  }
+  return q0 * prtColour0 + q1 * prtColour1 + q2 * prtColour2 + q3 * prtColour3;
 }
 #endif
 
@@ -296,7 +328,12 @@ vec3 prtRadiance(int id, vec3 p, vec3 n, vec3 eye) {
   vec3 wo = eye - p;
   wo /= max(length(wo), 1e-12);
   float cosO = dot(wo, n);
-  if (cosO > 0.0) radiance += glossyRadiance(p, n, wo, cosO);
+  if (cosO > 0.0) {
+    radiance += glossyRadiance(p, n, wo, cosO);
+#ifdef PRT_FIXED
+    if (prtFixedWeight > 0.0 && prtFixedPeakCount > 0) radiance += prtFixedWeight * fixedPeaks(id, n, wo);
+#endif
+  }
 #endif
 #ifdef PRT_FIXED
   radiance += prtFixedWeight * prtFixedDiffuse;

@@ -11,7 +11,7 @@ import * as THREE from "three";
 import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
 import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
 import { buildDiffusePass, buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
-import { combinedShadowed, FixedLayer, type PrtFixed, sameRotation } from "./fixed";
+import { combinedShadowed, FixedLayer, PEAK_ROW, type PrtFixed, sameRotation } from "./fixed";
 import { groundFade, type Box2 } from "../view/groundFade";
 
 /** Texels a row of the position and face textures (radiance.glsl's vertexPosition). */
@@ -169,6 +169,12 @@ export class PrtScene {
     const values = this.fixed.load(meta, Array.from(rotation), arrays);
     for (const t of this.fixedTextures) t.dispose();
     this.fixedTextures.length = 0;
+    const peaks = this.fixed.peaks;
+    const peakTextures = peaks ? [
+      dataTexture(peaks.table, peaks.count, 2, THREE.RGBAFormat, THREE.FloatType),
+      dataTexture(peaks.blocked, PEAK_ROW, peaks.rows, THREE.RedIntegerFormat, THREE.UnsignedIntType, "R32UI"),
+    ] : null;
+    if (peakTextures) this.fixedTextures.push(...peakTextures);
     for (const [index, o] of this.objects.entries()) {
       const geometry = o.points.geometry;
       for (const name of ["prtFixedDiffuse", "prtFixedIrradiance"]) {
@@ -179,6 +185,17 @@ export class PrtScene {
       const u = o.pass.uniforms;
       const v = values[index] ?? null;
       u.prtFixedMapY.value.set(...(v ? v.mapY : [-1, -1, -1, -1]));
+      const sampled = v && peakTextures && v.sampled.some((x) => x > 0);
+      u.prtFixedPeakCount.value = sampled ? peaks!.count : 0;
+      if (sampled) {
+        const levels = (o.meta.levels ?? []).length;
+        if (v.level >= levels) throw new Error(`PRT: the fixed peaks of '${o.meta.name}' use level ${v.level} of ${levels}`);
+        u.prtFixedPeaks.value = peakTextures[0];
+        u.prtFixedPeakBlocked.value = peakTextures[1];
+        u.prtFixedPeakWords.value = peaks!.words;
+        u.prtFixedSampled.value.set(...v.sampled);
+        u.prtFixedLevel.value = v.level;
+      }
       if (!v) continue;
       const maps = dataTexture(v.maps, v.size[0], v.mapRows, THREE.RGBAFormat, THREE.HalfFloatType);
       const albedo = dataTexture(v.albedo, v.bins, 1, THREE.RGBAFormat, THREE.FloatType);

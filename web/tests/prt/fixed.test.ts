@@ -1,16 +1,16 @@
 // The fixed layer's inputs to the PRT pass (src/prt/fixed.ts): what a 'fixed' frame
 // (envpaint/viewport/fixed.py) becomes in the shader's uniforms and attribute buffers.
 import { describe, expect, it } from "vitest";
-import { combinedShadowed, FixedLayer, fixedObjectValues, sameRotation, type PrtFixed } from "../../src/prt/fixed";
+import { combinedShadowed, FixedLayer, fixedObjectValues, fixedPeaks, PEAK_ROW, sameRotation, type PrtFixed } from "../../src/prt/fixed";
 
 const bins = 4;
 const width = 4, height = 3;
 
 function frame(vertices: number) {
   const meta: PrtFixed = {
-    version: 1, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3],
+    version: 2, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3], peaks: null,
     objects: [{ glossyArray: "fixedGlossy.0", albedoArray: "fixedAlbedo.0", width, height,
-      components: [{ map: 0, lamV: 30 }, { map: 1, lamV: 12 }, { map: -1, lamV: 1.5 }] }, null],
+      level: 1, sampled: [true, false, false], components: [{ map: 0, lamV: 30 }, { map: 1, lamV: 12 }, { map: -1, lamV: 1.5 }] }, null],
   };
   const arrays = {
     fixedDiffuse: Float32Array.from({ length: vertices * 3 }, (_, i) => i / 10),
@@ -30,6 +30,8 @@ describe("fixedObjectValues", () => {
     expect(v.lam).toEqual([30, 12, 1.5, 0]);
     expect(v.size).toEqual([width, height]);
     expect(v.mapRows).toBe(2 * height);
+    expect(v.sampled).toEqual([1, 0, 0, 0]);
+    expect(v.level).toBe(1);
     expect(fixedObjectValues(null, bins, () => new Float32Array())).toBeNull();
   });
 
@@ -58,6 +60,11 @@ describe("FixedLayer", () => {
     expect(layer.rotation).toBeNull();
   });
 
+  it("refuses a layer of another data version", () => {
+    const { meta, arrays } = frame(5);
+    expect(() => new FixedLayer(5).load({ ...meta, version: 1 as 2 }, [0, 0, 0], arrays)).toThrow(/fixed layer version 1/);
+  });
+
   it("refuses a layer of another scene", () => {
     const { meta, arrays } = frame(5);
     expect(() => new FixedLayer(6).load(meta, [0, 0, 0], arrays)).toThrow(/5 vertices for a 6-vertex scene/);
@@ -78,5 +85,45 @@ describe("when the layer shows", () => {
     const copy = combinedShadowed(base, null);
     expect(Array.from(copy)).toEqual([0, 1, 0, 1]);
     expect(copy).not.toBe(base);
+  });
+});
+
+describe("fixedPeaks", () => {
+  const peaksFrame = (vertices: number, count: number) => {
+    const { meta, arrays } = frame(vertices);
+    const words = Math.ceil(count / 32);
+    return {
+      meta: { ...meta, peaks: { count, words, directionsArray: "fixedPeaks", blockedArray: "fixedPeakBlocked" } },
+      arrays: { ...arrays, fixedPeaks: Float32Array.from({ length: count * 8 }, (_, i) => i),
+        fixedPeakBlocked: Uint32Array.from({ length: vertices * words }, (_, i) => i + 1) } as Record<string, ArrayBufferView>,
+    };
+  };
+
+  it("the table as sent and the vertices' words padded to whole rows", () => {
+    const { meta, arrays } = peaksFrame(5, 40);
+    const p = fixedPeaks(meta, (n) => arrays[n])!;
+    expect([p.count, p.words, p.rows]).toEqual([40, 2, 1]);
+    expect(p.table).toBe(arrays.fixedPeaks);
+    expect(p.blocked.length).toBe(PEAK_ROW);
+    expect(Array.from(p.blocked.subarray(0, 11))).toEqual([1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 0]);
+    const layer = new FixedLayer(5);
+    layer.load(meta, [0, 0, 0], arrays);
+    expect(layer.peaks?.count).toBe(40);
+    layer.load(frame(5).meta, [0, 0, 0], frame(5).arrays);
+    expect(layer.peaks).toBeNull();
+  });
+
+  it("refuses peaks whose arrays do not match the meta", () => {
+    const { meta, arrays } = peaksFrame(5, 40);
+    const get = (over: Record<string, ArrayBufferView>) => (n: string) => ({ ...arrays, ...over })[n];
+    expect(() => fixedPeaks(meta, get({ fixedPeaks: new Float32Array(8) }))).toThrow(/not 2 x 40 RGBA floats/);
+    expect(() => fixedPeaks(meta, get({ fixedPeakBlocked: new Uint32Array(5) }))).toThrow(/not 5 x 2 words/);
+    expect(() => fixedPeaks({ ...meta, peaks: { ...meta.peaks, words: 1 } }, get({}))).toThrow(/40 fixed peaks in 1 words/);
+  });
+
+  it("refuses sampled flags that do not match the components", () => {
+    const { meta, arrays } = frame(5);
+    const obj = { ...meta.objects[0]!, sampled: [true] as [boolean] };
+    expect(() => fixedObjectValues(obj, bins, (n) => arrays[n as keyof typeof arrays])).toThrow(/1 sampled flags for 3 components/);
   });
 });
