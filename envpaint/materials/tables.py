@@ -157,8 +157,12 @@ def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48)
         mi, ki = np.nonzero(wi[..., 2] > 0)
         f = material.glossy_parts(wi[mi, ki][None], wo[:, None, :])  # (n_o, P, C)
         weighted = f * w[ki][None, :, None]
+        # (P, n_o, C) summed by entry, in order (as np.add.at, faster); mi is ascending
+        counts = np.bincount(mi, minlength=len(wi))
+        some = counts > 0
+        starts = np.cumsum(counts) - counts
         sums = np.zeros((len(wi), n_o, c))
-        np.add.at(sums, mi, np.moveaxis(weighted, 1, 0))  # (P, n_o, C) grouped by entry
+        sums[some] = np.add.reduceat(np.moveaxis(weighted, 1, 0), starts[some], axis=0)
         out[s : s + len(wi)] = sums
 
     # numpy releases the GIL in its array loops, so chunks on threads fill the cores

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from envpaint.materials.tables import clamped_cosine
+from envpaint.materials.tables import clamped_cosine_table
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.bounce_rows import bounce_rows
@@ -35,6 +35,37 @@ Progress = Callable[[int, int], None]
 
 #: ray origins are lifted off the surface by this fraction of the scene extent
 RAY_OFFSET = 1e-4
+
+
+def widen(rows: F32) -> NDArray[np.complex128]:
+    """(r, 3) float32 as (r,) 16-byte items (a zero fourth column): numpy gathers and
+    repeats one such item per row several times faster than rows of three floats."""
+    out = np.zeros((len(rows), 4), np.float32)
+    out[:, :3] = rows
+    return out.view(np.complex128).ravel()
+
+
+def narrow(items: NDArray[np.complex128]) -> F32:
+    """The (r, 3) float32 strided view of ``widen``'s items (no copy)."""
+    return items.view(np.float32).reshape(-1, 4)[:, :3]
+
+
+class ExactTable:
+    """C(mu) of materials/tables.clamped_cosine in float32, by linear interpolation on its
+    uniform grid (the same samples and segments as np.interp there, without the search)."""
+
+    def __init__(self, sharpness: float) -> None:
+        values = clamped_cosine_table(float(sharpness))
+        self.scale = np.float32((len(values) - 1) / 2)
+        self.last = len(values) - 2
+        self.start = values[:-1].astype(np.float32)
+        self.slope = np.diff(values).astype(np.float32)
+
+    def __call__(self, mu: F32) -> F32:
+        t = (np.clip(mu, -1, 1) + np.float32(1)) * self.scale
+        i = np.minimum(t.astype(np.int32), self.last)
+        t -= i
+        return self.start.take(i) + t * self.slope.take(i)
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,6 +124,9 @@ def transfer_hits_and_bounce(
     lobes = basis.evaluate(dirs32.astype(np.float64)).astype(np.float32) * weight
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
+    centres = basis.centres.astype(np.float32)
+    wide_dirs = widen(dirs32)
+    table = ExactTable(basis.sharpness)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
     bits = np.empty((scene.n_vertices, (count + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
@@ -102,28 +136,34 @@ def transfer_hits_and_bounce(
         n = normals[s : s + chunk]
         m = len(n)
         cos = n @ dirs32.T  # (m, 2K)
-        flat = np.flatnonzero(cos > 0)  # the rays, vertex by vertex, directions ascending
-        vi, ki = np.divmod(flat, count)
-        origins = (points[s : s + chunk] + offset * n)[vi]
+        above = cos > 0
+        # the rays, vertex by vertex, directions ascending; float32 rows of 4 (16 bytes,
+        # gathered as one complex128 each), passed to Embree as strided (r, 3) views
+        flat = np.flatnonzero(above).astype(np.int32)
+        ki = flat % np.int32(count)
+        origins = narrow(np.repeat(widen(points[s : s + chunk] + offset * n),
+                                   np.count_nonzero(above, axis=1)))
+        directions = narrow(wide_dirs.take(ki))
         if keep_hits:
-            found = caster.first_hit(origins, dirs32[ki])
-            hit = found["primID"] >= 0
+            found = caster.first_hit(origins, directions)
+            records = np.flatnonzero(found["primID"] >= 0)
         else:
-            hit = caster.occluded(origins, dirs32[ki])
+            records = np.flatnonzero(caster.occluded(origins, directions))
+        shut = flat.take(records)
         blocked = np.zeros(cos.shape, np.float32)
-        shut = flat[hit]
-        blocked.ravel()[shut] = cos.ravel()[shut]
-        exact = clamped_cosine(basis.sharpness, scene.normals[s : s + chunk] @ basis.centres.T)
+        blocked.ravel()[shut] = cos.ravel().take(shut)
+        exact = table(n @ centres.T)
         out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
         bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
         if not keep_hits:
             return m, None
-        face, u, v = found["primID"][hit], found["u"][hit], found["v"][hit]
+        face, u, v = (found[key].take(records) for key in ("primID", "u", "v"))
         rows = None
         if bounce:
-            front = np.einsum("rc,rc->r", found["Ng"][hit], dirs32[ki[hit]]) < 0
-            rows = bounce_rows(scene.faces, face, u, v, front, blocked.ravel()[shut] * weight,
-                               vi[hit], m, scene.n_vertices)
+            front = np.einsum("rc,rc->r", found["Ng"].take(records, axis=0),
+                              dirs32.take(ki.take(records), axis=0)) < 0
+            rows = bounce_rows(scene.faces, face, u, v, front, blocked.ravel().take(shut) * weight,
+                               shut // np.int32(count), m, scene.n_vertices)
         return m, (face, np.stack([u, v], 1), rows)
 
     done, records = 0, []

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import hashlib
 import logging
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from envpaint.cores import default_threads
 from envpaint.materials.brdf import Material
 from envpaint.materials.tables import GlossyTable, build_glossy_table, table_shape
 from envpaint.maths.sphere import fibonacci_sphere
@@ -52,6 +54,10 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
     (envpaint.precompute.progress).
     """
     key = transfer_key(scene, basis, samples)
+    # the glossy tables (a fixed cost per material) build beside the rays when threads allow
+    pool = ThreadPoolExecutor(1) if (threads or default_threads()) > 1 else None
+    tables_of = [(o.material, basis.sharpness, cache) for o in scene.objects]
+    pending = [pool.submit(object_tables, *a) for a in tables_of] if pool else []
     loaded = cached_direct(scene, basis, samples, key, cache)
     if loaded is None:
         if progress is not None:
@@ -72,7 +78,11 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
             progress(scene.n_vertices, scene.n_vertices)
     if bounces > 0:
         diffuse = bounced(scene, samples, diffuse, blocked, hits, bounces, key, cache, s)
-    tables = [object_tables(o.material, basis.sharpness, cache) for o in scene.objects]
+    if pool is None:
+        tables = [object_tables(*a) for a in tables_of]
+    else:
+        tables = [p.result() for p in pending]
+        pool.shutdown()
     return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples,
                          hits=hits if bounces > 0 else None)
 

@@ -52,5 +52,5 @@ class RayCaster:
 
 
 def _as_rays(origins: NDArray, directions: NDArray) -> tuple[F32, F32]:
-    return (np.ascontiguousarray(origins, dtype=np.float32),
-            np.ascontiguousarray(directions, dtype=np.float32))
+    """float32 (r, 3) arrays; strided views (rows of four floats) go to Embree uncopied."""
+    return np.asarray(origins, dtype=np.float32), np.asarray(directions, dtype=np.float32)
