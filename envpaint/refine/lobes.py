@@ -37,7 +37,7 @@ FINE_LEVELS = (4, 5, 6)
 #: a stroke asks for the fine lobes within this many (material + lobe) widths of a mirror
 #: direction; 2 widths hold 86 % of a 2-D Gaussian of that width (the rest is smooth tail,
 #: which the coarse lights carry)
-CAP_WIDTHS = 2.0
+CAP_WIDTHS = 1.0
 
 
 @dataclass(frozen=True, eq=False)

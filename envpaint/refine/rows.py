@@ -5,12 +5,22 @@ For a fine lobe on the world axis xi (sharpness lam_f) and vertex x seen along w
     T_f[x, xi] = V(x, xi) (albedo_x / pi C(n_x . xi; lam_f) + sum_p B_p(w_o; n_x, xi) colour_p)
 
 C is the clamped-cosine integral (materials/tables.py), B_p the material's glossy table built
-at lam_f (the same tables as the basis's, cached on disk by precompute/pipeline.py) and V one
-occlusion ray from x towards xi: a fine lobe is a few degrees wide, so its visibility is
-nearly all or nothing (at 2562 lights, 3.6 degrees). A centre below the horizon, whose lobe
-still reaches above it, is tested along the direction lifted to just above the horizon.
-Interreflection is left out: the light the fine lobes bring to other surfaces and on to x
-(the coarse transfer carries it for the coarse lights, precompute/bounce.py).
+at lam_f (the same tables as the basis's, cached on disk by precompute/pipeline.py) and V
+visibility: a fine lobe is a few degrees wide (3.6 at 2562 lights), so it is nearly all or
+nothing. Rows are sparse in (vertex, lobe) pairs, which keeps one more stroke cheap:
+
+- the glossy part is looked up, and V cast as one occlusion ray, only where xi is within
+  ``GLOSSY_REACH`` (material + lobe) widths of x's mirror direction. GGX's tail beyond
+  theta_h holds alpha^2 / (alpha^2 + theta_h^2) of its lobe: 4.5 % at 6 widths for alpha 0.1
+  (the coarse lights carry that smooth part);
+- elsewhere only the diffuse part counts, with V read from the precompute's blocked bits
+  (the nearest of its 2K Fibonacci directions, about 9 degrees apart at K = 256) when the
+  coarse transfer is given, else from a ray.
+
+A centre below the horizon, whose lobe still reaches above it, is tested along the direction
+lifted to just above the horizon. Interreflection is left out: the light the fine lobes bring
+to other surfaces and on to x (the coarse transfer carries it for the coarse lights,
+precompute/bounce.py).
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ import json
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import GlossyTable, clamped_cosine
@@ -27,6 +38,7 @@ from envpaint.precompute.diffuse import RAY_OFFSET
 from envpaint.precompute.pipeline import object_tables
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
+from envpaint.transfer import SceneTransfer
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -36,16 +48,25 @@ I64 = NDArray[np.int64]
 HORIZON = -0.35
 #: rays towards centres below this height above the horizon are lifted to it
 LIFT = 0.02
+#: the glossy part is taken within this many (material + lobe) widths of the mirror direction
+GLOSSY_REACH = 6.0
 
 
 class FineTransfer:
     """Fine-lobe transfer of one scene at one sharpness; glossy tables built once per
-    material (and cached in ``cache`` when given)."""
+    material (and cached in ``cache`` when given). ``coarse`` (the design's transfer) lends
+    its blocked bits to the diffuse part's visibility."""
 
     def __init__(self, scene: Scene, caster: RayCaster, sharpness: float, *,
-                 cache: ArrayCache | None = None) -> None:
+                 cache: ArrayCache | None = None, coarse: SceneTransfer | None = None) -> None:
         self.scene, self.caster, self.sharpness, self.cache = scene, caster, sharpness, cache
+        self.coarse = coarse
         self._tables: dict[str, GlossyTable | list[GlossyTable] | None] = {}
+        self._directions = (cKDTree(coarse.directions) if coarse is not None else None)
+
+    @property
+    def width(self) -> float:
+        return float(1.0 / np.sqrt(self.sharpness))
 
     def table(self, material: Material) -> GlossyTable | list[GlossyTable] | None:
         key = json.dumps(material.key(), sort_keys=True, default=str)
@@ -55,16 +76,30 @@ class FineTransfer:
 
     def visibility(self, ids: I64, axes: F64) -> F64:
         """V (m, e) in {0, 1}: one occlusion ray from each vertex towards each axis (e, 3)."""
-        p, n = self.scene.vertices[ids], self.scene.normals[ids]
-        cos = n @ axes.T  # (m, e)
+        cos = self.scene.normals[ids] @ axes.T  # (m, e)
         vi, ei = np.nonzero(cos > HORIZON)
-        d = axes[ei] + np.maximum(LIFT - cos[vi, ei], 0.0)[:, None] * n[vi]
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
-        origins = p[vi] + (RAY_OFFSET * self.scene.extent) * n[vi]
         out = np.zeros(cos.shape)
-        if len(vi):
-            out[vi, ei] = ~self.caster.occluded(origins, d)
+        out[vi, ei] = self._rays(ids[vi], axes[ei])
         return out
+
+    def _rays(self, vertices: I64, axes: F64) -> F64:
+        """V (P,) of pairs (vertex, axis), one ray each, lifted above the horizon."""
+        if len(vertices) == 0:
+            return np.zeros(0)
+        p, n = self.scene.vertices[vertices], self.scene.normals[vertices]
+        cos = np.sum(n * axes, axis=1)
+        d = axes + np.maximum(LIFT - cos, 0.0)[:, None] * n
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return (~self.caster.occluded(p + (RAY_OFFSET * self.scene.extent) * n, d)).astype(
+            np.float64)
+
+    def _bits(self, ids: I64, axes: F64) -> F64:
+        """V (m, e) from the coarse precompute's blocked bits of each axis's nearest direction."""
+        assert self.coarse is not None and self._directions is not None
+        nearest = self._directions.query(axes)[1]
+        bits = np.unpackbits(self.coarse.blocked[ids], axis=1,
+                             count=len(self.coarse.directions))
+        return 1.0 - bits[:, nearest].astype(np.float64)
 
     def rows(self, ids: I64, eye: F64, axes: F64) -> F64:
         """Rows (m, e, 3) float64 of vertices ``ids`` seen from ``eye`` for lobes on the world
@@ -74,38 +109,86 @@ class FineTransfer:
         out = np.zeros((len(ids), len(axes), 3))
         if len(ids) == 0 or len(axes) == 0:
             return out
-        seen = self.visibility(ids, axes)
         obj = self.scene.vertex_object[ids]
         for k in np.unique(obj):
             sel = np.flatnonzero(obj == k)
-            out[sel] = self._unoccluded(int(k), ids[sel], eye, axes) * seen[sel, :, None]
+            out[sel] = self._object_rows(int(k), ids[sel], eye, axes)
         return out
 
-    def _unoccluded(self, k: int, ids: I64, eye: F64, axes: F64) -> F64:
-        """Unoccluded rows (m, e, 3) of vertices of object k (transfer.py's _parts, per lobe)."""
+    def _object_rows(self, k: int, ids: I64, eye: F64, axes: F64) -> F64:
+        """Rows (m, e, 3) of vertices of object k (transfer.py's _parts, per lobe, sparse)."""
         material = self.scene.objects[k].material
         local = ids - self.scene.offsets[k]
-        n = self.scene.normals[ids]
+        p, n = self.scene.vertices[ids], self.scene.normals[ids]
         cos_xi = n @ axes.T
         albedo, colours = colours_at(material, local)
-        out = clamped_cosine(self.sharpness, cos_xi)[..., None] * (albedo / np.pi)[:, None, :]
+        wo = np.asarray(eye, dtype=np.float64) - p
+        wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+        cos_o = np.sum(wo * n, axis=1)
+        out = np.zeros((len(ids), len(axes), 3))
         table = self.table(material) if material.glossy else None
+        width = material.angular_width() if table is not None else None
+        near = np.zeros(cos_xi.shape, bool)
+        reach = np.pi
+        if table is not None:
+            reach = GLOSSY_REACH * float(np.hypot(width or 1.0, self.width))
+            mirror = 2.0 * cos_o[:, None] * n - wo
+            near = ((mirror @ axes.T) > np.cos(min(reach, np.pi))) & (cos_xi > HORIZON)
+            near &= (cos_o > 0)[:, None]
+        diffuse = (cos_xi > HORIZON) & bool(np.any(albedo > 0))
+        seen = np.zeros(cos_xi.shape)
+        vi, ei = np.nonzero(near if self.coarse is not None else near | diffuse)
+        seen[vi, ei] = self._rays(ids[vi], axes[ei])
+        if self.coarse is not None and diffuse.any():
+            far = diffuse & ~near
+            seen[far] = self._bits(ids, axes)[far]
+        if diffuse.any():
+            out += (clamped_cosine(self.sharpness, cos_xi)[..., None]
+                    * (albedo / np.pi)[:, None, :]) * seen[..., None]
         if table is None:
             return out
-        wo = np.asarray(eye, dtype=np.float64) - self.scene.vertices[ids]
-        wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
-        cos_o = np.sum(wo * n, axis=1)[:, None]
-        tangential = wo @ axes.T - cos_o * cos_xi
-        norm = np.sqrt(np.maximum(1 - cos_o**2, 0) * np.maximum(1 - cos_xi**2, 0))
+        tables = [table] if isinstance(table, GlossyTable) else table
+        broad = ~self._sharp(tables, reach)
+        if broad.any():  # a component as wide as a coat's base: every pair above the horizon
+            far = (cos_xi > 0) & (cos_o > 0)[:, None] & ~near
+            if self.coarse is None:
+                fi, fe = np.nonzero(far & ~diffuse)
+                seen[fi, fe] = self._rays(ids[fi], axes[fe])
+            elif not diffuse.any():
+                seen[far] = self._bits(ids, axes)[far]
+            self._glossy(out, np.nonzero(far), broad, tables, material, local, cos_o, cos_xi,
+                         wo, axes, colours, seen)
+        self._glossy(out, np.nonzero(near), np.ones(len(broad), bool), tables, material, local,
+                     cos_o, cos_xi, wo, axes, colours, seen)
+        return out
+
+    def _sharp(self, tables: list[GlossyTable], reach: float) -> NDArray[np.bool_]:
+        """(C,) whether each glossy component is below 1e-2 of its peak ``reach`` radians
+        from the mirror direction (seen along the normal): only those are cut at the reach."""
+        one = np.ones(1)
+        peak = sum(t.lookup(one, one, one)[0] for t in tables)
+        off = sum(t.lookup(one, np.cos(min(reach, np.pi / 2)) * one, one)[0] for t in tables)
+        return np.asarray(off <= 1e-2 * np.maximum(peak, 1e-300))
+
+    @staticmethod
+    def _glossy(out: F64, pairs: tuple[NDArray[np.intp], ...], components: NDArray[np.bool_],
+                tables: list[GlossyTable], material: Material, local: I64, cos_o: F64,
+                cos_xi: F64, wo: F64, axes: F64, colours: F64, seen: F64) -> None:
+        """Adds the glossy part of ``components`` at pairs (vertex, lobe) to out (m, e, 3)."""
+        vi, ei = pairs
+        if len(vi) == 0:
+            return
+        c_xi, c_o = cos_xi[vi, ei], cos_o[vi]
+        tangential = np.sum(wo[vi] * axes[ei], axis=1) - c_o * c_xi
+        norm = np.sqrt(np.maximum(1 - c_o**2, 0) * np.maximum(1 - c_xi**2, 0))
         cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
         levels = material.levels()
-        tables = [table] if isinstance(table, GlossyTable) else table
-        weights = [np.ones(len(ids))] if levels is None else list(levels[1][local].T)
-        glossy = np.zeros((len(ids), len(axes), len(colours[0])))
+        weights = [np.ones(len(local))] if levels is None else list(levels[1][local].T)
+        glossy = np.zeros((len(vi), len(components)))
         for t, w in zip(tables, weights, strict=False):
-            glossy += w[:, None, None] * t.lookup(cos_o, cos_xi, cos_dphi)
-        glossy = np.where((cos_o > 0)[..., None], glossy, 0.0)
-        return out + np.matmul(glossy, colours)
+            glossy += w[vi, None] * t.lookup(c_o, c_xi, cos_dphi)
+        glossy *= components
+        out[vi, ei] += np.einsum("pc,pcr->pr", glossy, colours[vi]) * seen[vi, ei, None]
 
     def diffuse_columns(self, axes: F64, ids: I64 | None = None, *, chunk: int = 4096) -> F32:
         """The view-independent part without albedo, D_f = C(n . xi) V: (N, e) float32 for

@@ -13,29 +13,42 @@ smaller than a coarse lobe's: one scale for both would pin the fine lights).
 
 Only the fine lobes some current specular stroke asked for take part (``active``): taking
 a stroke out gives the solution without it. Lobes are kept, in the order asked, once asked
-(``index``), so a stroke's rows never need recomputing, only extending (done when the
-system is next built, so that many strokes added at once cost one extension each).
+(``index``), so a stroke's rows never need recomputing, only extending.
+
+One more stroke is cheap (docs/solver.md, "Refinement"):
+- the blocks are running sums over the index (``_Totals``): a stroke adds its own X^T X
+  over the columns its rows reach (a metal's fine rows are zero away from its mirror
+  directions), and a new lobe adds one column per stroke; removing subtracts;
+- the solve is a primal-dual active-set method (Hintermueller, Ito and Kunisch 2002) on the
+  joint system, warm-started from the last solution's free lights: each step factors only
+  the free block (the coarse lights and the lit fine ones), never the whole system.
 """
 
 from __future__ import annotations
 
 from collections.abc import Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 from envpaint.maths.qp import solve_nonnegative
 from envpaint.maths.solver import LightingSolver, brush_weights
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.raycast import RayCaster
-from envpaint.refine.blocks import WeightedRows, is_grey, weighted_rows
+from envpaint.refine.blocks import weighted_rows
 from envpaint.refine.lobes import FineLevel, asked_lobes, material_width, refinable, scene_level
 from envpaint.refine.rows import FineTransfer
+from envpaint.refine.totals import Totals
 from envpaint.scene import Scene
+from envpaint.transfer import SceneTransfer
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+B = NDArray[np.bool_]
+#: active-set steps before the dense fallback
+MAX_STEPS = 40
 
 
 @dataclass
@@ -51,8 +64,7 @@ class _Stroke:
     locked: bool
     asks: I64  # positions in Refinement.index this stroke asked for
     fine: F64  # (m, known, 3) rows for index positions [0, known)
-    weighted: WeightedRows | None = None  # of the joined rows [coarse, fine]
-    weight: F64 | None = None  # (known,) strength x falloff-weighted mean brush weight
+    counted: int = -1  # fine positions [0, counted) in the totals; -1: not in them
 
     @property
     def known(self) -> int:
@@ -62,25 +74,30 @@ class _Stroke:
 @dataclass(frozen=True)
 class RefinedSolution:
     """coarse (n, 3) lights on the basis; fine (e, 3) lights on the unrotated axes centres
-    (e, 3) of sharpness ``sharpness``."""
+    (e, 3) of sharpness ``sharpness``; positions (e,) their places in the index."""
 
     coarse: F64
     fine: F64
     centres: F64
     sharpness: float
+    positions: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 class Refinement:
     """The fine lobes the strokes asked for, every stroke's fine rows, and the joint solve."""
 
     def __init__(self, scene: Scene, caster: RayCaster, coarse_sharpness: float, *,
-                 cache: ArrayCache | None = None, level: FineLevel | None = None) -> None:
+                 cache: ArrayCache | None = None, level: FineLevel | None = None,
+                 coarse: SceneTransfer | None = None, n: int | None = None) -> None:
         self.scene, self.coarse_sharpness = scene, coarse_sharpness
         self.level = level or scene_level(scene, coarse_sharpness)
-        self.transfer = (FineTransfer(scene, caster, self.level.sharpness, cache=cache)
+        self.transfer = (FineTransfer(scene, caster, self.level.sharpness, cache=cache,
+                                      coarse=coarse)
                          if self.level is not None else None)
         self.index = np.zeros(0, np.int64)  # fine-level centre ids, in the order asked
         self._strokes: dict[Hashable, _Stroke] = {}
+        self._totals: Totals | None = None if n is None else Totals(n)
+        self._free: dict[int, B] = {}  # warm start: per channel, the last free fine positions
 
     # -- strokes ------------------------------------------------------------------------
     def add(self, key: Hashable, *, ids: I64, falloff: F64, eye: F64, brush: str,
@@ -90,32 +107,35 @@ class Refinement:
         its coarse Contribution was built from; rotation (3, 3) its paint-time R."""
         if self.level is None or self.transfer is None:
             return
+        self.remove(key)
         ids = np.asarray(ids, dtype=np.int64)
         if len(ids) == 0:
-            self._strokes.pop(key, None)
             return
         rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
-        self._strokes.pop(key, None)
         asks = np.zeros(0, np.int64)
         width = self._width(ids, brush)
-        if width is not None and len(ids):
+        if width is not None:
             wanted = asked_lobes(self.level, self.scene, ids, eye, width, rot)
             known = np.isin(wanted, self.index)
             self.index = np.concatenate([self.index, wanted[~known]])
             where = {int(c): i for i, c in enumerate(self.index)}
             asks = np.array([where[int(c)] for c in wanted], dtype=np.int64)
         coarse = np.asarray(coarse_rows, np.float64)
-        stroke = _Stroke(ids, np.asarray(eye, np.float64), rot, brush, coarse,
-                         np.broadcast_to(np.asarray(targets, np.float64), (len(ids), 3)),
-                         np.asarray(falloff, np.float64), float(strength), bool(locked), asks,
-                         np.zeros((len(ids), 0, 3)))
-        self._strokes[key] = stroke
+        self._strokes[key] = _Stroke(
+            ids, np.asarray(eye, np.float64), rot, brush, coarse,
+            np.broadcast_to(np.asarray(targets, np.float64), (len(ids), 3)),
+            np.asarray(falloff, np.float64), float(strength), bool(locked), asks,
+            np.zeros((len(ids), 0, 3)))
 
     def remove(self, key: Hashable) -> None:
-        self._strokes.pop(key, None)
+        stroke = self._strokes.pop(key, None)
+        if stroke is not None and stroke.counted >= 0 and self._totals is not None:
+            self._count(stroke, sign=-1.0)
 
     def clear(self) -> None:
         self._strokes.clear()
+        if self._totals is not None:
+            self._totals = Totals(self._totals.n)
 
     @property
     def keys(self) -> list[Hashable]:
@@ -133,7 +153,7 @@ class Refinement:
         per (eye, rotation, positions) group."""
         groups: dict[tuple[bytes, bytes, int], list[_Stroke]] = {}
         for st in self._strokes.values():
-            if st.known < len(self.index) or st.weighted is None:
+            if st.known < len(self.index):
                 key = (st.eye.tobytes(), st.rotation.tobytes(), st.known)
                 groups.setdefault(key, []).append(st)
         for group in groups.values():
@@ -143,23 +163,49 @@ class Refinement:
                               first.rotation, new)
             bounds = np.cumsum([0] + [len(g.ids) for g in group])
             for g, a, b in zip(group, bounds[:-1], bounds[1:], strict=True):
-                self._update(g, rows[a:b], new)
+                g.fine = np.concatenate([g.fine, rows[a:b]], axis=1)
 
     def _rows(self, ids: I64, eye: F64, rotation: F64, positions: I64) -> F64:
         assert self.level is not None and self.transfer is not None
         axes = self.level.centres[self.index[positions]] @ rotation.T  # R xi, world
         return self.transfer.rows(ids, eye, axes)
 
-    def _update(self, s: _Stroke, rows: F64, new: I64) -> None:
+    def _brush_weight(self, s: _Stroke, positions: I64, rows: F64) -> F64:
+        """Strength x falloff-weighted mean brush weight (len(positions),) of fine lobes."""
         assert self.level is not None
-        s.fine = np.concatenate([s.fine, rows], axis=1)
-        joined = np.concatenate([s.coarse, s.fine], axis=1)
-        s.weighted = weighted_rows(joined, s.targets, s.falloff, strength=s.strength,
-                                   locked=s.locked)
-        axes = self.level.centres[self.index[: s.known]] @ s.rotation.T
+        if len(positions) == 0:
+            return np.zeros(0)
+        axes = self.level.centres[self.index[positions]] @ s.rotation.T
         front = (self.scene.normals[s.ids] @ axes.T) > 0
-        w = brush_weights(s.fine, front, s.brush)  # type: ignore[arg-type]
-        s.weight = s.strength * (s.falloff @ w) / float(s.falloff.sum())
+        w = brush_weights(rows, front, s.brush)  # type: ignore[arg-type]
+        return s.strength * (s.falloff @ w) / float(s.falloff.sum())
+
+    def _count(self, s: _Stroke, sign: float = 1.0) -> None:
+        """Adds the stroke's fine positions not yet counted to the totals (sign -1: takes
+        every counted one out)."""
+        assert self._totals is not None
+        start = 0 if sign < 0 or s.counted < 0 else s.counted
+        stop = max(s.counted, 0) if sign < 0 else s.known
+        if sign > 0 and start >= stop and s.counted >= 0:
+            return
+        n = s.coarse.shape[1]
+        x = weighted_rows(np.concatenate([s.coarse, s.fine[:, :stop]], axis=1), s.targets,
+                          s.falloff, strength=s.strength, locked=s.locked)
+        positions = np.arange(start, stop)
+        self._totals.add(x.rows[:, :n], x.rows[:, n : n + start], np.arange(start),
+                         x.rows[:, n + start :], positions, x.values, x.trace[n + start :],
+                         self._brush_weight(s, positions, s.fine[:, start:stop]), sign)
+        s.counted = -1 if sign < 0 else stop
+
+    def _sync(self, n: int) -> Totals:
+        self._extend_all()
+        if self._totals is None or self._totals.n != n:
+            self._totals = Totals(n)
+            for st in self._strokes.values():
+                st.counted = -1
+        for st in self._strokes.values():
+            self._count(st)
+        return self._totals
 
     # -- the joint solve ----------------------------------------------------------------
     @property
@@ -174,57 +220,123 @@ class Refinement:
             return np.zeros((0, 3))
         return self.level.centres[self.index[self.active if positions is None else positions]]
 
-    def system(self, solver: LightingSolver) -> tuple[F64, F64, I64]:
-        """The joint normal equations (a (C, n + e, n + e), b (n + e, 3)) over the coarse
-        lights and the active fine lobes (their index positions, (e,), last)."""
-        self._extend_all()
-        a, b = solver.system()
-        n, active = solver.n, self.active
-        e = len(active)
-        keys = [k for k in solver.keys if k in self._strokes]
+    def _parts(self, solver: LightingSolver) -> tuple[F64, F64, _Joint] | None:
+        """The coarse system, and the joint one over the active fine lobes (None: none)."""
+        active = self.active
+        if len(active) == 0 or solver.settings.mode != "prior" or not solver.keys:
+            return None
+        totals = self._sync(solver.n)
         mass = sum(solver.part(k).mass for k in solver.keys)
-        parts = [self._strokes[k] for k in keys]
-        grey = len(a) == 1 and all(is_grey(p.weighted.rows) for p in parts if p.weighted)
-        channels = [0] if grey else [0, 1, 2]
-        joint = np.zeros((len(channels), n + e, n + e))
-        joint[:, :n, :n] = a
-        rhs = np.zeros((n + e, 3))
-        rhs[:n] = b
-        if e == 0 or not parts or mass <= 0:
-            return joint, rhs, active
-        cols = np.concatenate([np.arange(n), n + active])
-        stacked = np.concatenate([p.weighted.rows[:, cols] for p in parts
-                                  if p.weighted is not None])
-        values = np.concatenate([p.weighted.values for p in parts if p.weighted is not None])
-        for i, c in enumerate(channels):
-            x = stacked[..., c]
-            fine = x[:, n:]
-            cross = x[:, :n].T @ fine / mass
-            joint[i, :n, n:] = cross
-            joint[i, n:, :n] = cross.T
-            joint[i, n:, n:] = fine.T @ fine / mass
-        rhs[n:] = np.einsum("rec,rc->ec", stacked[:, n:], values) / mass
-        weight = sum(p.weight[active] for p in parts if p.weight is not None)
-        trace = sum(p.weighted.trace[n + active] for p in parts if p.weighted is not None)
-        settings = solver.settings
-        scale = max(float(np.sum(trace)) / (mass * e), 1e-30)
-        reg = float(settings.kappa or 0.0) * scale * (np.asarray(weight) / mass
-                                                      + settings.floor) ** 2
-        idx = np.arange(n, n + e)
-        joint[:, idx, idx] += np.maximum(reg, 1e-12 * scale)
-        return joint, rhs, active
+        if mass <= 0:
+            return None
+        a, b = solver.system()
+        return a, b, _Joint(a, b, totals, active, mass, solver)
+
+    def system(self, solver: LightingSolver) -> tuple[F64, F64, I64]:
+        """The joint normal equations, dense (a (C, n + e, n + e), b (n + e, 3)), over the
+        coarse lights and the active fine lobes (their index positions, (e,), last)."""
+        parts = self._parts(solver)
+        if parts is None:
+            a, b = solver.system()
+            return a, b, np.zeros(0, np.int64)
+        joint = parts[2]
+        every = np.arange(joint.size)
+        return (np.stack([joint.block(c, every, every) for c in range(joint.channels)]),
+                joint.rhs, joint.active)
 
     def solve(self, solver: LightingSolver) -> RefinedSolution:
         """L (n, 3) and L_f (e, 3) >= 0. With no active fine lobe (or in paper mode, which
         has no fine terms) this is solver.solve() and no fine lights."""
         sharpness = self.level.sharpness if self.level is not None else 0.0
-        active = self.active
-        if len(active) == 0 or solver.settings.mode != "prior" or not solver.keys:
-            return RefinedSolution(solver.solve(), np.zeros((0, 3)), np.zeros((0, 3)), sharpness)
-        a, b, active = self.system(solver)
-        if len(a) == 1:
-            x = solve_nonnegative(a[0], b)
-        else:
-            x = np.concatenate([solve_nonnegative(a[c], b[:, c : c + 1]) for c in range(3)], 1)
-        n = solver.n
-        return RefinedSolution(x[:n], x[n:], self.centres(active), sharpness)
+        parts = self._parts(solver)
+        if parts is None:
+            return RefinedSolution(solver.solve(), np.zeros((0, 3)), np.zeros((0, 3)),
+                                   sharpness)
+        joint = parts[2]
+        n, out = solver.n, np.zeros((joint.size, 3))
+        for c in range(3):
+            same = joint.channels == 1 and c and np.array_equal(joint.rhs[:, c],
+                                                                   joint.rhs[:, c - 1])
+            if same:  # a grey system and a grey target: the last channel's solution
+                out[:, c] = out[:, c - 1]
+                self._free[c] = self._free[c - 1]
+                continue
+            last = self._free.get(c, np.ones(0, bool))  # new lobes start at zero
+            last = np.concatenate([last, np.zeros(len(self.index) - len(last), bool)])
+            fine = last[joint.active]
+            out[:, c] = joint.solve(c, np.concatenate([np.ones(n, bool), fine]))
+            store = np.zeros(len(self.index), bool)
+            store[joint.active] = out[n:, c] > 0
+            self._free[c] = store
+        return RefinedSolution(out[:n], out[n:], self.centres(joint.active), sharpness,
+                               joint.active)
+
+
+class _Joint:
+    """The joint system over [coarse (n), active fine (e)] read from the coarse system and
+    the totals, block by block."""
+
+    def __init__(self, a: F64, b: F64, totals: Totals, active: I64, mass: float,
+                 solver: LightingSolver) -> None:
+        self.a, self.totals, self.active, self.mass = a, totals, active, mass
+        self.n, e = solver.n, len(active)
+        self.size = self.n + e
+        self.channels = max(len(a), totals.channels)
+        settings = solver.settings
+        scale = max(float(np.sum(totals.trace[active])) / (mass * e), 1e-30)
+        reg = float(settings.kappa or 0.0) * scale * (totals.weight[active] / mass
+                                                      + settings.floor) ** 2
+        self.reg = np.maximum(reg, 1e-12 * scale)
+        self.rhs = np.concatenate([b, totals.moment[active] / mass])
+        self._dense: dict[int, F64] = {}
+        self.steps = 0
+
+    def block(self, channel: int, rows: I64, cols: I64) -> F64:
+        """A[rows, cols] of one channel (joint indices: coarse first, then active fine)."""
+        n, t = self.n, self.totals
+        a, ct = self.a[min(channel, len(self.a) - 1)], min(channel, t.channels - 1)
+        rc, rf = rows[rows < n], self.active[rows[rows >= n] - n]
+        cc, cf = cols[cols < n], self.active[cols[cols >= n] - n]
+        out = np.empty((len(rows), len(cols)))
+        r0, c0 = len(rc), len(cc)  # rows and cols are ascending: coarse first
+        out[:r0, :c0] = a[np.ix_(rc, cc)]
+        out[:r0, c0:] = t.cross[ct][np.ix_(rc, cf)] / self.mass
+        out[r0:, :c0] = t.cross[ct][np.ix_(cc, rf)].T / self.mass
+        out[r0:, c0:] = t.gram[ct][np.ix_(rf, cf)] / self.mass
+        diag = np.flatnonzero(np.isin(cols[c0:], rows[r0:]))
+        if len(diag):  # the fine regulariser on the shared fine indices
+            at = cols[c0:][diag]
+            out[r0 + np.searchsorted(rows[r0:], at), c0 + diag] += self.reg[at - n]
+        return out
+
+    def solve(self, channel: int, free: B) -> F64:
+        """x (n + e,) >= 0 of one channel: primal-dual active set from the free set ``free``;
+        the dense non-negative solve if it does not settle."""
+        b = self.rhs[:, channel]
+        a = self.dense(channel)
+        tol = 1e-12 * max(float(np.abs(b).max()), 1e-300)
+        for step in range(MAX_STEPS):
+            x = np.zeros(self.size)
+            if free.any():
+                try:
+                    x[free] = scipy.linalg.solve(a[np.ix_(free, free)], b[free], assume_a="pos",
+                                                 check_finite=False)
+                except np.linalg.LinAlgError:
+                    break
+            multiplier = a[np.ix_(~free, free)] @ x[free] - b[~free]
+            new = free & (x > 0)
+            new[~free] = multiplier < -tol
+            if np.array_equal(new, free) and x.min() >= 0:
+                self.steps += step + 1
+                return x
+            free = new
+        self.steps += MAX_STEPS
+        return solve_nonnegative(a, b[:, None])[:, 0]
+
+    def dense(self, channel: int) -> F64:
+        """The whole matrix of one channel (kept: the three channels often share it)."""
+        key = min(channel, self.channels - 1)
+        if key not in self._dense:
+            every = np.arange(self.size)
+            self._dense[key] = self.block(key, every, every)
+        return self._dense[key]
