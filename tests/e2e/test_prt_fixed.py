@@ -1,10 +1,13 @@
 """The browser's fixed layer (a base HDRI, issue 14; web/src/prt/fixed.ts, radiance.glsl
 PRT_FIXED) in headless Chromium on SwiftShader, against the numpy model of the shader
 (envpaint/viewport/shader_model.py) and the engine (SceneTransfer.radiance plus
-FixedShading.radiance), per vertex; and the frame time with and without it."""
+FixedShading.radiance), per vertex; and the frame time with and without it. Two scenes
+under a generated sunset whose sun the engine light-samples (FixedShading.peaks): the
+example (its coat's two narrow components sampled) and a GGX 0.15 metal bunny."""
 
 from __future__ import annotations
 
+import copy
 import functools
 import http.server
 import threading
@@ -15,7 +18,10 @@ import numpy as np
 import pytest
 
 from envpaint.base.image import BaseMap
+from envpaint.design import Design
+from envpaint.materials.brdf import GGX
 from envpaint.project import load_project
+from envpaint.scene import default_scene
 from envpaint.server.frames import encode_frame
 from envpaint.viewport.fixed import fixed_payload
 from envpaint.viewport.payload import scene_payload
@@ -35,7 +41,7 @@ from tests.viewport.test_fixed import sunset
 
 pytestmark = [
     pytest.mark.e2e,
-    pytest.mark.slow,  # about 7 minutes on SwiftShader, most of it compiling and timing
+    pytest.mark.slow,  # about 12 minutes on SwiftShader, most of it compiling and timing
     pytest.mark.skipif(not CHROMIUM.exists(), reason="no /usr/bin/chromium"),
     pytest.mark.skipif(not HARNESS.exists(), reason="web/dist is not built (npm run build)"),
 ]
@@ -60,11 +66,24 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
         self.wfile.write(body)
 
 
-@pytest.fixture(scope="module")
-def design():
-    design = design_from_project(load_project(example_project_path()))
+@pytest.fixture(scope="module", params=["example", "metal"])
+def design(request):
+    if request.param == "example":
+        design = design_from_project(load_project(example_project_path()))
+    else:
+        metal = GGX(alpha=0.15, kind="metal", specular=(1.0, 1.0, 1.0))
+        design = Design(default_scene(metal), basis_size=162, samples=256)
     design.set_base(BaseMap(sunset()))
+    # the case this test is for: the sun light-sampled by the bunny's narrow components
+    assert design.fixed.peaks is not None and design.fixed.sampled[0].any()
     return design
+
+
+def without_peaks(fixed):
+    """``fixed`` as if nothing were light-sampled (the frame of the layer before peaks)."""
+    plain = copy.copy(fixed)
+    plain.peaks, plain.sampled = None, [None] * len(fixed.sampled)
+    return plain
 
 
 @pytest.fixture(scope="module")
@@ -74,9 +93,14 @@ def frames(design):
     scene = encode_frame({"type": "scene", "revision": 0, "gpu": meta}, arrays)
     fixed = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
                           "fixed": fmeta}, farrays)
+    pmeta, parrays = fixed_payload(design, without_peaks(design.fixed))
+    plain = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
+                          "fixed": pmeta}, parrays)
     print(f"scene frame {len(scene) / 1e6:.2f} MB, fixed frame {len(fixed) / 1e6:.2f} MB "
-          f"({', '.join(f'{k} {v.nbytes / 1e6:.2f}' for k, v in farrays.items())})")
-    return (meta, arrays), (fmeta, farrays), {"/scene.bin": scene, "/fixed.bin": fixed}
+          f"({', '.join(f'{k} {v.nbytes / 1e6:.2f}' for k, v in farrays.items())}), "
+          f"{fmeta['peaks']['count']} peaks, sampled {fmeta['objects'][0]['sampled']}")
+    return (meta, arrays), (fmeta, farrays), {"/scene.bin": scene, "/fixed.bin": fixed,
+                                              "/plain.bin": plain}
 
 
 @pytest.fixture(scope="module")
@@ -111,13 +135,19 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
     coeffs = np.random.default_rng(7).uniform(0.0, 0.3, (design.basis.size, 3))
     page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs.ravel().tolist(), ROTATION])
     assert page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/fixed.bin")
+    ids = np.arange(design.scene.n_vertices)
     for eye in EYES:
         gpu = readback(page, eye)
         model = shade(meta, arrays, coeffs, np.array(eye), fixed=fixed)
-        ids = np.arange(design.scene.n_vertices)
-        engine = design.transfer.radiance(coeffs, np.array(eye)) + design.fixed.radiance(
-            ids, np.array(eye))
+        lobes = design.transfer.radiance(coeffs, np.array(eye))
+        engine = lobes + design.fixed.radiance(ids, np.array(eye))
         scale = np.percentile(np.abs(engine).max(axis=1), 99)
+        # not trivial: the peaks' share is large on the sunlit bunny (a view without them
+        # is off by more than the gate at many vertices)
+        plain = lobes + without_peaks(design.fixed).radiance(ids, np.array(eye))
+        print(f"eye {eye}: the engine without its peak sum is off by > 1 % at "
+              f"{(relative_error(plain, engine) > 0.01).mean():.1%} of the lit vertices")
+        assert (relative_error(plain, engine) > 0.01).sum() > 100
         for name, ref in (("model", model), ("engine", engine)):
             err = relative_error(gpu, ref)
             print(f"eye {eye} vs {name}: relative error max {err.max():.4%}, 99th "
@@ -135,11 +165,15 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
 
 
 def test_frame_time_with_and_without_the_fixed_layer(page, design):
-    """Figures for the report (docs/viewport.md), not a bound: see test_prt_consistency."""
+    """Figures for the report (docs/viewport.md), not a bound: see test_prt_consistency.
+    The layer without its peaks (all sampled flags off) is the shader before them."""
     coeffs = np.full(design.basis.size * 3, 0.2).tolist()
     times = {}
-    for name, rotation in (("without", [0, 0.3, 0]), ("with", ROTATION),
-                           ("without again", [0, 0.3, 0])):
+    for name, rotation, frame in (("without", [0, 0.3, 0], "fixed"),
+                                  ("with, no peaks", ROTATION, "plain"),
+                                  ("with peaks", ROTATION, "fixed"),
+                                  ("without again", [0, 0.3, 0], "fixed")):
+        page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/{frame}.bin")
         page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs, rotation])
         times[name] = page.evaluate("([e, t]) => window.prt.time(e, t, 3)", [EYES[0], TARGET])
     print("frame time (median ms): "
