@@ -151,7 +151,7 @@ def attainment(design: Design) -> Attainment:
         part = solver.part(s.id)
         # what the lobes add to what a base HDRI gives (the solve's target is the rest)
         achieved = np.einsum("nc,nc->c", part.mean_row, design.coefficients) + (
-            np.asarray(s.color, np.float64) - part.target)
+            np.asarray(s.color, np.float64) - part.target) + design.fine_share(s.id)
         miss = relative_miss(achieved, s.color)
         if miss <= MET:
             rows[s.id] = StrokeAttainment(s.id, s.brush, target, _vec(achieved), miss, "met",

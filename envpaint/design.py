@@ -40,6 +40,8 @@ from envpaint.precompute.bounce import bounce_matrix
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.pipeline import DEFAULT_BOUNCES, Progress, precompute
 from envpaint.precompute.raycast import RayCaster
+from envpaint.refine import RefinedSolution, Refinement, fine_radiance
+from envpaint.refine.lobes import scene_level
 from envpaint.scene import Scene
 from envpaint.strokes import Stroke, coverage
 from envpaint.transfer import SceneTransfer
@@ -63,6 +65,7 @@ class Design:
         threads: int | None = None,
         transfer: SceneTransfer | None = None,
         bounces: int = DEFAULT_BOUNCES,
+        refine: bool = True,
     ) -> None:
         self.scene = scene
         self.basis = transfer.basis if transfer else SRBFBasis.icosahedral(basis_size)
@@ -78,6 +81,9 @@ class Design:
         self.lights: dict[str, PlacedLight] = {}  # placed lights, fixed in the solve
         self._fixed: dict[tuple[float, ...], FixedShading] = {}
         self._fixed_lock = threading.Lock()
+        # refined lights: fine lobes near specular strokes on sharp materials (envpaint/refine)
+        self.fine: RefinedSolution | None = None
+        self.refinement = refinement_for(self, cache) if refine else None
         self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
 
     # -- lights -----------------------------------------------------------------------
@@ -90,7 +96,7 @@ class Design:
                 self._fixed.clear()
         self.solver.prior = np.array(coeffs, dtype=np.float64).reshape(self.basis.size, 3)
         with single_threaded():
-            self.coefficients = self.solver.solve()
+            self._solve()
 
     def set_base(self, base: BaseMap | None, *, under: bool = False) -> None:
         """Start from a full-resolution HDRI: its lobe projection becomes the prior and the
@@ -229,6 +235,8 @@ class Design:
         return coverage(stroke, self.scene, self.caster, self._tree)
 
     def _contribution(self, stroke: Stroke) -> Contribution | None:
+        """The stroke's share of the normal equations (None: it covers nothing); the
+        refinement, if any, gets its rows too."""
         ids, falloff = self.constraints(stroke)
         if len(ids) == 0:
             return None
@@ -241,6 +249,11 @@ class Design:
         fixed = self.fixed_at(stroke.rotation)
         if fixed is not None:  # the lobes are to add what the base does not already give
             targets = targets - fixed.radiance(ids, stroke.eye)
+        if self.refinement is not None:
+            self.refinement.add(stroke.id, ids=ids, falloff=falloff, eye=stroke.eye,
+                                brush=stroke.brush, coarse_rows=rows, targets=targets,
+                                strength=stroke.strength, locked=stroke.locked,
+                                rotation=euler_matrix(stroke.rotation))
         return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode,
                                   strength=stroke.strength, locked=stroke.locked)
 
@@ -253,7 +266,7 @@ class Design:
                 self._drop(stroke.id)
             else:
                 self.solver.add(stroke.id, part)
-            self.coefficients = self.solver.solve()
+            self._solve()
         return self.coefficients
 
     def update_stroke(self, stroke_id: str, **changes: Any) -> F64:
@@ -271,21 +284,49 @@ class Design:
             raise StrokeError(f"no stroke with id {stroke_id!r}")
         with single_threaded():
             self._drop(stroke_id)
-            self.coefficients = self.solver.solve()
+            self._solve()
         return self.coefficients
 
     def _drop(self, stroke_id: str) -> None:
         if stroke_id in self.solver.keys:
             self.solver.remove(stroke_id)
+        if self.refinement is not None:
+            self.refinement.remove(stroke_id)
+
+    def _solve(self) -> None:
+        """coefficients (and the refined lights, when a stroke asked for fine lobes)."""
+        if self.refinement is None or len(self.refinement.active) == 0:
+            self.coefficients, self.fine = self.solver.solve(), None
+            return
+        solution = self.refinement.solve(self.solver)
+        self.coefficients = solution.coarse
+        self.fine = solution if len(solution.fine) else None
+
+    def fine_lobes(self, angles: F64 | None = None) -> tuple[F64, float, F64] | None:
+        """The refined lights as shown under rotation ``angles`` (the design's): world axes
+        (e, 3) R xi, sharpness and coefficients (e, 3); None without any."""
+        if self.fine is None:
+            return None
+        r = euler_matrix(self.rotation if angles is None else np.asarray(angles, np.float64))
+        return self.fine.centres @ r.T, self.fine.sharpness, self.fine.fine
+
+    def fine_share(self, stroke_id: str) -> F64:
+        """What the refined lights add to a stroke's colour (3,): its falloff-weighted mean
+        fine row times the fine lights (zero without refinement)."""
+        if self.fine is None or self.refinement is None:
+            return np.zeros(3)
+        return self.refinement.share(stroke_id, self.fine)
 
     def _rebuild(self) -> None:
         with single_threaded():  # small solves: two BLAS threads only contend
             self.solver.clear()
+            if self.refinement is not None:
+                self.refinement.clear()
             for s in list(self.strokes.values()):
                 part = self._contribution(s) if s.solved else None
                 if part is not None:
                     self.solver.add(s.id, part)
-            self.coefficients = self.solver.solve()
+            self._solve()
 
     # -- rotation ---------------------------------------------------------------------
     def set_rotation(self, angles: F64) -> None:
@@ -345,10 +386,10 @@ class Design:
         from envpaint.export import environment_image
 
         change, base = self.change(lights), self.base
-        rotation, shown = euler_matrix(self.rotation), self.shown_lights()
+        rotation, shown, fine = euler_matrix(self.rotation), self.shown_lights(), self.fine_lobes()
         return lambda width, preset: self._with_lights(environment_image(
-            self.basis, change, width, preset=preset, base=base, rotation=rotation),
-            preset, shown)
+            self.basis, change, width, preset=preset, base=base, rotation=rotation,
+            lobes=fine), preset, shown)
 
     @staticmethod
     def _with_lights(image: NDArray[np.float32], preset: str, lights: list[Light]
@@ -368,6 +409,9 @@ class Design:
             out += self.base.evaluate(flat, euler_matrix(self.rotation))
         for light in self.shown_lights():
             out += light_radiance(light, flat)
+        fine = self.fine_lobes()
+        if fine is not None:
+            out += fine_radiance(flat, *fine)
         return np.maximum(out, 0.0).reshape(np.shape(dirs))
 
     def environment(self, width: int, height: int | None = None, *,
@@ -376,8 +420,22 @@ class Design:
         from envpaint.export import environment_image
 
         image = environment_image(self.basis, self.change(), width, height, preset=preset,
-                                  base=self.base, rotation=euler_matrix(self.rotation))
+                                  base=self.base, rotation=euler_matrix(self.rotation),
+                                  lobes=self.fine_lobes())
         return self._with_lights(image, preset, self.shown_lights())
+
+
+def refinement_for(design: Design, cache: ArrayCache | None) -> Refinement | None:
+    """Local refinement for the design's scene (None: no material is sharper than the
+    basis). With a cache, the fine level's glossy tables are built (or read) on a background
+    thread, so the first specular stroke does not wait for them."""
+    if scene_level(design.scene, design.basis.sharpness) is None:
+        return None
+    refinement = Refinement(design.scene, design.caster, design.basis.sharpness, cache=cache,
+                            coarse=design.transfer, n=design.basis.size)
+    if cache is not None:
+        threading.Thread(target=refinement.warm, daemon=True, name="fine-tables").start()
+    return refinement
 
 
 def constant_prior(basis: SRBFBasis, colour: tuple[float, float, float]) -> F64:

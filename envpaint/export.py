@@ -33,10 +33,12 @@ def lobe_factors(basis: SRBFBasis, width: int, height: int, preset: str = "mitsu
 
 def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int | None = None,
                       preset: str = "mitsuba", *, base: BaseMap | None = None,
-                      rotation: NDArray | None = None) -> F32:
+                      rotation: NDArray | None = None,
+                      lobes: tuple[NDArray, float, NDArray] | None = None) -> F32:
     """(height, width, 3) float32 radiance of sum_j l_j G_j in ``preset``'s lat-long layout,
     plus, with a ``base``, the base image rotated by ``rotation`` (3, 3) at every pixel
-    (then ``coeffs`` are the painted change, which is signed: base/layer.py).
+    (then ``coeffs`` are the painted change, which is signed: base/layer.py), plus the
+    refined ``lobes`` (world axes (e, 3), sharpness, coefficients (e, 3)) at full resolution.
 
     Negative sums (a rotated projection leaves them at the 1e-3 level; a change that
     darkens more than the base holds) are clamped to 0.
@@ -61,8 +63,41 @@ def environment_image(basis: SRBFBasis, coeffs: NDArray, width: int, height: int
     # Our threads split the rows; BLAS threads on top of them would only contend.
     with single_threaded(), ThreadPoolExecutor(default_threads()) as pool:
         list(pool.map(rows, range(0, len(dirs), step)))
-    np.maximum(out, 0.0, out=out)
-    return out.reshape(height, width, 3)
+    image = out.reshape(height, width, 3)
+    if lobes is not None:
+        add_lobes(image, preset, lobes[0], lobes[1], lobes[2])
+    np.maximum(image, 0.0, out=image)
+    return image
+
+
+def add_lobes(image: F32, preset: str, axes: NDArray, sharpness: float, coeffs: NDArray
+              ) -> None:
+    """Add sum_f l_f exp(lam (d . xi_f - 1)) into ``image`` (H, W, 3) in ``preset``'s layout,
+    in place, at full resolution: each lobe (world axis xi_f (e, 3), coefficients (e, 3)) only
+    over the pixels of its cap where it exceeds exp(-30), as lights/raster.py bounds a light
+    (the refined lights, envpaint/refine). The negative clamp is the caller's."""
+    import math
+
+    from envpaint.lights.raster import BLOCK_ROWS, _Grid, _half_width
+
+    axes, coeffs = np.asarray(axes, np.float64), np.asarray(coeffs, np.float64)
+    if len(axes) == 0:
+        return
+    height, width = image.shape[:2]
+    grid = _Grid(preset, width, height)
+    radius = math.acos(max(-1.0, 1.0 - 30.0 / sharpness)) + max(grid.dtheta, grid.dphi)
+    for xi, colour in zip(axes, coeffs, strict=True):
+        if not np.any(colour):
+            continue
+        theta_c = math.acos(max(-1.0, min(1.0, float(xi[1]))))
+        phi_c, sin_c = math.atan2(float(xi[0]), -float(xi[2])), math.sin(theta_c)
+        rows = np.flatnonzero(np.abs(grid.theta - theta_c) <= radius + grid.dtheta)
+        for start in range(int(rows[0]), int(rows[-1]) + 1, BLOCK_ROWS) if rows.size else ():
+            block = slice(start, min(start + BLOCK_ROWS, int(rows[-1]) + 1))
+            for cols in grid.columns(phi_c, _half_width(grid, block, theta_c, sin_c, radius)):
+                g = np.exp(sharpness * (grid.dots(block, cols, xi) - 1.0))
+                run = slice(int(cols[0]), int(cols[-1]) + 1)
+                image[block, run] += (g[..., None] * colour).astype(image.dtype)
 
 
 def save_environment(path: str | Path, image: F32, *, half: bool = False) -> Path:

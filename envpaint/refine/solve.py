@@ -141,6 +141,25 @@ class Refinement:
     def keys(self) -> list[Hashable]:
         return list(self._strokes)
 
+    def warm(self) -> None:
+        """Build (or read from the cache) the glossy tables of every refinable material."""
+        if self.transfer is None:
+            return
+        for o in self.scene.objects:
+            if refinable(o.material, "specular", self.coarse_sharpness):
+                self.transfer.table(o.material)
+
+    def share(self, key: Hashable, solution: RefinedSolution) -> F64:
+        """The fine lights' part (3,) of stroke ``key``'s colour: its falloff-weighted mean
+        fine row over the solution's positions times the fine lights."""
+        s = self._strokes.get(key)
+        if s is None or len(solution.positions) == 0:
+            return np.zeros(3)
+        if s.known <= int(solution.positions.max()):
+            self._extend_all()
+        mean = np.einsum("mec,m->ec", s.fine[:, solution.positions], s.falloff)
+        return np.einsum("ec,ec->c", mean, solution.fine) / float(s.falloff.sum())
+
     def _width(self, ids: I64, brush: str) -> float | None:
         """The narrowest refinable material width among the stroke's objects, or None."""
         objects = [self.scene.objects[int(k)] for k in np.unique(self.scene.vertex_object[ids])]
@@ -283,7 +302,9 @@ class _Joint:
         self.size = self.n + e
         self.channels = max(len(a), totals.channels)
         settings = solver.settings
-        scale = max(float(np.sum(totals.trace[active])) / (mass * e), 1e-30)
+        # fine lobes no stroke's rows reach (hidden, behind) keep a floor from the coarse scale
+        floor = 1e-6 * float(np.mean([np.mean(np.diag(x)) for x in a]))
+        scale = max(float(np.sum(totals.trace[active])) / (mass * e), floor, 1e-30)
         reg = float(settings.kappa or 0.0) * scale * (totals.weight[active] / mass
                                                       + settings.floor) ** 2
         self.reg = np.maximum(reg, 1e-12 * scale)
