@@ -1,9 +1,11 @@
 """Placed lights in the real page (issue 15): the light tool places a rectangle in Reflection
 mode where the hover marker said it would go, its row in the Strokes list resizes and
 brightens it, a drag on the Lights panel's map canvas moves it (on the model too: the
-view's shading follows), undo brings it back, and
-GET /api/export shows the light's region bright each time (at the new place after the
-drag, the old place back to the prior) while the list follows."""
+view's shading follows), a drag on the model with the light tool re-places it (one undo
+step), its row renames it, undo brings each step back, and GET /api/export shows the
+light's region bright each time (at the new place after the drag, the old place back to
+the prior) while the list follows. Then a painted stroke's region on the map canvas
+selects its row, and the row's selection marks the region."""
 
 from __future__ import annotations
 
@@ -15,10 +17,13 @@ import pytest
 
 from envpaint.io.envmap import preset_directions, sample_preset
 from envpaint.lights.shapes import Light
+from envpaint.project import load_project
+from envpaint.workflow import scene_from_project
 from tests.base.compare import LUMINANCE, relative_l1
 
 from . import ui
 from .conftest import radiance, screen, state
+from .test_editing import _paint
 
 WIDTH, PRESET = 1024, "mitsuba"
 BUNNY_CENTRE = (0.0, 0.45, 0.1)
@@ -74,6 +79,25 @@ def _shading_changes(page, before: np.ndarray, *, timeout: float = 180.0) -> flo
             return change
         time.sleep(1.0)
     raise AssertionError("the view's shading did not follow the light")
+
+
+def _map_click(page, direction) -> None:
+    """A click on the map canvas at a world direction."""
+    page.mouse.click(*page.evaluate("d => window.envpaint.mapToScreen(d)", list(direction)))
+
+
+def _cell_centre(d) -> list[float]:
+    """The centre of the map canvas' 5-degree region cell holding direction d
+    (web/src/ui/strokeRegion.ts, 72 x 36 cells in the Mitsuba layout)."""
+    x, y, z = np.asarray(d, float) / np.linalg.norm(d)
+    u, t = (math.atan2(x, -z) / (2 * math.pi)) % 1.0, math.acos(np.clip(y, -1, 1)) / math.pi
+    u, t = (math.floor(u * 72) + 0.5) / 72, (min(math.floor(t * 36), 35) + 0.5) / 36
+    phi, theta = 2 * math.pi * u, math.pi * t
+    return [math.sin(phi) * math.sin(theta), math.cos(theta), -math.cos(phi) * math.sin(theta)]
+
+
+def _selected(page, sid: str) -> bool:
+    return page.locator(f"[data-stroke-id='{sid}']").get_attribute("aria-selected") == "true"
 
 
 def _wait_light(page, condition: str) -> dict:
@@ -152,7 +176,43 @@ def test_place_resize_drag_undo_and_export(page, server):
     shown = sample_preset(preview, PRESET, np.array([second.centre, first.centre])) @ LUMINANCE
     assert shown[0] > 4 * shown[1]
 
-    # undo: back where it was, the list still one row; then to no light at all
+    # drag it on the model with the light tool: it follows on the map, one update on release
+    x, y = screen(page, BUNNY_CENTRE)
+    revision = page.evaluate("window.envpaint.revision")
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 30, y - 12, steps=8)
+    page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
+                           ".dataset.dragging === id", arg=placed["id"])
+    assert page.evaluate("window.envpaint.revision") == revision  # nothing sent yet
+    page.mouse.up()
+    marker = page.evaluate("window.envpaint.lightMarker()")
+    x1 = repr(float(moved["centre"][0]))
+    on_model = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x1}) > 1e-3")
+    assert on_model["revision"] == revision + 1  # one change, one undo step
+    on_model = on_model["lights"][0]
+    assert _angle(on_model["centre"], marker) < 1.0  # placed by Reflection where the drag ended
+    assert _angle(on_model["centre"], moved["centre"]) > 5.0
+    assert _rows(page) == [placed["id"]] and on_model["size"] == lit["size"]
+    third = _light(on_model)
+    preview = np.array(page.evaluate("Array.from(window.envpaint.env())")).reshape(shape)
+    shown = sample_preset(preview, PRESET, np.array([third.centre, second.centre])) @ LUMINANCE
+    assert shown[0] > 4 * shown[1]  # the map shows it at the new place, not the old
+
+    # rename it in its row
+    name = row.locator(ui.testid("light-name"))
+    name.fill("Key softbox")
+    name.press("Enter")
+    _wait_light(page, "l.length === 1 && l[0].name === 'Key softbox'")
+    assert row.locator(ui.testid("light-name")).input_value() == "Key softbox"
+
+    # undo: the name, then the drag on the model, then the map drag, the list one row
+    page.locator(ui.testid("undo")).click()
+    _wait_light(page, "l.length === 1 && l[0].name === 'Light 1'")
+    assert page.locator(ui.testid("light-name")).input_value() == "Light 1"
+    page.locator(ui.testid("undo")).click()
+    again = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x1}) < 1e-9")
+    assert _angle(again["lights"][0]["centre"], moved["centre"]) < 1e-4
     page.locator(ui.testid("undo")).click()
     back = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x0}) < 1e-9")
     back = back["lights"][0]
@@ -167,3 +227,37 @@ def test_place_resize_drag_undo_and_export(page, server):
     assert _rows(page) == []
     page.wait_for_function("!window.envpaint.fixedVisible()")
     assert relative_l1(_export(server), prior, PRESET) <= 0.01
+
+    # a diffuse stroke's region: where its vertices' normals point, in its colour
+    ui.choose_tool(page, "diffuse")
+    _paint(page, "#ff8040", 1.0, centre=BUNNY_CENTRE, half_width=6.0)
+    ui.wait_view_current(page)
+    stroke = state(page)["strokes"][-1]
+    sid = stroke["id"]
+    page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
+                           ".dataset.regions.split(' ').includes(id)", arg=sid)
+    scene = scene_from_project(load_project(server.project))
+    mid = np.asarray(stroke["points"][len(stroke["points"]) // 2])
+    normal = scene.normals[int(np.argmin(np.linalg.norm(scene.vertices - mid, axis=1)))]
+    inside = _cell_centre(normal)
+    assert not _selected(page, sid)
+    canvas.scroll_into_view_if_needed()
+    page.mouse.move(*page.evaluate("d => window.envpaint.mapToScreen(d)", inside))
+    page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
+                           ".dataset.hovered === id", arg=sid)
+    assert "map-hover" in (page.locator(f"[data-stroke-id='{sid}']").get_attribute("class") or "")
+    _map_click(page, inside)
+    page.wait_for_function(f"document.querySelector(\"[data-stroke-id='{sid}']\")"
+                           ".getAttribute('aria-selected') === 'true'")
+    page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
+                           ".dataset.selectedRegion === id", arg=sid)
+    page.screenshot(path="/tmp/e2e_lights_region.png")
+    _map_click(page, _cell_centre(-normal))  # the far side of the sphere: no region, none selected
+    page.wait_for_function(f"document.querySelector(\"[data-stroke-id='{sid}']\")"
+                           ".getAttribute('aria-selected') === 'false'")
+    page.wait_for_function("document.querySelector('[data-testid=light-map]')"
+                           ".dataset.selectedRegion === ''")
+    # the list's selection marks the region on the map
+    page.locator(f"[data-stroke-id='{sid}']").click()
+    page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
+                           ".dataset.selectedRegion === id", arg=sid)

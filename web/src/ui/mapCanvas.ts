@@ -230,11 +230,15 @@ export class MapCanvas {
       }
       ctx.globalAlpha = stroke.hidden ? 0.4 : 0.9;
       ctx.setLineDash(stroke.hidden ? [3, 3] : []);
+      ctx.beginPath();
+      for (const [x0, y0, x1, y1] of regionEdges(region.cells, w, hgt)) { ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); }
+      // a dark halo under the outline: the map around a stroke's region is often its colour
+      ctx.lineWidth = on ? 3.5 : 2.5;
+      ctx.strokeStyle = "rgba(0, 0, 0, 0.5)";
+      ctx.stroke();
       ctx.lineWidth = on ? 2 : 1;
       // a dark (shadow) stroke's outline in grey, so it shows on a dark map
       ctx.strokeStyle = on ? "#7fb6ff" : luminance(stroke.color) < 0.05 ? "#9aa4b2" : colour;
-      ctx.beginPath();
-      for (const [x0, y0, x1, y1] of regionEdges(region.cells, w, hgt)) { ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); }
       ctx.stroke();
     }
     ctx.globalAlpha = 1;
