@@ -62,6 +62,7 @@ class FineTransfer:
         self.scene, self.caster, self.sharpness, self.cache = scene, caster, sharpness, cache
         self.coarse = coarse
         self._tables: dict[str, GlossyTable | list[GlossyTable] | None] = {}
+        self._broad: dict[str, NDArray[np.bool_]] = {}  # per material: components not cut
         self._directions = (cKDTree(coarse.directions) if coarse is not None else None)
 
     @property
@@ -148,7 +149,10 @@ class FineTransfer:
         if table is None:
             return out
         tables = [table] if isinstance(table, GlossyTable) else table
-        broad = ~self._sharp(tables, reach)
+        key = json.dumps(material.key(), sort_keys=True, default=str)
+        if key not in self._broad:
+            self._broad[key] = ~self._sharp(tables, reach)
+        broad = self._broad[key]
         if broad.any():  # a component as wide as a coat's base: every pair above the horizon
             far = (cos_xi > 0) & (cos_o > 0)[:, None] & ~near
             if self.coarse is None:

@@ -40,7 +40,7 @@ from envpaint.precompute.raycast import RayCaster
 from envpaint.refine.blocks import weighted_rows
 from envpaint.refine.lobes import FineLevel, asked_lobes, material_width, refinable, scene_level
 from envpaint.refine.rows import FineTransfer
-from envpaint.refine.totals import Totals
+from envpaint.refine.totals import Totals, nonzero_columns
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 
@@ -65,6 +65,12 @@ class _Stroke:
     asks: I64  # positions in Refinement.index this stroke asked for
     fine: F64  # (m, known, 3) rows for index positions [0, known)
     counted: int = -1  # fine positions [0, counted) in the totals; -1: not in them
+    # weighted rows (blocks.py) of the coarse columns and of the counted fine ones, the
+    # values, and the counted fine positions whose rows are not all zero
+    coarse_w: F64 | None = None
+    fine_w: F64 | None = None
+    values: F64 | None = None
+    reached: I64 | None = None
 
     @property
     def known(self) -> int:
@@ -201,27 +207,47 @@ class Refinement:
 
     def _count(self, s: _Stroke, sign: float = 1.0) -> None:
         """Adds the stroke's fine positions not yet counted to the totals (sign -1: takes
-        every counted one out)."""
+        every counted one out). Weighted rows are separable by columns (blocks.py), so only
+        the new columns are weighted; the counted ones are kept."""
         assert self._totals is not None
-        start = 0 if sign < 0 or s.counted < 0 else s.counted
-        stop = max(s.counted, 0) if sign < 0 else s.known
-        if sign > 0 and start >= stop and s.counted >= 0:
+        if sign < 0:
+            if s.coarse_w is not None and s.fine_w is not None and s.counted > 0:
+                assert s.values is not None and s.reached is not None
+                self._totals.add(s.coarse_w, s.fine_w[:, :0], np.zeros(0, np.int64),
+                                 s.fine_w[:, s.reached], s.reached, s.values, -1.0)
+                x = weighted_rows(s.fine[:, : s.counted], s.targets, s.falloff,
+                                  strength=s.strength, locked=s.locked)
+                every = np.arange(s.counted)
+                self._totals.add_diagonal(every, x.trace, self._brush_weight(
+                    s, every, s.fine[:, : s.counted]), -1.0)
+            s.counted, s.coarse_w, s.fine_w, s.values, s.reached = -1, None, None, None, None
             return
-        n = s.coarse.shape[1]
-        x = weighted_rows(np.concatenate([s.coarse, s.fine[:, :stop]], axis=1), s.targets,
-                          s.falloff, strength=s.strength, locked=s.locked)
-        positions = np.arange(start, stop)
-        self._totals.add(x.rows[:, :n], x.rows[:, n : n + start], np.arange(start),
-                         x.rows[:, n + start :], positions, x.values, x.trace[n + start :],
-                         self._brush_weight(s, positions, s.fine[:, start:stop]), sign)
-        s.counted = -1 if sign < 0 else stop
+        if s.coarse_w is None:
+            x = weighted_rows(s.coarse, s.targets, s.falloff, strength=s.strength,
+                              locked=s.locked)
+            s.coarse_w, s.values = x.rows, x.values
+            s.fine_w, s.reached, s.counted = x.rows[:, :0], np.zeros(0, np.int64), 0
+        start = s.counted
+        if start >= s.known:
+            return
+        assert s.fine_w is not None and s.reached is not None and s.values is not None
+        x = weighted_rows(s.fine[:, start:], s.targets, s.falloff, strength=s.strength,
+                          locked=s.locked)
+        positions = np.arange(start, s.known)
+        self._totals.add(s.coarse_w, s.fine_w[:, s.reached], s.reached, x.rows, positions,
+                         s.values)
+        self._totals.add_diagonal(positions, x.trace,
+                                  self._brush_weight(s, positions, s.fine[:, start:]))
+        s.fine_w = np.concatenate([s.fine_w, x.rows], axis=1)
+        s.reached = np.concatenate([s.reached, start + nonzero_columns(x.rows)])
+        s.counted = s.known
 
     def _sync(self, n: int) -> Totals:
         self._extend_all()
         if self._totals is None or self._totals.n != n:
             self._totals = Totals(n)
             for st in self._strokes.values():
-                st.counted = -1
+                st.counted, st.coarse_w, st.fine_w, st.reached = -1, None, None, None
         for st in self._strokes.values():
             self._count(st)
         return self._totals
@@ -331,28 +357,38 @@ class _Joint:
         return out
 
     def solve(self, channel: int, free: B) -> F64:
-        """x (n + e,) >= 0 of one channel: primal-dual active set from the free set ``free``;
-        the dense non-negative solve if it does not settle."""
+        """x (n + e,) >= 0 of one channel: primal-dual active set from the free set ``free``,
+        over the coarse lights and the fine lobes some stroke's rows reach (the others have
+        no data, only their regulariser, and stay 0); the dense non-negative solve if it
+        does not settle. Each step reads only the free block and the rows of the rest."""
         b = self.rhs[:, channel]
-        a = self.dense(channel)
+        live = np.concatenate([np.ones(self.n, bool), self.totals.trace[self.active] > 0])
+        free = free & live
+        every = np.arange(self.size)
         tol = 1e-12 * max(float(np.abs(b).max()), 1e-300)
+        # the live part of the matrix once: each step then reads a block of it
+        at = every[live]
+        a = self.block(channel, at, at)
+        where = np.full(self.size, -1)
+        where[at] = np.arange(len(at))
         for step in range(MAX_STEPS):
+            f, i = every[free], every[live & ~free]
             x = np.zeros(self.size)
-            if free.any():
+            if len(f):
                 try:
-                    x[free] = scipy.linalg.solve(a[np.ix_(free, free)], b[free], assume_a="pos",
-                                                 check_finite=False)
+                    x[f] = scipy.linalg.solve(a[np.ix_(where[f], where[f])], b[f],
+                                              assume_a="pos", check_finite=False)
                 except np.linalg.LinAlgError:
                     break
-            multiplier = a[np.ix_(~free, free)] @ x[free] - b[~free]
             new = free & (x > 0)
-            new[~free] = multiplier < -tol
+            if len(i):
+                new[i] = a[np.ix_(where[i], where[f])] @ x[f] - b[i] < -tol
             if np.array_equal(new, free) and x.min() >= 0:
                 self.steps += step + 1
                 return x
             free = new
         self.steps += MAX_STEPS
-        return solve_nonnegative(a, b[:, None])[:, 0]
+        return solve_nonnegative(self.dense(channel), b[:, None])[:, 0]
 
     def dense(self, channel: int) -> F64:
         """The whole matrix of one channel (kept: the three channels often share it)."""

@@ -45,17 +45,21 @@ class Totals:
             setattr(self, name, new)
         self.cap, self.channels = cap, c
 
+    def add_diagonal(self, at: I64, trace: F64, weight: F64, sign: float = 1.0) -> None:
+        """Adds sign x a stroke's hessian diagonal (trace) and brush weight at positions at."""
+        self.reserve(int(at.max(initial=-1)) + 1, self.channels)
+        self.weight[at] += sign * weight
+        self.trace[at] += sign * trace
+
     def add(self, coarse: F64, old: F64, old_at: I64, new: F64, new_at: I64, values: F64,
-            trace: F64, weight: F64, sign: float = 1.0) -> None:
+            sign: float = 1.0) -> None:
         """Adds sign x one stroke's share for the fine positions ``new_at`` (f,), whose
         weighted rows are ``new`` (r, f, 3), given its coarse rows (r, n, 3) and the rows
         ``old`` (r, o, 3) of positions ``old_at`` (o,) counted before (their cross terms with
-        the new ones); values (r, 3), the new positions' trace (f,) and brush weight (f,)."""
+        the new ones) and values (r, 3). Columns of zeros add nothing and are skipped."""
         grey = is_grey(coarse) and is_grey(old) and is_grey(new)
         self.reserve(int(max(new_at.max(initial=-1), old_at.max(initial=-1))) + 1,
                      1 if grey else 3)
-        self.weight[new_at] += sign * weight
-        self.trace[new_at] += sign * trace
         keep = nonzero_columns(new)
         new, new_at = new[:, keep], new_at[keep]
         if len(new_at) == 0:
