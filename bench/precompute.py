@@ -26,7 +26,7 @@ from envpaint.scene import Scene
 
 CHUNK = 4096  # vertices per chunk, as in visibility_and_transfer
 METAL = GGX(alpha=0.3, kind="metal")  # the bunny's material: the precompute builds its table
-TARGET_PER_100K = 10.0  # seconds per 100k vertices (the precompute issue's target)
+TARGET_PER_100K = 5.0  # seconds per 100k vertices (issue 13's target, with bounces)
 
 
 def count_rays(scene: Scene, samples: int) -> int:
@@ -39,15 +39,20 @@ def count_rays(scene: Scene, samples: int) -> int:
 def cast_only(scene: Scene, samples: int, caster: RayCaster, *, nearest: bool = False
               ) -> float:
     """Seconds of RayCaster.occluded (``nearest``: first_hit, what the precompute casts
-    with bounces) alone over exactly the precompute's rays, chunk by chunk (building each
-    chunk's rays is not timed)."""
-    dirs = fibonacci_sphere(2 * samples)
-    offset = RAY_OFFSET * scene.extent
+    with bounces) alone over exactly the precompute's rays, chunk by chunk, built as the
+    precompute builds them (float32 rows of four, strided views; building is not timed)."""
+    dirs = fibonacci_sphere(2 * samples).astype(np.float32)
+    wide_dirs = diffuse.widen(dirs)
+    offset = np.float32(RAY_OFFSET * scene.extent)
+    points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
     total = 0.0
     for s in range(0, scene.n_vertices, CHUNK):
-        p, n = scene.vertices[s : s + CHUNK], scene.normals[s : s + CHUNK]
-        vi, ki = np.nonzero(n @ dirs.T > 0)
-        o, d = p[vi] + offset * n[vi], dirs[ki]
+        p, n = points[s : s + CHUNK], normals[s : s + CHUNK]
+        above = n @ dirs.T > 0
+        ki = np.flatnonzero(above).astype(np.int32) % np.int32(len(dirs))
+        o = diffuse.narrow(np.repeat(diffuse.widen(p + offset * n),
+                                     np.count_nonzero(above, axis=1)))
+        d = diffuse.narrow(wide_dirs.take(ki))
         t = time.perf_counter()
         caster.first_hit(o, d) if nearest else caster.occluded(o, d)
         total += time.perf_counter() - t
@@ -119,12 +124,18 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
 
 def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, repeats: int,
               *, sweep: str, bound: bool, bounces: int = 0) -> np.ndarray:
-    """Rows for one (scene, K, bounces); returns D of the last run."""
+    """Rows for one (scene, K, bounces); returns D of the last run. With ``bound``, each
+    precompute is followed by the ray bound: the same rays through the same Embree scene
+    (its BVH built once, outside the timing) on the same threads, nearest hits with
+    bounces and occlusion without, as the precompute casts them; the ratio is of the
+    medians of these interleaved runs."""
     n = scene.n_vertices
     rays = count_rays(scene, samples)
     clamped_cosine(basis.sharpness, np.zeros(1))  # warm the lru_cache'd 1D table
     peaks: list[float] = []
     out: list[np.ndarray] = []
+    caster = RayCaster(scene.vertices, scene.faces) if bound else None
+    tc: list[float] = []
 
     def run() -> None:
         out.clear()
@@ -134,7 +145,13 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
         peaks.append(mem.peak_bytes)
 
     log(f"precompute N={n:,} K={samples} bounces={bounces}: {rays:,} rays, {repeats} repeats")
-    t = times(run, repeats)
+    if caster is not None and n <= 50_000:
+        cast_only(scene, samples, caster, nearest=bounces > 0)  # warm-up
+    t = []
+    for _ in range(repeats):
+        t += times(run, 1)
+        if caster is not None:
+            tc.append(cast_only(scene, samples, caster, nearest=bounces > 0))
     target = TARGET_PER_100K * n / 100_000 if sweep == "size" else None
     results.add("precompute", f"N={n:,} ({split(scene)}), K={samples}, 162 lights, "
                               f"{bounces} bounces", t,
@@ -144,17 +161,19 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
                       f"{med(t) * 1e5 / n:.2f} s per 100k vertices",
                 data={"sweep": sweep, "vertices": n, "samples": samples, "rays": rays,
                       "peak_bytes": med(peaks), "bounces": bounces})
-    if bound:
-        caster = RayCaster(scene.vertices, scene.faces)
-        if n <= 50_000:
-            cast_only(scene, samples, caster)  # warm-up (the big scenes warm up in the first run)
-        tc = [cast_only(scene, samples, caster, nearest=True) for _ in range(repeats)]
-        results.add("precompute", f"  ray casting alone, same {rays:,} rays, nearest hit "
-                                  f"({caster.threads} threads)", tc,
-                    notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s; the precompute with "
-                          f"{bounces} bounces is {med(t) / med(tc):.2f}x this bound",
+    if caster is not None:
+        query = "nearest hit" if bounces else "occluded"
+        results.add("precompute", f"  ray bound: the same {rays:,} rays, {query} "
+                                  f"({caster.threads} threads), side by side", tc,
+                    notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s",
                     data={"sweep": "bound", "vertices": n, "samples": samples, "rays": rays,
-                          "ratio": med(t) / med(tc), "bounces": bounces})
+                          "ratio": med(t) / med(tc), "bounces": bounces, "query": query})
+        results.add("precompute", f"  precompute / ray bound, N={n:,}, {bounces} bounces", [],
+                    value=f"{med(t) / med(tc):.2f}x",
+                    target_s=None,
+                    notes=f"goal 1.3x (issue 13); {fmt_s(med(t))} against {fmt_s(med(tc))}, "
+                          f"the medians of {repeats} interleaved runs",
+                    data={"ratio": med(t) / med(tc), "vertices": n, "bounces": bounces})
     return out[0]
 
 
@@ -166,7 +185,7 @@ def run_precompute(results: Results, quick: bool) -> None:
     k_scene = sized_scene(k_size, METAL)
     by_k: dict[int, np.ndarray] = {}
     for n in sizes:
-        repeats = 2 if quick or n > 50_000 else 3
+        repeats = 2 if quick or n > 100_000 else 3
         scene = k_scene if n == k_size else sized_scene(n, METAL)
         d = one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True)
         one_scene(results, scene, basis, 256, repeats, sweep="size", bound=True,

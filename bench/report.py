@@ -134,7 +134,7 @@ def _plot_precompute(results: Results) -> Any:
     a.plot(n, [r.median for r in size], "o-", label="precompute (wall, 2 threads)")
     a.plot([r.data["vertices"] for r in bound], [r.median for r in bound], "s--",
            label="ray casting alone (same rays)")
-    a.plot(n, [10.0 * v / 1e5 for v in n], ":", color="grey", label="target 10 s per 100k")
+    a.plot(n, [5.0 * v / 1e5 for v in n], ":", color="grey", label="target 5 s per 100k")
     a.set(xlabel="scene vertices", ylabel="seconds", title="Precompute against scene size, K=256")
     a.set_xscale("log")
     a.set_yscale("log")

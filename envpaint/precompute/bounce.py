@@ -97,12 +97,23 @@ def bounce_matrix(scene: Scene, bits: NDArray[np.uint8], hits: Hits, directions:
 
 
 def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
-                 *, threads: int | None = None) -> F32:
+                 *, threads: int | None = None, points: F64 | None = None) -> F32:
     """D_0 + ... + D_B (N, n) float32 when ``albedo`` (N, 3) is grey, else (N, n, 3).
     The products run by blocks of rows on ``threads`` threads (scipy's sparse kernels
-    release the GIL)."""
+    release the GIL). With the vertices' ``points`` (N, 3) they run with the vertices
+    renumbered along a Morton curve, so that the rows of D one row of S reads are near
+    those of its neighbours (a third less time here; every sum in the same order, so the
+    same bits)."""
     s.sum_duplicates()  # a no-op for the precompute's S, whose rows are summed already
     grey = bool(np.all(albedo == albedo[:, :1]))
+    if points is not None:
+        order = morton_order(points)
+        place = np.empty_like(order)
+        place[order] = np.arange(len(order))
+        rows = s[order]
+        s = sp.csr_matrix((rows.data, place.take(rows.indices).astype(np.int32), rows.indptr),
+                          shape=s.shape)
+        direct, albedo = direct.take(order, axis=0), albedo.take(order, axis=0)
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
     workers = threads or default_threads()
     bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
@@ -117,4 +128,18 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
                 term = np.concatenate(list(pool.map(lambda b, x=lit: b @ x, blocks)))
                 total += term
             out.append(total)
-    return out[0] if grey else np.stack(out, axis=2)
+    result = out[0] if grey else np.stack(out, axis=2)
+    return result if points is None else result.take(place, axis=0)
+
+
+def morton_order(points: F64, bits: int = 10) -> I64:
+    """The indices of ``points`` (N, 3) sorted along a Morton (Z-order) curve over their
+    bounding cube, ``bits`` per axis."""
+    lo = points.min(axis=0)
+    side = max(float((points.max(axis=0) - lo).max()), 1e-30)
+    cell = np.minimum((points - lo) / side * (1 << bits), (1 << bits) - 1).astype(np.int64)
+    code = np.zeros(len(points), np.int64)
+    for b in range(bits):
+        for axis in range(3):
+            code |= ((cell[:, axis] >> b) & 1) << (3 * b + axis)
+    return np.argsort(code, kind="stable")

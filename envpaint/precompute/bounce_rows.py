@@ -20,7 +20,11 @@ def bounce_rows(faces: NDArray[np.int64], face: NDArray[np.int32], u: F32, v: F3
     weights = np.stack([1 - u - v, u, v], axis=1) * (cos_weight * front)[:, None]
     indptr = np.zeros(m + 1, np.int64)
     np.cumsum(np.bincount(rows, minlength=m), out=indptr[1:])
-    out = sp.csr_matrix((weights.astype(np.float32).ravel(),
-                         faces[face].astype(np.int32).ravel(), 3 * indptr), shape=(m, n))
-    out.sum_duplicates()
-    return out
+    corners = np.asarray(faces, np.int32).take(face, axis=0)
+    out = sp.csr_matrix((weights.astype(np.float32).ravel(), corners.ravel(), 3 * indptr),
+                        shape=(m, n))
+    # through CSC and back (two counting sorts) the columns come out sorted, with repeats
+    # adjacent in record order: summing them is linear (sorting each row took twice as long)
+    by_column = out.tocsc()
+    by_column.sum_duplicates()
+    return by_column.tocsr()

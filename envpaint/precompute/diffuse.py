@@ -35,6 +35,9 @@ Progress = Callable[[int, int], None]
 
 #: ray origins are lifted off the surface by this fraction of the scene extent
 RAY_OFFSET = 1e-4
+#: below this fraction of blocked (vertex, direction) pairs a chunk's blocked part is a
+#: sparse product (the dense one costs the same whatever is blocked)
+SPARSE = 0.05
 
 
 def widen(rows: F32) -> NDArray[np.complex128]:
@@ -153,7 +156,14 @@ def transfer_hits_and_bounce(
         blocked = np.zeros(cos.shape, np.float32)
         blocked.ravel()[shut] = cos.ravel().take(shut)
         exact = table(n @ centres.T)
-        out[s : s + chunk] = np.maximum(exact - blocked @ lobes, 0.0)
+        if len(shut) < SPARSE * blocked.size:  # few blocked rays (a ground far from things)
+            indptr = np.zeros(m + 1, np.int64)
+            np.cumsum(np.bincount(shut // np.int32(count), minlength=m), out=indptr[1:])
+            lost = sp.csr_matrix((blocked.ravel().take(shut), ki.take(records), indptr),
+                                 shape=blocked.shape) @ lobes
+        else:
+            lost = blocked @ lobes
+        out[s : s + chunk] = np.maximum(exact - lost, 0.0)
         bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
         if not keep_hits:
             return m, None

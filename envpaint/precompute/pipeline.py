@@ -116,7 +116,7 @@ def bounced(scene: Scene, samples: int, direct: NDArray[np.float32],
         return stored
     if s is None:
         s = bounce_matrix(scene, blocked, hits, fibonacci_sphere(2 * samples))
-    out = interreflect(direct, s, albedo, bounces)
+    out = interreflect(direct, s, albedo, bounces, points=scene.vertices)
     if cache:
         cache.put(bounce_key, out)
     return out
