@@ -117,19 +117,33 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
     workers = threads or default_threads()
     bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
-    blocks = [s[a:b] for a, b in itertools.pairwise(bounds)]
+    blocks = [(a, b, row_block(s, a, b)) for a, b in itertools.pairwise(bounds)]
     out = []
+
+    def product(lit: F32, into: F32) -> None:
+        def block(part: tuple[int, int, sp.csr_matrix]) -> None:
+            into[part[0] : part[1]] = part[2] @ lit
+        list(pool.map(block, blocks))
+
     with ThreadPoolExecutor(workers) as pool:
         for rho in channels:
             scale = (rho / np.pi).astype(np.float32)[:, None]
             total, term = direct.copy(), direct
             for _ in range(bounces):
                 lit = scale * term
-                term = np.concatenate(list(pool.map(lambda b, x=lit: b @ x, blocks)))
+                term = np.empty_like(direct)
+                product(lit, term)
                 total += term
             out.append(total)
     result = out[0] if grey else np.stack(out, axis=2)
     return result if points is None else result.take(place, axis=0)
+
+
+def row_block(s: sp.csr_matrix, a: int, b: int) -> sp.csr_matrix:
+    """Rows [a, b) of ``s`` as views of its arrays (no copy)."""
+    lo, hi = s.indptr[a], s.indptr[b]
+    return sp.csr_matrix((s.data[lo:hi], s.indices[lo:hi], s.indptr[a : b + 1] - lo),
+                         shape=(b - a, s.shape[1]))
 
 
 def morton_order(points: F64, bits: int = 10) -> I64:
