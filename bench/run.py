@@ -26,18 +26,19 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 # ruff: noqa: E402
-from bench import base, browser, output, peer, precompute, report, solve, tables
+from bench import base, browser, output, peer, precompute, refine, report, solve, tables
 from bench.common import Results, log, machine_facts
 from envpaint.design import Design
 from envpaint.materials.brdf import GGX
 from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import default_scene
 
-SECTIONS = ("limits", "precompute", "tables", "solve", "stroke", "rotation", "forward",
-            "export", "base", "composite", "peer")
+SECTIONS = ("limits", "precompute", "tables", "solve", "stroke", "refine", "rotation",
+            "forward", "export", "base", "composite", "peer")
 # tables: the precompute's breakdown already times the one table quick mode uses;
-# base: 4k and 8k exports (tests/base/test_bench_base.py runs it small)
-QUICK_SKIPS = {"tables", "base"}
+# base: 4k and 8k exports (tests/base/test_bench_base.py runs it small); refine: the first
+# fine glossy table is built in a fresh cache (16 s)
+QUICK_SKIPS = {"tables", "base", "refine"}
 DEFAULT_DOC = ROOT / "docs" / "benchmarks.md"
 
 
@@ -110,6 +111,8 @@ def run(quick: bool, only: set[str], tmp: Path) -> Results:
                             + ([] if quick else [("GGX(0.3) metal bunny", glossy, 3)]))
 
     guarded("stroke", strokes)
+    guarded("refine", lambda: refine.run_refine(results, cache, fast, ArrayCache(tmp / "fresh"),
+                                                rng))
     guarded("rotation", rotation)
     guarded("forward", forward)
     guarded("export", lambda: output.run_export(results, designs[162], tmp, (1024, 2048)
