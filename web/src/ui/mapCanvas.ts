@@ -36,6 +36,8 @@ interface Drag {
 
 /** A stroke's region: its directions (environment frame) and their cells as last drawn. */
 interface Region {
+  /** The state's stroke it was made for (a new state: the key is compared). */
+  source: StrokeState;
   key: string;
   directions: V3[];
   turn: string;
@@ -183,11 +185,14 @@ export class MapCanvas {
     const arrays = this.app.store.scene?.arrays;
     const positions = arrays?.positions?.data, normals = arrays?.normals?.data;
     if (!positions || !normals) return null;
-    const key = JSON.stringify([s.brush, s.radius, s.eye, s.rotation, s.points]);
     let r = this.regions.get(s.id);
-    if (!r || r.key !== key) {
-      r = { key, directions: strokeDirections(s, positions, normals), turn: "", cells: new Uint8Array(0), count: 0 };
-      this.regions.set(s.id, r);
+    if (r?.source !== s) {
+      const key = JSON.stringify([s.brush, s.radius, s.eye, s.rotation, s.points]);
+      if (r?.key === key) r.source = s;
+      else {
+        r = { source: s, key, directions: strokeDirections(s, positions, normals), turn: "", cells: new Uint8Array(0), count: 0 };
+        this.regions.set(s.id, r);
+      }
     }
     const angles = (this.app.store.lighting?.frame.rotation ?? this.app.store.state?.rotation ?? null) as V3 | null;
     const turn = JSON.stringify(angles);
