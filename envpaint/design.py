@@ -365,9 +365,15 @@ class Design:
         """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights
         (and the base's fixed layer)."""
         out = self.transfer.radiance(self.lighting, eye, ids)
+        every = np.arange(self.scene.n_vertices) if ids is None else np.asarray(ids, np.int64)
         fixed = self.fixed
         if fixed is not None:
-            out += fixed.radiance(np.arange(self.scene.n_vertices) if ids is None else ids, eye)
+            out += fixed.radiance(every, eye)
+        fine = self.fine_lobes()
+        if fine is not None and self.refinement is not None and self.refinement.transfer:
+            for s in range(0, len(every), 4096):  # the refined lights' rows, by chunks
+                rows = self.refinement.transfer.rows(every[s : s + 4096], eye, fine[0])
+                out[s : s + 4096] += np.einsum("mec,ec->mc", rows, fine[2])
         return out
 
     def change(self, lights: F64 | None = None, angles: F64 | None = None) -> F64:
