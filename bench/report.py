@@ -387,16 +387,18 @@ COSTS = {  # what would cut each candidate cost (the numbers come from the run)
                     "dedicated trilinear lookup in float32, and keeping each vertex's blocked "
                     "directions as a short list instead of a dense 2K row would cut it; the "
                     "browser's shader is the place for the view-dependent part.",
-    "precompute_projection": "The numpy work around the rays (ray arrays built in float64, "
-                             "nonzero/gather, scattering the hits, the exact C table, bit "
-                             "packing) is memory-bound. Building rays in float32 inside the ray "
-                             "loop, or casting all 2K directions with a mask instead of "
-                             "gathering, would bring the precompute towards the ray bound.",
-    "precompute_cast": "Ray casting is Embree's occluded query over single rays through "
-                       "embreex; Embree's stream/packet queries over direction-sorted rays, "
-                       "and K=128 where its accuracy suffices, would cut it.",
+    "precompute_projection": "The work around the rays is the interreflection's three sparse "
+                             "products S @ D (memory-bound even with the vertices renumbered "
+                             "along a Morton curve), the numpy of each chunk (cosines, the "
+                             "blocked part, the bounce rows) and the BVH build; the rays are "
+                             "already built in float32 inside the loop and hits taken by "
+                             "index. On two cores the rays leave no idle core to hide them in.",
+    "precompute_cast": "Ray casting is Embree's rtcIntersect1/rtcOccluded1 over single rays "
+                       "through embreex, which exposes no packet or stream query; K=128 where "
+                       "its accuracy suffices would halve it.",
     "precompute_tables": "The glossy table is a fixed cost per material and basis, whatever the "
-                         "scene; it is cached by material, so only a new material pays it.",
+                         "scene (built beside the rays); it is cached by material, so only a "
+                         "new material pays it.",
     "solve_large": "The normal equations cost m n^2 (constraints x lights^2) and the "
                    "non-negative solve up to n^3; keeping each stroke's part (done) makes the "
                    "painting loop pay only its own rows, and a rank-k Cholesky update per stroke "

@@ -1,0 +1,101 @@
+"""The precompute's fast paths give the values of the plain ones (issue 13, item 3).
+
+Each fast path against what it replaced, on small inputs: the float32 exact table against
+np.interp of the same table, the bounce rows against a dense sum of their records, the
+sparse blocked part against the dense product, the Morton-ordered bounce products against
+the products in vertex order, and the reduceat glossy sums against np.add.at.
+"""
+
+from __future__ import annotations
+
+from unittest import mock
+
+import numpy as np
+import scipy.sparse as sp
+
+from envpaint.materials.brdf import GGX
+from envpaint.materials.tables import clamped_cosine
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute import diffuse
+from envpaint.precompute.bounce import interreflect, vertex_albedo
+from envpaint.precompute.bounce_rows import bounce_rows
+from tests.test_precompute import small_scene
+from tests.tolerance import close, exact
+
+
+def test_exact_table_is_np_interp_of_the_same_table_in_float32():
+    sharpness = SRBFBasis.icosahedral(42).sharpness
+    mu = np.concatenate([np.linspace(-1, 1, 20_001), [-1.0, 1.0, 0.0]]).astype(np.float32)
+    expected = clamped_cosine(sharpness, mu.astype(np.float64))
+    got = diffuse.ExactTable(sharpness)(mu)
+    assert got.dtype == np.float32
+    close(got, expected, rtol=2e-6, atol=2e-7 * expected.max())
+
+
+def test_bounce_rows_sum_every_record_into_its_corners():
+    rng = np.random.default_rng(3)
+    n, m, r = 40, 6, 500
+    faces = rng.integers(0, n, (30, 3))
+    face = rng.integers(0, len(faces), r).astype(np.int32)
+    u, v = (rng.random(r).astype(np.float32) * 0.5 for _ in range(2))
+    front, cos = rng.random(r) > 0.2, rng.random(r).astype(np.float32)
+    rows = np.sort(rng.integers(0, m, r))
+    dense = np.zeros((m, n))
+    weights = np.stack([1 - u - v, u, v], 1) * (cos * front)[:, None]
+    np.add.at(dense, (np.repeat(rows, 3), faces[face].ravel()), weights.ravel())
+    got = bounce_rows(faces, face, u, v, front, cos, rows, m, n)
+    pairs = np.unique(np.repeat(rows, 3) * n + faces[face].ravel())
+    assert got.has_canonical_format and got.nnz == len(pairs)  # one entry per pair
+    close(got.toarray(), dense, rtol=1e-6, atol=1e-6)
+
+
+def test_sparse_blocked_part_equals_the_dense_product():
+    scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+    with mock.patch.object(diffuse, "SPARSE", 0.0):
+        dense = diffuse.visibility_and_transfer(scene, basis, samples=64, chunk=100)
+    with mock.patch.object(diffuse, "SPARSE", 1.0):
+        sparse = diffuse.visibility_and_transfer(scene, basis, samples=64, chunk=100)
+    exact(sparse[1], dense[1])
+    close(sparse[0], dense[0], rtol=0, atol=1e-6 * dense[0].max())
+
+
+def test_morton_ordered_bounces_are_the_same_bits():
+    scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+    d, _, _, s = diffuse.transfer_hits_and_bounce(scene, basis, samples=64)
+    assert s is not None
+    albedo = vertex_albedo(scene)
+    albedo[: len(scene.objects[0].vertices), 0] *= 0.5  # coloured: one chain per channel
+    for rho in (vertex_albedo(scene), albedo):
+        plain = interreflect(d, sp.csr_matrix(s), rho, 3)
+        exact(interreflect(d, sp.csr_matrix(s), rho, 3, points=scene.vertices), plain)
+
+
+def test_glossy_table_sums_are_those_of_np_add_at():
+    from envpaint.materials import tables
+
+    material, sharpness = GGX(alpha=0.3, kind="metal"), SRBFBasis.icosahedral(42).sharpness
+    fast = tables.build_glossy_table(material, sharpness, chunk=16).values
+    plain = _table_by_add_at(material, sharpness)
+    exact(fast, plain)
+
+
+def _table_by_add_at(material, sharpness):
+    """build_glossy_table's sums written with np.add.at, as before the reduceat."""
+    from envpaint.materials import tables
+
+    n_o, n_xi, n_phi, theta_max = tables.table_shape(sharpness, material.angular_width())
+    pts, w = tables._cap_quadrature(sharpness, 24, 48)
+    t_o = np.linspace(0.0, np.pi / 2, n_o)
+    wo = np.stack([np.sin(t_o), np.zeros(n_o), np.cos(t_o)], axis=1)
+    t_x, d_p = np.meshgrid(np.linspace(0, theta_max, n_xi), np.linspace(0, np.pi, n_phi),
+                           indexing="ij")
+    axes = np.stack([np.sin(t_x) * np.cos(d_p), np.sin(t_x) * np.sin(d_p), np.cos(t_x)], -1)
+    axes = axes.reshape(-1, 3)
+    c = len(material.lobe_colours)
+    out = np.zeros((len(axes), n_o, c))
+    wi = np.einsum("mij,kj->mki", tables._frame_to(axes), pts)
+    mi, ki = np.nonzero(wi[..., 2] > 0)
+    f = material.glossy_parts(wi[mi, ki][None], wo[:, None, :])
+    np.add.at(out, mi, np.moveaxis(f * w[ki][None, :, None], 1, 0))
+    grid = out.reshape(n_xi, n_phi, n_o, c).transpose(3, 2, 0, 1)
+    return np.ascontiguousarray(grid, dtype=np.float32)
