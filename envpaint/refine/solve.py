@@ -34,7 +34,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from envpaint.maths.qp import solve_nonnegative
-from envpaint.maths.solver import LightingSolver, brush_weights
+from envpaint.maths.solver import LightingSolver
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.raycast import RayCaster
 from envpaint.refine.blocks import weighted_rows
@@ -71,6 +71,7 @@ class _Stroke:
     fine_w: F64 | None = None
     values: F64 | None = None
     reached: I64 | None = None
+    peak: F64 | None = None  # (m,) each vertex's largest fine row over the lobes asked
 
     @property
     def known(self) -> int:
@@ -196,13 +197,21 @@ class Refinement:
         return self.transfer.rows(ids, eye, axes)
 
     def _brush_weight(self, s: _Stroke, positions: I64, rows: F64) -> F64:
-        """Strength x falloff-weighted mean brush weight (len(positions),) of fine lobes."""
+        """Strength x falloff-weighted mean brush weight (len(positions),) of fine lobes:
+        the paper's W_i with t = row / the vertex's peak over the lobes the stroke asked for
+        (fixed once, so a stroke's weights do not change as other strokes add lobes)."""
         assert self.level is not None
         if len(positions) == 0:
             return np.zeros(0)
+        if s.peak is None:
+            asked = s.fine[:, s.asks].mean(axis=2)
+            s.peak = asked.max(axis=1) if asked.size else np.zeros(len(s.ids))
         axes = self.level.centres[self.index[positions]] @ s.rotation.T
         front = (self.scene.normals[s.ids] @ axes.T) > 0
-        w = brush_weights(rows, front, s.brush)  # type: ignore[arg-type]
+        peak = s.peak[:, None]
+        t = np.clip(np.divide(rows.mean(axis=2), peak, out=np.zeros(front.shape),
+                              where=peak > 0), 0.0, 1.0)
+        w = np.where(front, t if s.brush == "diffuse" else 1.0 - t, 0.0)
         return s.strength * (s.falloff @ w) / float(s.falloff.sum())
 
     def _count(self, s: _Stroke, sign: float = 1.0) -> None:
