@@ -1,6 +1,6 @@
 """The fixed layer's peaks, light-sampled: its brightest texels as a few point lights.
 
-A peak texel holds more than PEAK_SHARE of a precompute direction's mean power (a sun, a
+A peak texel is brighter than PEAK_CONTRAST times the map's mean radiance (a sun, a
 softbox, a placed light; not a sky). ``peak_samples`` gathers them into at most PEAK_RAYS
 samples, stratified over the sphere: the peak texels are binned to the nearest of a
 Fibonacci set of K points, K the largest (found by bisection) for which at most PEAK_RAYS
@@ -29,9 +29,10 @@ from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 
 F64 = NDArray[np.float64]
 U8 = NDArray[np.uint8]
-#: a texel holding more power than this share of a precompute direction's mean is a peak
-#: (about 25 times the map's mean radiance: a sun, the studio's softboxes, not a sky)
-PEAK_SHARE = 0.1
+#: a texel this many times brighter than the map's mean radiance is a peak: a sun, the
+#: studio's softboxes, not a sky. 25 (the diffuse part's old share of a direction) left
+#: most of the softboxes' light to the split-sum (20 % off on a GGX 0.25 sphere; 0.3 %)
+PEAK_CONTRAST = 5.0
 #: at most this many samples (occlusion rays per vertex; the viewport's loop length)
 PEAK_RAYS = 256
 
@@ -58,9 +59,11 @@ class SampledPeaks:
         return 1.0 - bits.astype(np.float64)
 
 
-def peak_mask(size: F64, directions: int) -> NDArray[np.bool_]:
-    """The peak texels (a mask) of a quadrature of luminance times solid angle ``size``."""
-    return size > PEAK_SHARE * float(size.sum()) / directions
+def peak_mask(size: F64, omega: F64) -> NDArray[np.bool_]:
+    """The peak texels (a mask) of a quadrature of luminance times solid angle ``size``
+    over texels of solid angles ``omega``."""
+    mean = float(size.sum()) / float(omega.sum())
+    return size > PEAK_CONTRAST * mean * omega
 
 
 def peak_samples(dirs: F64, size: F64, power: F64, omega: F64) -> tuple[F64, F64, float]:

@@ -9,25 +9,34 @@ negative ring F_R has around a sun cancels the lobes' blurred sun, 10 % mean err
     I_x(B) = sum_peak max(0, n . d_t) P_t open(x, d_t)
            + sum_cells max(0, n . c_q) P_q - sum_k blocked_xk max(0, n . w_k) P_k
 
-on a 512-wide area-reduced B: the peak texels (each holding more than a tenth of a
-precompute direction's mean power: a sun, a softbox) are cast as occlusion rays (at most
-256, drawn stratified by power; not from vertices the precompute found wholly open), so
-a sun casts a sharp shadow; the rest is integrated unoccluded on 1024 Fibonacci cells at
-their power centroids, and its blocked part on the precompute's own 2K directions and
-blocked bits (P_k the power of the texels nearest w_k). ``unoccluded`` is E(n_x) of F_R
-(the lobes' part exactly, materials/tables.clamped_cosine). A Lambertian vertex's
-radiance is albedo / pi * I.
+on a 512-wide area-reduced B: the peak texels (brighter than 5 times the map's mean: a
+sun, a softbox, a placed light; base/peaks.py) are gathered into at most 256 samples
+stratified over the sphere and cast as occlusion rays (not from vertices the precompute
+found wholly open), so a sun casts a sharp shadow; the rest is integrated unoccluded on
+1024 Fibonacci cells at their power centroids, and its blocked part on the precompute's
+own 2K directions and blocked bits (P_k the power of the texels nearest w_k).
+``unoccluded`` is E(n_x) of F_R (the lobes' part exactly, materials/tables.clamped_cosine).
+A Lambertian vertex's radiance is albedo / pi * I.
 
-Glossy, per component p of the vertex's material (prefilter.py):
+Glossy, per component p of the vertex's material (prefilter.py), ``peaks`` the samples
+above with their occlusion bits (the same rays):
 
+    sampled:                    s_p = colour_p (a_p(n . w_o) Ftilde'_p(r) v(x, r)
+                                      + sum_s (1 - blocked_xs) f_p(d_s, w_o) cos P_s)
     narrow (sigma_p <= BROAD):  s_p = colour_p a_p(n . w_o) Ftilde_p(r) v(x, r)
     broad:                      s_p = colour_p a_p(n . w_o) I_x / pi
 
-r is w_o mirrored about n, Ftilde_p F_R blurred by sigma_p and v the open fraction of the
-vertex's precompute directions around r, weighted by exp(lam_v (w . r - 1)) with
-lam_v = min(1 / sigma_p^2, VIS_SHARPNESS). A broad component sees F_R like a diffuse
-surface (exact for a Lambertian one). Limits: glossy light of F_R does not bounce; a
-material with roughness levels uses its levels' mean tables and widths.
+r is w_o mirrored about n, Ftilde_p F_R blurred by sigma_p (the split-sum), Ftilde'_p the
+same without the peak texels, and v the open fraction of the vertex's precompute
+directions around r, weighted by exp(lam_v (w . r - 1)) with lam_v = min(1 / sigma_p^2,
+VIS_SHARPNESS). A broad component sees F_R like a diffuse surface (exact for a
+Lambertian one). The rule: a component light-samples the peaks when its lobe is at least
+as wide as the samples' spacing (sigma_p >= SPACING x spacing; below it the 256 point
+lights would show as dots, and the split-sum of a lobe that narrow is the better
+estimate) and at most SAMPLED_BROAD wide (not a dielectric's diffuse base, a lobe about n).
+Measured on a GGX metal sphere against the exact integral (docs/base.md, "Glossy"): the
+split-sum is 22-390 % off, the sampled peaks 0.3-7 %. Limits: glossy light of F_R does not
+bounce; a material with roughness levels uses its levels' mean tables and widths.
 """
 
 from __future__ import annotations
@@ -39,10 +48,12 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from envpaint.base.image import BaseMap
 from envpaint.base.layer import GLOSSY_WIDTH, FixedLayer
+from envpaint.base.peaks import SampledPeaks, glossy_sum, peak_mask, peak_samples
 from envpaint.base.prefilter import albedo_at, blur, directional_albedo, lobe_width
 from envpaint.cores import default_threads
-from envpaint.io.envmap import sample_preset
+from envpaint.io.envmap import preset_directions, sample_preset
 from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.sphere import fibonacci_sphere
@@ -59,13 +70,15 @@ BROAD = 0.4
 #: the sharpest visibility weight the 2K precompute directions resolve
 VIS_SHARPNESS = 56.0
 CHUNK = 4096
+#: a narrow component light-samples the peaks when its lobe is this many sample spacings
+#: wide or more
+SPACING = 1.0
+SAMPLED = True
+#: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
+#: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
+SAMPLED_BROAD = 0.6
 #: width of the area-reduced base the diffuse integrals read (texels of 0.7 degrees)
 DIFFUSE_WIDTH = 512
-#: a texel holding more power than this share of a precompute direction's mean is a peak
-#: (about 25 times the map's mean radiance: a sun, the studio's softboxes, not a sky)
-PEAK_SHARE = 0.1
-#: at most this many peak texels are traced (more are drawn stratified by power)
-PEAK_RAYS = 256
 #: cells of the unoccluded quadrature of the rest
 UNOCCLUDED_CELLS = 1024
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
@@ -79,8 +92,10 @@ class FixedShading:
     for any normal).
     Per scene object (None where it has no glossy part): ``glossy_maps`` the blurred F_R
     per narrow component, (C, h, w, 3) float32 in the Mitsuba layout (zeros for broad
-    components), ``albedo_tables`` (C, 64) a_p, ``narrow`` (C,) bool and ``vis_sharpness``
-    (C,) lam_v.
+    components; without the peak texels for sampled ones), ``albedo_tables`` (C, 64) a_p,
+    ``narrow`` (C,) bool (True for every sampled one), ``sampled`` (C,) bool and
+    ``vis_sharpness`` (C,) lam_v. ``peaks`` (base/peaks.SampledPeaks): the samples, their
+    world directions, powers and per-vertex blocked bits; None when no component samples.
     """
 
     def __init__(self, transfer: SceneTransfer, layer: FixedLayer, caster: RayCaster, *,
@@ -99,25 +114,45 @@ class FixedShading:
         self.glossy_maps: list[F32 | None] = []
         self.albedo_tables: list[F32 | None] = []
         self.narrow: list[NDArray[np.bool_] | None] = []
+        self.sampled: list[NDArray[np.bool_] | None] = []
         self.vis_sharpness: list[F64 | None] = []
-        raster = None
+        samples = self._samples
+        rasters: dict[bool, F32] = {}
         for obj in scene.objects:
             material = _mean_level(obj.material)
             if not material.glossy:
-                for part in (self.glossy_maps, self.albedo_tables, self.narrow,
+                for part in (self.glossy_maps, self.albedo_tables, self.narrow, self.sampled,
                              self.vis_sharpness):
                     part.append(None)
                 continue
-            if raster is None:
-                raster = layer.raster(GLOSSY_WIDTH, GLOSSY_WIDTH // 2, "mitsuba",
-                                      reduced=2 * GLOSSY_WIDTH)
             sigma = lobe_width(material)
-            narrow = sigma <= BROAD
-            self.glossy_maps.append(np.stack([blur(raster, s) if k else np.zeros_like(raster)
-                                              for s, k in zip(sigma, narrow, strict=True)]))
+            sampled = light_sampled(sigma, samples)
+            narrow = (sigma <= BROAD) | sampled
+            maps = []
+            for s, k, ls in zip(sigma, narrow, sampled, strict=True):
+                if not k:
+                    maps.append(np.zeros((GLOSSY_WIDTH // 2, GLOSSY_WIDTH, 3), np.float32))
+                    continue
+                if bool(ls) not in rasters:
+                    rasters[bool(ls)] = self._glossy_raster(without_peaks=bool(ls))
+                maps.append(blur(rasters[bool(ls)], s))
+            self.glossy_maps.append(np.stack(maps))
             self.albedo_tables.append(directional_albedo(material))
             self.narrow.append(narrow)
+            self.sampled.append(sampled)
             self.vis_sharpness.append(np.minimum(1.0 / sigma**2, VIS_SHARPNESS))
+        any_sampled = any(x is not None and bool(x.any()) for x in self.sampled)
+        self.peaks: SampledPeaks | None = samples if any_sampled else None
+
+    def _glossy_raster(self, *, without_peaks: bool) -> F32:
+        """F_R as the glossy maps' 512 x 256 Mitsuba lat-long, with or without the peak
+        texels (the sampled part)."""
+        w, h = GLOSSY_WIDTH, GLOSSY_WIDTH // 2
+        raster = self.layer.raster(w, h, "mitsuba", reduced=2 * GLOSSY_WIDTH)
+        if without_peaks:
+            dirs = preset_directions("mitsuba", w, h)
+            raster = raster - self._peak_image.evaluate(dirs, self.layer.rotation)
+        return raster
 
     # -- diffuse ----------------------------------------------------------------------
     def _base_irradiance(self, caster: RayCaster) -> F64:
@@ -128,8 +163,12 @@ class FixedShading:
         world = dirs @ layer.rotation.T
         power = omega[:, None] * values.astype(np.float64)
         size = power @ LUMINANCE
-        rest, peak, scale = _peak_texels(size, len(t.directions))
-        p_dirs, p_power = world[peak], power[peak] * scale[:, None]
+        peak = peak_mask(size, omega)
+        rest = ~peak
+        p_dirs, p_power, spacing = peak_samples(world[peak], size[peak], power[peak],
+                                                omega[peak])
+        self._peak_image = _only(layer.base.reduced(DIFFUSE_WIDTH), peak)
+        blocked_bits = np.zeros((scene.n_vertices, len(p_dirs)), bool)
         p_dirs32, p_power32 = p_dirs.astype(np.float32), p_power.astype(np.float32)
         q_dirs, q_power = _cells(world[rest], size[rest], power[rest],
                                  fibonacci_sphere(UNOCCLUDED_CELLS))
@@ -157,7 +196,10 @@ class FixedShading:
             hit = caster.occluded((points[s : s + CHUNK] + offset * n)[vi], p_dirs32[ki])
             shadow = np.zeros(cos.shape, np.float32)
             shadow[vi[hit], ki[hit]] = cos[vi[hit], ki[hit]]
+            blocked_bits[s + vi[hit], ki[hit]] = True
             out[s : s + CHUNK] = unoccluded - blocked - shadow @ p_power32
+        self._samples = SampledPeaks(p_dirs, p_power, np.packbits(blocked_bits, axis=1),
+                                     spacing)
         return out
 
     def unoccluded_at(self, normals: F64) -> F32:
@@ -219,6 +261,10 @@ class FixedShading:
         colours = np.asarray(colours_at(material, ids - scene.offsets[k])[1], np.float64)
         irradiance = self.irradiance[ids].astype(np.float64) / np.pi
         out = np.zeros((len(ids), 3))
+        sampled = self.sampled[k]
+        if self.peaks is not None and sampled is not None and sampled.any():
+            peaks = glossy_sum(material, n, wo, self.peaks, self.peaks.open(ids))
+            out += np.einsum("mck,mck->mk", peaks[:, sampled], colours[:, sampled])
         for c in range(len(narrow)):
             if narrow[c]:
                 seen = sample_preset(maps[c], "mitsuba", r) * self.open_fraction(ids, n, r,
@@ -249,22 +295,17 @@ def _mean_level(material: Material) -> Material:
     return mats[int(np.argmax(weights.mean(axis=0)))]
 
 
-def _peak_texels(size: F64, directions: int) -> tuple[NDArray[np.bool_], I64, F64]:
-    """The peak: texels each holding more than PEAK_SHARE of a precompute direction's mean
-    power ``size`` (luminance times solid angle). Returns the rest (a mask), the peak
-    texels to trace (P,) and their weights (P,): all of them with weight 1, or when there
-    are more than PEAK_RAYS, PEAK_RAYS drawn stratified by power (deterministic), each
-    standing for its share of the peak's power."""
-    total = float(size.sum())
-    rest = size <= PEAK_SHARE * total / directions
-    peak = np.flatnonzero(~rest)
-    if len(peak) <= PEAK_RAYS:
-        return rest, peak, np.ones(len(peak))
-    cdf = np.cumsum(size[peak])
-    picks = np.searchsorted(cdf, (np.arange(PEAK_RAYS) + 0.5) * (cdf[-1] / PEAK_RAYS))
-    texels, hits = np.unique(np.minimum(picks, len(peak) - 1), return_counts=True)
-    weights = hits * (cdf[-1] / PEAK_RAYS) / size[peak[texels]]
-    return rest, peak[texels], weights.astype(np.float64)
+def light_sampled(sigma: F64, peaks: SampledPeaks) -> NDArray[np.bool_]:
+    """Which components of lobe widths ``sigma`` (C,) light-sample the peaks."""
+    if len(peaks.directions) == 0 or not SAMPLED:
+        return np.zeros(len(sigma), bool)
+    return (sigma >= SPACING * peaks.spacing) & (sigma <= SAMPLED_BROAD)
+
+
+def _only(base: BaseMap, mask: NDArray[np.bool_]) -> BaseMap:
+    """The base with every texel outside ``mask`` (over its samples) set to 0."""
+    image = np.where(mask.reshape(base.height, base.width, 1), base.image, 0.0)
+    return BaseMap(image.astype(np.float32), base.preset)
 
 
 def _cells(dirs: F64, size: F64, power: F64, centres: F64) -> tuple[F64, F64]:

@@ -10,7 +10,9 @@ import trimesh
 from envpaint.base import BaseMap
 from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
-from envpaint.materials import Lambert
+from envpaint.base import shading
+from envpaint.materials import GGX, Lambert
+from envpaint.maths.sphere import tangent_frames
 from envpaint.scene import Scene, SceneObject
 from tests.tolerance import close
 
@@ -55,3 +57,47 @@ def test_a_sun_lights_a_sphere_as_the_cosine_law_says(lambert_sphere: Design) ->
     close(got / peak, expected / peak, rtol=0, atol=0.02)
     lobes_only = d.transfer.radiance(d.lighting, np.array([0.0, 0.0, 5.0]))
     assert np.abs(lobes_only - expected).max() / peak > 0.05  # the blur the layer removes
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.25])
+def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
+        alpha: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """GGX metal under the sun and sky: the fixed layer's glossy part against
+    int F_R f_p cos dw on the full map, relative to the radiance (lobes included). The
+    peaks light-sampled meet 5 % mean (measured 0.57 % at alpha 0.25); the split-sum alone
+    (shading.SAMPLED off) is 42 % (alpha 0.25) and more off: the GGX tails that reach
+    the sun."""
+    image, _ = sun_and_sky(1024)
+    d = Design(sphere_scene(GGX(alpha=alpha, kind="metal")), samples=64, bounces=0)
+    d.set_base(BaseMap(image, "mitsuba"), under=True)
+    eye = np.array([0.0, 0.0, 6.0])
+    n, p = d.scene.normals, d.scene.vertices
+    wo = (eye - p) / np.linalg.norm(eye - p, axis=1, keepdims=True)
+    ids = np.flatnonzero(np.sum(wo * n, axis=1) > 0.1)[::12]
+    dirs = preset_directions("mitsuba", 1024, 512).reshape(-1, 3)
+    omega = preset_solid_angles("mitsuba", 1024, 512).reshape(-1)
+    fixed = d.fixed
+    assert fixed is not None
+    values = fixed.layer.evaluate(dirs).astype(np.float64) * omega[:, None]
+    material = d.scene.objects[0].material
+    t, b = tangent_frames(n[ids])
+    expected = np.stack([
+        material.glossy_parts(dirs @ np.stack([t[j], b[j], n[i]]).T,
+                              np.stack([t[j], b[j], n[i]]) @ wo[i])
+        @ material.lobe_colours * values for j, i in enumerate(ids)]).sum(axis=1)
+    total = (expected + d.transfer.radiance(d.lighting, eye)[ids]).sum(axis=1)
+
+    def error() -> float:
+        got = d.fixed
+        assert got is not None
+        return float(np.abs(got.glossy(ids, eye) - expected).sum(axis=1).mean() / total.mean())
+
+    assert fixed.peaks is not None and fixed.sampled[0] is not None and fixed.sampled[0].all()
+    sampled = error()
+    monkeypatch.setattr(shading, "SAMPLED", False)
+    d._fixed.clear()
+    split = error()
+    print(f"\n[glossy] GGX {alpha} sphere: sampled {100 * sampled:.2f} %, split-sum "
+          f"{100 * split:.1f} %")
+    assert sampled <= 0.05
+    assert split > 0.3  # the split-sum alone
