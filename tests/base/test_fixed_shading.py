@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from envpaint.base import BaseMap
+from envpaint.base import BaseMap, shading
 from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
-from envpaint.base import shading
 from envpaint.materials import GGX, Lambert
 from envpaint.maths.sphere import tangent_frames
 from envpaint.scene import Scene, SceneObject
