@@ -37,15 +37,16 @@ def count_rays(scene: Scene, samples: int) -> int:
 
 
 def cast_only(scene: Scene, samples: int, caster: RayCaster, *, nearest: bool = False
-              ) -> float:
+              ) -> tuple[float, float]:
     """Seconds of RayCaster.occluded (``nearest``: first_hit, what the precompute casts
     with bounces) alone over exactly the precompute's rays, chunk by chunk, built as the
-    precompute builds them (float32 rows of four, strided views; building is not timed)."""
+    precompute builds them (float32 rows of four, strided views; building is not timed).
+    Returns wall and CPU seconds (the process's, all threads) of the queries."""
     dirs = fibonacci_sphere(2 * samples).astype(np.float32)
     wide_dirs = diffuse.widen(dirs)
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
-    total = 0.0
+    total = cpu = 0.0
     for s in range(0, scene.n_vertices, CHUNK):
         p, n = points[s : s + CHUNK], normals[s : s + CHUNK]
         above = n @ dirs.T > 0
@@ -53,17 +54,18 @@ def cast_only(scene: Scene, samples: int, caster: RayCaster, *, nearest: bool = 
         o = diffuse.narrow(np.repeat(diffuse.widen(p + offset * n),
                                      np.count_nonzero(above, axis=1)))
         d = diffuse.narrow(wide_dirs.take(ki))
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         caster.first_hit(o, d) if nearest else caster.occluded(o, d)
         total += time.perf_counter() - t
-    return total
+        cpu += time.process_time() - c
+    return total, cpu
 
 
 class _Split:
     """Seconds spent in each part of one single-threaded precompute."""
 
     def __init__(self) -> None:
-        self.build = self.cast = self.tables = 0.0
+        self.build = self.cast = self.tables = self.bounce = 0.0
 
 
 @contextmanager
@@ -90,6 +92,14 @@ def instrumented(split_: _Split) -> Iterator[None]:
             return out
 
     real_table = pipeline.build_glossy_table
+    real_bounce = pipeline.interreflect
+
+    def timed_bounce(*args: object, **kw: object) -> object:
+        t = time.perf_counter()
+        out = real_bounce(*args, **kw)  # type: ignore[arg-type]
+        split_.bounce += time.perf_counter() - t
+        return out
+
 
     def timed_table(*args: object, **kw: object) -> object:
         t = time.perf_counter()
@@ -98,7 +108,8 @@ def instrumented(split_: _Split) -> Iterator[None]:
         return out
 
     with mock.patch.object(diffuse, "RayCaster", TimedCaster), \
-            mock.patch.object(pipeline, "build_glossy_table", timed_table):
+            mock.patch.object(pipeline, "build_glossy_table", timed_table), \
+            mock.patch.object(pipeline, "interreflect", timed_bounce):
         yield
 
 
@@ -109,9 +120,10 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
         t = time.perf_counter()
         precompute(scene, basis, samples=samples, cache=None, threads=1)
         wall = time.perf_counter() - t
-    projection = wall - parts.build - parts.cast - parts.tables
-    shares = {"ray casting (Embree nearest hit)": parts.cast, "projection (numpy: cosines, "
-              "blocked @ lobes, exact C, bit packing)": projection,
+    projection = wall - parts.build - parts.cast - parts.tables - parts.bounce
+    shares = {"ray casting (Embree nearest hit)": parts.cast, "projection (numpy per chunk: "
+              "cosines, ray arrays, blocked @ lobes, exact C, bits, bounce rows)": projection,
+              f"bounce products ({pipeline.DEFAULT_BOUNCES} sparse S @ D)": parts.bounce,
               "glossy tables (GGX metal, 162 lights)": parts.tables,
               "BVH build": parts.build}
     for what, s in shares.items():
@@ -136,12 +148,16 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
     out: list[np.ndarray] = []
     caster = RayCaster(scene.vertices, scene.faces) if bound else None
     tc: list[float] = []
+    cpu: list[float] = []
+    cpu_bound: list[float] = []
 
     def run() -> None:
         out.clear()
+        c = time.process_time()
         with PeakMemory() as mem:
             out.append(precompute(scene, basis, samples=samples, cache=None,
                                   bounces=bounces).diffuse)
+        cpu.append(time.process_time() - c)
         peaks.append(mem.peak_bytes)
 
     log(f"precompute N={n:,} K={samples} bounces={bounces}: {rays:,} rays, {repeats} repeats")
@@ -151,7 +167,9 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
     for _ in range(repeats):
         t += times(run, 1)
         if caster is not None:
-            tc.append(cast_only(scene, samples, caster, nearest=bounces > 0))
+            wall, c = cast_only(scene, samples, caster, nearest=bounces > 0)
+            tc.append(wall)
+            cpu_bound.append(c)
     target = TARGET_PER_100K * n / 100_000 if sweep == "size" else None
     results.add("precompute", f"N={n:,} ({split(scene)}), K={samples}, 162 lights, "
                               f"{bounces} bounces", t,
@@ -172,8 +190,11 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
                     value=f"{med(t) / med(tc):.2f}x",
                     target_s=None,
                     notes=f"goal 1.3x (issue 13); {fmt_s(med(t))} against {fmt_s(med(tc))}, "
-                          f"the medians of {repeats} interleaved runs",
-                    data={"ratio": med(t) / med(tc), "vertices": n, "bounces": bounces})
+                          f"the medians of {repeats} interleaved runs; in CPU seconds (all "
+                          f"threads, steadier under load) {med(cpu):.2f} against "
+                          f"{med(cpu_bound):.2f}, {med(cpu) / med(cpu_bound):.2f}x",
+                    data={"ratio": med(t) / med(tc), "vertices": n, "bounces": bounces,
+                          "cpu_ratio": med(cpu) / med(cpu_bound)})
     return out[0]
 
 

@@ -1,6 +1,6 @@
 """The precompute's fast paths give the values of the plain ones (issue 13, item 3).
 
-Each fast path against what it replaced, on small inputs: the float32 exact table against
+Each fast path against what it replaced, on small inputs: the exact table against
 np.interp of the same table, the bounce rows against a dense sum of their records, the
 sparse blocked part against the dense product, the Morton-ordered bounce products against
 the products in vertex order, and the reduceat glossy sums against np.add.at.
@@ -23,13 +23,13 @@ from tests.test_precompute import small_scene
 from tests.tolerance import close, exact
 
 
-def test_exact_table_is_np_interp_of_the_same_table_in_float32():
+def test_exact_table_is_np_interp_of_the_same_table_bit_for_bit():
     sharpness = SRBFBasis.icosahedral(42).sharpness
-    mu = np.concatenate([np.linspace(-1, 1, 20_001), [-1.0, 1.0, 0.0]]).astype(np.float32)
-    expected = clamped_cosine(sharpness, mu.astype(np.float64))
-    got = diffuse.ExactTable(sharpness)(mu)
-    assert got.dtype == np.float32
-    close(got, expected, rtol=2e-6, atol=2e-7 * expected.max())
+    grid = np.linspace(-1, 1, 2049)
+    rng = np.random.default_rng(5)
+    mu = np.concatenate([rng.uniform(-1, 1, 50_000), grid, np.nextafter(grid, 2),
+                         np.nextafter(grid, -2), [-1.5, 1.5]])
+    exact(diffuse.ExactTable(sharpness)(mu), clamped_cosine(sharpness, mu))
 
 
 def test_bounce_rows_sum_every_record_into_its_corners():

@@ -54,21 +54,24 @@ def narrow(items: NDArray[np.complex128]) -> F32:
 
 
 class ExactTable:
-    """C(mu) of materials/tables.clamped_cosine in float32, by linear interpolation on its
-    uniform grid (the same samples and segments as np.interp there, without the search)."""
+    """C(mu) of materials/tables.clamped_cosine, bit for bit: np.interp's segment and
+    formula on the table's uniform grid, with the segment found by arithmetic (and one
+    step of correction) instead of a binary search."""
 
     def __init__(self, sharpness: float) -> None:
-        values = clamped_cosine_table(float(sharpness))
-        self.scale = np.float32((len(values) - 1) / 2)
-        self.last = len(values) - 2
-        self.start = values[:-1].astype(np.float32)
-        self.slope = np.diff(values).astype(np.float32)
+        self.values = clamped_cosine_table(float(sharpness))
+        self.grid = np.linspace(-1.0, 1.0, len(self.values))
+        self.slope = np.diff(self.values) / np.diff(self.grid)
+        self.scale = (len(self.values) - 1) / 2
 
-    def __call__(self, mu: F32) -> F32:
-        t = (np.clip(mu, -1, 1) + np.float32(1)) * self.scale
-        i = np.minimum(t.astype(np.int32), self.last)
-        t -= i
-        return self.start.take(i) + t * self.slope.take(i)
+    def __call__(self, mu: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.clip(mu, -1.0, 1.0)
+        j = np.minimum(((x + 1.0) * self.scale).astype(np.intp), len(self.values) - 2)
+        j -= self.grid.take(j) > x  # grid[j] <= x < grid[j + 1], as np.interp's search
+        j += self.grid.take(j + 1) <= x
+        np.minimum(j, len(self.values) - 2, out=j)  # x = 1 takes the last value below
+        out = self.slope.take(j) * (x - self.grid.take(j)) + self.values.take(j)
+        return np.where(x >= 1.0, self.values[-1], out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,7 +130,6 @@ def transfer_hits_and_bounce(
     lobes = basis.evaluate(dirs32.astype(np.float64)).astype(np.float32) * weight
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
-    centres = basis.centres.astype(np.float32)
     wide_dirs = widen(dirs32)
     table = ExactTable(basis.sharpness)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
@@ -155,7 +157,7 @@ def transfer_hits_and_bounce(
         shut = flat.take(records)
         blocked = np.zeros(cos.shape, np.float32)
         blocked.ravel()[shut] = cos.ravel().take(shut)
-        exact = table(n @ centres.T)
+        exact = table(scene.normals[s : s + chunk] @ basis.centres.T)
         if len(shut) < SPARSE * blocked.size:  # few blocked rays (a ground far from things)
             indptr = np.zeros(m + 1, np.int64)
             np.cumsum(np.bincount(shut // np.int32(count), minlength=m), out=indptr[1:])
