@@ -31,6 +31,10 @@ interface Drag {
   dy: number;
   startX: number;
   startY: number;
+  /** Client position at the press: a drag follows the pointer's movement from there, so the
+   * canvas moving on the page meanwhile (the list's rows change with the selection) is no drag. */
+  clientX: number;
+  clientY: number;
   centre: Vec3 | null;
 }
 
@@ -312,20 +316,21 @@ export class MapCanvas {
     const [cx, cy] = mapToCanvas(m.u, m.t, this.el.clientWidth, this.el.clientHeight);
     let dx = cx - x;
     if (Math.abs(dx) > this.el.clientWidth / 2) dx -= Math.sign(dx) * this.el.clientWidth; // pressed across the seam
-    this.drag = { id: light.id, pointer: e.pointerId, dx, dy: cy - y, startX: x, startY: y, centre: null };
+    this.drag = { id: light.id, pointer: e.pointerId, dx, dy: cy - y, startX: x, startY: y, clientX: e.clientX, clientY: e.clientY, centre: null };
     this.el.setPointerCapture(e.pointerId);
     this.el.style.cursor = "grabbing";
   }
 
   private move(e: PointerEvent): void {
     const d = this.drag;
-    const [x, y] = this.local(e);
     if (!d || e.pointerId !== d.pointer) {
+      const [x, y] = this.local(e);
       const light = this.lightAt(x, y), stroke = light ? null : this.strokeAt(x, y);
       this.el.style.cursor = light ? "grab" : stroke ? "pointer" : "";
       this.hover(stroke);
       return;
     }
+    const x = d.startX + e.clientX - d.clientX, y = d.startY + e.clientY - d.clientY;
     if (!d.centre && Math.hypot(x - d.startX, y - d.startY) < 2) return;
     const { u, t } = canvasToMap(x + d.dx, y + d.dy, this.el.clientWidth, this.el.clientHeight);
     // the canvas shows the preview's rotation: back to the committed one, which the update is in
