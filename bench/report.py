@@ -325,7 +325,8 @@ def headline(results: Results) -> list[str]:
     for r in size:
         n, rays = r.data["vertices"], r.data["rays"]
         bound = rays / peak if peak else None
-        out.append(f"- **Precompute, {n:,} vertices**: {fmt_s(r.median)}; the paper's \"a few "
+        out.append(f"- **Precompute, {n:,} vertices, {r.data.get('bounces', 0)} bounces**: "
+                   f"{fmt_s(r.median)}; the paper's \"a few "
                    f"minutes\" (taken as {PAPER['precompute_s']:.0f} s) is "
                    f"{ratio(PAPER['precompute_s'], r.median)} that; Tsai and Shih's 24 h for "
                    f"50k vertices is {ratio(PAPER['tsai_shih_s'] * n / 5e4, r.median)} it "
