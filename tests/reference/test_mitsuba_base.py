@@ -45,6 +45,7 @@ import numpy as np
 import pytest
 
 from envpaint.attainment import MET, attainment, relative_miss
+from envpaint.base import shading
 from envpaint.base.image import BaseMap
 from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
@@ -249,9 +250,23 @@ def test_the_painted_environment_stays_positive(case: Case) -> None:
 GLOSSY = [(m, env, 0, UNDER) for m in ("ggx 0.25", "ggx 0.1") for env in ("sunset", "studio")]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14: the fixed layer's split-sum glossy misses "
-                   "the 5 % goal (measured 27-300 % mean on the bunny)")
 @pytest.mark.parametrize("case", GLOSSY, indirect=True, ids=_ids(GLOSSY))
-def test_glossy_is_not_there_yet(vectorised: None, case: Case) -> None:
+def test_the_glossy_view_matches_mitsuba(vectorised: None, case: Case) -> None:
     result = case.measure(0)
     assert result.mean <= GOAL["glossy"], str(result)
+
+
+@pytest.mark.parametrize("case", GLOSSY[1:3], indirect=True, ids=_ids(GLOSSY[1:3]))
+def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gate can fail: the same design with the peaks not light-sampled (the split-sum
+    of base/prefilter.py alone, shading.SAMPLED off), against the same render."""
+    d = case.design
+    monkeypatch.setattr(shading, "SAMPLED", False)
+    d._fixed.clear()
+    try:
+        result = case.measure(0, label=", split-sum only")
+    finally:
+        monkeypatch.undo()
+        d._fixed.clear()
+    assert result.mean > GOAL["glossy"], f"{result} meets the goal without the peaks"

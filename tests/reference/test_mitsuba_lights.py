@@ -16,9 +16,9 @@ sharply) rendered by Mitsuba's ``path`` integrator (max_depth 8) at the front ey
 held-out one, per vertex by probe rays, against design.radiance (the lobes and the fixed
 layer that shades the light). Goals: Lambert mean and median <= 2 %, glossy mean <= 5 %.
 
-Measured (run with -s): see HELD; the Lambert bunny meets its goal (and fails it with the
-light unshaded), the glossy cases do not yet and are held at their measured level, with
-the goal a strict xfail.
+Measured (run with -s): the note above the Lambert test. The Lambert bunny meets its goal
+(and fails it with the light unshaded), the glossy cases meet theirs with the light's
+peaks light-sampled (base/peaks.py) and fail it with the split-sum alone.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from envpaint.base import shading
 from envpaint.design import Design
 from envpaint.materials.brdf import GGX, Lambert, Material
 from envpaint.precompute.cache import ArrayCache
@@ -187,12 +188,9 @@ def test_the_highlight_lands_on_the_click(case: Case) -> None:
         assert centre < 1.0
 
 
-#: measured (mean, median, p90) with the light in the fixed layer: the Lambert bunny 1.37,
-#: 0.35, 3.2 %; the chrome sphere 5.36, 2.75, 12.9 % (bias -4.7 %); the GGX 0.1 bunny 28.2,
-#: 20.6, 69.7 % (bias -25 %: the fixed layer's glossy shading, issue 14's open problem,
-#: test_mitsuba_base's xfail). The glossy cases are held at their measured level here and
-#: the 5 % goal is a strict xfail that fails loudly once it is met.
-HELD = {"chrome sphere": 0.06, "ggx 0.1 bunny": 0.32}
+#: measured (mean, median, p90) with the light in the fixed layer, split-sum -> the peaks
+#: light-sampled (base/peaks.py): the chrome sphere 5.36, 2.75, 12.9 % -> 3.56, 1.70,
+#: 10.1 %; the GGX 0.1 bunny 28.2, 20.6, 69.7 % -> see test_the_glossy_goal.
 
 
 def test_the_lambert_view_matches_mitsubas_render_of_the_export(vectorised: None,
@@ -213,13 +211,22 @@ def test_the_lambert_goal_needs_the_lights_shading(vectorised: None, ref_cache: 
 
 
 @pytest.mark.parametrize("case", GLOSSY, indirect=True)
-def test_the_glossy_view_is_held_at_its_measured_error(vectorised: None, case: Case) -> None:
-    result = case.measure()
-    assert result.mean <= HELD[case.name], str(result)
-
-
-@pytest.mark.xfail(strict=True, reason="issue 14/15: the fixed layer's glossy shading misses "
-                   "the 5 % goal (measured 5.4 % on the chrome sphere, 28 % on the bunny)")
-@pytest.mark.parametrize("case", GLOSSY, indirect=True)
 def test_the_glossy_goal(vectorised: None, case: Case) -> None:
-    assert case.measure().mean <= GOAL["glossy"]
+    result = case.measure()
+    assert result.mean <= GOAL["glossy"], str(result)
+
+
+@pytest.mark.parametrize("case", GLOSSY, indirect=True)
+def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gate can fail: the light not light-sampled (the split-sum alone,
+    shading.SAMPLED off) against the same render."""
+    d = case.design
+    monkeypatch.setattr(shading, "SAMPLED", False)
+    d._fixed.clear()
+    try:
+        result = case.measure()
+    finally:
+        monkeypatch.undo()
+        d._fixed.clear()
+    assert result.mean > GOAL["glossy"], f"{result} meets the goal without the peaks"
