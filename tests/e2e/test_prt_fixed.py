@@ -37,7 +37,7 @@ from tests.e2e.test_prt_consistency import (
     readback,
     relative_error,
 )
-from tests.viewport.test_fixed import sunset
+from tests.viewport.test_fixed import hand_peaks, sunset
 
 pytestmark = [
     pytest.mark.e2e,
@@ -75,7 +75,10 @@ def design(request):
         design = Design(default_scene(metal), basis_size=162, samples=256)
     design.set_base(BaseMap(sunset()))
     # the case this test is for: the sun light-sampled by the bunny's narrow components
-    assert design.fixed.peaks is not None and design.fixed.sampled[0].any()
+    fixed = design.fixed
+    assert fixed is not None and fixed.peaks is not None
+    sampled = fixed.sampled[0]
+    assert sampled is not None and sampled.any()
     return design
 
 
@@ -96,11 +99,18 @@ def frames(design):
     pmeta, parrays = fixed_payload(design, without_peaks(design.fixed))
     plain = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
                           "fixed": pmeta}, parrays)
+    # the most peaks the engine samples (random ones round the sun), for the timing
+    many = hand_peaks(design.fixed, design.scene.n_vertices, count=256)[0]
+    many.sampled = design.fixed.sampled
+    mmeta, marrays = fixed_payload(design, many)
+    most = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
+                         "fixed": mmeta}, marrays)
+    assert fmeta is not None
     print(f"scene frame {len(scene) / 1e6:.2f} MB, fixed frame {len(fixed) / 1e6:.2f} MB "
           f"({', '.join(f'{k} {v.nbytes / 1e6:.2f}' for k, v in farrays.items())}), "
           f"{fmeta['peaks']['count']} peaks, sampled {fmeta['objects'][0]['sampled']}")
     return (meta, arrays), (fmeta, farrays), {"/scene.bin": scene, "/fixed.bin": fixed,
-                                              "/plain.bin": plain}
+                                              "/plain.bin": plain, "/most.bin": most}
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +171,7 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
     hidden = readback(page, EYES[0])
     plain = design.transfer.radiance(coeffs, np.array(EYES[0]))
     assert relative_error(hidden, plain).max() < 0.01
-    assert not page.errors, page.errors  # type: ignore[attr-defined]
+    assert not page.errors, page.errors
 
 
 def test_frame_time_with_and_without_the_fixed_layer(page, design):
@@ -172,6 +182,7 @@ def test_frame_time_with_and_without_the_fixed_layer(page, design):
     for name, rotation, frame in (("without", [0, 0.3, 0], "fixed"),
                                   ("with, no peaks", ROTATION, "plain"),
                                   ("with peaks", ROTATION, "fixed"),
+                                  ("with 256 peaks", ROTATION, "most"),
                                   ("without again", [0, 0.3, 0], "fixed")):
         page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/{frame}.bin")
         page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs, rotation])
@@ -179,4 +190,4 @@ def test_frame_time_with_and_without_the_fixed_layer(page, design):
     print("frame time (median ms): "
           + ", ".join(f"{k} {v['median']:.0f}" for k, v in times.items()))
     assert all(np.isfinite(v["median"]) and v["median"] > 0 for v in times.values())
-    assert not page.errors, page.errors  # type: ignore[attr-defined]
+    assert not page.errors, page.errors

@@ -41,15 +41,15 @@ def sunset(width: int = 256, height: int = 128) -> np.ndarray:
     return (sky + disc).astype(np.float32)
 
 
-def hand_peaks(fixed, n_vertices: int, seed: int = 3):
-    """``fixed`` with PEAKS peaks round the sun (power 0.02-0.05 each), a fifth of each
+def hand_peaks(fixed, n_vertices: int, seed: int = 3, count: int = PEAKS):
+    """``fixed`` with ``count`` peaks round the sun (power 0.02-0.05 each), a fifth of each
     vertex's rays blocked at random, and the bunny's coat components 0 and 2 sampled (the
     broad one too: the frame does what the flags say)."""
     rng = np.random.default_rng(seed)
-    dirs = SUN + 0.15 * rng.normal(size=(PEAKS, 3))
+    dirs = SUN + 0.15 * rng.normal(size=(count, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    power = rng.uniform(0.02, 0.05, (PEAKS, 3))
-    bits = rng.uniform(size=(n_vertices, PEAKS)) < 0.2
+    power = rng.uniform(0.02, 0.05, (count, 3))
+    bits = rng.uniform(size=(n_vertices, count)) < 0.2
     out = copy.copy(fixed)
     out.peaks = SimpleNamespace(directions=dirs, power=power,
                                 blocked=np.packbits(bits, axis=1))
