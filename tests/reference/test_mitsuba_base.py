@@ -32,11 +32,12 @@ these cases use; a darkening reaches only the light the lobes hold. The default 
 L2 fit, whose lobes carry a blurred sun for the rotate drag to grab; the "L2" case shows
 its clipping.
 
-Glossy (GGX metal alpha 0.25 and 0.1) is measured here too and does not meet the 5 %
-goal yet: the split-sum of prefilter.py (a Gaussian of the lobe's median width around the
-mirror direction) misses the GGX tails that reach a softbox, and the fixed layer's F_R
-cancels against the lobes' exact glossy transfer (``test_glossy_is_not_there_yet``, strict
-xfail: it fails loudly once the glossy shading meets the goal).
+Glossy (GGX metal alpha 0.25 and 0.1, bunny, direct), mean (median, p90): the split-sum
+alone (a Gaussian of the lobe's median width, base/prefilter.py) was 27-300 % off (studio
+0.25: 43.6 %, sunset 0.1: 65.6 %). With the peaks light-sampled (base/peaks.py) the studio
+meets the 5 % goal: 1.10 (0.71, 2.3) % at 0.25, 2.18 (1.14, 4.1) % at 0.1. The sunset does
+not yet: 12.3 (3.0, 43) % and 14.0 (3.5, 51) %, from dim vertices the sun does not reach
+(``test_the_glossy_view_under_a_sunset``, strict xfail).
 """
 
 from __future__ import annotations
@@ -247,7 +248,8 @@ def test_the_painted_environment_stays_positive(case: Case) -> None:
         assert share < 1e-4, f"{case.name}: {100 * share:.3f} % of the export clipped"
 
 
-GLOSSY = [(m, env, 0, UNDER) for m in ("ggx 0.25", "ggx 0.1") for env in ("sunset", "studio")]
+GLOSSY = [(m, "studio", 0, UNDER) for m in ("ggx 0.25", "ggx 0.1")]
+GLOSSY_OPEN = [(m, "sunset", 0, UNDER) for m in ("ggx 0.25", "ggx 0.1")]
 
 
 @pytest.mark.parametrize("case", GLOSSY, indirect=True, ids=_ids(GLOSSY))
@@ -256,11 +258,23 @@ def test_the_glossy_view_matches_mitsuba(vectorised: None, case: Case) -> None:
     assert result.mean <= GOAL["glossy"], str(result)
 
 
-@pytest.mark.parametrize("case", GLOSSY[1:3], indirect=True, ids=_ids(GLOSSY[1:3]))
+@pytest.mark.xfail(strict=True, reason="issue 14: under the sunset the GGX bunny is 12.3 % "
+                   "(alpha 0.25) and 14.0 % (0.1) mean off (median 3.0 / 3.5 %): the dim "
+                   "vertices the sun does not reach (radiance ~1 % of the median) are 3x too "
+                   "dark in the sky's part (the lobes' transfer and the rest's split-sum); "
+                   "the sun's highlights, light-sampled, are within 1.7 % (ratio of means)")
+@pytest.mark.parametrize("case", GLOSSY_OPEN, indirect=True, ids=_ids(GLOSSY_OPEN))
+def test_the_glossy_view_under_a_sunset(vectorised: None, case: Case) -> None:
+    result = case.measure(0)
+    assert result.mean <= GOAL["glossy"], str(result)
+
+
+@pytest.mark.parametrize("case", GLOSSY[:1], indirect=True, ids=_ids(GLOSSY[:1]))
 def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """The gate can fail: the same design with the peaks not light-sampled (the split-sum
-    of base/prefilter.py alone, shading.SAMPLED off), against the same render."""
+    of base/prefilter.py alone, shading.SAMPLED off), against the same render (measured
+    43.6 % mean, and 65.6 % for GGX 0.1 under the sunset)."""
     d = case.design
     monkeypatch.setattr(shading, "SAMPLED", False)
     d._fixed.clear()
