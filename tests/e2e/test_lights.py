@@ -101,8 +101,13 @@ def _selected(page, sid: str) -> bool:
 
 
 def _wait_light(page, condition: str) -> dict:
-    page.wait_for_function("(() => { const l = window.envpaint.state.lights; "
-                           f"return {condition}; }})()")
+    try:
+        page.wait_for_function("(() => { const l = window.envpaint.state.lights; "
+                               f"return {condition}; }})()")
+    except Exception as exc:  # say what the page holds instead
+        shown = state(page)
+        raise AssertionError(f"no state with {condition}: revision {shown['revision']}, "
+                             f"lights {shown['lights']}") from exc
     ui.wait_view_current(page)
     return state(page)
 
@@ -179,6 +184,7 @@ def test_place_resize_drag_undo_and_export(page, server):
     # drag it on the model with the light tool: it follows on the map, one update on release
     x, y = screen(page, BUNNY_CENTRE)
     revision = page.evaluate("window.envpaint.revision")
+    before = radiance(page)
     page.mouse.move(x, y)
     page.mouse.down()
     page.mouse.move(x + 30, y - 12, steps=8)
@@ -187,10 +193,12 @@ def test_place_resize_drag_undo_and_export(page, server):
     assert page.evaluate("window.envpaint.revision") == revision  # nothing sent yet
     page.mouse.up()
     marker = page.evaluate("window.envpaint.lightMarker()")
+    drag_revision = revision
     x1 = repr(float(moved["centre"][0]))
     on_model = _wait_light(page, f"l.length === 1 && Math.abs(l[0].centre[0] - {x1}) > 1e-3")
-    assert on_model["revision"] == revision + 1  # one change, one undo step
+    revision = on_model["revision"]
     on_model = on_model["lights"][0]
+    assert revision == drag_revision + 1  # one change, one undo step
     assert _angle(on_model["centre"], marker) < 1.0  # placed by Reflection where the drag ended
     assert _angle(on_model["centre"], moved["centre"]) > 5.0
     assert _rows(page) == [placed["id"]] and on_model["size"] == lit["size"]
@@ -198,12 +206,26 @@ def test_place_resize_drag_undo_and_export(page, server):
     preview = np.array(page.evaluate("Array.from(window.envpaint.env())")).reshape(shape)
     shown = sample_preset(preview, PRESET, np.array([third.centre, second.centre])) @ LUMINANCE
     assert shown[0] > 4 * shown[1]  # the map shows it at the new place, not the old
+    _shading_changes(page, before)  # and the view's fixed layer follows
+
+    # a click on the map selects the light in the list; off every light, nothing
+    canvas.scroll_into_view_if_needed()
+    _map_click(page, -np.asarray(third.centre))
+    page.wait_for_function(f"document.querySelector('[data-light-id={placed['id']}]')"
+                           ".getAttribute('aria-selected') === 'false'")
+    _map_click(page, third.centre)
+    page.wait_for_function(f"document.querySelector('[data-light-id={placed['id']}]')"
+                           ".getAttribute('aria-selected') === 'true'")
 
     # rename it in its row
     name = row.locator(ui.testid("light-name"))
     name.fill("Key softbox")
     name.press("Enter")
-    _wait_light(page, "l.length === 1 && l[0].name === 'Key softbox'")
+    renamed = _wait_light(page, "l.length === 1 && l[0].name === 'Key softbox'")
+    # the one change since the drag (the clicks on the map moved nothing: selecting the
+    # light there reflows the list above the canvas, which is no drag)
+    assert renamed["revision"] == revision + 1
+    assert renamed["lights"][0]["centre"] == on_model["centre"]
     assert row.locator(ui.testid("light-name")).input_value() == "Key softbox"
 
     # undo: the name, then the drag on the model, then the map drag, the list one row
