@@ -74,6 +74,7 @@ def test_refinement_halves_the_held_out_error(setup):
     plain = design.solver.solve()
     solution = refinement.solve(design.solver)
     assert len(solution.fine) > 0 and solution.fine.min() >= 0 and solution.coarse.min() >= 0
+    assert refinement.transfer is not None
     fine_rows = refinement.transfer.rows(held, EYE, solution.centres)
     refined = (design.transfer.radiance(solution.coarse, EYE, held)
                + np.einsum("mec,ec->mc", fine_rows, solution.fine))
