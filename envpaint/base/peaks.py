@@ -98,8 +98,18 @@ def glossy_sum(material: Material, n: F64, wo: F64, peaks: SampledPeaks,
     """sum_s open_xs f_p(d_s, w_o) cos P_s (m, C, 3) per glossy component p, at vertices
     of normals ``n`` (m, 3) seen from ``wo`` (m, 3) (world frame), ``open_`` (m, P)."""
     t, b = tangent_frames(n)
-    frame = np.stack([t, b, n], axis=1)  # (m, 3, 3): world to local rows
-    wi = np.einsum("mij,pj->mpi", frame, peaks.directions)
-    wo_local = np.einsum("mij,mj->mi", frame, wo)[:, None, :]
-    parts = material.glossy_parts(wi, wo_local)  # (m, P, C)
-    return np.einsum("mpc,mp,pk->mck", parts, open_, peaks.power)
+    frame = np.stack([t, b, n], axis=1).astype(np.float32)  # (m, 3, 3): world to local
+    dirs = peaks.directions.astype(np.float32)
+    wo_local = np.einsum("mij,mj->mi", frame, wo.astype(np.float32))
+    lit = (dirs @ n.T.astype(np.float32)).T > 0  # (m, P): the rest is zero
+    lit &= (wo_local[:, 2:] > 0) & (open_ > 0)
+    vi, si = np.nonzero(lit)
+    wi = np.einsum("kij,kj->ki", frame[vi], dirs[si])
+    parts = material.glossy_parts(wi, wo_local[vi])  # (k, C), only where light arrives
+    weight = (parts * open_[vi, si][:, None]).astype(np.float64)
+    out = np.zeros((len(n), parts.shape[1], 3))
+    if len(vi):
+        rows, starts = np.unique(vi, return_index=True)  # vi ascends: one run per vertex
+        out[rows] = np.add.reduceat(weight[:, :, None] * peaks.power[si][:, None, :],
+                                    starts, axis=0)
+    return out

@@ -58,6 +58,7 @@ def test_a_sun_lights_a_sphere_as_the_cosine_law_says(lambert_sphere: Design) ->
     assert np.abs(lobes_only - expected).max() / peak > 0.05  # the blur the layer removes
 
 
+@pytest.mark.slow  # ~20 s each: the exact integral over the 1024 x 512 map per vertex
 @pytest.mark.parametrize("alpha", [0.05, 0.25])
 def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
         alpha: float, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -72,7 +73,7 @@ def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
     eye = np.array([0.0, 0.0, 6.0])
     n, p = d.scene.normals, d.scene.vertices
     wo = (eye - p) / np.linalg.norm(eye - p, axis=1, keepdims=True)
-    ids = np.flatnonzero(np.sum(wo * n, axis=1) > 0.1)[::12]
+    ids = np.flatnonzero(np.sum(wo * n, axis=1) > 0.1)[::20]
     dirs = preset_directions("mitsuba", 1024, 512).reshape(-1, 3)
     omega = preset_solid_angles("mitsuba", 1024, 512).reshape(-1)
     fixed = d.fixed

@@ -62,5 +62,5 @@ def test_the_glossy_sum_is_the_brdf_times_each_samples_power() -> None:
     t, b = -b, t  # another tangent frame about the same normal
     frame = np.stack([t[0], b[0], n[0]])
     f = m.glossy_parts(frame @ d[0], frame @ wo[0])  # (C,)
-    close(got[0], f[:, None] * power[0][None, :], rtol=1e-9)
+    close(got[0], f[:, None] * power[0][None, :], rtol=1e-5)  # float32 inside
     assert np.all(f > 0)
