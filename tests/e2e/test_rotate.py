@@ -30,8 +30,9 @@ from . import ui
 from .conftest import drag, open_designer, screen, start_server, state, wait_revision_above
 from .ui import choose_tool, wait_fixed_shown
 
-SPOT = np.array([0.31, 0.33, 0.30])  # a smooth, camera-facing part of the bunny's flank
-EXPOSURE = -1.0  # keeps the highlight below white, so its colour can be told apart
+SPOT = np.array([0.237, 0.403, 0.327])  # a smooth, camera-facing part of the flank whose mirror
+# direction looks up into the sky (one below the horizon is shadowed by the ground: no highlight)
+EXPOSURE = -2.0  # keeps the highlight below white, so its colour can be told apart
 COLOUR_TOL = 24.0  # 8-bit sRGB distance that still counts as the grabbed colour
 LANDING_PX = 10.0
 CARRY_DEG = 2.0  # the grabbed light ends this close to the cursor's mirror direction
