@@ -18,16 +18,12 @@ from envpaint.materials.brdf import GGX
 from envpaint.refine.lobes import mirror_directions
 from envpaint.scene import default_scene
 from envpaint.strokes import Stroke
-from tests.refine.exact import light_radiance
+from tests.refine.exact import light_radiance, rel_rmse
 from tests.tolerance import exact
 
 EYE = np.array([0.0, 1.2, 3.2])
 LIGHT = 900.0
 COLOUR = np.array([[40.0, 40.0, 40.0]])
-
-
-def rel_rmse(ours: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.sqrt(np.mean((ours - ref) ** 2) / np.mean(ref**2)))
 
 
 @pytest.fixture(scope="module")

@@ -54,3 +54,8 @@ def light_radiance(scene: Scene, caster: RayCaster, ids: NDArray[np.int64], eye:
         seen[mi, ki] = ~caster.occluded(origins[mi], pts[ki])
         out += np.einsum("mkc,mk,k->mc", f, seen, w) * colour
     return out
+
+
+def rel_rmse(ours: NDArray, ref: NDArray) -> float:
+    """Relative RMSE of ``ours`` against ``ref`` (any shapes that broadcast)."""
+    return float(np.sqrt(np.mean((ours - ref) ** 2) / np.mean(ref**2)))

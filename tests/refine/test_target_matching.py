@@ -18,16 +18,12 @@ from envpaint.maths.solver import Contribution, brush_weights
 from envpaint.refine import Refinement
 from envpaint.refine.lobes import mirror_directions
 from envpaint.scene import default_scene
-from tests.refine.exact import light_radiance
+from tests.refine.exact import light_radiance, rel_rmse
 from tests.tolerance import close, exact
 
 EYE = np.array([0.0, 1.2, 3.2])
 LIGHT_SHARPNESS = 900.0
 COLOURS = np.array([[30, 28, 25], [10, 20, 30], [25, 10, 8], [15, 30, 12]], float)
-
-
-def rel_rmse(ours: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.sqrt(np.mean((ours - ref) ** 2) / np.mean(ref**2)))
 
 
 @pytest.fixture(scope="module")
