@@ -49,6 +49,9 @@ def _load(args: argparse.Namespace):
     if getattr(args, "bounces", None) is not None:
         lighting = dataclasses.replace(project.lighting, bounces=args.bounces)
         project = dataclasses.replace(project, lighting=lighting)
+    if getattr(args, "refine", None):
+        project = dataclasses.replace(
+            project, lighting=dataclasses.replace(project.lighting, refine=True))
     design = design_from_project(project, progress=_progress(args))
     if getattr(args, "base_map", None) is not None:  # --base: the strokes on this HDRI
         design.set_base(args.base_map)
@@ -195,6 +198,9 @@ def _add_commands(sub: argparse._SubParsersAction) -> None:
             s.add_argument("--bounces", type=whole(0, 8), metavar="B",
                            help="interreflected bounces of diffuse light, 0 to 8 (default: "
                            "the project's lighting.bounces, 3 unless set; 0: direct only)")
+            s.add_argument("--refine", action="store_true", default=None,
+                           help="fine lobes for specular strokes on sharp materials, as the "
+                           "project's lighting.refine (exports and render carry them)")
         s.set_defaults(fn=fn, check=check, parser=s)
         return s
 

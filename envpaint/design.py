@@ -65,7 +65,7 @@ class Design:
         threads: int | None = None,
         transfer: SceneTransfer | None = None,
         bounces: int = DEFAULT_BOUNCES,
-        refine: bool = True,
+        refine: bool = False,
     ) -> None:
         self.scene = scene
         self.basis = transfer.basis if transfer else SRBFBasis.icosahedral(basis_size)

@@ -153,7 +153,7 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
                               floor=lit.solver.floor)
     design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
                     cache=cache if cache is not None else ArrayCache(), progress=on_transfer,
-                    bounces=lit.bounces)
+                    bounces=lit.bounces, refine=lit.refine)
     stage("transfer", 1.0)
     base = base_map(project, roots)
     if base is None:

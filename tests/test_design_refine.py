@@ -29,7 +29,7 @@ COLOUR = np.array([[40.0, 40.0, 40.0]])
 @pytest.fixture(scope="module")
 def painted(cache):
     scene = default_scene(GGX(alpha=0.1, kind="metal", specular=(1.0, 1.0, 1.0)))
-    on = Design(scene, cache=cache, bounces=0)
+    on = Design(scene, cache=cache, bounces=0, refine=True)
     off = Design(scene, transfer=on.transfer, refine=False)
     prior = constant_prior(on.basis, (0.3, 0.3, 0.3))
     on.set_prior(prior)
@@ -106,3 +106,22 @@ def test_removing_the_strokes_removes_the_fine_lobes(painted):
     assert on.fine is None and len(on.refinement.active) == 0
     exact(on.coefficients, off.coefficients)
     exact(on.environment(256), off.environment(256))
+
+
+@pytest.mark.parametrize("refine", [False, True])
+def test_the_projects_lighting_refine_reaches_the_design(monkeypatch, cache, refine):
+    """Off by default (the designer's view shows the coarse lobes only), on when the project
+    (or --refine) asks: the example's GGX 0.12 bunny is sharper than the basis."""
+    import dataclasses
+
+    from envpaint import design as design_module
+    from envpaint.project import load_project
+    from envpaint.workflow import design_from_project, example_project_path
+
+    asked: list[bool] = []
+    monkeypatch.setattr(design_module, "refinement_for", lambda d, c: asked.append(True))
+    project = load_project(example_project_path())
+    assert project.lighting.refine is False
+    lighting = dataclasses.replace(project.lighting, refine=refine)
+    design_from_project(dataclasses.replace(project, lighting=lighting, strokes=()), cache=cache)
+    assert asked == ([True] if refine else [])

@@ -251,7 +251,9 @@ class LightingSpec:
 
     ``basis`` is the number of SRBF lights (162, 642 or 2562), ``samples`` the
     visibility samples per vertex over the hemisphere, ``bounces`` the interreflected
-    bounces of diffuse light in the transfer (0: direct light only), ``rotation`` the
+    bounces of diffuse light in the transfer (0: direct light only), ``refine`` fine lobes
+    for specular strokes on sharp materials (envpaint/refine; exports and ``envpaint render``
+    carry them, the designer's view not yet), ``rotation`` the
     environment rotation (alpha, beta, gamma) in radians, Euler angles about the world
     X, Y, Z axes as in :func:`envpaint.maths.rotation.euler_matrix`.
     """
@@ -263,6 +265,7 @@ class LightingSpec:
     solver: SolverSpec = field(default_factory=SolverSpec)
     bounces: int = 3
     lights: tuple[LightSpec, ...] = ()
+    refine: bool = False
 
 
 @dataclass(frozen=True)

@@ -179,7 +179,7 @@ def test_schema_defaults_match_dataclass_defaults() -> None:
                 checked.append(f"{name}.{key}")
     # all the schema's defaults (solver.kappa has none: it depends on the mode, nor
     # light.aspect: it depends on the shape)
-    assert len(checked) == 45, checked
+    assert len(checked) == 46, checked
     assert MaterialSpec.lambert() == codec._material(defs["material"]["default"])
     assert PriorSpec() == codec._prior(defs["prior"]["default"])
 

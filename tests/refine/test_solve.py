@@ -37,7 +37,7 @@ def test_exported_lobes_are_the_closed_form_everywhere(preset):
 @pytest.fixture(scope="module")
 def design(cache):
     scene = default_scene(GGX(alpha=0.1, kind="metal", specular=(1.0, 1.0, 1.0)))
-    d = Design(scene, cache=cache, bounces=0)
+    d = Design(scene, cache=cache, bounces=0, refine=True)
     rng = np.random.default_rng(7)
     to_eye = EYE - scene.vertices
     facing = np.sum(to_eye * scene.normals, 1) > 0.5 * np.linalg.norm(to_eye, axis=1)
