@@ -73,6 +73,7 @@ CHUNK = 4096
 #: a narrow component light-samples the peaks when its lobe is this many sample spacings
 #: wide or more
 SPACING = 1.0
+#: light-sample the peaks at all (tests turn it off to show what the peaks are for)
 SAMPLED = True
 #: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
 #: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
