@@ -78,26 +78,21 @@ def add_lobes(image: F32, preset: str, axes: NDArray, sharpness: float, coeffs: 
     (the refined lights, envpaint/refine). The negative clamp is the caller's."""
     import math
 
-    from envpaint.lights.raster import BLOCK_ROWS, _Grid, _half_width
+    from envpaint.lights.raster import Grid, cap_windows
 
     axes, coeffs = np.asarray(axes, np.float64), np.asarray(coeffs, np.float64)
     if len(axes) == 0:
         return
     height, width = image.shape[:2]
-    grid = _Grid(preset, width, height)
+    grid = Grid(preset, width, height)
     radius = math.acos(max(-1.0, 1.0 - 30.0 / sharpness)) + max(grid.dtheta, grid.dphi)
     for xi, colour in zip(axes, coeffs, strict=True):
         if not np.any(colour):
             continue
-        theta_c = math.acos(max(-1.0, min(1.0, float(xi[1]))))
-        phi_c, sin_c = math.atan2(float(xi[0]), -float(xi[2])), math.sin(theta_c)
-        rows = np.flatnonzero(np.abs(grid.theta - theta_c) <= radius + grid.dtheta)
-        for start in range(int(rows[0]), int(rows[-1]) + 1, BLOCK_ROWS) if rows.size else ():
-            block = slice(start, min(start + BLOCK_ROWS, int(rows[-1]) + 1))
-            for cols in grid.columns(phi_c, _half_width(grid, block, theta_c, sin_c, radius)):
-                g = np.exp(sharpness * (grid.dots(block, cols, xi) - 1.0))
-                run = slice(int(cols[0]), int(cols[-1]) + 1)
-                image[block, run] += (g[..., None] * colour).astype(image.dtype)
+        for block, cols in cap_windows(grid, xi, radius):
+            g = np.exp(sharpness * (grid.dots(block, cols, xi) - 1.0))
+            run = slice(int(cols[0]), int(cols[-1]) + 1)
+            image[block, run] += (g[..., None] * colour).astype(image.dtype)
 
 
 def save_environment(path: str | Path, image: F32, *, half: bool = False) -> Path:

@@ -11,7 +11,7 @@ cap over a pole takes whole rows. The pixel directions are those of
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +26,7 @@ F32 = NDArray[np.float32]
 BLOCK_ROWS = 64
 
 
-class _Grid:
+class Grid:
     """A preset's pixel grid as separable parts: per-row polar angle, per-column azimuth."""
 
     def __init__(self, preset: str, width: int, height: int) -> None:
@@ -94,7 +94,7 @@ def add_lights(image: NDArray[np.floating], lights: Iterable[Light], preset: str
     if image.ndim != 3 or image.shape[2] != 3:
         raise InputError(f"expected an (H, W, 3) lat-long map, got shape {image.shape}")
     height, width = image.shape[:2]
-    grid = _Grid(preset, width, height)
+    grid = Grid(preset, width, height)
     for light in lights:
         _add_one(image, light, grid)
 
@@ -109,25 +109,32 @@ def rasterise(lights: Iterable[Light], preset: str, width: int, height: int, *,
     return image
 
 
-def _add_one(image: NDArray[np.floating], light: Light, grid: _Grid) -> None:
-    c = np.asarray(light.centre)
-    theta_c = math.acos(max(-1.0, min(1.0, float(c[1]))))
-    phi_c = math.atan2(float(c[0]), -float(c[2]))
+def cap_windows(grid: Grid, centre: NDArray, radius: float
+                ) -> Iterator[tuple[slice, NDArray[np.int64]]]:
+    """The grid's windows (a block of rows, a run of columns) covering the cap of angular
+    ``radius`` about the unit ``centre``: the traversal of the module docstring."""
+    theta_c = math.acos(max(-1.0, min(1.0, float(centre[1]))))
+    phi_c = math.atan2(float(centre[0]), -float(centre[2]))
     sin_c = math.sin(theta_c)
-    radius = bounding_radius(light, max(grid.dtheta, grid.dphi))
     rows = np.flatnonzero(np.abs(grid.theta - theta_c) <= radius + grid.dtheta)
     if rows.size == 0:
         return
-    value = light.radiance_inside().astype(image.dtype)
     for start in range(int(rows[0]), int(rows[-1]) + 1, BLOCK_ROWS):
         block = slice(start, min(start + BLOCK_ROWS, int(rows[-1]) + 1))
         for cols in grid.columns(phi_c, _half_width(grid, block, theta_c, sin_c, radius)):
-            cover = block_coverage(light, grid, block, cols)
-            run = slice(int(cols[0]), int(cols[-1]) + 1)
-            image[block, run] += cover[..., None].astype(image.dtype) * value
+            yield block, cols
 
 
-def block_coverage(light: Light, grid: _Grid, block: slice, cols: NDArray[np.int64]) -> F64:
+def _add_one(image: NDArray[np.floating], light: Light, grid: Grid) -> None:
+    radius = bounding_radius(light, max(grid.dtheta, grid.dphi))
+    value = light.radiance_inside().astype(image.dtype)
+    for block, cols in cap_windows(grid, np.asarray(light.centre), radius):
+        cover = block_coverage(light, grid, block, cols)
+        run = slice(int(cols[0]), int(cols[-1]) + 1)
+        image[block, run] += cover[..., None].astype(image.dtype) * value
+
+
+def block_coverage(light: Light, grid: Grid, block: slice, cols: NDArray[np.int64]) -> F64:
     """Coverage (rows, cols) of a block of the grid, equal to :func:`coverage` at its pixel
     directions: the edge dot products are separable in rows and columns, so only pixels
     within the widest ramp of an edge get the full formula."""
@@ -159,7 +166,7 @@ def block_coverage(light: Light, grid: _Grid, block: slice, cols: NDArray[np.int
     return cover
 
 
-def _half_width(grid: _Grid, block: slice, theta_c: float, sin_c: float,
+def _half_width(grid: Grid, block: slice, theta_c: float, sin_c: float,
                 radius: float) -> float:
     """The largest azimuthal half-width of the cap (centre polar angle theta_c, angular
     radius ``radius``) over the rows of ``block``, plus a column: π where a row's circle
