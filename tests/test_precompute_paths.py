@@ -1,7 +1,7 @@
 """The precompute's fast paths give the values of the plain ones (issue 13, item 3).
 
-Each fast path against what it replaced, on small inputs: the exact table against
-np.interp of the same table, the bounce rows against a dense sum of their records, the
+Each fast path against what it replaced, on small inputs: clamped_cosine against
+np.interp of its table, the bounce rows against a dense sum of their records, the
 sparse blocked part against the dense product, the Morton-ordered bounce products against
 the products in vertex order, and the reduceat glossy sums against np.add.at.
 """
@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from envpaint.materials.brdf import GGX
-from envpaint.materials.tables import clamped_cosine
+from envpaint.materials.tables import clamped_cosine, clamped_cosine_table
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute import diffuse
 from envpaint.precompute.bounce import interreflect, vertex_albedo
@@ -23,13 +23,32 @@ from tests.test_precompute import small_scene
 from tests.tolerance import close, exact
 
 
-def test_exact_table_is_np_interp_of_the_same_table_bit_for_bit():
+def test_clamped_cosine_is_np_interp_of_its_table_bit_for_bit():
     sharpness = SRBFBasis.icosahedral(42).sharpness
-    grid = np.linspace(-1, 1, 2049)
+    table = clamped_cosine_table(sharpness)
+    grid = np.linspace(-1, 1, len(table))
     rng = np.random.default_rng(5)
-    mu = np.concatenate([rng.uniform(-1, 1, 50_000), grid, np.nextafter(grid, 2),
-                         np.nextafter(grid, -2), [-1.5, 1.5]])
-    exact(diffuse.ExactTable(sharpness)(mu), clamped_cosine(sharpness, mu))
+    mu = np.concatenate([rng.uniform(-1, 1, 50_000), np.linspace(-1.2, 1.2, 20_001), grid,
+                         np.nextafter(grid, 2), np.nextafter(grid, -2),
+                         (grid[:, None] - np.ldexp(1.0, -np.arange(40, 56))).ravel(),
+                         [-1.0, -0.0, 0.0, 1.0, -1.5, 1.5, -np.inf, np.inf, 1e-300, -1e-300]])
+    exact(clamped_cosine(sharpness, mu), np.interp(mu, grid, table))
+    got = clamped_cosine(sharpness, mu.reshape(2, -1))  # any shape
+    exact(got, np.interp(mu, grid, table).reshape(2, -1))
+
+
+def test_clamped_cosine_keeps_np_interp_dtypes_and_nan():
+    sharpness = SRBFBasis.icosahedral(42).sharpness
+    table = clamped_cosine_table(sharpness)
+    grid = np.linspace(-1, 1, len(table))
+    single = np.linspace(-1.1, 1.1, 4001, dtype=np.float32)
+    got = clamped_cosine(sharpness, single)
+    assert got.dtype == np.interp(single, grid, table).dtype == np.float64
+    exact(got, np.interp(single, grid, table))
+    with_nan = clamped_cosine(sharpness, np.array([0.5, np.nan, -np.nan, 1.0]))
+    assert np.isnan(with_nan).tolist() == [False, True, True, False]
+    scalar = clamped_cosine(sharpness, 0.25)
+    assert np.ndim(scalar) == 0 and scalar == np.interp(0.25, grid, table)
 
 
 def test_bounce_rows_sum_every_record_into_its_corners():

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from envpaint.materials.tables import clamped_cosine_table
+from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.bounce_rows import bounce_rows
@@ -51,27 +51,6 @@ def widen(rows: F32) -> NDArray[np.complex128]:
 def narrow(items: NDArray[np.complex128]) -> F32:
     """The (r, 3) float32 strided view of ``widen``'s items (no copy)."""
     return items.view(np.float32).reshape(-1, 4)[:, :3]
-
-
-class ExactTable:
-    """C(mu) of materials/tables.clamped_cosine, bit for bit: np.interp's segment and
-    formula on the table's uniform grid, with the segment found by arithmetic (and one
-    step of correction) instead of a binary search."""
-
-    def __init__(self, sharpness: float) -> None:
-        self.values = clamped_cosine_table(float(sharpness))
-        self.grid = np.linspace(-1.0, 1.0, len(self.values))
-        self.slope = np.diff(self.values) / np.diff(self.grid)
-        self.scale = (len(self.values) - 1) / 2
-
-    def __call__(self, mu: NDArray[np.float64]) -> NDArray[np.float64]:
-        x = np.clip(mu, -1.0, 1.0)
-        j = np.minimum(((x + 1.0) * self.scale).astype(np.intp), len(self.values) - 2)
-        j -= self.grid.take(j) > x  # grid[j] <= x < grid[j + 1], as np.interp's search
-        j += self.grid.take(j + 1) <= x
-        np.minimum(j, len(self.values) - 2, out=j)  # x = 1 takes the last value below
-        out = self.slope.take(j) * (x - self.grid.take(j)) + self.values.take(j)
-        return np.where(x >= 1.0, self.values[-1], out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,7 +110,6 @@ def transfer_hits_and_bounce(
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
     wide_dirs = widen(dirs32)
-    table = ExactTable(basis.sharpness)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
     bits = np.empty((scene.n_vertices, (count + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
@@ -157,7 +135,7 @@ def transfer_hits_and_bounce(
         shut = flat.take(records)
         blocked = np.zeros(cos.shape, np.float32)
         blocked.ravel()[shut] = cos.ravel().take(shut)
-        exact = table(scene.normals[s : s + chunk] @ basis.centres.T)
+        exact = clamped_cosine(basis.sharpness, scene.normals[s : s + chunk] @ basis.centres.T)
         if len(shut) < SPARSE * blocked.size:  # few blocked rays (a ground far from things)
             indptr = np.zeros(m + 1, np.int64)
             np.cumsum(np.bincount(shut // np.int32(count), minlength=m), out=indptr[1:])
