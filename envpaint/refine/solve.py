@@ -104,7 +104,9 @@ class Refinement:
         self.index = np.zeros(0, np.int64)  # fine-level centre ids, in the order asked
         self._strokes: dict[Hashable, _Stroke] = {}
         self._totals: Totals | None = None if n is None else Totals(n)
-        self._free: dict[int, B] = {}  # warm start: per channel, the last free fine positions
+        # warm start: per channel, the last free coarse lights and fine positions
+        self._free: dict[int, B] = {}
+        self._coarse_free: dict[int, B] = {}
 
     # -- strokes ------------------------------------------------------------------------
     def add(self, key: Hashable, *, ids: I64, falloff: F64, eye: F64, brush: str,
@@ -314,11 +316,16 @@ class Refinement:
             if same:  # a grey system and a grey target: the last channel's solution
                 out[:, c] = out[:, c - 1]
                 self._free[c] = self._free[c - 1]
+                self._coarse_free[c] = self._coarse_free[c - 1]
                 continue
             last = self._free.get(c, np.ones(0, bool))  # new lobes start at zero
             last = np.concatenate([last, np.zeros(len(self.index) - len(last), bool)])
             fine = last[joint.active]
-            out[:, c] = joint.solve(c, np.concatenate([np.ones(n, bool), fine]))
+            coarse = self._coarse_free.get(c)
+            if coarse is None or len(coarse) != n:
+                coarse = np.ones(n, bool)
+            out[:, c] = joint.solve(c, np.concatenate([coarse, fine]))
+            self._coarse_free[c] = out[:n, c] > 0
             store = np.zeros(len(self.index), bool)
             store[joint.active] = out[n:, c] > 0
             self._free[c] = store
