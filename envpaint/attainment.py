@@ -137,7 +137,7 @@ def relative_miss(achieved: F64, target: F64) -> float:
 
 def attainment(design: Design) -> Attainment:
     solver = design.solver
-    keys, effects = solver.influence(design.coefficients)
+    keys, effects = solver.influence(design.solution)
     index = {k: i for i, k in enumerate(keys)}
     rows = {}
     for s in design.strokes.values():
@@ -150,7 +150,7 @@ def attainment(design: Design) -> Attainment:
             continue
         part = solver.part(s.id)
         # what the lobes add to what a base HDRI gives (the solve's target is the rest)
-        achieved = np.einsum("nc,nc->c", part.mean_row, design.coefficients) + (
+        achieved = np.einsum("nc,nc->c", part.mean_row, design.solution) + (
             np.asarray(s.color, np.float64) - part.target) + design.fine_share(s.id)
         miss = relative_miss(achieved, s.color)
         if miss <= MET:
@@ -185,7 +185,8 @@ def _conflicts(stroke: Stroke, achieved: F64, effects: F64, keys: list) -> tuple
 
 def _limits(design: Design, stroke: Stroke, others: list[str]) -> tuple[Limit, ...]:
     solver = design.solver
-    row = solver.part(stroke.id).mean_row  # (n, 3)
+    n = design.basis.size  # the lobes alone (not a matched light's column)
+    row = solver.part(stroke.id).mean_row[:n]  # (n, 3)
     out: list[Limit] = []
     for c, name in enumerate(_CHANNELS):
         if stroke.color[c] > DARK[c] and row[:, c].max() <= 1e-9 * max(row.max(), 1e-30):
@@ -194,7 +195,7 @@ def _limits(design: Design, stroke: Stroke, others: list[str]) -> tuple[Limit, .
     lum = row @ _LUMINANCE
     for other_id in others:
         other = design.strokes[other_id]
-        ratio = _ratio_limit(design, stroke, lum, other, solver.part(other_id).mean_row)
+        ratio = _ratio_limit(design, stroke, lum, other, solver.part(other_id).mean_row[:n])
         if ratio is not None:
             out.append(ratio)
     if stroke.brush == "specular":

@@ -27,6 +27,7 @@ from envpaint.base.image import BaseMap
 from envpaint.base.layer import FixedLayer, base_projection, projection_under
 from envpaint.base.shading import FixedShading
 from envpaint.errors import StrokeError
+from envpaint.lights import matching
 from envpaint.lights.field import radiance as light_radiance
 from envpaint.lights.placed import PlacedLight, rotated
 from envpaint.lights.placement import place
@@ -79,7 +80,9 @@ class Design:
         self._rotation_operator: tuple[tuple[float, ...], F64] = ((), np.eye(self.basis.size))
         self.base: BaseMap | None = None  # a full-resolution HDRI under the lights
         self.lights: dict[str, PlacedLight] = {}  # placed lights, fixed in the solve
-        self._fixed: dict[tuple[float, ...], FixedShading] = {}
+        self.matched: tuple[str, ...] = ()  # ... but these, whose radiance it solves for
+        self._projections = matching.Projections(self.basis)
+        self._fixed: dict[tuple[Any, ...], FixedShading] = {}
         self._fixed_lock = threading.Lock()
         # refined lights: fine lobes near specular strokes on sharp materials (envpaint/refine)
         self.fine: RefinedSolution | None = None
@@ -112,18 +115,20 @@ class Design:
 
     # -- placed lights -----------------------------------------------------------------
     def add_light(self, light_id: str, light: Light, *, name: str = "",
-                  hidden: bool = False) -> F64:
+                  hidden: bool = False, match: bool = False) -> F64:
         """Add (or replace, by id) a placed light, in the environment's frame, and re-solve:
-        the strokes solve for what the lights do not already give."""
-        self.lights[light_id] = PlacedLight(light, name, hidden)
+        the strokes solve for what the lights do not already give (``match``: and for the
+        light's radiance, lights/matching.py)."""
+        self.lights[light_id] = PlacedLight(light, name, hidden, match)
         return self._lights_changed()
 
     def update_light(self, light_id: str, **changes: Any) -> F64:
-        """Change a light's fields (Light's), ``name`` or ``hidden``, and re-solve."""
+        """Change a light's fields (Light's), ``name``, ``hidden`` or ``match``, and
+        re-solve."""
         if light_id not in self.lights:
             raise StrokeError(f"no light with id {light_id!r}")
         placed = self.lights[light_id]
-        own = {k: changes.pop(k) for k in ("name", "hidden") if k in changes}
+        own = {k: changes.pop(k) for k in ("name", "hidden", "match") if k in changes}
         light = dataclasses.replace(placed.light, **changes) if changes else placed.light
         self.lights[light_id] = dataclasses.replace(placed, light=light, **own)
         return self.coefficients if set(own) <= {"name"} and not changes else (
@@ -153,10 +158,9 @@ class Design:
         self._rebuild()
         return self.coefficients
 
-    def _layer_map(self) -> tuple[BaseMap, F64]:
-        """The map the fixed layer reads (the base, with the lights drawn into it) and the
+    def _layer_map(self, lights: list[Light]) -> tuple[BaseMap, F64]:
+        """The map the fixed layer reads (the base, with ``lights`` drawn into it) and the
         lobes it takes off (the base's projection; none without a base)."""
-        lights = [p.light for p in self.lights.values() if not p.hidden]
         base = self.base
         if not lights:
             assert base is not None
@@ -171,19 +175,23 @@ class Design:
         add_lights(image, lights, base.preset)
         return BaseMap(image, base.preset, source=base.source), self.solver.prior
 
-    def fixed_at(self, angles: F64 | None = None) -> FixedShading | None:
+    def fixed_at(self, angles: F64 | None = None, *, solving: bool = False
+                 ) -> FixedShading | None:
         """The fixed layer's shading (the base's detail and the placed lights) under
         rotation ``angles`` (the design's if None); None when there is neither. Built once
-        per rotation (a few are kept)."""
-        if self.base is None and not any(not p.hidden for p in self.lights.values()):
+        per rotation and lights (a few are kept). ``solving``: without the matched lights
+        (the strokes' targets; the solve finds them)."""
+        lights = tuple((i, p.light) for i, p in self.lights.items()
+                       if not p.hidden and not (solving and i in self.matched))
+        if self.base is None and not lights:
             return None
         angles = self.rotation if angles is None else np.asarray(angles, np.float64)
-        key = tuple(float(a) for a in angles)
+        key = (tuple(float(a) for a in angles), lights)
         with self._fixed_lock:
             if key not in self._fixed:
                 if len(self._fixed) >= 4:
                     self._fixed.pop(next(iter(self._fixed)))
-                image, lobes = self._layer_map()
+                image, lobes = self._layer_map([light for _, light in lights])
                 layer = FixedLayer(image, self.basis, lobes, euler_matrix(angles))
                 self._fixed[key] = FixedShading(self.transfer, layer, self.caster,
                                                 bounces=self.bounces,
@@ -237,6 +245,8 @@ class Design:
     def _contribution(self, stroke: Stroke) -> Contribution | None:
         """The stroke's share of the normal equations (None: it covers nothing); the
         refinement, if any, gets its rows too."""
+        if self.matched != self._matching():
+            self._rebuild()  # the lights were changed in place
         ids, falloff = self.constraints(stroke)
         if len(ids) == 0:
             return None
@@ -246,7 +256,7 @@ class Design:
                              self.basis.rotation_operator(euler_matrix(stroke.rotation)))
         w_brush = brush_weights(rows, self.transfer.front(ids), stroke.brush)
         targets = np.broadcast_to(stroke.color, (len(ids), 3))
-        fixed = self.fixed_at(stroke.rotation)
+        fixed = self.fixed_at(stroke.rotation, solving=True)
         if fixed is not None:  # the lobes are to add what the base does not already give
             targets = targets - fixed.radiance(ids, stroke.eye)
         if self.refinement is not None:
@@ -254,8 +264,14 @@ class Design:
                                 brush=stroke.brush, coarse_rows=rows, targets=targets,
                                 strength=stroke.strength, locked=stroke.locked,
                                 rotation=euler_matrix(stroke.rotation))
+        if self.matched:
+            seen = matching.facing(self.scene.normals[ids], [self.lights[i].light for i in
+                                   self.matched], euler_matrix(stroke.rotation))
+            rows, w_brush = matching.with_columns(rows, w_brush, self._matched_projections(),
+                                                  seen)
         return Contribution.build(rows, targets, falloff, w_brush, self.solver.settings.mode,
-                                  strength=stroke.strength, locked=stroke.locked)
+                                  strength=stroke.strength, locked=stroke.locked,
+                                  extra=len(self.matched))
 
     def add_stroke(self, stroke: Stroke) -> F64:
         """Add (or replace, by id) a stroke and re-solve. Returns the new coefficients."""
@@ -294,9 +310,16 @@ class Design:
             self.refinement.remove(stroke_id)
 
     def _solve(self) -> None:
-        """coefficients (and the refined lights, when a stroke asked for fine lobes)."""
+        """coefficients, the matched lights' radiance (and the refined lights, when a
+        stroke asked for fine lobes)."""
+        if self.matched != self._matching():
+            self._rebuild()  # the lights were changed in place
+            return
         if self.refinement is None or len(self.refinement.active) == 0:
-            self.coefficients, self.fine = self.solver.solve(), None
+            self.solver.extra = matching.radiances(self.lights, self.matched)
+            x, self.fine = self.solver.solve(), None
+            self.coefficients = x[: self.basis.size]
+            matching.apply(self.lights, self.matched, x[self.basis.size :])
             return
         solution = self.refinement.solve(self.solver)
         self.coefficients = solution.coarse
@@ -317,7 +340,25 @@ class Design:
             return np.zeros(3)
         return self.refinement.share(stroke_id, self.fine)
 
+    def _matching(self) -> tuple[str, ...]:
+        """The lights whose radiance is solved for (none with refinement on: not wired)."""
+        if self.refinement is not None:
+            return ()
+        return tuple(i for i, p in self.lights.items() if p.match and not p.hidden)
+
+    def _matched_projections(self) -> F64:
+        """(e, n) the matched lights' lobe projections (lights/matching.py)."""
+        return self._projections.of([self.lights[i].light for i in self.matched])
+
+    @property
+    def solution(self) -> F64:
+        """The solve's unknowns (n + e, 3): the coefficients, then the matched lights'
+        radiance inside."""
+        return np.vstack([self.coefficients, matching.radiances(self.lights, self.matched)])
+
     def _rebuild(self) -> None:
+        self.matched = self._matching()
+        self.solver.extra = matching.radiances(self.lights, self.matched)
         with single_threaded():  # small solves: two BLAS threads only contend
             self.solver.clear()
             if self.refinement is not None:

@@ -1,4 +1,6 @@
-"""Lights as a design holds them: named, hideable, in the environment's frame.
+"""Lights as a design holds them: named, hideable, matched or fixed, in the environment's
+frame. ``match``: the solve finds the light's radiance (lights/matching.py); else it is
+fixed and the strokes solve for the rest.
 
 A design's rotation R turns the whole map, placed lights included, so a light is kept at
 R^T of where it shows; ``rotated`` is that rigid turn of a light (centre and roll).
@@ -22,6 +24,7 @@ class PlacedLight:
     light: Light  # in the environment's frame
     name: str = ""
     hidden: bool = False
+    match: bool = False
 
 
 def rotated(light: Light, rotation: F64) -> Light:

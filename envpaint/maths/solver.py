@@ -26,6 +26,12 @@ linear colour c_i (3,) and a falloff weight w_i. Two formulations (docs/solver.m
     Wbar = sum_k s_k (sum_i w_i W_i / M_k) / sum_k s_k, with s the data term's mean eigenvalue
     (locks left out), so kappa is dimensionless.
 
+Unknowns after the n lobes (``LightingSolver.extra``: placed lights whose radiance is
+solved, lights/matching.py) are columns like the lobes' with brush weight 0, regularised
+towards their ``extra`` prior by ``EXTRA`` times the floor's weight: the strokes decide them
+before the lobes leave their prior, and one no stroke sees keeps its prior. They are left
+out of the data's scale s.
+
 Each stroke's contribution to the normal equations is kept, so adding a stroke costs only
 its own rows and deleting or editing one never accumulates round-off.
 """
@@ -53,6 +59,8 @@ DEFAULT_KAPPA: dict[str, float] = {"paper": 1e-4, "prior": 1e-2}
 FLATNESS = 0.3
 #: prior mode: a locked stroke's mean-colour term counts this many times
 LOCK = 1e3
+#: prior mode: the extra unknowns' regulariser relative to a lobe's floor (module docstring)
+EXTRA = 1e-3
 
 
 @dataclass(frozen=True)
@@ -106,10 +114,11 @@ class Contribution:
 
     @classmethod
     def build(cls, rows: F64, targets: F64, falloff: F64, w_brush: F64, mode: Mode, *,
-              strength: float = 1.0, locked: bool = False) -> Contribution:
+              strength: float = 1.0, locked: bool = False, extra: int = 0) -> Contribution:
         """rows (m, n, 3), targets (m, 3), falloff (m,), w_brush (m, n).
 
         strength and locked act in prior mode only; paper mode is eq. 11 as printed.
+        ``extra``: the last columns that are not lobes, left out of the trace.
         """
         falloff = np.asarray(falloff, dtype=np.float64)
         mass = float(falloff.sum())
@@ -131,8 +140,9 @@ class Contribution:
                             for c in channels])
         moment = np.einsum("mnc,m,mc->nc", rows, w, targets) + mean_weight * mean_row * target
         # trace of the unlocked hessian, averaged over channels
-        trace = float(np.einsum("mnc,m->", rows**2, w) / 3
-                      + (1.0 - FLATNESS) * np.sum(mean_row**2) / 3)
+        lobes = rows.shape[1] - extra
+        trace = float(np.einsum("mnc,m->", rows[:, :lobes] ** 2, w) / 3
+                      + (1.0 - FLATNESS) * np.sum(mean_row[:lobes] ** 2) / 3)
         strength = float(strength)
         return cls(strength * hessian, strength * moment,
                    strength * (falloff @ w_brush) / mass, strength, mean_row, target,
@@ -154,12 +164,23 @@ class LightingSolver:
         self.n = n_lights
         self.settings = settings or SolverSettings()
         self.prior = np.full((n_lights, 3), 0.0)
+        #: priors (e, 3) of the unknowns after the lobes (module docstring); set it before
+        #: adding parts with e extra columns
+        self.extra = np.zeros((0, 3))
         self._parts: dict[Hashable, Contribution] = {}
         self._zeros: NDArray[np.bool_] | None = None
         self._total = self._empty()
 
+    @property
+    def size(self) -> int:
+        """The unknowns: the n lobes, then the extra ones."""
+        return self.n + len(self.extra)
+
+    def _priors(self) -> F64:
+        return np.vstack([self.prior, self.extra]) if len(self.extra) else self.prior
+
     def _empty(self) -> Contribution:
-        n = self.n
+        n = self.size
         return Contribution(np.zeros((1, n, n)), np.zeros((n, 3)), np.zeros(n), 0.0,
                             np.zeros((n, 3)), np.zeros(3))
 
@@ -195,19 +216,23 @@ class LightingSolver:
         h = t.hessian / t.mass
         scale = max(t.trace / (t.mass * self.n), 1e-30)
         reg = float(s.kappa or 0.0) * scale * (t.weight / t.mass + s.floor) ** 2
-        return h + np.diag(reg), t.moment / t.mass + reg[:, None] * self.prior
+        reg[self.n :] *= EXTRA
+        return h + np.diag(reg), t.moment / t.mass + reg[:, None] * self._priors()
 
     def solve(self) -> F64:
-        """Light coefficients (n, 3). With no strokes this is the prior (black in paper mode)."""
+        """Light coefficients (n, 3), then the extra unknowns (e, 3). With no strokes this is
+        the prior (black in paper mode)."""
         t, s = self._total, self.settings
         if t.mass == 0:
-            return np.zeros((self.n, 3)) if s.mode == "paper" else self.prior.copy()
+            return np.zeros((self.size, 3)) if s.mode == "paper" else self._priors().copy()
         if s.mode == "paper":
             reg = float(s.kappa or 0.0) * t.weight**2
             return self._per_channel(t.hessian + np.diag(reg), t.moment,
                                      lambda a, b, _: _min_norm(a, b))
         a, b = self.system()
         zeros = self._zeros  # the last solution's active set: a warm start for this one
+        if zeros is not None and len(zeros) != self.size:
+            zeros = None
 
         def bounded(a: F64, b: F64, channels: slice) -> F64:
             return solve_nonnegative(a, b, start=None if zeros is None else zeros[:, channels])
@@ -217,7 +242,7 @@ class LightingSolver:
         return x
 
     def influence(self, x: F64) -> tuple[list[Hashable], F64]:
-        """What each term does to each stroke's colour at the solution x (n, 3): (keys, E)
+        """What each term does to each stroke's colour at the solution x (size, 3): (keys, E)
         with E (K + 1, K, 3). E[b, a] is how much stroke a's mean colour Tbar_a.x would
         drop if stroke b's term were taken out, the rest (the active set, the normalisation)
         kept: with A the system matrix on the free lights F (x > 0), H_b and m_b b's share
@@ -238,7 +263,7 @@ class LightingSolver:
         if s.mode == "paper":
             a, norm, prior = t.hessian + np.diag(float(s.kappa or 0.0) * t.weight**2), 1.0, 0 * x
         else:
-            (a, _), norm, prior = self.system(), t.mass, self.prior
+            (a, _), norm, prior = self.system(), t.mass, self._priors()
         reg = np.diag(a[0]) - np.diag(t.hessian[0]) / norm
         rows = np.stack([p.mean_row for p in parts])  # (K, n, 3)
         solve = _min_norm if s.mode == "paper" else _spd_solve
