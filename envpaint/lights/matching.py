@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,9 +36,19 @@ from envpaint.io.envmap import preset_directions, preset_solid_angles
 from envpaint.lights.placed import PlacedLight, rotated
 from envpaint.lights.raster import bounding_radius, rasterise
 from envpaint.lights.shapes import MAX_INTENSITY, Light
-from envpaint.maths.srbf import SRBFBasis
 
 F64 = NDArray[np.float64]
+
+
+class Basis(Protocol):
+    """What a projection needs of a lobe basis (maths/srbf.SRBFBasis; envpaint.lights sits
+    below maths, tests/test_architecture.py)."""
+
+    @property
+    def size(self) -> int: ...
+
+    def project(self, dirs: F64, solid_angles: F64, values: F64) -> F64: ...
+
 #: width of the lat-long the projection integrates the light's coverage on
 PROJECTION_WIDTH = 1024
 #: a solved radiance within this relative change of the light's keeps the light as it is
@@ -50,7 +61,7 @@ def unit(light: Light) -> Light:
     return dataclasses.replace(light, colour=(1.0, 1.0, 1.0), intensity=1.0)
 
 
-def projection(light: Light, basis: SRBFBasis, width: int = PROJECTION_WIDTH) -> F64:
+def projection(light: Light, basis: Basis, width: int = PROJECTION_WIDTH) -> F64:
     """p (n,): the L2 lobe projection of the light's coverage (its radiance per unit k), in
     the light's own frame (the environment's, for a design's light)."""
     height = width // 2
@@ -102,7 +113,7 @@ def with_radiance(light: Light, radiance: F64) -> Light:
 class Projections:
     """The lobe projections of lights, kept per shape (their radiance aside): (e, n)."""
 
-    def __init__(self, basis: SRBFBasis, keep: int = 16) -> None:
+    def __init__(self, basis: Basis, keep: int = 16) -> None:
         self.basis, self.keep = basis, keep
         self._kept: dict[Light, F64] = {}
 
