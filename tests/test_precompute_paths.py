@@ -8,12 +8,16 @@ the products in vertex order, and the reduceat glossy sums against np.add.at.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from unittest import mock
 
 import numpy as np
 import scipy.sparse as sp
 
+from envpaint.materials import tables
+from envpaint.materials.analytic import Phong, Ward
 from envpaint.materials.brdf import GGX
+from envpaint.materials.plastic import RoughPlastic
 from envpaint.materials.tables import clamped_cosine, clamped_cosine_table
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute import diffuse
@@ -90,12 +94,15 @@ def test_morton_ordered_bounces_are_the_same_bits():
 
 
 def test_glossy_table_sums_are_those_of_np_add_at():
+    """Also the BRDF fed arrays stored by coordinate: the same bits for every kind."""
     from envpaint.materials import tables
 
-    material, sharpness = GGX(alpha=0.3, kind="metal"), SRBFBasis.icosahedral(42).sharpness
-    fast = tables.build_glossy_table(material, sharpness, chunk=16).values
-    plain = _table_by_add_at(material, sharpness)
-    exact(fast, plain)
+    wide = 4.0  # wider lobes than 42 lights have: smaller tables for the other kinds
+    for material, sharpness in ((GGX(alpha=0.3, kind="metal"), SRBFBasis.icosahedral(42).sharpness),
+                                (GGX(alpha=0.5), wide), (Phong(exponent=40.0), wide),
+                                (Ward(alpha=0.2), wide), (RoughPlastic(alpha=0.4), wide)):
+        fast = tables.build_glossy_table(material, sharpness, chunk=16).values
+        exact(fast, _table_by_add_at(material, sharpness))
 
 
 def _table_by_add_at(material, sharpness):
@@ -118,3 +125,26 @@ def _table_by_add_at(material, sharpness):
     np.add.at(out, mi, np.moveaxis(f * w[ki][None, :, None], 1, 0))
     grid = out.reshape(n_xi, n_phi, n_o, c).transpose(3, 2, 0, 1)
     return np.ascontiguousarray(grid, dtype=np.float32)
+
+
+def test_objects_that_share_a_material_share_its_table():
+    from envpaint.precompute import pipeline
+    from envpaint.scene import Scene
+
+    box, ground = small_scene().objects
+    metal = GGX(alpha=0.4, kind="metal")
+    scene = Scene((replace(box, material=metal), replace(ground, material=GGX(alpha=0.4,
+                                                                              kind="metal"))))
+    basis = SRBFBasis.icosahedral(42)
+    built = []
+
+    def counted(material, sharpness):
+        built.append(material)
+        return tables.build_glossy_table(material, sharpness)
+
+    with mock.patch.object(pipeline, "build_glossy_table", counted):
+        transfer = pipeline.precompute(scene, basis, samples=16, bounces=0)
+    assert len(built) == 1  # equal materials (by Material.key) built once
+    first, second = transfer.tables
+    exact(second.values, first.values)
+    exact(first.values, tables.build_glossy_table(metal, basis.sharpness).values)

@@ -158,7 +158,7 @@ def table_shape(sharpness: float, brdf_width: float | None = None
     return 24, n_xi, n_phi, theta_max
 
 
-def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48) -> GlossyTable:
+def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 8) -> GlossyTable:
     """Tabulate every glossy component of a material for lobes of the given sharpness."""
     n_o, n_xi, n_phi, theta_max = table_shape(sharpness, material.angular_width())
     pts, w = _cap_quadrature(sharpness, 24, 48)
@@ -170,12 +170,16 @@ def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 48)
     axes = axes.reshape(-1, 3)
     c = len(material.lobe_colours)
     out = np.empty((len(axes), n_o, c))
+    wo_by_coordinate = np.moveaxis(np.ascontiguousarray(wo.T)[:, :, None], 0, -1)
 
     def fill(s: int) -> None:
         wi = np.einsum("mij,kj->mki", _frame_to(axes[s : s + chunk]), pts)  # (m, K, 3)
         # only cap points above the horizon contribute: evaluate the BRDF on those alone
         mi, ki = np.nonzero(wi[..., 2] > 0)
-        f = material.glossy_parts(wi[mi, ki][None], wo[:, None, :])  # (n_o, P, C)
+        # (1, P, 3) and (n_o, 1, 3) views of arrays stored by coordinate, so that the BRDF's
+        # sums over the last axis add whole planes (twice as fast, the same bits)
+        by_coordinate = np.ascontiguousarray(wi[mi, ki].T)[:, None, :]
+        f = material.glossy_parts(np.moveaxis(by_coordinate, 0, -1), wo_by_coordinate)
         weighted = f * w[ki][None, :, None]
         # (P, n_o, C) summed by entry, in order (as np.add.at, faster); mi is ascending
         counts = np.bincount(mi, minlength=len(wi))

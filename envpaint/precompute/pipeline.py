@@ -4,6 +4,7 @@ glossy tables, cached."""
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
 from concurrent.futures import ThreadPoolExecutor
 
@@ -54,9 +55,11 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
     (envpaint.precompute.progress).
     """
     key = transfer_key(scene, basis, samples)
-    # the glossy tables (a fixed cost per material) build beside the rays when threads allow
+    # the glossy tables (a fixed cost per material, built once for objects that share one)
+    # build beside the rays when threads allow
     pool = ThreadPoolExecutor(1) if (threads or default_threads()) > 1 else None
-    tables_of = [(o.material, basis.sharpness, cache) for o in scene.objects]
+    materials, which = unique_materials(scene)
+    tables_of = [(m, basis.sharpness, cache) for m in materials]
     pending = [pool.submit(object_tables, *a) for a in tables_of] if pool else []
     loaded = cached_direct(scene, basis, samples, key, cache)
     if loaded is None:
@@ -79,10 +82,11 @@ def precompute(scene: Scene, basis: SRBFBasis, *, samples: int = 256,
     if bounces > 0:
         diffuse = bounced(scene, samples, diffuse, blocked, hits, bounces, key, cache, s)
     if pool is None:
-        tables = [object_tables(*a) for a in tables_of]
+        built = [object_tables(*a) for a in tables_of]
     else:
-        tables = [p.result() for p in pending]
+        built = [p.result() for p in pending]
         pool.shutdown()
+    tables = [built[i] for i in which]
     return SceneTransfer(scene, basis, diffuse, tables, blocked=blocked, samples=samples,
                          hits=hits if bounces > 0 else None)
 
@@ -120,6 +124,21 @@ def bounced(scene: Scene, samples: int, direct: NDArray[np.float32],
     if cache:
         cache.put(bounce_key, out)
     return out
+
+
+def unique_materials(scene: Scene) -> tuple[list[Material], list[int]]:
+    """The scene's materials once each, by what their tables depend on (Material.key, as
+    the tables' cache keys), and each object's index among them."""
+    index: dict[str, int] = {}
+    materials: list[Material] = []
+    which = []
+    for o in scene.objects:
+        key = json.dumps(o.material.key(), sort_keys=True, default=str)
+        if key not in index:
+            index[key] = len(materials)
+            materials.append(o.material)
+        which.append(index[key])
+    return materials, which
 
 
 def object_tables(material: Material, sharpness: float, cache: ArrayCache | None
