@@ -167,12 +167,15 @@ class FineTransfer:
         return out
 
     def _sharp(self, tables: list[GlossyTable], reach: float) -> NDArray[np.bool_]:
-        """(C,) whether each glossy component is below 1e-2 of its peak ``reach`` radians
-        from the mirror direction (seen along the normal): only those are cut at the reach."""
+        """(C,) whether each glossy component is below 1e-2 of the material's peak (all
+        components at the mirror direction, seen along the normal) ``reach`` radians from
+        the mirror direction: only those are cut at the reach. Against the material's peak,
+        not the component's own: a metal's Fresnel part is nil at its own peak and would
+        count as broad (its pairs beyond the reach add 1e-6 of a row, at twice the pairs)."""
         one = np.ones(1)
-        peak = sum(t.lookup(one, one, one)[0] for t in tables)
+        peak = float(np.sum(sum(t.lookup(one, one, one)[0] for t in tables)))
         off = sum(t.lookup(one, np.cos(min(reach, np.pi / 2)) * one, one)[0] for t in tables)
-        return np.asarray(off <= 1e-2 * np.maximum(peak, 1e-300))
+        return np.asarray(off <= 1e-2 * max(peak, 1e-300))
 
     @staticmethod
     def _glossy(out: F64, pairs: tuple[NDArray[np.intp], ...], components: NDArray[np.bool_],
