@@ -40,7 +40,7 @@ from envpaint.precompute.raycast import RayCaster
 from envpaint.refine.blocks import weighted_rows
 from envpaint.refine.lobes import FineLevel, asked_lobes, material_width, refinable, scene_level
 from envpaint.refine.rows import FineTransfer
-from envpaint.refine.totals import Totals, nonzero_columns
+from envpaint.refine.totals import Totals, is_grey, nonzero_columns
 from envpaint.scene import Scene
 from envpaint.transfer import SceneTransfer
 
@@ -65,12 +65,16 @@ class _Stroke:
     asks: I64  # positions in Refinement.index this stroke asked for
     fine: F64  # (m, known, 3) rows for index positions [0, known)
     counted: int = -1  # fine positions [0, counted) in the totals; -1: not in them
-    # weighted rows (blocks.py) of the coarse columns and of the counted fine ones, the
-    # values, and the counted fine positions whose rows are not all zero
+    # weighted rows (blocks.py) of the coarse columns and of the counted fine positions
+    # whose rows are not all zero (``reached``), the values, whether every row is grey, and
+    # the hessian diagonal and brush weight added for each counted position
     coarse_w: F64 | None = None
     fine_w: F64 | None = None
     values: F64 | None = None
     reached: I64 | None = None
+    grey: bool = True
+    trace: F64 | None = None
+    weight: F64 | None = None
     peak: F64 | None = None  # (m,) each vertex's largest fine row over the lobes asked
 
     @property
@@ -218,39 +222,42 @@ class Refinement:
 
     def _count(self, s: _Stroke, sign: float = 1.0) -> None:
         """Adds the stroke's fine positions not yet counted to the totals (sign -1: takes
-        every counted one out). Weighted rows are separable by columns (blocks.py), so only
-        the new columns are weighted; the counted ones are kept."""
+        every counted one out, as it was added). Weighted rows are separable by columns
+        (blocks.py), so only the new columns are weighted; the counted ones are kept, over
+        the positions their rows reach only."""
         assert self._totals is not None
         if sign < 0:
-            if s.coarse_w is not None and s.fine_w is not None and s.counted > 0:
-                assert s.values is not None and s.reached is not None
+            if s.coarse_w is not None and s.counted > 0:
+                assert s.fine_w is not None and s.reached is not None and s.values is not None
+                assert s.trace is not None and s.weight is not None
                 self._totals.add(s.coarse_w, s.fine_w[:, :0], np.zeros(0, np.int64),
-                                 s.fine_w[:, s.reached], s.reached, s.values, -1.0)
-                x = weighted_rows(s.fine[:, : s.counted], s.targets, s.falloff,
-                                  strength=s.strength, locked=s.locked)
-                every = np.arange(s.counted)
-                self._totals.add_diagonal(every, x.trace, self._brush_weight(
-                    s, every, s.fine[:, : s.counted]), -1.0)
+                                 s.fine_w, s.reached, s.values, -1.0, grey=s.grey)
+                self._totals.add_diagonal(np.arange(s.counted), s.trace, s.weight, -1.0)
             s.counted, s.coarse_w, s.fine_w, s.values, s.reached = -1, None, None, None, None
             return
         if s.coarse_w is None:
             x = weighted_rows(s.coarse, s.targets, s.falloff, strength=s.strength,
                               locked=s.locked)
-            s.coarse_w, s.values = x.rows, x.values
+            s.coarse_w, s.values, s.grey = x.rows, x.values, is_grey(x.rows)
             s.fine_w, s.reached, s.counted = x.rows[:, :0], np.zeros(0, np.int64), 0
+            s.trace, s.weight = np.zeros(0), np.zeros(0)
         start = s.counted
         if start >= s.known:
             return
         assert s.fine_w is not None and s.reached is not None and s.values is not None
+        assert s.trace is not None and s.weight is not None
         x = weighted_rows(s.fine[:, start:], s.targets, s.falloff, strength=s.strength,
                           locked=s.locked)
+        keep = nonzero_columns(x.rows)
+        new, at = x.rows[:, keep], start + keep
+        s.grey = s.grey and is_grey(new)
+        self._totals.add(s.coarse_w, s.fine_w, s.reached, new, at, s.values, grey=s.grey)
         positions = np.arange(start, s.known)
-        self._totals.add(s.coarse_w, s.fine_w[:, s.reached], s.reached, x.rows, positions,
-                         s.values)
-        self._totals.add_diagonal(positions, x.trace,
-                                  self._brush_weight(s, positions, s.fine[:, start:]))
-        s.fine_w = np.concatenate([s.fine_w, x.rows], axis=1)
-        s.reached = np.concatenate([s.reached, start + nonzero_columns(x.rows)])
+        weight = self._brush_weight(s, positions, s.fine[:, start:])
+        self._totals.add_diagonal(positions, x.trace, weight)
+        s.trace, s.weight = np.concatenate([s.trace, x.trace]), np.concatenate([s.weight, weight])
+        s.fine_w = np.concatenate([s.fine_w, new], axis=1)
+        s.reached = np.concatenate([s.reached, at])
         s.counted = s.known
 
     def _sync(self, n: int) -> Totals:
@@ -397,8 +404,8 @@ class _Joint:
                 except np.linalg.LinAlgError:
                     break
             new = free & (x > 0)
-            if len(i):
-                new[i] = a[np.ix_(where[i], where[f])] @ x[f] - b[i] < -tol
+            if len(i):  # the duals: one product with the live matrix (x is 0 off f)
+                new[i] = (a @ x[at])[where[i]] - b[i] < -tol
             if np.array_equal(new, free) and x.min() >= 0:
                 self.steps += step + 1
                 return x

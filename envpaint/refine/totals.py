@@ -52,21 +52,20 @@ class Totals:
         self.trace[at] += sign * trace
 
     def add(self, coarse: F64, old: F64, old_at: I64, new: F64, new_at: I64, values: F64,
-            sign: float = 1.0) -> None:
+            sign: float = 1.0, *, grey: bool | None = None) -> None:
         """Adds sign x one stroke's share for the fine positions ``new_at`` (f,), whose
         weighted rows are ``new`` (r, f, 3), given its coarse rows (r, n, 3) and the rows
         ``old`` (r, o, 3) of positions ``old_at`` (o,) counted before (their cross terms with
-        the new ones) and values (r, 3). Columns of zeros add nothing and are skipped."""
-        grey = is_grey(coarse) and is_grey(old) and is_grey(new)
+        the new ones) and values (r, 3). Columns of zeros add nothing: the caller leaves
+        them out (``nonzero_columns``). ``grey``: whether all the rows are (is_grey), if the
+        caller knows."""
+        if grey is None:
+            grey = is_grey(coarse) and is_grey(old) and is_grey(new)
         self.reserve(int(max(new_at.max(initial=-1), old_at.max(initial=-1))) + 1,
                      1 if grey else 3)
-        keep = nonzero_columns(new)
-        new, new_at = new[:, keep], new_at[keep]
         if len(new_at) == 0:
             return
         self.moment[new_at] += sign * np.einsum("rfc,rc->fc", new, values)
-        keep = nonzero_columns(old)
-        old, old_at = old[:, keep], old_at[keep]
         for c in range(self.channels):
             k = 0 if grey else c
             f = new[..., k]
