@@ -18,25 +18,47 @@ own 2K directions and blocked bits (P_k the power of the texels nearest w_k).
 ``unoccluded`` is E(n_x) of F_R (the lobes' part exactly, materials/tables.clamped_cosine).
 A Lambertian vertex's radiance is albedo / pi * I.
 
-Glossy, per component p of the vertex's material (prefilter.py), ``peaks`` the samples
-above with their occlusion bits (the same rays):
+Glossy. The lobes' glossy part cancels through the transfer's own glossy rows, as the
+diffuse part cancels through D: the layer's glossy part is B's, minus the transfer's
+glossy part for q (its bounce included, transfer.radiance_parts), plus what B's diffuse
+light sends a glossy receiver from the surfaces around it,
 
-    sampled:                    s_p = colour_p (a_p(n . w_o) Ftilde'_p(r) v(x, r)
+    glossy(x, w_o) = sum_p s_p(B) - T_glossy(q)(x, w_o)
+                   + (4 pi / 2K) sum_(k blocked) sum_p f_p(w_k, w_o) cos_k colour_p
+                                                   (rho_h / pi) Ibar_h
+
+so lobes plus layer give T_glossy(L - q) + s(B) + that bounce: unpainted (L = q) the
+glossy view is B's own, with no quadrature error of the lobes left (the sunset GGX bunny
+was 12-14 % off Mitsuba, and negative where the sun does not reach, while F_R's own
+split-sum cancelled the lobes). Ibar_h = bounce(I_h(B)) = I_h + D_h q is B's irradiance at
+the blocked direction's hit, interpolated by its barycentrics (precompute/bounce.py
+hit_corners, record_pairs); Sloan et al. 2002's interreflected transfer, as
+transfer._bounced_glossy does for the lobes, with B's diffuse light instead of D's. It is
+carried only where the transfer keeps the hits (bounces > 0). Per component p of the
+vertex's material (prefilter.py), ``peaks`` the samples above with their occlusion bits
+(the same rays):
+
+    sampled:                    s_p = colour_p (a_p(n . w_o) Btilde'_p(r) v(x, r)
                                       + sum_s (1 - blocked_xs) f_p(d_s, w_o) cos P_s)
-    narrow (sigma_p <= BROAD):  s_p = colour_p a_p(n . w_o) Ftilde_p(r) v(x, r)
-    broad:                      s_p = colour_p a_p(n . w_o) I_x / pi
+    narrow (sigma_p <= BROAD):  s_p = colour_p a_p(n . w_o) Btilde_p(r) v(x, r)
+    broad:                      s_p = colour_p a_p(n . w_o) I_x(B) / pi
 
-r is w_o mirrored about n, Ftilde_p F_R blurred by sigma_p (the split-sum), Ftilde'_p the
-same without the peak texels, and v the open fraction of the vertex's precompute
-directions around r, weighted by exp(lam_v (w . r - 1)) with lam_v = min(1 / sigma_p^2,
-VIS_SHARPNESS). A broad component sees F_R like a diffuse surface (exact for a
-Lambertian one). The rule: a component light-samples the peaks when its lobe is at least
-as wide as the samples' spacing (sigma_p >= SPACING x spacing; below it the 256 point
-lights would show as dots, and the split-sum of a lobe that narrow is the better
-estimate) and at most SAMPLED_BROAD wide (not a dielectric's diffuse base, a lobe about n).
-Measured on a GGX metal sphere against the exact integral (docs/base.md, "Glossy"): the
-split-sum is 22-390 % off, the sampled peaks 0.3-7 %. Limits: glossy light of F_R does not
-bounce; a material with roughness levels uses its levels' mean tables and widths.
+r is w_o mirrored about n, Btilde_p B blurred by sigma_p (the split-sum), Btilde'_p the
+same without the peak texels, I_x(B) B's irradiance without bounces (the bounce is the
+sum above), and v the open fraction of the vertex's precompute directions around r,
+weighted by exp(lam_v (w . r - 1)) with lam_v = min(1 / sigma_p^2, VIS_SHARPNESS). A broad
+component sees B like a diffuse surface (exact for a Lambertian one). The rule: a
+component light-samples the peaks when its lobe is at least as wide as the samples'
+spacing (sigma_p >= SPACING x spacing; below it the 256 point lights would show as dots,
+and the split-sum of a lobe that narrow is the better estimate) and at most SAMPLED_BROAD
+wide (not a dielectric's diffuse base, a lobe about n). Measured on a GGX metal sphere
+against the exact integral (docs/base.md, "Glossy"): the split-sum is 22-390 % off, the
+sampled peaks 0.3-7 %. Cost: T_glossy(q) is a second glossy transfer evaluation, so
+``glossy`` costs about one ``transfer.radiance`` more (``base_radiance`` leaves it out
+for a caller that shades the lobes with L - q). Limits: glossy light of B reaching
+another surface is not carried (glossy to diffuse, glossy to glossy); a material with
+roughness levels uses its levels' mean tables and widths for s_p (the bounce uses its
+levels, as the transfer does).
 """
 
 from __future__ import annotations
@@ -56,8 +78,8 @@ from envpaint.cores import default_threads
 from envpaint.io.envmap import preset_directions, sample_preset
 from envpaint.materials.brdf import Material, colours_at
 from envpaint.materials.tables import clamped_cosine
-from envpaint.maths.sphere import fibonacci_sphere
-from envpaint.precompute.bounce import interreflect, vertex_albedo
+from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
+from envpaint.precompute.bounce import hit_corners, interreflect, record_pairs, vertex_albedo
 from envpaint.precompute.diffuse import RAY_OFFSET
 from envpaint.precompute.raycast import RayCaster
 from envpaint.transfer import SceneTransfer
@@ -75,6 +97,16 @@ CHUNK = 4096
 SPACING = 1.0
 #: light-sample the peaks at all (tests turn it off to show what the peaks are for)
 SAMPLED = True
+#: the lobes' glossy part cancels through the transfer's own glossy rows: the layer's
+#: glossy part is that of B minus T_glossy(q) (tests turn it off: F_R's own split-sum and
+#: peaks, which left the sunset GGX bunny 12-14 % off Mitsuba)
+THROUGH_TRANSFER = True
+#: a glossy receiver's blocked directions bring the hit point's diffuse light of B (tests
+#: turn it off: a GGX bunny then mirrors a black ground, 24.8 % off under a placed light)
+GLOSSY_BOUNCE = True
+#: a narrow component's map is seen through the transfer's kind of visible fraction, the
+#: open share of f_p cos B over the precompute directions (off: a Gaussian about r)
+VISIBLE_BY_BRDF = True
 #: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
 #: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
 SAMPLED_BROAD = 0.6
@@ -90,13 +122,17 @@ class FixedShading:
 
     irradiance (N, 3) float32: I_x, bounces included; diffuse (N, 3): albedo / pi I_x;
     unoccluded (N, 3): E(n_x), the irradiance were nothing in the way (``unoccluded_at``
-    for any normal).
-    Per scene object (None where it has no glossy part): ``glossy_maps`` the blurred F_R
+    for any normal); base_irradiance (N, 3) float32: I_x(B) without bounces (what a broad
+    component reads). The lobes' part q is ``layer.lobes`` (n, 3), in the frame of the
+    design's displayed lights.
+    Per scene object (None where it has no glossy part): ``glossy_maps`` the blurred B
     per narrow component, (C, h, w, 3) float32 in the Mitsuba layout (zeros for broad
     components; without the peak texels for sampled ones), ``albedo_tables`` (C, 64) a_p,
     ``narrow`` (C,) bool (True for every sampled one), ``sampled`` (C,) bool and
     ``vis_sharpness`` (C,) lam_v. ``peaks`` (base/peaks.SampledPeaks): the samples, their
     world directions, powers and per-vertex blocked bits; None when no component samples.
+    ``through_transfer`` False (THROUGH_TRANSFER off when built): the old definition, maps
+    and broad part of F_R, no T_glossy(q) and no bounce.
     """
 
     def __init__(self, transfer: SceneTransfer, layer: FixedLayer, caster: RayCaster, *,
@@ -104,6 +140,8 @@ class FixedShading:
         self.transfer, self.layer = transfer, layer
         scene = transfer.scene
         base = self._base_irradiance(caster)  # float64: it cancels against D q
+        self.through_transfer = THROUGH_TRANSFER
+        self.base_irradiance = base.astype(np.float32)
         albedo = vertex_albedo(scene)
         if bounces and bounce_matrix is not None:
             direct = base.astype(np.float32)
@@ -112,6 +150,9 @@ class FixedShading:
             base = base + (total - direct)  # the bounced light alone, in float32
         self.irradiance = np.ascontiguousarray(base - self._lobe_irradiance(), np.float32)
         self.diffuse = (albedo / np.pi * self.irradiance).astype(np.float32)
+        # what a blocked direction of a glossy receiver brings: rho_h / pi Ibar_h
+        bounced = transfer.hits is not None and GLOSSY_BOUNCE and self.through_transfer
+        self._hit_radiance = (albedo / np.pi * base).astype(np.float32) if bounced else None
         self.glossy_maps: list[F32 | None] = []
         self.albedo_tables: list[F32 | None] = []
         self.narrow: list[NDArray[np.bool_] | None] = []
@@ -146,12 +187,15 @@ class FixedShading:
         self.peaks: SampledPeaks | None = samples if any_sampled else None
 
     def _glossy_raster(self, *, without_peaks: bool) -> F32:
-        """F_R as the glossy maps' 512 x 256 Mitsuba lat-long, with or without the peak
-        texels (the sampled part)."""
+        """B (F_R when not ``through_transfer``) as the glossy maps' 512 x 256 Mitsuba
+        lat-long, with or without the peak texels (the sampled part)."""
         w, h = GLOSSY_WIDTH, GLOSSY_WIDTH // 2
-        raster = self.layer.raster(w, h, "mitsuba", reduced=2 * GLOSSY_WIDTH)
+        dirs = preset_directions("mitsuba", w, h)
+        if self.through_transfer:
+            raster = self.layer.base.reduced(2 * GLOSSY_WIDTH).evaluate(dirs, self.layer.rotation)
+        else:
+            raster = self.layer.raster(w, h, "mitsuba", reduced=2 * GLOSSY_WIDTH)
         if without_peaks:
-            dirs = preset_directions("mitsuba", w, h)
             raster = raster - self._peak_image.evaluate(dirs, self.layer.rotation)
         return raster
 
@@ -174,6 +218,10 @@ class FixedShading:
         q_dirs, q_power = _cells(world[rest], size[rest], power[rest],
                                  fibonacci_sphere(UNOCCLUDED_CELLS))
         _, k_power = _cells(world[rest], size[rest], power[rest], t.directions)
+        # B's power nearest each precompute direction, without and with the peaks: the
+        # weights of a glossy component's visible fraction
+        self._direction_power = {True: k_power,
+                                 False: _cells(world, size, power, t.directions)[1]}
         # the unoccluded quadrature: the rest's cells and the peak texels, one set
         self._open = (np.vstack([q_dirs, p_dirs]), np.vstack([q_power, p_power]))
         k_dirs32, k_power32 = t.directions.astype(np.float32), k_power.astype(np.float32)
@@ -219,10 +267,13 @@ class FixedShading:
 
     def _lobe_irradiance(self) -> F64:
         """D q (N, 3): the lobes' part of F_R through the transfer's own D (bounced)."""
+        return self._lobe_irradiance_at(np.arange(self.transfer.scene.n_vertices))
+
+    def _lobe_irradiance_at(self, ids: I64) -> F64:
         t, q = self.transfer, self.layer.lobes
         if t.diffuse_rgb is not None:
-            return np.einsum("njc,jc->nc", t.diffuse_rgb, q)
-        return t.diffuse.astype(np.float64) @ q
+            return np.einsum("njc,jc->nc", t.diffuse_rgb[ids], q)
+        return t.diffuse[ids].astype(np.float64) @ q
 
     # -- glossy -----------------------------------------------------------------------
     def radiance(self, ids: I64, eye: F64) -> F64:
@@ -230,8 +281,17 @@ class FixedShading:
         ids = np.asarray(ids, np.int64)
         return self.diffuse[ids].astype(np.float64) + self.glossy(ids, eye)
 
-    def glossy(self, ids: I64, eye: F64) -> F64:
-        """The glossy part (m, 3) of ``radiance``: zero on Lambertian objects."""
+    def base_radiance(self, ids: I64, eye: F64) -> F64:
+        """B's own radiance (m, 3): ``radiance`` plus the transfer's for q, without
+        computing it (the caller shades the lobes with L - q: the same sum, at about
+        half the cost)."""
+        ids = np.asarray(ids, np.int64)
+        lobes = self._lobe_irradiance_at(ids) * vertex_albedo(self.transfer.scene)[ids] / np.pi
+        return self.diffuse[ids] + lobes + self.glossy(ids, eye, lobes=False)
+
+    def glossy(self, ids: I64, eye: F64, *, lobes: bool = True) -> F64:
+        """The glossy part (m, 3) of ``radiance``: zero on Lambertian objects. ``lobes``
+        False leaves out - T_glossy(q) (``base_radiance``'s glossy part)."""
         ids = np.asarray(ids, np.int64)
         scene, out = self.transfer.scene, np.zeros((len(ids), 3))
         objects = scene.vertex_object[ids]
@@ -243,12 +303,13 @@ class FixedShading:
             pieces = [sel[s : s + CHUNK] for s in range(0, len(sel), CHUNK)]
             with ThreadPoolExecutor(default_threads()) as pool:
                 for part, value in zip(pieces, pool.map(
-                        lambda p, k=int(k): self._glossy_object(k, ids[p], eye), pieces),
+                        lambda p, k=int(k): self._glossy_object(k, ids[p], eye, lobes),
+                        pieces),
                         strict=True):
                     out[part] = value
         return out
 
-    def _glossy_object(self, k: int, ids: I64, eye: F64) -> F64:
+    def _glossy_object(self, k: int, ids: I64, eye: F64, lobes: bool) -> F64:
         scene, material = self.transfer.scene, self.transfer.scene.objects[k].material
         maps, table = self.glossy_maps[k], self.albedo_tables[k]
         narrow, lam = self.narrow[k], self.vis_sharpness[k]
@@ -260,20 +321,90 @@ class FixedShading:
         r = 2 * cos_o[:, None] * n - wo
         a = albedo_at(table, cos_o)  # (m, C)
         colours = np.asarray(colours_at(material, ids - scene.offsets[k])[1], np.float64)
-        irradiance = self.irradiance[ids].astype(np.float64) / np.pi
+        broad = self.base_irradiance if self.through_transfer else self.irradiance
+        irradiance = broad[ids].astype(np.float64) / np.pi
         out = np.zeros((len(ids), 3))
         sampled = self.sampled[k]
         if self.peaks is not None and sampled is not None and sampled.any():
             peaks = glossy_sum(material, n, wo, self.peaks, self.peaks.open(ids))
             out += np.einsum("mck,mck->mk", peaks[:, sampled], colours[:, sampled])
+        by_brdf = self.through_transfer and VISIBLE_BY_BRDF
+        if by_brdf and sampled is not None:
+            visible = self.visible_fraction(material, ids, n, wo, sampled)
         for c in range(len(narrow)):
             if narrow[c]:
-                seen = sample_preset(maps[c], "mitsuba", r) * self.open_fraction(ids, n, r,
-                                                                                 lam[c])[:, None]
+                fraction = (visible[:, c] if by_brdf else
+                            self.open_fraction(ids, n, r, lam[c])[:, None])
+                seen = sample_preset(maps[c], "mitsuba", r) * fraction
             else:
                 seen = irradiance
             out += a[:, c : c + 1] * colours[:, c] * seen
+        if self.through_transfer:
+            out += self._bounced(k, ids, n, wo)
+            if lobes:
+                out -= self.transfer.radiance_parts(self.layer.lobes, eye, ids)[1]
         return np.where((cos_o > 0)[:, None], out, 0.0)
+
+    def _bounced(self, k: int, ids: I64, n: F64, wo: F64) -> F64:
+        """(m, 3): sum over the blocked pairs (x, k) of (4 pi / 2K) sum_p f_p(w_k, w_o)
+        cos_k colour_p (rho_h / pi) Ibar_h, the hit's Ibar interpolated by its barycentrics
+        (transfer._bounced_glossy's sum, on B's diffuse light instead of D's)."""
+        t, out = self.transfer, np.zeros((len(ids), 3))
+        if self._hit_radiance is None or t.hits is None:
+            return out
+        scene, material = t.scene, t.scene.objects[k].material
+        vi, ki, records = record_pairs(t.blocked, len(t.directions), ids, t.hits)
+        up = np.einsum("pc,pc->p", t.directions[ki], n[vi]) > 0
+        vi, ki, records = vi[up], ki[up], records[up]
+        corners, weights = hit_corners(scene, t.hits, records, t.directions[ki])
+        light = np.einsum("pk,pkc->pc", weights, self._hit_radiance[corners])
+        lit = np.any(light > 0, axis=1)
+        vi, ki, light = vi[lit], ki[lit], light[lit].astype(np.float64)
+        if not len(vi):
+            return out
+        tangent, bitangent = tangent_frames(n)
+        frame = np.stack([tangent, bitangent, n], axis=1)  # (m, 3, 3): world to local
+        wi = np.einsum("pij,pj->pi", frame[vi], t.directions[ki])
+        wo_local = np.einsum("mij,mj->mi", frame, wo)[vi]
+        local = ids - scene.offsets[k]
+        levels = material.levels()
+        if levels is None:
+            f = material.glossy_parts(wi, wo_local)  # (pairs, C)
+        else:
+            f = sum(weights_l[local[vi], None] * m.glossy_parts(wi, wo_local)
+                    for m, weights_l in zip(levels[0], levels[1].T, strict=True))
+        colours = np.asarray(colours_at(material, local)[1], np.float64)  # (m, C, 3)
+        value = np.einsum("pc,pcr->pr", f, colours[vi]) * light
+        value *= 4 * np.pi / len(t.directions)
+        for c in range(3):
+            out[:, c] = np.bincount(vi, value[:, c], minlength=len(ids))
+        return out
+
+    def visible_fraction(self, material: Material, ids: I64, n: F64, wo: F64,
+                         sampled: NDArray[np.bool_]) -> F64:
+        """(m, C, 3): the open share of sum_k f_p(w_k, w_o) cos_k P_k over the precompute
+        directions above the horizon, P_k B's power nearest w_k (without the peaks for a
+        sampled component), per RGB channel; 1 where no weight is left. The transfer's
+        visible fraction (transfer._visible_glossy) with B for the lobe: a reflection that
+        points into an occluder keeps what its tails see."""
+        t = self.transfer
+        dirs = t.directions
+        bits = np.unpackbits(t.blocked[ids], axis=1, count=len(dirs)).astype(bool)
+        vi, ki = np.nonzero(n @ dirs.T > 0)
+        tangent, bitangent = tangent_frames(n)
+        frame = np.stack([tangent, bitangent, n], axis=1)
+        wi = np.einsum("pij,pj->pi", frame[vi], dirs[ki])
+        f = material.glossy_parts(wi, np.einsum("mij,mj->mi", frame, wo)[vi])  # (pairs, C)
+        hidden = bits[vi, ki]
+        out = np.ones((len(ids), f.shape[1], 3))
+        for c in range(f.shape[1]):
+            power = self._direction_power[bool(sampled[c])][ki]
+            for ch in range(3):
+                w = f[:, c] * power[:, ch]
+                total = np.bincount(vi, w, minlength=len(ids))
+                seen = total - np.bincount(vi[hidden], w[hidden], minlength=len(ids))
+                np.divide(seen, total, out=out[:, c, ch], where=total > 1e-30)
+        return np.clip(out, 0.0, 1.0)
 
     def open_fraction(self, ids: I64, n: F64, r: F64, sharpness: float) -> F64:
         """v(x, r) (m,): the open share of the precompute directions above the horizon,

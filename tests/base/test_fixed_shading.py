@@ -62,10 +62,10 @@ def test_a_sun_lights_a_sphere_as_the_cosine_law_says(lambert_sphere: Design) ->
 @pytest.mark.parametrize("alpha", [0.05, 0.25])
 def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
         alpha: float, monkeypatch: pytest.MonkeyPatch) -> None:
-    """GGX metal under the sun and sky: the fixed layer's glossy part against
-    int F_R f_p cos dw on the full map, relative to the radiance (lobes included). The
-    peaks light-sampled meet 5 % mean (measured 0.57 % at alpha 0.25); the split-sum alone
-    (shading.SAMPLED off) is 42 % (alpha 0.25) and more off: the GGX tails that reach
+    """GGX metal under the sun and sky: the glossy view (the lobes' glossy part plus the
+    fixed layer's) against int B f_p cos dw on the full map, relative to it. The peaks
+    light-sampled meet 5 % mean (measured 1.35 % at alpha 0.25, 0.26 % at 0.05); the split-sum
+    alone (shading.SAMPLED off) is 106 % (alpha 0.25) and more off: the GGX tails that reach
     the sun."""
     image, _ = sun_and_sky(1024)
     d = Design(sphere_scene(GGX(alpha=alpha, kind="metal")), samples=64, bounces=0)
@@ -78,19 +78,22 @@ def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
     omega = preset_solid_angles("mitsuba", 1024, 512).reshape(-1)
     fixed = d.fixed
     assert fixed is not None
-    values = fixed.layer.evaluate(dirs).astype(np.float64) * omega[:, None]
+    values = fixed.layer.base.evaluate(dirs, fixed.layer.rotation).astype(np.float64)
+    values *= omega[:, None]
     material = d.scene.objects[0].material
     t, b = tangent_frames(n[ids])
     expected = np.stack([
         material.glossy_parts(dirs @ np.stack([t[j], b[j], n[i]]).T,
                               np.stack([t[j], b[j], n[i]]) @ wo[i])
         @ material.lobe_colours * values for j, i in enumerate(ids)]).sum(axis=1)
-    total = (expected + d.transfer.radiance(d.lighting, eye)[ids]).sum(axis=1)
+    total = expected.sum(axis=1)
+    lobes = d.transfer.radiance_parts(d.lighting, eye, ids)[1]
 
     def error() -> float:
         got = d.fixed
         assert got is not None
-        return float(np.abs(got.glossy(ids, eye) - expected).sum(axis=1).mean() / total.mean())
+        view = lobes + got.glossy(ids, eye)
+        return float(np.abs(view - expected).sum(axis=1).mean() / total.mean())
 
     assert fixed.peaks is not None and fixed.sampled[0] is not None and fixed.sampled[0].all()
     sampled = error()
