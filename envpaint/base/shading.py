@@ -220,7 +220,7 @@ class FixedShading:
         _, k_power = _cells(world[rest], size[rest], power[rest], t.directions)
         # B's power nearest each precompute direction, without and with the peaks: the
         # weights of a glossy component's visible fraction
-        self._direction_power = {True: k_power,
+        self.direction_power = {True: k_power,
                                  False: _cells(world, size, power, t.directions)[1]}
         # the unoccluded quadrature: the rest's cells and the peak texels, one set
         self._open = (np.vstack([q_dirs, p_dirs]), np.vstack([q_power, p_power]))
@@ -398,7 +398,7 @@ class FixedShading:
         hidden = bits[vi, ki]
         out = np.ones((len(ids), f.shape[1], 3))
         for c in range(f.shape[1]):
-            power = self._direction_power[bool(sampled[c])][ki]
+            power = self.direction_power[bool(sampled[c])][ki]
             for ch in range(3):
                 w = f[:, c] * power[:, ch]
                 total = np.bincount(vi, w, minlength=len(ids))
