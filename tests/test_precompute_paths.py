@@ -95,8 +95,6 @@ def test_morton_ordered_bounces_are_the_same_bits():
 
 def test_glossy_table_sums_are_those_of_np_add_at():
     """Also the BRDF fed arrays stored by coordinate: the same bits for every kind."""
-    from envpaint.materials import tables
-
     wide = 4.0  # wider lobes than 42 lights have: smaller tables for the other kinds
     for material, sharpness in ((GGX(alpha=0.3, kind="metal"), SRBFBasis.icosahedral(42).sharpness),
                                 (GGX(alpha=0.5), wide), (Phong(exponent=40.0), wide),
@@ -107,8 +105,6 @@ def test_glossy_table_sums_are_those_of_np_add_at():
 
 def _table_by_add_at(material, sharpness):
     """build_glossy_table's sums written with np.add.at, as before the reduceat."""
-    from envpaint.materials import tables
-
     n_o, n_xi, n_phi, theta_max = tables.table_shape(sharpness, material.angular_width())
     pts, w = tables._cap_quadrature(sharpness, 24, 48)
     t_o = np.linspace(0.0, np.pi / 2, n_o)
@@ -148,3 +144,35 @@ def test_objects_that_share_a_material_share_its_table():
     first, second = transfer.tables
     exact(second.values, first.values)
     exact(first.values, tables.build_glossy_table(metal, basis.sharpness).values)
+
+
+def test_unoccluded_once_per_run_of_equal_normals_is_the_full_product():
+    basis = SRBFBasis.icosahedral(162)
+    rng = np.random.default_rng(7)
+    tilted = rng.normal(size=(50, 3))
+    tilted /= np.linalg.norm(tilted, axis=1, keepdims=True)
+    up = np.tile([0.0, 1.0, 0.0], (300, 1))  # a flat ground's normals, in runs
+    for normals in (np.concatenate([tilted[:20], up, tilted[20:], up[:7]]), tilted):
+        full = clamped_cosine(basis.sharpness, normals @ basis.centres.T)
+        exact(diffuse.unoccluded(basis, normals), full)
+
+
+def test_indexed_bvh_gives_the_hits_of_a_triangle_soup():
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
+
+    from envpaint.precompute.raycast import RayCaster
+
+    scene = small_scene()
+    soup = rtcore_scene.EmbreeScene()
+    TriangleMesh(soup, np.ascontiguousarray(scene.vertices[scene.faces], dtype=np.float32))
+    rng = np.random.default_rng(11)
+    origins = (scene.vertices[rng.integers(0, scene.n_vertices, 20_000)]
+               + 1e-3 * rng.normal(size=(20_000, 3))).astype(np.float32)
+    directions = rng.normal(size=(20_000, 3))
+    directions = (directions / np.linalg.norm(directions, axis=1, keepdims=True)).astype(np.float32)
+    got = RayCaster(scene.vertices, scene.faces, threads=1).first_hit(origins, directions)
+    want = soup.run(origins, directions, output=True)
+    assert 0.2 < np.mean(got["primID"] >= 0) < 0.8
+    for key in ("primID", "u", "v", "tfar", "Ng"):
+        exact(got[key], want[key])

@@ -53,6 +53,16 @@ def narrow(items: NDArray[np.complex128]) -> F32:
     return items.view(np.float32).reshape(-1, 4)[:, :3]
 
 
+def unoccluded(basis: SRBFBasis, normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    """C(n . xi_j) (m, n) for normals (m, 3), once per run of equal consecutive normals
+    when runs halve the work (a flat ground's vertices share one)."""
+    starts = np.flatnonzero(np.r_[True, np.any(normals[1:] != normals[:-1], axis=1)])
+    if 2 * len(starts) > len(normals):
+        return clamped_cosine(basis.sharpness, normals @ basis.centres.T)
+    once = clamped_cosine(basis.sharpness, normals[starts] @ basis.centres.T)
+    return np.repeat(once, np.diff(np.r_[starts, len(normals)]), axis=0)
+
+
 @dataclass(frozen=True, eq=False)
 class Hits:
     """What the blocked rays hit, one record per set bit of ``blocked`` in row-major order
@@ -135,7 +145,7 @@ def transfer_hits_and_bounce(
         shut = flat.take(records)
         blocked = np.zeros(cos.shape, np.float32)
         blocked.ravel()[shut] = cos.ravel().take(shut)
-        exact = clamped_cosine(basis.sharpness, scene.normals[s : s + chunk] @ basis.centres.T)
+        exact = unoccluded(basis, scene.normals[s : s + chunk])
         if len(shut) < SPARSE * blocked.size:  # few blocked rays (a ground far from things)
             indptr = np.zeros(m + 1, np.int64)
             np.cumsum(np.bincount(shut // np.int32(count), minlength=m), out=indptr[1:])

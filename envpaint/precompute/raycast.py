@@ -26,7 +26,10 @@ class RayCaster:
 
     def __init__(self, vertices: NDArray, faces: NDArray, *, threads: int | None = None) -> None:
         self._scene = rtcore_scene.EmbreeScene()
-        TriangleMesh(self._scene, np.ascontiguousarray(vertices[faces], dtype=np.float32))
+        # indexed (shared corners): embreex fills Embree's buffers element by element in
+        # Python, and this is half the elements of a triangle soup (the same BVH and hits)
+        TriangleMesh(self._scene, np.ascontiguousarray(vertices, dtype=np.float32),
+                     np.ascontiguousarray(faces, dtype=np.int32))
         self.threads = threads or default_threads()
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
 
