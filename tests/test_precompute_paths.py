@@ -176,3 +176,19 @@ def test_indexed_bvh_gives_the_hits_of_a_triangle_soup():
     assert 0.2 < np.mean(got["primID"] >= 0) < 0.8
     for key in ("primID", "u", "v", "tfar", "Ng"):
         exact(got[key], want[key])
+
+
+def test_bounces_skip_the_columns_of_vertices_that_reflect_nothing():
+    scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+    d, _, _, s = diffuse.transfer_hits_and_bounce(scene, basis, samples=64)
+    assert s is not None
+    albedo = vertex_albedo(scene)
+    albedo[: len(scene.objects[0].vertices)] = 0.0  # a metal box on the Lambert ground
+    rho = (albedo[:, 0] / np.pi).astype(np.float32)[:, None]
+    total, term = d.copy(), d
+    for _ in range(3):  # the plain products, every entry of S
+        term = sp.csr_matrix(s) @ (rho * term)
+        total += term
+    assert np.isin(s.indices, np.arange(len(scene.objects[0].vertices))).mean() > 0.2
+    exact(interreflect(d, sp.csr_matrix(s), albedo, 3), total)
+    exact(interreflect(d, sp.csr_matrix(s), albedo, 3, points=scene.vertices), total)

@@ -105,6 +105,7 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
     those of its neighbours (a third less time here; every sum in the same order, so the
     same bits)."""
     s.sum_duplicates()  # a no-op for the precompute's S, whose rows are summed already
+    s = reflecting_columns(s, np.any(albedo != 0, axis=1))
     grey = bool(np.all(albedo == albedo[:, :1]))
     if points is not None:
         order = morton_order(points)
@@ -137,6 +138,18 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
             out.append(total)
     result = out[0] if grey else np.stack(out, axis=2)
     return result if points is None else result.take(place, axis=0)
+
+
+def reflecting_columns(s: sp.csr_matrix, reflects: NDArray[np.bool_]) -> sp.csr_matrix:
+    """``s`` without its entries in the columns of vertices that reflect no diffuse light
+    (a metal's): they add rho / pi D = 0 to every product, so the products keep their bits
+    and skip the work (a third of S's entries for the bench's metal bunny)."""
+    if reflects.all():
+        return s
+    keep = reflects.take(s.indices)
+    kept = np.zeros(len(keep) + 1, np.int64)
+    np.cumsum(keep, out=kept[1:])
+    return sp.csr_matrix((s.data[keep], s.indices[keep], kept.take(s.indptr)), shape=s.shape)
 
 
 def row_block(s: sp.csr_matrix, a: int, b: int) -> sp.csr_matrix:
