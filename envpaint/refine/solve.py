@@ -63,11 +63,12 @@ class _Stroke:
     strength: float
     locked: bool
     asks: I64  # positions in Refinement.index this stroke asked for
-    fine: F64  # (m, known, 3) rows for index positions [0, known)
-    counted: int = -1  # fine positions [0, counted) in the totals; -1: not in them
+    fine: F64  # (m, known, 3) rows for index positions [0, known) where ``have``, else 0
+    have: B  # (known,) positions whose rows were computed (the active ones, when asked)
+    counted: B | None = None  # (<= known,) positions in the totals; None: not in them
     # weighted rows (blocks.py) of the coarse columns and of the counted fine positions
     # whose rows are not all zero (``reached``), the values, whether every row is grey, and
-    # the hessian diagonal and brush weight added for each counted position
+    # the hessian diagonal and brush weight added at each counted position (0 elsewhere)
     coarse_w: F64 | None = None
     fine_w: F64 | None = None
     values: F64 | None = None
@@ -138,11 +139,11 @@ class Refinement:
             ids, np.asarray(eye, np.float64), rot, brush, coarse,
             np.broadcast_to(np.asarray(targets, np.float64), (len(ids), 3)),
             np.asarray(falloff, np.float64), float(strength), bool(locked), asks,
-            np.zeros((len(ids), 0, 3)))
+            np.zeros((len(ids), 0, 3)), np.zeros(0, bool))
 
     def remove(self, key: Hashable) -> None:
         stroke = self._strokes.pop(key, None)
-        if stroke is not None and stroke.counted >= 0 and self._totals is not None:
+        if stroke is not None and stroke.counted is not None and self._totals is not None:
             self._count(stroke, sign=-1.0)
 
     def clear(self) -> None:
@@ -168,7 +169,7 @@ class Refinement:
         s = self._strokes.get(key)
         if s is None or len(solution.positions) == 0:
             return np.zeros(3)
-        if s.known <= int(solution.positions.max()):
+        if s.known <= int(solution.positions.max()) or not s.have[solution.positions].all():
             self._extend_all()
         mean = np.einsum("mec,m->ec", s.fine[:, solution.positions], s.falloff)
         return np.einsum("ec,ec->c", mean, solution.fine) / float(s.falloff.sum())
@@ -181,21 +182,31 @@ class Refinement:
         return min(widths) if widths else None
 
     def _extend_all(self) -> None:
-        """Rows of every stroke for the index positions it has not seen yet: one ray batch
-        per (eye, rotation, positions) group."""
-        groups: dict[tuple[bytes, bytes, int], list[_Stroke]] = {}
+        """Rows of every stroke for the active index positions it has not computed: one
+        ray batch per (eye, rotation, positions) group. Inactive positions (asked only by
+        strokes since removed) wait until a stroke asks for them again, so one more stroke
+        pays for the lobes in use, not for every lobe ever asked."""
+        wanted = np.zeros(len(self.index), bool)
+        wanted[self.active] = True
+        groups: dict[tuple[bytes, bytes, bytes], list[_Stroke]] = {}
         for st in self._strokes.values():
             if st.known < len(self.index):
-                key = (st.eye.tobytes(), st.rotation.tobytes(), st.known)
+                grow = len(self.index) - st.known
+                st.fine = np.concatenate([st.fine, np.zeros((len(st.ids), grow, 3))], axis=1)
+                st.have = np.concatenate([st.have, np.zeros(grow, bool)])
+            need = wanted & ~st.have
+            if need.any():
+                key = (st.eye.tobytes(), st.rotation.tobytes(), np.packbits(need).tobytes())
                 groups.setdefault(key, []).append(st)
         for group in groups.values():
             first = group[0]
-            new = np.arange(first.known, len(self.index))
+            new = np.flatnonzero(wanted & ~first.have)
             rows = self._rows(np.concatenate([g.ids for g in group]), first.eye,
                               first.rotation, new)
             bounds = np.cumsum([0] + [len(g.ids) for g in group])
             for g, a, b in zip(group, bounds[:-1], bounds[1:], strict=True):
-                g.fine = np.concatenate([g.fine, rows[a:b]], axis=1)
+                g.fine[:, new] = rows[a:b]
+                g.have[new] = True
 
     def _rows(self, ids: I64, eye: F64, rotation: F64, positions: I64) -> F64:
         assert self.level is not None and self.transfer is not None
@@ -221,51 +232,56 @@ class Refinement:
         return s.strength * (s.falloff @ w) / float(s.falloff.sum())
 
     def _count(self, s: _Stroke, sign: float = 1.0) -> None:
-        """Adds the stroke's fine positions not yet counted to the totals (sign -1: takes
-        every counted one out, as it was added). Weighted rows are separable by columns
-        (blocks.py), so only the new columns are weighted; the counted ones are kept, over
-        the positions their rows reach only."""
+        """Adds the stroke's computed fine positions not yet counted to the totals (sign -1:
+        takes every counted one out, as it was added). Weighted rows are separable by
+        columns (blocks.py), so only the new columns are weighted; the counted ones are
+        kept, over the positions their rows reach only."""
         assert self._totals is not None
         if sign < 0:
-            if s.coarse_w is not None and s.counted > 0:
+            if s.coarse_w is not None and s.counted is not None and s.counted.any():
                 assert s.fine_w is not None and s.reached is not None and s.values is not None
                 assert s.trace is not None and s.weight is not None
                 self._totals.add(s.coarse_w, s.fine_w[:, :0], np.zeros(0, np.int64),
                                  s.fine_w, s.reached, s.values, -1.0, grey=s.grey)
-                self._totals.add_diagonal(np.arange(s.counted), s.trace, s.weight, -1.0)
-            s.counted, s.coarse_w, s.fine_w, s.values, s.reached = -1, None, None, None, None
+                at = np.flatnonzero(s.counted)
+                self._totals.add_diagonal(at, s.trace[at], s.weight[at], -1.0)
+            s.counted, s.coarse_w, s.fine_w, s.values, s.reached = None, None, None, None, None
             return
-        if s.coarse_w is None:
+        if s.coarse_w is None or s.counted is None:
             x = weighted_rows(s.coarse, s.targets, s.falloff, strength=s.strength,
                               locked=s.locked)
             s.coarse_w, s.values, s.grey = x.rows, x.values, is_grey(x.rows)
-            s.fine_w, s.reached, s.counted = x.rows[:, :0], np.zeros(0, np.int64), 0
-            s.trace, s.weight = np.zeros(0), np.zeros(0)
-        start = s.counted
-        if start >= s.known:
-            return
+            s.fine_w, s.reached = x.rows[:, :0], np.zeros(0, np.int64)
+            s.counted, s.trace, s.weight = np.zeros(0, bool), np.zeros(0), np.zeros(0)
         assert s.fine_w is not None and s.reached is not None and s.values is not None
         assert s.trace is not None and s.weight is not None
-        x = weighted_rows(s.fine[:, start:], s.targets, s.falloff, strength=s.strength,
-                          locked=s.locked)
+        if len(s.counted) < s.known:
+            grow = s.known - len(s.counted)
+            s.counted = np.concatenate([s.counted, np.zeros(grow, bool)])
+            s.trace = np.concatenate([s.trace, np.zeros(grow)])
+            s.weight = np.concatenate([s.weight, np.zeros(grow)])
+        positions = np.flatnonzero(s.have & ~s.counted)
+        if len(positions) == 0:
+            return
+        rows = s.fine[:, positions]
+        x = weighted_rows(rows, s.targets, s.falloff, strength=s.strength, locked=s.locked)
         keep = nonzero_columns(x.rows)
-        new, at = x.rows[:, keep], start + keep
+        new, at = x.rows[:, keep], positions[keep]
         s.grey = s.grey and is_grey(new)
         self._totals.add(s.coarse_w, s.fine_w, s.reached, new, at, s.values, grey=s.grey)
-        positions = np.arange(start, s.known)
-        weight = self._brush_weight(s, positions, s.fine[:, start:])
+        weight = self._brush_weight(s, positions, rows)
         self._totals.add_diagonal(positions, x.trace, weight)
-        s.trace, s.weight = np.concatenate([s.trace, x.trace]), np.concatenate([s.weight, weight])
+        s.trace[positions], s.weight[positions] = x.trace, weight
         s.fine_w = np.concatenate([s.fine_w, new], axis=1)
         s.reached = np.concatenate([s.reached, at])
-        s.counted = s.known
+        s.counted[positions] = True
 
     def _sync(self, n: int) -> Totals:
         self._extend_all()
         if self._totals is None or self._totals.n != n:
             self._totals = Totals(n)
             for st in self._strokes.values():
-                st.counted, st.coarse_w, st.fine_w, st.reached = -1, None, None, None
+                st.counted, st.coarse_w, st.fine_w, st.reached = None, None, None, None
         for st in self._strokes.values():
             self._count(st)
         return self._totals

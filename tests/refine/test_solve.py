@@ -48,30 +48,45 @@ def design(cache):
                             scene.vertices[int(rng.choice(bunny))][None], 0.03, EYE))
     d.add_stroke(Stroke("ground", "diffuse", np.array([0.4, 0.4, 0.4]),
                         scene.vertices[int(rng.choice(ground))][None], 0.1, EYE))
+    removed = d.strokes["s1"]
     d.remove_stroke("s1")  # the running sums take a stroke out
-    return d
+    return d, removed
 
 
-@pytest.mark.slow
-def test_running_sums_are_the_sums_from_scratch(design):
-    refinement = design.refinement
-    assert refinement is not None and design.fine is not None
-    k = len(refinement.index)
-    totals = refinement._totals
-    kept = [a[..., :k, :k].copy() if a.ndim == 3 and a.shape[1] == a.shape[2] else a
-            for a in (totals.gram,)]
-    before = (kept[0], totals.cross[..., :k].copy(), totals.moment[:k].copy(),
-              totals.weight[:k].copy(), totals.trace[:k].copy())
+def active_sums(refinement):
+    """The running sums over the active fine lobes (the inactive ones wait for a stroke)."""
+    t, a = refinement._totals, refinement.active
+    return (t.gram[:, a][:, :, a].copy(), t.cross[:, :, a].copy(), t.moment[a].copy(),
+            t.weight[a].copy(), t.trace[a].copy())
+
+
+def same_as_from_scratch(design):
+    before = active_sums(design.refinement)
     design.set_settings(design.solver.settings)  # rebuilds every stroke's share afresh
-    again = refinement._totals
-    after = (again.gram[..., :k, :k], again.cross[..., :k], again.moment[:k],
-             again.weight[:k], again.trace[:k])
-    for b, a in zip(before, after, strict=True):
+    for b, a in zip(before, active_sums(design.refinement), strict=True):
         close(b, a, rtol=0, atol=1e-12 * max(float(np.abs(a).max()), 1e-300))
 
 
 @pytest.mark.slow
+def test_running_sums_are_the_sums_from_scratch(design):
+    design, removed = design
+    refinement = design.refinement
+    assert refinement is not None and design.fine is not None
+    same_as_from_scratch(design)
+    # the removed stroke again: its lobes are active again, and the strokes that kept no
+    # rows for them (rebuilt while they were inactive) fill them in
+    inactive = np.setdiff1d(np.arange(len(refinement.index)), refinement.active)
+    kept = [s for s in refinement._strokes.values() if s.known]
+    assert len(inactive) and kept and not any(s.have[inactive].any() for s in kept)
+    design.add_stroke(removed)
+    asked = refinement._strokes["s1"].asks
+    assert np.isin(inactive, asked).any() and all(s.have[asked].all() for s in kept)
+    same_as_from_scratch(design)
+
+
+@pytest.mark.slow
 def test_active_set_solve_is_the_dense_solve(design):
+    design, _ = design
     refinement = design.refinement
     assert refinement is not None
     solution = refinement.solve(design.solver)
