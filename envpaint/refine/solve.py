@@ -63,11 +63,12 @@ class _Stroke:
     strength: float
     locked: bool
     asks: I64  # positions in Refinement.index this stroke asked for
-    fine: F64  # (m, known, 3) rows for index positions [0, known) where ``have``, else 0
+    fine: F64  # (m, >= known, 3) rows of index positions [0, known) where ``have``, else 0
     have: B  # (known,) positions whose rows were computed (the active ones, when asked)
     counted: B | None = None  # (<= known,) positions in the totals; None: not in them
     # weighted rows (blocks.py) of the coarse columns and of the counted fine positions
-    # whose rows are not all zero (``reached``), the values, whether every row is grey, and
+    # whose rows are not all zero (``reached``; fine_w has room for more columns after
+    # those), the values, whether every row is grey, and
     # the hessian diagonal and brush weight added at each counted position (0 elsewhere)
     coarse_w: F64 | None = None
     fine_w: F64 | None = None
@@ -80,7 +81,7 @@ class _Stroke:
 
     @property
     def known(self) -> int:
-        return self.fine.shape[1]
+        return len(self.have)
 
 
 @dataclass(frozen=True)
@@ -190,10 +191,13 @@ class Refinement:
         wanted[self.active] = True
         groups: dict[tuple[bytes, bytes, bytes], list[_Stroke]] = {}
         for st in self._strokes.values():
+            if st.fine.shape[1] < len(self.index):  # room for twice as many, zeros
+                room = max(len(self.index), 2 * st.fine.shape[1])
+                fine = np.zeros((len(st.ids), room, 3))
+                fine[:, : st.known] = st.fine[:, : st.known]
+                st.fine = fine
             if st.known < len(self.index):
-                grow = len(self.index) - st.known
-                st.fine = np.concatenate([st.fine, np.zeros((len(st.ids), grow, 3))], axis=1)
-                st.have = np.concatenate([st.have, np.zeros(grow, bool)])
+                st.have = np.concatenate([st.have, np.zeros(len(self.index) - st.known, bool)])
             need = wanted & ~st.have
             if need.any():
                 key = (st.eye.tobytes(), st.rotation.tobytes(), np.packbits(need).tobytes())
@@ -242,7 +246,8 @@ class Refinement:
                 assert s.fine_w is not None and s.reached is not None and s.values is not None
                 assert s.trace is not None and s.weight is not None
                 self._totals.add(s.coarse_w, s.fine_w[:, :0], np.zeros(0, np.int64),
-                                 s.fine_w, s.reached, s.values, -1.0, grey=s.grey)
+                                 s.fine_w[:, : len(s.reached)], s.reached, s.values, -1.0,
+                                 grey=s.grey)
                 at = np.flatnonzero(s.counted)
                 self._totals.add_diagonal(at, s.trace[at], s.weight[at], -1.0)
             s.counted, s.coarse_w, s.fine_w, s.values, s.reached = None, None, None, None, None
@@ -268,11 +273,17 @@ class Refinement:
         keep = nonzero_columns(x.rows)
         new, at = x.rows[:, keep], positions[keep]
         s.grey = s.grey and is_grey(new)
-        self._totals.add(s.coarse_w, s.fine_w, s.reached, new, at, s.values, grey=s.grey)
+        have = len(s.reached)
+        self._totals.add(s.coarse_w, s.fine_w[:, :have], s.reached, new, at, s.values,
+                         grey=s.grey)
         weight = self._brush_weight(s, positions, rows)
         self._totals.add_diagonal(positions, x.trace, weight)
         s.trace[positions], s.weight[positions] = x.trace, weight
-        s.fine_w = np.concatenate([s.fine_w, new], axis=1)
+        if s.fine_w.shape[1] < have + len(at):  # room for twice as many
+            room = np.zeros((len(new), max(have + len(at), 2 * s.fine_w.shape[1]), 3))
+            room[:, :have] = s.fine_w[:, :have]
+            s.fine_w = room
+        s.fine_w[:, have : have + len(at)] = new
         s.reached = np.concatenate([s.reached, at])
         s.counted[positions] = True
 
