@@ -90,14 +90,16 @@ def stroke_to_spec(stroke: Stroke) -> StrokeSpec:
 
 def placed_from_spec(spec: LightSpec) -> PlacedLight:
     """A project's light entry as the design holds it (environment frame)."""
-    return PlacedLight(light_of(spec, spec.id), spec.name or "", spec.hidden)
+    return PlacedLight(light_of(spec, spec.id), spec.name or "", spec.hidden,
+                       bool(spec.match))
 
 
 def light_to_spec(light_id: str, placed: PlacedLight) -> LightSpec:
     light = placed.light
     return LightSpec(light_id, placed.name or None, placed.hidden, light.shape,
                      light.centre, light.size, light.aspect, light.rotation, light.softness,
-                     light.colour, light.intensity)
+                     light.colour, light.intensity,
+                     placed.match or None)
 
 
 def scene_key(project: Project) -> tuple[Any, ...]:
@@ -163,11 +165,24 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
     design.set_rotation(np.array(lit.rotation))
     for light in lit.lights:  # fixed in the solve: before the strokes that solve around them
         placed = placed_from_spec(light)
-        design.add_light(light.id, placed.light, name=placed.name, hidden=placed.hidden)
+        design.add_light(light.id, placed.light, name=placed.name, hidden=placed.hidden,
+                         match=placed.match)
     for i, spec in enumerate(project.strokes):
         design.add_stroke(stroke_from_spec(spec))
         stage("strokes", (i + 1) / len(project.strokes))
+    keep_matched(design, project)
     return design
+
+
+def keep_matched(design: Design, project: Project) -> None:
+    """Give the design's matched lights the radiance ``project`` holds for them, without a
+    re-solve: a load, an undo or a dropped preview shows them exactly as saved (each solve
+    starts from the radiance before it, so a replay of the strokes lands within about 1e-3
+    of it, docs/solver.md)."""
+    for spec in project.lighting.lights:
+        placed = design.lights.get(spec.id)
+        if placed is not None and placed.match and bool(spec.match):
+            design.lights[spec.id] = placed_from_spec(spec)
 
 
 def project_with_design(project: Project, design: Design) -> Project:

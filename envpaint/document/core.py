@@ -67,7 +67,7 @@ from envpaint.project import (
     view_from_json,
 )
 from envpaint.project.codec import jsonable
-from envpaint.workflow import project_with_design, stroke_from_spec, stroke_to_spec
+from envpaint.workflow import keep_matched, project_with_design, stroke_from_spec, stroke_to_spec
 
 SceneKey = tuple[Any, ...]
 
@@ -201,6 +201,7 @@ class Document(LiveEdits, Compositing, LightEdits):
         self._apply_prior(target.lighting.prior, snap.prior)
         d.set_rotation(np.array(target.lighting.rotation))
         d.coefficients = snap.coefficients.copy()
+        keep_matched(d, target)
         self._adopt(target)
 
     def _adopt(self, target: Project) -> None:

@@ -1,5 +1,6 @@
-"""Placed lights of a Document (issue 15): add, move, reshape, hide, rename, remove and the
-presets, each one undoable change like a stroke edit.
+"""Placed lights of a Document (issue 15): add, move, reshape, hide, rename, match (the
+solve finds its colour x intensity), remove and the presets, each one undoable change like a
+stroke edit.
 
 The design keeps its lights in the environment's frame (they turn with the rotation); the
 artist gives them as they show now. So a light's centre and roll are taken in the world
@@ -165,10 +166,13 @@ class LightEdits:
 
     def update_light(self, lid: str, **changes: Any) -> None:
         """Change a light's fields as it shows now (centre: a world direction; place:
-        {method, point, normal, eye}, placed again), name or hidden."""
+        {method, point, normal, eye}, placed again), name, hidden or match (the solve finds
+        its colour x intensity, lights/matching.py)."""
         self._settle()
         placed = self._placed(lid)
-        own = {k: changes.pop(k) for k in ("name", "hidden") if k in changes}
+        own = {k: changes.pop(k) for k in ("name", "hidden", "match") if k in changes}
+        if "match" in own and not isinstance(own["match"], bool):
+            raise InputError(f"light.match: expected true or false (got {own['match']!r})")
         where = changes.pop("place", None)
         unknown = sorted(set(changes) - set(FIELDS))
         if unknown:
@@ -223,5 +227,5 @@ class LightEdits:
         for lid, placed in self.design.lights.items():
             light = rotated(placed.light, self._shown())
             out.append({"id": lid, "name": placed.name or default_light_name(lid),
-                        "hidden": placed.hidden, **light.to_dict()})
+                        "hidden": placed.hidden, "match": placed.match, **light.to_dict()})
         return out

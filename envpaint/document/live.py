@@ -25,7 +25,7 @@ from envpaint.errors import InputError, StrokeError
 from envpaint.grab import Grab
 from envpaint.project import Project
 from envpaint.strokes import Stroke
-from envpaint.workflow import stroke_from_spec
+from envpaint.workflow import keep_matched, stroke_from_spec
 
 F64 = NDArray[np.float64]
 PREVIEW_ID = "\0preview"  # the uncommitted stroke of a preview; no project id can be this
@@ -103,6 +103,7 @@ class LiveEdits:
             d.add_stroke(stroke_from_spec(spec))
             d.strokes = {s.id: d.strokes[s.id] for s in self.project.strokes}
         d.coefficients = self.history.current.coefficients.copy()
+        keep_matched(d, self.project)  # a matched light's radiance as committed
 
     def _settle(self) -> None:
         """Back to the committed design: no preview stroke, no drag in progress."""

@@ -273,8 +273,9 @@ class LightSpec:
     """A placed light (``lighting.lights``; envpaint.lights.Light has the meaning of each
     shape field), in the environment's frame: it turns with ``lighting.rotation``.
 
-    ``name`` None: the page shows one from the id; ``hidden``: kept, not lit or exported.
-    Angles (size, rotation, softness) in radians.
+    ``name`` None: the page shows one from the id; ``hidden``: kept, not lit or exported;
+    ``match`` true: the solve finds its colour x intensity (envpaint/lights/matching.py), which
+    the file then holds. Angles (size, rotation, softness) in radians.
     """
 
     id: str
@@ -288,6 +289,7 @@ class LightSpec:
     softness: float = 0.0
     colour: RGB = (1.0, 1.0, 1.0)
     intensity: float = 1.0
+    match: bool | None = None  # None: not given (fixed), left out of the file
 
 
 @dataclass(frozen=True)

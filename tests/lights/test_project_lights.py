@@ -54,3 +54,16 @@ def test_a_bad_light_is_one_line_naming_its_field(case: str) -> None:
     text = str(info.value)
     assert text.startswith(f"look.json: {message}"), text
     assert "\n" not in text
+
+
+def test_a_matched_light_round_trips_and_a_fixed_one_writes_no_match() -> None:
+    from envpaint.workflow import light_to_spec, placed_from_spec
+
+    p = parse_project(json.dumps(_doc({**KEY, "match": True}, {**KEY, "id": "fill"})),
+                      "p.json")
+    matched, fixed = p.lighting.lights
+    assert matched.match is True and fixed.match is None
+    assert placed_from_spec(matched).match and not placed_from_spec(fixed).match
+    assert light_to_spec("key", placed_from_spec(matched)) == matched
+    again = json.loads(dump_project(p))["lighting"]["lights"]
+    assert again[0] == {**KEY, "match": True} and again[1] == {**KEY, "id": "fill"}
