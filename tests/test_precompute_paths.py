@@ -192,3 +192,21 @@ def test_bounces_skip_the_columns_of_vertices_that_reflect_nothing():
     assert np.isin(s.indices, np.arange(len(scene.objects[0].vertices))).mean() > 0.2
     exact(interreflect(d, sp.csr_matrix(s), albedo, 3), total)
     exact(interreflect(d, sp.csr_matrix(s), albedo, 3, points=scene.vertices), total)
+
+
+def test_one_blas_thread_in_the_ray_loop_is_within_float32_rounding():
+    """The chunks' products on one BLAS thread (OpenBLAS splits a product among its threads
+    differently): the same bits, hits and S, and D within 1e-6 of its largest value."""
+    from contextlib import nullcontext
+
+    scene, basis = small_scene(), SRBFBasis.icosahedral(162)
+    d, bits, hits, s = diffuse.transfer_hits_and_bounce(scene, basis, samples=256, chunk=256)
+    with mock.patch.object(diffuse, "single_threaded", nullcontext):
+        d2, bits2, hits2, s2 = diffuse.transfer_hits_and_bounce(scene, basis, samples=256,
+                                                                chunk=256)
+    assert hits is not None and hits2 is not None and s is not None and s2 is not None
+    exact(bits, bits2)
+    exact(hits.face, hits2.face)
+    exact(hits.uv, hits2.uv)
+    exact(s.toarray(), s2.toarray())
+    close(d, d2, rtol=0, atol=1e-6 * d2.max())

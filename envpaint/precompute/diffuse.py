@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from envpaint.materials.tables import clamped_cosine
+from envpaint.maths.blas import single_threaded
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.bounce_rows import bounce_rows
@@ -167,8 +168,9 @@ def transfer_hits_and_bounce(
         return m, (face, np.stack([u, v], 1), rows)
 
     done, records = 0, []
-    # Threads overlap one chunk's ray casting (GIL released) with another's numpy work.
-    with ThreadPoolExecutor(max(1, caster.threads)) as pool:
+    # Threads overlap one chunk's ray casting (GIL released) with another's numpy work;
+    # BLAS threads on top of them only contend (a tenth more CPU time, maths/blas.py)
+    with ThreadPoolExecutor(max(1, caster.threads)) as pool, single_threaded():
         for m, record in pool.map(run, starts):
             done += m
             records.append(record)
