@@ -26,6 +26,7 @@ precompute/bounce.py).
 from __future__ import annotations
 
 import json
+import threading
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,6 +63,7 @@ class FineTransfer:
         self.scene, self.caster, self.sharpness, self.cache = scene, caster, sharpness, cache
         self.coarse = coarse
         self._tables: dict[str, GlossyTable | list[GlossyTable] | None] = {}
+        self._building = threading.Lock()  # one build of a table, whichever thread asks
         self._broad: dict[str, NDArray[np.bool_]] = {}  # per material: components not cut
         self._directions = (cKDTree(coarse.directions) if coarse is not None else None)
 
@@ -72,7 +74,9 @@ class FineTransfer:
     def table(self, material: Material) -> GlossyTable | list[GlossyTable] | None:
         key = json.dumps(material.key(), sort_keys=True, default=str)
         if key not in self._tables:
-            self._tables[key] = object_tables(material, self.sharpness, self.cache)
+            with self._building:  # a stroke waits for the warm-up thread's build
+                if key not in self._tables:
+                    self._tables[key] = object_tables(material, self.sharpness, self.cache)
         return self._tables[key]
 
     def visibility(self, ids: I64, axes: F64) -> F64:

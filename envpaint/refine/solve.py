@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 from numpy.typing import NDArray
 
 from envpaint.maths.qp import solve_nonnegative
@@ -396,10 +397,14 @@ class _Joint:
         cc, cf = cols[cols < n], self.active[cols[cols >= n] - n]
         out = np.empty((len(rows), len(cols)))
         r0, c0 = len(rc), len(cc)  # rows and cols are ascending: coarse first
-        out[:r0, :c0] = a[np.ix_(rc, cc)]
-        out[:r0, c0:] = t.cross[ct][np.ix_(rc, cf)] / self.mass
-        out[r0:, :c0] = t.cross[ct][np.ix_(cc, rf)].T / self.mass
-        out[r0:, c0:] = t.gram[ct][np.ix_(rf, cf)] / self.mass
+        square = np.array_equal(rows, cols)  # the solve's case: one gather per block
+        out[:r0, :c0] = _gather(a, rc, cc)
+        out[:r0, c0:] = _gather(t.cross[ct], rc, cf)
+        out[:r0, c0:] *= 1.0 / self.mass
+        out[r0:, :c0] = (out[:r0, c0:].T if square
+                         else _gather(t.cross[ct], cc, rf).T * (1.0 / self.mass))
+        out[r0:, c0:] = _gather(t.gram[ct], rf, cf)
+        out[r0:, c0:] *= 1.0 / self.mass
         diag = np.flatnonzero(np.isin(cols[c0:], rows[r0:]))
         if len(diag):  # the fine regulariser on the shared fine indices
             at = cols[c0:][diag]
@@ -424,11 +429,10 @@ class _Joint:
         for step in range(MAX_STEPS):
             f, i = every[free], every[live & ~free]
             x = np.zeros(self.size)
-            if len(f):
-                try:
-                    x[f] = scipy.linalg.solve(a[np.ix_(where[f], where[f])], b[f],
-                                              assume_a="pos", check_finite=False)
-                except np.linalg.LinAlgError:
+            if len(f):  # LAPACK's Cholesky solve (scipy's solve adds a condition estimate)
+                block = _gather(a, where[f], where[f])
+                _, x[f], info = scipy.linalg.lapack.dposv(block.T, b[f], overwrite_a=True)
+                if info:
                     break
             new = free & (x > 0)
             if len(i):  # the duals: one product with the live matrix (x is 0 off f)
@@ -447,3 +451,8 @@ class _Joint:
             every = np.arange(self.size)
             self._dense[key] = self.block(key, every, every)
         return self._dense[key]
+
+
+def _gather(m: F64, rows: I64, cols: I64) -> F64:
+    """m[np.ix_(rows, cols)], by two takes (twice as fast on a large m)."""
+    return np.take(np.take(m, rows, axis=0), cols, axis=1)
