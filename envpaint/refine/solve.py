@@ -275,7 +275,9 @@ class Refinement:
         new, at = x.rows[:, keep], positions[keep]
         s.grey = s.grey and is_grey(new)
         have = len(s.reached)
-        self._totals.add(s.coarse_w, s.fine_w[:, :have], s.reached, new, at, s.values,
+        run = int(positions[-1]) - int(positions[0]) + 1 == len(positions)
+        self._totals.add(s.coarse_w, s.fine_w[:, :have], s.reached,  # a run kept whole
+                         x.rows if run else new, positions if run else at, s.values,
                          grey=s.grey)
         weight = self._brush_weight(s, positions, rows)
         self._totals.add_diagonal(positions, x.trace, weight)

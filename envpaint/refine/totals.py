@@ -56,25 +56,35 @@ class Totals:
         """Adds sign x one stroke's share for the fine positions ``new_at`` (f,), whose
         weighted rows are ``new`` (r, f, 3), given its coarse rows (r, n, 3) and the rows
         ``old`` (r, o, 3) of positions ``old_at`` (o,) counted before (their cross terms with
-        the new ones) and values (r, 3). Columns of zeros add nothing: the caller leaves
-        them out (``nonzero_columns``). ``grey``: whether all the rows are (is_grey), if the
-        caller knows."""
+        the new ones) and values (r, 3). Columns of zeros add nothing: the caller may leave
+        them out (``nonzero_columns``) or keep a run of positions whole. ``grey``: whether
+        all the rows are (is_grey), if the caller knows."""
         if grey is None:
             grey = is_grey(coarse) and is_grey(old) and is_grey(new)
         self.reserve(int(max(new_at.max(initial=-1), old_at.max(initial=-1))) + 1,
                      1 if grey else 3)
         if len(new_at) == 0:
             return
-        self.moment[new_at] += sign * np.einsum("rfc,rc->fc", new, values)
+        # a run of positions (a new lobe's columns) by slices: 2-4x faster than np.ix_
+        run = int(new_at[-1]) - int(new_at[0]) + 1 == len(new_at)
+        at: slice | I64 = slice(int(new_at[0]), int(new_at[-1]) + 1) if run else new_at
+        self.moment[at] += sign * np.einsum("rfc,rc->fc", new, values)
         for c in range(self.channels):
             k = 0 if grey else c
             f = new[..., k]
-            self.cross[c][:, new_at] += sign * (coarse[..., k].T @ f)
-            self.gram[c][np.ix_(new_at, new_at)] += sign * (f.T @ f)
+            self.cross[c][:, at] += sign * (coarse[..., k].T @ f)
+            if run:
+                self.gram[c][at, at] += sign * (f.T @ f)
+            else:
+                self.gram[c][np.ix_(new_at, new_at)] += sign * (f.T @ f)
             if len(old_at):
                 both = sign * (old[..., k].T @ f)
-                self.gram[c][np.ix_(old_at, new_at)] += both
-                self.gram[c][np.ix_(new_at, old_at)] += both.T
+                if run:
+                    self.gram[c][old_at, at] += both
+                    self.gram[c][at, old_at] += both.T
+                else:
+                    self.gram[c][np.ix_(old_at, new_at)] += both
+                    self.gram[c][np.ix_(new_at, old_at)] += both.T
 
 
 def is_grey(rows: F64) -> bool:
