@@ -102,6 +102,54 @@ def _width(material: Material) -> F64:
     return out
 
 
+#: the widths of a lobe's mixture of Gaussians, in units of its median width sigma
+MIXTURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
+
+
+def lobe_mixture(material: Material) -> tuple[F64, F64]:
+    """Weights (C, M) summing to 1 and widths (C, M) radians of a mixture of spherical
+    Gaussians per glossy component whose angular profile about the mirror direction (at
+    45 degrees) is the lobe's: a GGX lobe's heavy tails, which one Gaussian of the median
+    width misses (a reflection into a dark ground beside a bright sky was 3x too dark).
+    Fitted by non-negative least squares on the cumulative mass over angle."""
+    return _cached("mixture", material, lambda: _mixture(material))
+
+
+def _mixture(material: Material) -> tuple[F64, F64]:
+    from scipy.optimize import nnls
+
+    wi, weights, theta, wo = _around_mirror(float(np.cos(np.pi / 4)))
+    mass = np.maximum(material.glossy_parts(wi, wo[None, :]), 0.0) * weights[:, None]
+    order = np.argsort(theta)
+    grid = np.linspace(0.0, np.pi / 2, 256)
+    sigma = lobe_width(material)
+    out_w, out_s = [], []
+    for p in range(mass.shape[1]):
+        widths = sigma[p] * np.asarray(MIXTURE_SCALES)
+        cdf = np.cumsum(mass[order, p])
+        total = cdf[-1]
+        if total <= 0:
+            out_w.append(np.eye(len(widths))[1])
+            out_s.append(widths)
+            continue
+        target = np.interp(grid, theta[order], cdf / total)
+        # a 2-D Gaussian of standard deviation s holds 1 - exp(-t^2 / (2 s^2)) within t
+        basis = 1.0 - np.exp(-grid[:, None] ** 2 / (2.0 * widths[None, :] ** 2))
+        w, _ = nnls(basis, target)
+        out_w.append(w / w.sum() if w.sum() > 0 else np.eye(len(widths))[1])
+        out_s.append(widths)
+    return np.array(out_w), np.array(out_s)
+
+
+def blur_lobe(image: F32, weights: F64, widths: F64) -> F32:
+    """``image`` blurred by a mixture of spherical Gaussians (weights (M,), widths (M,))."""
+    out = np.zeros_like(image)
+    for w, s in zip(weights, widths, strict=True):
+        if w > 1e-4:
+            out += np.float32(w) * blur(image, float(s))
+    return out
+
+
 def albedo_at(table: F32, cos_o: F64) -> F64:
     """a_p at cos(theta_o) (m,) by linear interpolation in the table (C, bins): (m, C)."""
     bins = table.shape[1]

@@ -73,7 +73,14 @@ from scipy.spatial import cKDTree
 from envpaint.base.image import BaseMap
 from envpaint.base.layer import GLOSSY_WIDTH, FixedLayer
 from envpaint.base.peaks import SampledPeaks, glossy_sum, peak_mask, peak_samples
-from envpaint.base.prefilter import albedo_at, blur, directional_albedo, lobe_width
+from envpaint.base.prefilter import (
+    albedo_at,
+    blur,
+    blur_lobe,
+    directional_albedo,
+    lobe_mixture,
+    lobe_width,
+)
 from envpaint.cores import default_threads
 from envpaint.io.envmap import preset_directions, sample_preset
 from envpaint.materials.brdf import Material, colours_at
@@ -107,6 +114,9 @@ GLOSSY_BOUNCE = True
 #: a narrow component's map is seen through the transfer's kind of visible fraction, the
 #: open share of f_p cos B over the precompute directions (off: a Gaussian about r)
 VISIBLE_BY_BRDF = True
+#: a narrow component's map is B blurred by a mixture of Gaussians with the lobe's profile
+#: (prefilter.lobe_mixture: GGX's heavy tails; off: one Gaussian of the median width)
+MIXTURE = True
 #: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
 #: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
 SAMPLED_BROAD = 0.6
@@ -171,13 +181,17 @@ class FixedShading:
             sampled = light_sampled(sigma, samples)
             narrow = (sigma <= BROAD) | sampled
             maps = []
-            for s, k, ls in zip(sigma, narrow, sampled, strict=True):
+            mixture = lobe_mixture(material)
+            for c, (s, k, ls) in enumerate(zip(sigma, narrow, sampled, strict=True)):
                 if not k:
                     maps.append(np.zeros((GLOSSY_WIDTH // 2, GLOSSY_WIDTH, 3), np.float32))
                     continue
                 if bool(ls) not in rasters:
                     rasters[bool(ls)] = self._glossy_raster(without_peaks=bool(ls))
-                maps.append(blur(rasters[bool(ls)], s))
+                if self.through_transfer and MIXTURE:
+                    maps.append(blur_lobe(rasters[bool(ls)], mixture[0][c], mixture[1][c]))
+                else:
+                    maps.append(blur(rasters[bool(ls)], s))
             self.glossy_maps.append(np.stack(maps))
             self.albedo_tables.append(directional_albedo(material))
             self.narrow.append(narrow)
@@ -191,6 +205,10 @@ class FixedShading:
         lat-long, with or without the peak texels (the sampled part)."""
         w, h = GLOSSY_WIDTH, GLOSSY_WIDTH // 2
         dirs = preset_directions("mitsuba", w, h)
+        if self.through_transfer and without_peaks:
+            # the rest as the complement of the peak texels on the same reduction: no
+            # ring where a sharper copy's sun and the peaks' differ
+            return self._rest_image.evaluate(dirs, self.layer.rotation)
         if self.through_transfer:
             raster = self.layer.base.reduced(2 * GLOSSY_WIDTH).evaluate(dirs, self.layer.rotation)
         else:
@@ -213,6 +231,7 @@ class FixedShading:
         p_dirs, p_power, spacing = peak_samples(world[peak], size[peak], power[peak],
                                                 omega[peak])
         self._peak_image = _only(layer.base.reduced(DIFFUSE_WIDTH), peak)
+        self._rest_image = _only(layer.base.reduced(DIFFUSE_WIDTH), rest)
         blocked_bits = np.zeros((scene.n_vertices, len(p_dirs)), bool)
         p_dirs32, p_power32 = p_dirs.astype(np.float32), p_power.astype(np.float32)
         q_dirs, q_power = _cells(world[rest], size[rest], power[rest],
