@@ -185,8 +185,11 @@ class FineTransfer:
     def _glossy(out: F64, pairs: tuple[NDArray[np.intp], ...], components: NDArray[np.bool_],
                 tables: list[GlossyTable], material: Material, local: I64, cos_o: F64,
                 cos_xi: F64, wo: F64, axes: F64, colours: F64, seen: F64) -> None:
-        """Adds the glossy part of ``components`` at pairs (vertex, lobe) to out (m, e, 3)."""
+        """Adds the glossy part of ``components`` at pairs (vertex, lobe) to out (m, e, 3),
+        looked up only where the lobe is seen (most near pairs look into the ground)."""
         vi, ei = pairs
+        lit = seen[vi, ei] > 0
+        vi, ei = vi[lit], ei[lit]
         if len(vi) == 0:
             return
         c_xi, c_o = cos_xi[vi, ei], cos_o[vi]
