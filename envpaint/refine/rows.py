@@ -92,9 +92,9 @@ class FineTransfer:
         if len(vertices) == 0:
             return np.zeros(0)
         p, n = self.scene.vertices[vertices], self.scene.normals[vertices]
-        cos = np.sum(n * axes, axis=1)
+        cos = np.einsum("ij,ij->i", n, axes)
         d = axes + np.maximum(LIFT - cos, 0.0)[:, None] * n
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        d /= np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
         return (~self.caster.occluded(p + (RAY_OFFSET * self.scene.extent) * n, d)).astype(
             np.float64)
 
@@ -193,7 +193,7 @@ class FineTransfer:
         if len(vi) == 0:
             return
         c_xi, c_o = cos_xi[vi, ei], cos_o[vi]
-        tangential = np.sum(wo[vi] * axes[ei], axis=1) - c_o * c_xi
+        tangential = np.einsum("ij,ij->i", wo[vi], axes[ei]) - c_o * c_xi
         norm = np.sqrt(np.maximum(1 - c_o**2, 0) * np.maximum(1 - c_xi**2, 0))
         cos_dphi = np.divide(tangential, norm, out=np.ones_like(tangential), where=norm > 1e-9)
         levels = material.levels()
