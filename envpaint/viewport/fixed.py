@@ -5,14 +5,28 @@
 a base. The shader adds, per vertex x (docs/viewport.md, "The fixed layer"):
 
     fixedDiffuse[x] + sum_p colour_p a_p(n.w_o) S_p
-    S_p = Ftilde_p(r) v_p(x, r)    a narrow component (a map): r the mirror of w_o about n,
-                                   v_p the visible fraction of exp(lam_p (w.r - 1)) over the
-                                   precompute's directions and the vertex's blocked bits
-    S_p = fixedIrradiance[x] / pi  a broad one (map -1)
+    S_p = Btilde_p(r) v_p(x, w_o)  a narrow component (a map of B): r the mirror of w_o about
+                                   n, v_p (per channel) the open share of sum_k f_p(w_k, w_o)
+                                   cos_k P_k over the precompute's directions above the
+                                   horizon, P_k = fixedDirectionPower (row 1 for a sampled
+                                   component), f_p at the object's ``level``
+    S_p = fixedIrradiance[x] / pi  a broad one (map -1), I(B) / pi
+
+and it changes the lobes' glossy part: their direct glossy light is shaded with the
+coefficients L - q (q = fixedLobes, the lobes' share of B the maps now hold), and the glossy
+bounce reads every vertex's diffuse radiance with the layer's, albedo / pi (D L) +
+fixedDiffuse (version 3; the engine's FixedShading.radiance is this sum less the lobes').
 
 Arrays:
 
-    fixedDiffuse (N, 3) f32, fixedIrradiance (N, 3) f32   FixedShading.diffuse, .irradiance
+    fixedDiffuse (N, 3) f32          FixedShading.diffuse: albedo / pi I(F_R), bounces in
+    fixedIrradiance (N, 3) f32       FixedShading.base_irradiance: I(B), B's own direct
+                                     irradiance, which a broad component reads
+    fixedLobes (n, 3) f32            q, the layer's lobe coefficients (FixedShading.layer.lobes,
+                                     at the frame's rotation, as the lighting's coefficients)
+    fixedDirectionPower (2, 2K, 4) f32  B's power nearest each precompute direction
+                                     (FixedShading.direction_power): row 0 with the peaks,
+                                     row 1 without them (a sampled component's)
     fixedShadowed (N,) u8            1 on a catching ground's vertex the layer shadows
     fixedGlossy.K (rows, w, 4) u16   object K's distinct blurred maps Ftilde as half floats,
                                      Mitsuba layout, stacked down the rows
@@ -44,7 +58,7 @@ from envpaint.errors import InputError
 from envpaint.viewport.payload import ground_arrays
 from envpaint.viewport.tables import MAX_COMPONENTS
 
-VERSION = 2
+VERSION = 3
 #: bins of a directional albedo table over cos theta_o
 ALBEDO_BINS = 64
 #: most light-sampled peaks a frame carries (the page's texture width, its loop)
@@ -60,12 +74,20 @@ def fixed_payload(design: Design, fixed: Any = None
         return None, {}
     scene = design.scene
     arrays: dict[str, np.ndarray] = {}
-    for name, value in (("fixedDiffuse", fixed.diffuse), ("fixedIrradiance", fixed.irradiance)):
+    # the broad components see B like a diffuse surface: its direct irradiance
+    for name, value in (("fixedDiffuse", fixed.diffuse),
+                        ("fixedIrradiance", fixed.base_irradiance)):
         a = np.asarray(value, np.float32)
         if a.shape != (scene.n_vertices, 3) or not np.isfinite(a).all():
             raise InputError(f"the fixed layer's {name} has shape {a.shape}, expected finite "
                              f"({scene.n_vertices}, 3)")
         arrays[name] = np.ascontiguousarray(a)
+    lobes = np.asarray(fixed.layer.lobes, np.float32)
+    if lobes.shape != (design.basis.size, 3) or not np.isfinite(lobes).all():
+        raise InputError(f"the fixed layer's lobes have shape {lobes.shape}, expected finite "
+                         f"({design.basis.size}, 3)")
+    arrays["fixedLobes"] = np.ascontiguousarray(lobes)
+    arrays["fixedDirectionPower"] = _direction_power(fixed, len(design.transfer.directions))
     objects: list[dict[str, Any] | None] = []
     for k, obj in enumerate(scene.objects):
         maps = fixed.glossy_maps[k]
@@ -76,13 +98,12 @@ def fixed_payload(design: Design, fixed: Any = None
         maps = np.asarray(maps, np.float32)
         table = np.asarray(fixed.albedo_tables[k], np.float32)
         narrow = np.asarray(fixed.narrow[k], bool)
-        lam = np.asarray(fixed.vis_sharpness[k], np.float64)
         if (maps.ndim != 4 or len(maps) != comps or maps.shape[3] != 3 or maps.shape[1] < 2
                 or table.shape != (comps, ALBEDO_BINS) or narrow.shape != (comps,)
-                or lam.shape != (comps,) or comps > MAX_COMPONENTS):
+                or comps > MAX_COMPONENTS):
             raise InputError(f"the fixed layer of {obj.name!r}: maps {maps.shape}, albedo "
-                             f"{table.shape}, narrow {narrow.shape}, lam_v {lam.shape} for "
-                             f"{comps} glossy components")
+                             f"{table.shape}, narrow {narrow.shape} for {comps} glossy "
+                             "components")
         distinct: list[NDArray[np.float32]] = []
         index = []
         for c in range(comps):
@@ -105,8 +126,7 @@ def fixed_payload(design: Design, fixed: Any = None
         objects.append({"glossyArray": f"fixedGlossy.{k}", "albedoArray": f"fixedAlbedo.{k}",
                         "width": w, "height": h, "level": _middle_level(obj.material),
                         "sampled": sampled,
-                        "components": [{"map": i, "lamV": float(x)}
-                                       for i, x in zip(index, lam, strict=True)]})
+                        "components": [{"map": i} for i in index]})
     without, arrays["fixedShadowed"] = _ground_without(design, fixed, arrays["fixedDiffuse"])
     peaks = None
     if any(o is not None and any(o["sampled"]) for o in objects):
@@ -114,6 +134,19 @@ def fixed_payload(design: Design, fixed: Any = None
     meta = {"version": VERSION, "vertices": scene.n_vertices, "albedoBins": ALBEDO_BINS,
             "objects": objects, "groundWithout": without, "peaks": peaks}
     return meta, arrays
+
+
+def _direction_power(fixed: Any, directions: int) -> NDArray[np.float32]:
+    """(2, 2K, 4): B's power nearest each precompute direction, with the peaks (row 0)
+    and without (row 1), the weights of a narrow component's visible fraction."""
+    out = np.zeros((2, directions, 4), np.float32)
+    for row, without_peaks in enumerate((False, True)):
+        power = np.asarray(fixed.direction_power[without_peaks], np.float64)
+        if power.shape != (directions, 3) or not np.isfinite(power).all():
+            raise InputError(f"the fixed layer's direction power has shape {power.shape}, "
+                             f"expected finite ({directions}, 3)")
+        out[row, :, :3] = power
+    return out
 
 
 def _middle_level(material: Any) -> int:

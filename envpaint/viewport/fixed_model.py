@@ -2,18 +2,24 @@
 frame's and the 'fixed' frame's arrays alone (envpaint/viewport/fixed.py).
 
     fixed(x, w_o) = fixedDiffuse[x] + sum_p colour_p a_p(n.w_o) S_p
-    S_p = Ftilde_p(r) v_p(x, r)  (narrow),  fixedIrradiance[x] / pi  (broad)
+    S_p = Btilde_p(r) v_p(x, w_o)  (narrow),  fixedIrradiance[x] / pi  (broad)
 
-a_p linear between its bins' centres (clamped, as np.interp), Ftilde_p bilinear in the
+a_p linear between its bins' centres (clamped, as np.interp), Btilde_p bilinear in the
 Mitsuba layout (envpaint/io/envmap.py sample_preset: wraps in u, clamps at the pole rows),
-v_p the visible fraction of exp(lam_p (w.r - 1)) over the directions above the horizon
-(1 where their weight is at most 1e-12), as envpaint/base/shading.py computes it. A
+v_p per channel the open share of sum_k f_p(w_k, w_o) cos_k (4 pi / 2K) P_k over the
+directions above the horizon (P_k fixedDirectionPower's row 1 for a sampled component,
+row 0 else; 1 where the sum is at most 1e-30; clamped to [0, 1]), f_p at the object's
+``level``, as envpaint/base/shading.py's visible_fraction computes it. A
 component that light-samples the peaks (fixed meta objects[K].sampled) adds
 
     colour_p sum_s (1 - bit_xs) f_p(d_s, w_o) cos P_s
 
 (radiance.glsl fixedPeaks: the sums per component, then the colours), f_p from brdf.glsl's
 code (brdf_model.brdf_parts) at the object's ``level``, the bits from fixedPeakBlocked.
+
+These are the frame's own terms; the layer's other share, the lobes' direct glossy light
+of -q (fixedLobes) and the glossy bounce of fixedDiffuse, is in shader_model.shade, which
+shades the lobes' glossy part with L - q as the shader does.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ def fixed_radiance(meta: dict[str, Any], arrays: Arrays, fixed: dict[str, Any], 
         mine = np.flatnonzero((ids >= lo) & (ids < lo + obj["vertexCount"]))
         for s in range(0, len(mine), 4096):
             part = mine[s : s + 4096]
-            out[part] += fixed_glossy(meta, arrays, fobj, farrays, eye, ids[part])
+            out[part] += fixed_glossy(meta, arrays, obj, fobj, farrays, eye, ids[part])
             if fixed.get("peaks") and any(fobj["sampled"]):
                 out[part] += fixed_peaks(obj, arrays, fixed, fobj, farrays, eye, ids[part])
     return out
@@ -72,34 +78,51 @@ def fixed_peaks(obj: dict[str, Any], arrays: Arrays, fixed: dict[str, Any],
     return np.where((cos_o > 0)[:, None], out, 0.0)
 
 
-def fixed_glossy(meta: dict[str, Any], arrays: Arrays, fobj: dict[str, Any], farrays: Arrays,
-                 eye: F64, ids: NDArray[np.int64]) -> F64:
-    """One glossy object's fixed glossy radiance (m, 3) at its vertices ``ids``."""
+def fixed_glossy(meta: dict[str, Any], arrays: Arrays, obj: dict[str, Any],
+                 fobj: dict[str, Any], farrays: Arrays, eye: F64, ids: NDArray[np.int64]) -> F64:
+    """One glossy object's fixed glossy radiance (m, 3) at its vertices ``ids`` (``obj``
+    the scene meta's, ``fobj`` the fixed meta's)."""
     p = arrays["positions"][ids].astype(np.float64)
     n = arrays["normals"][ids].astype(np.float64)
     wo = np.asarray(eye, np.float64) - p
     wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
     cos_o = np.sum(wo * n, axis=1)
     r = 2 * cos_o[:, None] * n - wo
-    dirs = arrays["directions"].astype(np.float64)
-    above = n @ dirs.T > 0
-    seen = above & ~blocked_mask(meta, arrays, ids)
     image = farrays[fobj["glossyArray"]].view(np.float16)
     a = albedo_lookup(farrays[fobj["albedoArray"]].astype(np.float64), cos_o)  # (m, 4)
     colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
     broad = farrays["fixedIrradiance"][ids].astype(np.float64) / np.pi
-    rd = r @ dirs.T
+    visible = visible_fraction(meta, arrays, obj, fobj, farrays, n, wo, ids)  # (m, 4, 3)
     out = np.zeros((len(ids), 3))
     for c, comp in enumerate(fobj["components"]):
         if comp["map"] < 0:
             s = broad
         else:
-            w = np.exp(comp["lamV"] * (rd - 1.0))
-            total = np.sum(w * above, axis=1)
-            v = np.where(total > 1e-12, np.sum(w * seen, axis=1) / np.maximum(total, 1e-300), 1)
-            s = map_lookup(image, fobj, comp["map"], r) * v[:, None]
+            s = map_lookup(image, fobj, comp["map"], r) * visible[:, c]
         out += a[:, c, None] * colours[:, c] * s
     return np.where((cos_o > 0)[:, None], out, 0.0)
+
+
+def visible_fraction(meta: dict[str, Any], arrays: Arrays, obj: dict[str, Any],
+                     fobj: dict[str, Any], farrays: Arrays, n: F64, wo: F64,
+                     ids: NDArray[np.int64]) -> F64:
+    """(m, 4, 3): per component and channel the open share of f_p cos (4 pi / 2K) P_k over
+    the directions above the horizon (the seen ones over the seen plus the blocked)."""
+    dirs = arrays["directions"].astype(np.float64)
+    vi, ki = np.nonzero(n @ dirs.T > 0)
+    hidden = blocked_mask(meta, arrays, ids)[vi, ki]
+    f = brdf_parts(obj["brdf"], fobj["level"], arrays, n[vi], dirs[ki], wo[vi])
+    f *= 4 * np.pi / len(dirs)
+    power = farrays["fixedDirectionPower"].astype(np.float64)[:, :, :3]  # (2, 2K, 3)
+    sampled = fobj["sampled"] + [False] * (4 - len(fobj["sampled"]))
+    out = np.ones((len(ids), 4, 3))
+    for c in range(4):
+        w = f[:, c, None] * power[int(sampled[c])][ki]  # (pairs, 3)
+        for ch in range(3):
+            seen = np.bincount(vi[~hidden], w[~hidden, ch], minlength=len(ids))
+            total = seen + np.bincount(vi[hidden], w[hidden, ch], minlength=len(ids))
+            np.divide(seen, total, out=out[:, c, ch], where=total > 1e-30)
+    return np.clip(out, 0.0, 1.0)
 
 
 def blocked_mask(meta: dict[str, Any], arrays: Arrays, ids: NDArray[np.int64]) -> NDArray:

@@ -25,13 +25,19 @@ Fixed = tuple[dict[str, Any] | None, dict[str, np.ndarray]]
 def shade(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64, eye: F64,
           ids: NDArray[np.int64] | None = None, fixed: Fixed | None = None) -> F64:
     """Radiance (m, 3) towards ``eye`` of vertices ``ids`` (all if None), for rotated
-    coefficients (n, 3); ``fixed``: the 'fixed' frame's (meta, arrays), shown."""
+    coefficients (n, 3); ``fixed``: the 'fixed' frame's (meta, arrays), shown (with zero
+    coefficients this is the layer's share, the engine's FixedShading.radiance)."""
     coeffs = np.asarray(coeffs, np.float64).reshape(meta["lights"], 3)
     eye = np.asarray(eye, np.float64)
     ids = np.arange(meta["vertices"]) if ids is None else np.asarray(ids, np.int64)
     out = diffuse_radiance(meta, arrays, coeffs, ids)
+    # the layer shown: the lobes' direct glossy light of L - q (the maps hold B's), and the
+    # glossy bounce reads the diffuse pass with the layer's diffuse radiance in it
+    glossy, extra = coeffs, None
     if fixed is not None and fixed[0] is not None:
         out += fixed_radiance(meta, arrays, fixed[0], fixed[1], eye, ids)
+        glossy = coeffs - fixed[1]["fixedLobes"].astype(np.float64)
+        extra = fixed[1]["fixedDiffuse"]
     for obj in meta["objects"]:
         if not obj["glossy"]:
             continue
@@ -39,7 +45,7 @@ def shade(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: F64, eye:
         mine = np.flatnonzero((ids >= lo) & (ids < lo + obj["vertexCount"]))
         for s in range(0, len(mine), 2048):
             part = mine[s : s + 2048]
-            out[part] += _glossy(meta, arrays, obj, ids[part], coeffs, eye)
+            out[part] += _glossy(meta, arrays, obj, ids[part], (coeffs, glossy, extra), eye)
     return out
 
 
@@ -84,7 +90,10 @@ def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: 
 
 
 def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, Any],
-            ids: NDArray[np.int64], coeffs: F64, eye: F64) -> F64:
+            ids: NDArray[np.int64], lights: tuple[F64, F64, NDArray | None], eye: F64) -> F64:
+    """The glossy part (m, 3): lights = (L, the direct glossy light's coefficients, the
+    diffuse radiance (N, 3) the bounce adds to albedo / pi D L, or None)."""
+    coeffs, direct, extra = lights
     p = arrays["positions"][ids].astype(np.float64)
     n = arrays["normals"][ids].astype(np.float64)
     wo = eye - p
@@ -127,13 +136,13 @@ def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, 
         visible = _lobe_sums(meta, arrays, obj, level, n, wo, seen_v, seen_k, lobes)
         total = hidden + visible
         seen = np.where(total > 0, np.clip(1 - hidden / np.where(total > 0, total, 1), 0, 1), 1)
-        acc += w[:, None, None] * np.einsum("mjp,jc->mpc", b * seen, coeffs)
+        acc += w[:, None, None] * np.einsum("mjp,jc->mpc", b * seen, direct)
         f = brdf_parts(obj["brdf"], level, arrays, n[owner], dirs[k], wo[owner])
         lit += w[owner, None] * np.einsum("rp,rpc->rc", f, colours[owner])
     value = np.sum(acc * colours, axis=1)
     if meta["bounce"] and len(owner):
         hit = _hit_radiance(meta, arrays, p[owner] + meta["rayOffset"] * n[owner], dirs[k],
-                            face, coeffs)
+                            face, coeffs, extra)
         for c in range(3):
             value[:, c] += q * np.bincount(owner, lit[:, c] * hit[:, c], minlength=len(ids))
     return np.where((cos_o > 0)[:, None], value, 0.0)
@@ -151,10 +160,12 @@ def _lobe_sums(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[st
 
 
 def _hit_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], origins: F64,
-                  dirs: F64, face: NDArray[np.int64], coeffs: F64) -> F64:
+                  dirs: F64, face: NDArray[np.int64], coeffs: F64,
+                  extra: NDArray | None = None) -> F64:
     """The diffuse radiance (r, 3) where rays from ``origins`` along ``dirs`` meet triangles
-    ``face``: the corners' albedo / pi D l by the hit's barycentrics (Moller-Trumbore), zero
-    on a triangle's back (as precompute/bounce.py's hit_corners)."""
+    ``face``: the corners' albedo / pi D l (+ ``extra``, the fixed layer's) by the hit's
+    barycentrics (Moller-Trumbore), zero on a triangle's back (as precompute/bounce.py's
+    hit_corners)."""
     corners = arrays["indices"][face].astype(np.int64)  # (r, 3)
     p0, p1, p2 = (arrays["positions"][corners[:, i]].astype(np.float64) for i in range(3))
     e1, e2 = p1 - p0, p2 - p0
@@ -165,6 +176,9 @@ def _hit_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], origins: 
     u = np.sum(tv * pv, axis=1) * inv
     v = np.sum(dirs * np.cross(tv, e1), axis=1) * inv
     front = (np.sum(np.cross(e1, e2) * dirs, axis=1) < 0) & (det != 0)
-    radiance = diffuse_radiance(meta, arrays, coeffs, corners.ravel()).reshape(-1, 3, 3)
+    radiance = diffuse_radiance(meta, arrays, coeffs, corners.ravel())
+    if extra is not None:
+        radiance += extra[corners.ravel()]
+    radiance = radiance.reshape(-1, 3, 3)
     weights = np.stack([1 - u - v, u, v], axis=1) * front[:, None]
     return np.einsum("ri,ric->rc", weights, radiance)

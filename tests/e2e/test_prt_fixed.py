@@ -2,8 +2,12 @@
 PRT_FIXED) in headless Chromium on SwiftShader, against the numpy model of the shader
 (envpaint/viewport/shader_model.py) and the engine (SceneTransfer.radiance plus
 FixedShading.radiance), per vertex; and the frame time with and without it. Two scenes
-under a generated sunset whose sun the engine light-samples (FixedShading.peaks): the
-example (its coat's two narrow components sampled) and a GGX 0.15 metal bunny."""
+under a generated sunset whose sun the engine light-samples (FixedShading.peaks), both
+with interreflection (the glossy bounce on): the example (its coat's two narrow
+components sampled) and a GGX 0.15 metal bunny. Lights random, and the design's own: the
+example's stroke solved on top of the sunset (L != q), the metal bunny's unpainted base
+(L = q: the view is B's shading). The maps and peaks are of B, the lobes' direct glossy
+light of L - q, the bounce reads the layer's diffuse light too (fixed frame version 3)."""
 
 from __future__ import annotations
 
@@ -140,9 +144,17 @@ def page(frames) -> Iterator:
     server.server_close()
 
 
-def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
+@pytest.mark.parametrize("lights", ["random", "design"])
+def test_browser_fixed_layer_equals_model_and_engine(page, design, frames, lights):
     (meta, arrays), fixed, _ = frames
-    coeffs = np.random.default_rng(7).uniform(0.0, 0.3, (design.basis.size, 3))
+    assert meta["bounce"]
+    if lights == "random":
+        coeffs = np.random.default_rng(7).uniform(0.0, 0.3, (design.basis.size, 3))
+    else:
+        coeffs = design.lighting
+        q = design.fixed.layer.lobes
+        print(f"the design's lights: |L - q| / |q| = "
+              f"{np.linalg.norm(coeffs - q) / np.linalg.norm(q):.3f}")
     page.evaluate("([c, r]) => window.prt.setLighting(c, r)", [coeffs.ravel().tolist(), ROTATION])
     assert page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/fixed.bin")
     ids = np.arange(design.scene.n_vertices)
@@ -152,12 +164,13 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames):
         lobes = design.transfer.radiance(coeffs, np.array(eye))
         engine = lobes + design.fixed.radiance(ids, np.array(eye))
         scale = np.percentile(np.abs(engine).max(axis=1), 99)
-        # not trivial: the peaks' share is large on the sunlit bunny (a view without them
-        # is off by more than the gate at many vertices)
-        plain = lobes + without_peaks(design.fixed).radiance(ids, np.array(eye))
-        print(f"eye {eye}: the engine without its peak sum is off by > 1 % at "
-              f"{(relative_error(plain, engine) > 0.01).mean():.1%} of the lit vertices")
-        assert (relative_error(plain, engine) > 0.01).sum() > 100
+        if lights == "random":  # (the layer's share does not depend on the lights)
+            # not trivial: the peaks' share is large on the sunlit bunny (a view without
+            # them is off by more than the gate at many vertices)
+            plain = lobes + without_peaks(design.fixed).radiance(ids, np.array(eye))
+            print(f"eye {eye}: the engine without its peak sum is off by > 1 % at "
+                  f"{(relative_error(plain, engine) > 0.01).mean():.1%} of the lit vertices")
+            assert (relative_error(plain, engine) > 0.01).sum() > 100
         for name, ref in (("model", model), ("engine", engine)):
             err = relative_error(gpu, ref)
             print(f"eye {eye} vs {name}: relative error max {err.max():.4%}, 99th "

@@ -1,9 +1,11 @@
 """The viewport's fixed layer (a base HDRI, issue 14): the 'fixed' frame's arrays
 (envpaint/viewport/fixed.py) and the numpy model of the shader's fixed terms
 (fixed_model.py, shader_model.shade(fixed=...)) against the engine's FixedShading
-(envpaint/base/shading.py) on the example scene under a generated sunset HDRI; and with
-light-sampled peaks (FixedShading.peaks, .sampled) set by hand: a ring of directions
-round the sun, some of each vertex's rays blocked."""
+(envpaint/base/shading.py) on the example scene (its stroke, bounces 3) under a generated
+sunset HDRI: the lobes' direct glossy light of L - q, the glossy bounce of the layer's
+diffuse light, the maps and peaks of B; and with light-sampled peaks (FixedShading.peaks,
+.sampled) set by hand: a ring of directions round the sun, some of each vertex's rays
+blocked."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ from envpaint.viewport.fixed_model import fixed_peaks, fixed_radiance
 from envpaint.viewport.payload import scene_payload
 from envpaint.viewport.shader_model import shade, shadow_catcher
 from envpaint.workflow import design_from_project, example_project_path
+from tests.e2e.test_prt_consistency import relative_error
 from tests.tolerance import close, exact
 
 EYES = (np.array([0.0, 1.2, 3.2]), np.array([2.5, 0.6, -1.8]))
@@ -102,13 +105,18 @@ def test_fixed_frame_layout(example):
                                                          "uint32"), name
         assert a.dtype.name != "uint32" or name == "fixedPeakBlocked"
     exact(farrays["fixedDiffuse"], fixed.diffuse)
-    exact(farrays["fixedIrradiance"], fixed.irradiance)
+    exact(farrays["fixedIrradiance"], fixed.base_irradiance)
+    exact(farrays["fixedLobes"], fixed.layer.lobes.astype(np.float32))
+    assert farrays["fixedLobes"].shape == (design.basis.size, 3) and fmeta["version"] == 3
     assert fmeta["vertices"] == meta["vertices"] and fmeta["objects"][1] is None
     bunny = fmeta["objects"][0]
     maps = fixed.glossy_maps[0]
     # the coat's two components have their own widths; the base under it is broad
     assert [c["map"] for c in bunny["components"]] == [0, 1, -1]
-    exact(np.array([c["lamV"] for c in bunny["components"]]), fixed.vis_sharpness[0])
+    power = farrays["fixedDirectionPower"]
+    assert power.shape == (2, len(design.transfer.directions), 4) and (power[..., 3] == 0).all()
+    for row, without_peaks in enumerate((False, True)):
+        exact(power[row, :, :3], fixed.direction_power[without_peaks].astype(np.float32))
     h, w = bunny["height"], bunny["width"]
     image = farrays[bunny["glossyArray"]].view(np.float16)
     assert image.shape == (2 * h, w, 4) and (image[..., 3] == 0).all()
@@ -156,37 +164,88 @@ def test_a_fixed_layer_of_another_shape_is_refused(example):
         fixed_payload(design, fixed)
 
 
-@pytest.mark.parametrize("eye", EYES, ids=["front", "back"])
-def test_shader_model_is_the_engine(example, eye):
-    """Within the maps' half-float rounding: the bound is HALF times the engine's glossy
-    shading of |F| (each term's magnitude; the layer is signed, so terms cancel)."""
+def engine_radiance(design, lights, eye, ids):
+    """The engine's view: the lobes' forward render plus the fixed layer's radiance."""
+    return design.transfer.radiance(lights, eye, ids) + design.fixed.radiance(ids, eye)
+
+
+def lights_for(design, name):
+    """'unpainted': the base's own lobes q (the view is B); 'painted': the example's
+    stroke solved on top of the sunset (L != q)."""
+    return design.fixed.layer.lobes if name == "unpainted" else design.lighting
+
+
+@pytest.fixture(scope="module")
+def compared(example):
+    """(ids, {(lights, eye): (model, engine)}) at every 11th vertex."""
+    design, meta, arrays, _, frame = example
+    ids = np.arange(0, design.scene.n_vertices, 11)
+    out = {}
+    for name in ("unpainted", "painted"):
+        lights = lights_for(design, name)
+        for e, eye in enumerate(EYES):
+            out[name, e] = (shade(meta, arrays, lights, eye, ids, fixed=frame),
+                            engine_radiance(design, lights, eye, ids))
+    return ids, out
+
+
+@pytest.mark.slow  # the engine's view at 3,600 vertices, four times: about a minute
+@pytest.mark.parametrize("eye", range(len(EYES)), ids=["front", "back"])
+@pytest.mark.parametrize("lights", ["unpainted", "painted"])
+def test_shader_model_is_the_engine(example, compared, lights, eye):
+    """The model's lobes (direct glossy of L - q, bounce of D L + the layer's diffuse) plus
+    the frame's terms against SceneTransfer.radiance(L) + FixedShading.radiance: within the
+    maps' half-float rounding (measured 1.8e-4 to 3.3e-4 relative at most)."""
+    design, meta, *_ = example
+    ids, values = compared
+    model, engine = values[lights, eye]
+    err = relative_error(model, engine)
+    print(f"{lights} eye {eye}: relative error max {err.max():.2e}, 99th "
+          f"{np.percentile(err, 99):.2e}")
+    assert err.max() < 1e-3
+    # not a trivial comparison: the layer's glossy part is large at a good share of the
+    # bunny (the sun's highlight, light-sampled, is its largest value by far)
+    bunny = ids < meta["objects"][0]["vertexCount"]
+    glossy = np.abs(design.fixed.glossy(ids[bunny], EYES[eye])).max(axis=1)
+    assert (glossy > 0.1 * np.percentile(glossy, 99)).mean() > 0.03
+    if lights == "unpainted":  # the view is G(B): no lobe quadrature error, no negatives
+        assert model.min() > -1e-6 * np.abs(engine).max()
+
+
+@pytest.mark.slow
+def test_the_lobes_q_and_the_bounce_of_the_layer_matter(example, compared):
+    """Without the lobes' - q (their direct glossy light of L) the model would be far from
+    the engine; without the layer's diffuse light in the glossy bounce, off on the coat
+    where its blocked rays meet the sunlit ground."""
     design, meta, arrays, _, (fmeta, farrays) = example
-    fixed = design.fixed
-    ids = np.arange(0, design.scene.n_vertices, 5)
-    model = fixed_radiance(meta, arrays, fmeta, farrays, eye, ids)
-    engine = fixed.radiance(ids, eye)
-    magnitude = copy.copy(fixed)
-    magnitude.glossy_maps = [None if m is None else np.abs(m) for m in fixed.glossy_maps]
-    magnitude.irradiance = np.abs(fixed.irradiance)
-    bound = HALF * magnitude.glossy(ids, eye) + 1e-6 * np.abs(engine).max()
-    glossy = fixed.glossy(ids, eye)[ids < meta["objects"][0]["vertexCount"]]
-    # not a trivial comparison: the glossy term is large at a good share of the bunny
-    # (the sun's highlight, light-sampled, is its largest value by far)
-    top = np.abs(glossy).max(axis=1)
-    print(f"{(top > 0.1 * np.percentile(top, 99)).mean():.1%} of the bunny")
-    assert (top > 0.1 * np.percentile(top, 99)).mean() > 0.03
-    close(model, engine, rtol=0, atol=bound)
+    ids, values = compared
+    lights = lights_for(design, "painted")
+    engine = values["painted", 0][1]
+    no_q = shade(meta, arrays, lights, EYES[0], ids,
+                 fixed=(fmeta, {**farrays, "fixedLobes": np.zeros_like(farrays["fixedLobes"])}))
+    err = relative_error(no_q, engine)
+    print(f"without - q: relative error median {np.median(err):.1%}, max {err.max():.1%}")
+    assert np.median(err) > 0.03
+    # the bounce alone: a layer of zero diffuse light, its diffuse radiance added back
+    dark = {**farrays, "fixedDiffuse": np.zeros_like(farrays["fixedDiffuse"])}
+    no_bounce = shade(meta, arrays, lights, EYES[0], ids, fixed=(fmeta, dark)) + farrays[
+        "fixedDiffuse"][ids]
+    err = relative_error(no_bounce, engine)
+    print(f"without the layer's bounce: relative error > 1 % at {(err > 0.01).mean():.1%}"
+          f" of the lit vertices, max {err.max():.1%}")
+    assert err.max() > 0.02  # measured 3.6 %; the model with it 0.04 %
 
 
 def test_shade_adds_the_fixed_layer(example):
+    """The layer's share (shade with zero lights) does not depend on the lights: the view
+    is linear in L, and with (None, {}) it is the lobes' alone."""
     design, meta, arrays, _, frame = example
     ids = np.arange(0, design.scene.n_vertices, 41)
     lights = np.random.default_rng(2).uniform(0, 1, (design.basis.size, 3))
     both = shade(meta, arrays, lights, EYES[1], ids, fixed=frame)
-    fmeta, farrays = frame
-    parts = shade(meta, arrays, lights, EYES[1], ids) + fixed_radiance(
-        meta, arrays, fmeta, farrays, EYES[1], ids)
-    exact(both, parts)
+    parts = shade(meta, arrays, lights, EYES[1], ids) + shade(
+        meta, arrays, np.zeros_like(lights), EYES[1], ids, fixed=frame)
+    close(both, parts, rtol=1e-9, atol=1e-12)
     exact(shade(meta, arrays, lights, EYES[1], ids, fixed=(None, {})),
           shade(meta, arrays, lights, EYES[1], ids))
 
@@ -287,6 +346,7 @@ def test_the_peaks_matter(example):
     """Without its peak sum the model would be far from the engine on the sunlit coat."""
     design, meta, arrays, _, (fmeta, farrays) = example
     ids = np.arange(0, meta["objects"][0]["vertexCount"], 5)
-    engine = design.fixed.radiance(ids, EYES[0])
-    without = fixed_radiance(meta, arrays, {**fmeta, "peaks": None}, farrays, EYES[0], ids)
+    lights = design.fixed.layer.lobes
+    engine = engine_radiance(design, lights, EYES[0], ids)
+    without = shade(meta, arrays, lights, EYES[0], ids, fixed=({**fmeta, "peaks": None}, farrays))
     assert np.abs(without - engine).max() > 0.1 * np.abs(engine).max()

@@ -696,7 +696,7 @@ export interface FixedFrame {
   arrays: Arrays;
 }
 export interface PrtFixed {
-  version: 2;
+  version: 3;
   vertices: number;
   albedoBins: number;
   objects: (PrtFixedObject | null)[];
@@ -707,7 +707,7 @@ export interface PrtFixed {
   peaks: PrtFixedPeaks | null;
 }
 /**
- * A glossy object's fixed glossy part: its distinct blurred maps (width x height each, stacked) and per glossy component the map it reads (-1: broad, shaded by fixedIrradiance) and lam_v; sampled[c]: component c adds colour_c sum_s (1 - blocked) f_c(d_s, w_o) cos power_s over the peaks (its map then lacks them), f_c of roughness level `level` (the scene frame's brdf.params index).
+ * A glossy object's fixed glossy part: its distinct blurred maps (width x height each, stacked) and per glossy component the map it reads (-1: broad, shaded by fixedIrradiance), seen through the open share of f_c cos fixedDirectionPower; sampled[c]: component c adds colour_c sum_s (1 - blocked) f_c(d_s, w_o) cos power_s over the peaks (its map then lacks them), f_c of roughness level `level` (the scene frame's brdf.params index).
  */
 export interface PrtFixedObject {
   glossyArray: string;
@@ -728,49 +728,39 @@ export interface PrtFixedObject {
     | [
         {
           map: number;
-          lamV: number;
         }
       ]
     | [
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         }
       ]
     | [
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         }
       ]
     | [
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         },
         {
           map: number;
-          lamV: number;
         }
       ];
 }

@@ -2,8 +2,10 @@
 // fixed.py; docs/viewport.md, "The fixed layer"): per-vertex diffuse radiance and irradiance
 // as vertex attributes, per glossy object its blurred maps (RGBA16F) and albedo table, and
 // the light-sampled peaks (directions, power, each vertex's blocked bits) its sampled
-// components add. Shown while the displayed lights' rotation is the one the layer was
-// shaded at.
+// components add; the lobe coefficients q its maps already hold (the lobes' direct glossy
+// light is shaded with L - q, lights.ts row 5); B's power nearest each precompute
+// direction, which weighs a narrow component's visible fraction. Shown while the displayed lights' rotation
+// is the one the layer was shaded at.
 
 import * as THREE from "three";
 import { type ArrayInput, arrayView, dataTexture } from "./data";
@@ -12,15 +14,14 @@ import type { PrtFixed, PrtFixedObject } from "../protocol.gen";
 export type { PrtFixed, PrtFixedObject } from "../protocol.gen";
 
 /** The 'fixed' frame's data version this page reads (envpaint/viewport/fixed.py VERSION). */
-export const FIXED_VERSION = 2;
+export const FIXED_VERSION = 3;
 /** Words a row of the peaks' blocked-bits texture (radiance.glsl's fixedPeaks). */
 export const PEAK_ROW = 4096;
 
 /** A glossy object's fixed uniforms: per component its map's first row (-1 broad or
- * unused) and lam_v, one map's size. */
+ * unused), one map's size. */
 export interface FixedObjectValues {
   mapY: [number, number, number, number];
-  lam: [number, number, number, number];
   size: [number, number];
   maps: Uint16Array;
   mapRows: number;
@@ -59,16 +60,14 @@ export function fixedObjectValues(obj: PrtFixedObject | null, bins: number,
   if (!(albedo instanceof Float32Array) || albedo.length !== bins * 4) throw new Error(`PRT: fixed albedo '${obj.albedoArray}' is not ${bins} RGBA floats`);
   const mapRows = maps.length / (width * 4);
   const mapY: [number, number, number, number] = [-1, -1, -1, -1];
-  const lam: [number, number, number, number] = [0, 0, 0, 0];
   components.forEach((c, p) => {
     if (c.map >= 0 && (c.map + 1) * height > mapRows) throw new Error(`PRT: fixed map ${c.map} of '${obj.glossyArray}' is missing`);
     mapY[p] = c.map >= 0 ? c.map * height : -1;
-    lam[p] = c.lamV;
   });
   const sampled: [number, number, number, number] = [0, 0, 0, 0];
   if (obj.sampled.length !== components.length) throw new Error(`PRT: fixed object '${obj.glossyArray}' has ${obj.sampled.length} sampled flags for ${components.length} components`);
   obj.sampled.forEach((s, p) => { sampled[p] = s ? 1 : 0; });
-  return { mapY, lam, size: [width, height], maps, mapRows, albedo, bins, sampled, level: obj.level };
+  return { mapY, size: [width, height], maps, mapRows, albedo, bins, sampled, level: obj.level };
 }
 
 /** The peaks' texture data of a fixed frame (null: none), checked against its meta. */
@@ -93,8 +92,9 @@ export function combinedShadowed(base: Uint8Array, fixed: Uint8Array | null): Ui
 }
 
 /** Placeholder textures for a pass compiled before any fixed frame (read only when shown). */
-export function emptyFixedTextures(): Record<"maps" | "albedo" | "peaks" | "peakBlocked", THREE.DataTexture> {
+export function emptyFixedTextures(): Record<"maps" | "albedo" | "peaks" | "peakBlocked" | "power", THREE.DataTexture> {
   return {
+    power: dataTexture(new Float32Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.FloatType),
     maps: dataTexture(new Uint16Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.HalfFloatType),
     albedo: dataTexture(new Float32Array(4 * 2), 2, 1, THREE.RGBAFormat, THREE.FloatType),
     peaks: dataTexture(new Float32Array(4 * 2), 1, 2, THREE.RGBAFormat, THREE.FloatType),
@@ -110,6 +110,10 @@ export class FixedLayer {
   rotation: number[] | null = null;
   shadowed: Uint8Array | null = null;
   peaks: FixedPeaks | null = null;
+  /** q, flat (lights, 3): the lobes' share of the base the maps hold (null: no layer). */
+  lobes: Float32Array | null = null;
+  /** (2, 2K) RGBA: B's power nearest each direction, row 1 without the peaks (null: none). */
+  directionPower: Float32Array | null = null;
 
   constructor(readonly vertices: number) {
     this.diffuse = new Float32Array(vertices * 3);
@@ -133,6 +137,12 @@ export class FixedLayer {
     this.diffuse.set(diffuse ?? new Float32Array(this.vertices * 3));
     this.irradiance.set(irradiance ?? new Float32Array(this.vertices * 3));
     this.peaks = meta ? fixedPeaks(meta, get) : null;
+    const lobes = meta ? get("fixedLobes") : null;
+    if (lobes && !(lobes instanceof Float32Array)) throw new Error("PRT: fixedLobes is not float32");
+    this.lobes = lobes;
+    const power = meta ? get("fixedDirectionPower") : null;
+    if (power && !(power instanceof Float32Array && power.length % 8 === 0)) throw new Error("PRT: fixedDirectionPower is not 2 rows of RGBA floats");
+    this.directionPower = power;
     this.shadowed = meta && "fixedShadowed" in arrays ? (get("fixedShadowed") as Uint8Array) : null;
     this.meta = meta;
     this.rotation = meta ? [...rotation] : null;

@@ -2,11 +2,15 @@
 // light j's coefficients (rgb) at texel j, row 1 its lobe centre; rows 2, 3 and 4 hold the
 // r, g and b coefficients four lights a texel (texel t: lights 4t .. 4t + 3), the packing of
 // the diffuse transfer D, so that a vertex's diffuse radiance is a sum of dot products.
+// Row 5 holds the fixed layer's lobe coefficients q at texel j (zero without a layer): the
+// lobes' direct glossy light is shaded with row 0 - prtFixedWeight row 5 (radiance.glsl).
 
 import * as THREE from "three";
 import { dataTexture } from "./data";
 
-export const LIGHT_ROWS = 5;
+export const LIGHT_ROWS = 6;
+/** The row of the fixed layer's lobe coefficients q. */
+export const FIXED_LOBES_ROW = 5;
 
 export class LightTable {
   /** Texels a row: enough for every light, and for every texel of D. */
@@ -31,6 +35,16 @@ export class LightTable {
       for (let c = 0; c < 3; c++) data[this.packed(c, j)] = coeffs[3 * j + c];
     }
     for (let j = count; j < 4 * this.texels; j++) for (let c = 0; c < 3; c++) data[this.packed(c, j)] = 0;
+    this.texture.needsUpdate = true;
+  }
+
+  /** The fixed layer's lobe coefficients q, flat (count, 3); null: zeros (no layer). */
+  setFixedLobes(lobes: Float32Array | null): void {
+    const { count, data, width } = this;
+    if (lobes && lobes.length !== count * 3) throw new Error(`PRT: ${lobes.length / 3} fixed lobe coefficients for a ${count}-light scene`);
+    const row = FIXED_LOBES_ROW * width * 4;
+    data.fill(0, row, row + width * 4);
+    for (let j = 0; lobes && j < count; j++) data.set(lobes.subarray(3 * j, 3 * j + 3), row + 4 * j);
     this.texture.needsUpdate = true;
   }
 

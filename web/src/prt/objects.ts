@@ -149,19 +149,23 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
   return { meta: om, mesh, points, pass, textures, litVersion: -1, eye: null };
 }
 
-/** The diffuse pass (the glossy bounce's hit radiance): every scene vertex's albedo / pi D l
- * into its texel of `target`, the radiance pass's layout. */
+/** The diffuse pass (the glossy bounce's hit radiance): every scene vertex's albedo / pi D l,
+ * plus prtFixedWeight times the fixed layer's diffuse radiance, into its texel of `target`,
+ * the radiance pass's layout. */
 export function buildDiffusePass(ctx: ObjectContext, target: THREE.WebGLRenderTarget): THREE.Points {
   const { meta, arrays } = ctx;
   const geometry = new THREE.BufferGeometry();
   geometry.setAttribute("position", new THREE.BufferAttribute(arrays.positions, 3));
   geometry.setAttribute("normal", new THREE.BufferAttribute(arrays.normals, 3));
   geometry.setAttribute("prtAlbedo", new THREE.BufferAttribute(arrays.albedo, 3));
+  geometry.setAttribute("prtFixedDiffuse", new THREE.BufferAttribute(ctx.fixed.diffuse, 3));
   const d = meta.diffuse;
   const material = new THREE.ShaderMaterial({
     name: "prt-diffuse-pass",
     glslVersion: THREE.GLSL3,
+    defines: { PRT_FIXED: 1 },
     uniforms: {
+      prtFixedWeight: { value: 0 },
       prtD: { value: ctx.diffuse },
       prtDLayout: { value: new THREE.Vector2(d.texels, d.perRow) },
       prtLights: { value: ctx.lights },
@@ -216,12 +220,12 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
   });
   passGeometry.setAttribute("prtFixedIrradiance", attr(ctx.fixed.irradiance, 3));
   const empty = emptyFixedTextures();
-  textures.push(empty.maps, empty.albedo, empty.peaks, empty.peakBlocked);
+  textures.push(empty.maps, empty.albedo, empty.peaks, empty.peakBlocked, empty.power);
   Object.assign(uniforms, {
     prtFixedMaps: { value: empty.maps },
     prtFixedAlbedo: { value: empty.albedo },
     prtFixedMapY: { value: new THREE.Vector4(-1, -1, -1, -1) },
-    prtFixedLam: { value: new THREE.Vector4() },
+    prtFixedPower: { value: empty.power },
     prtFixedMapSize: { value: new THREE.Vector2(1, 2) },
     prtFixedPeaks: { value: empty.peaks },
     prtFixedPeakBlocked: { value: empty.peakBlocked },

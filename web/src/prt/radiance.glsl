@@ -12,10 +12,14 @@
 // blocked ray met its triangle, by the hit's barycentrics (the glossy bounce, PRT_BOUNCE).
 // With PRT_FIXED, the base HDRI's fixed layer (envpaint/viewport/fixed.py) times
 // prtFixedWeight (0: hidden): its diffuse radiance, and per glossy component p
-// colour_p a_p(n.w_o) (Ftilde_p(r) v_p(x, r) narrow | irradiance / pi broad), v_p the open
-// share of exp(lam_p (w.r - 1)) over the directions above the horizon (fixed_model.py);
+// colour_p a_p(n.w_o) (Btilde_p(r) v_p(x, w_o) narrow | I(B) / pi broad), v_p per channel
+// the open share of f_p(w_k, w_o) cos_k P_k over the directions above the horizon, P_k B's
+// power nearest direction k (prtFixedPower; without the peaks for a sampled component);
 // a component that light-samples the layer's peaks adds colour_p sum_s (1 - blocked_s)
-// f_p(d_s, w_o) cos P_s (fixedPeaks; its map then lacks them).
+// f_p(d_s, w_o) cos P_s (fixedPeaks; its map then lacks them). The maps and peaks are of
+// the base B itself, so the lobes' direct glossy light takes l - prtFixedWeight q (q the
+// layer's lobe coefficients, prtLights row 5), and the diffuse pass the bounce reads holds
+// albedo / pi D l + prtFixedWeight fixedDiffuse (the engine's FixedShading.radiance).
 // Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY, PRT_FIXED,
 // PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
 // PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
@@ -28,7 +32,8 @@ precision highp sampler3D;
 
 uniform sampler2D prtD;          // RGBA16F: D, 4 lights a texel, a vertex's texels in one row
 uniform ivec2 prtDLayout;        // texels per vertex, vertices per row
-uniform sampler2D prtLights;     // RGBA32F rows: 0 coefficients, 1 centres, 2-4 D-packed r, g, b
+uniform sampler2D prtLights;     // RGBA32F rows: 0 coefficients, 1 centres, 2-4 D-packed r, g, b,
+                                 // 5 the fixed layer's lobe coefficients q
 uniform int prtLightCount;
 uniform int prtVertexOffset;     // this object's first vertex in the scene
 in vec3 prtAlbedo;
@@ -86,7 +91,7 @@ in vec3 prtFixedIrradiance;      // I_x: a broad component's share is colour a_p
 uniform sampler2D prtFixedMaps;  // RGBA16F: the distinct blurred maps, Mitsuba layout, stacked
 uniform sampler2D prtFixedAlbedo; // RGBA32F (bins, 1): a_p at cos theta_o = (i + 0.5) / bins
 uniform vec4 prtFixedMapY;       // per component: its map's first row, -1 broad
-uniform vec4 prtFixedLam;        // per component: lam_v
+uniform sampler2D prtFixedPower; // RGBA32F (2K, 2): B's power nearest direction k, row 1 without the peaks
 uniform vec2 prtFixedMapSize;    // width, height of one map
 
 // Ftilde at direction r, bilinear as io/envmap.py sample_preset("mitsuba") (wraps in u)
@@ -109,20 +114,28 @@ vec3 fixedMap(float y0, vec3 r) {
   return mix(top, bottom, fy);
 }
 
-// the fixed layer's glossy radiance, from the exp(lam (w.r - 1)) sums over the open and
-// the blocked directions above the horizon
-vec3 fixedGlossy(vec3 r, float cosO, vec4 open, vec4 hidden) {
+// per component the sums of f_p cos (4 pi / 2K) P_k over the open (gFO) and the blocked
+// (gFH) directions above the horizon, filled by the glossy walks (fixedWeigh)
+vec3 gFO0, gFO1, gFO2, gFO3, gFH0, gFH1, gFH2, gFH3;
+
+// the open share per channel, 1 where no weight is left (base/shading.py visible_fraction)
+vec3 fixedVisible(vec3 open, vec3 hidden) {
+  vec3 total = open + hidden;
+  vec3 v = clamp(open / max(total, vec3(1e-37)), 0.0, 1.0);
+  return vec3(total.x > 1e-30 ? v.x : 1.0, total.y > 1e-30 ? v.y : 1.0, total.z > 1e-30 ? v.z : 1.0);
+}
+
+// the fixed layer's glossy radiance towards the mirror direction r
+vec3 fixedGlossy(vec3 r, float cosO) {
   int bins = textureSize(prtFixedAlbedo, 0).x;
   float xa = clamp(cosO * float(bins) - 0.5, 0.0, float(bins - 1));
   int i0 = min(int(floor(xa)), bins - 2);
   vec4 a = mix(texelFetch(prtFixedAlbedo, ivec2(i0, 0), 0), texelFetch(prtFixedAlbedo, ivec2(i0 + 1, 0), 0), xa - float(i0));
-  vec4 total = open + hidden;
-  vec4 v = mix(vec4(1.0), open / max(total, vec4(1e-37)), vec4(greaterThan(total, vec4(1e-12))));
   vec3 broad = prtFixedIrradiance / PI;
-  vec3 s0 = prtFixedMapY.x >= 0.0 ? fixedMap(prtFixedMapY.x, r) * v.x : broad;
-  vec3 s1 = prtFixedMapY.y >= 0.0 ? fixedMap(prtFixedMapY.y, r) * v.y : broad;
-  vec3 s2 = prtFixedMapY.z >= 0.0 ? fixedMap(prtFixedMapY.z, r) * v.z : broad;
-  vec3 s3 = prtFixedMapY.w >= 0.0 ? fixedMap(prtFixedMapY.w, r) * v.w : broad;
+  vec3 s0 = prtFixedMapY.x >= 0.0 ? fixedMap(prtFixedMapY.x, r) * fixedVisible(gFO0, gFH0) : broad;
+  vec3 s1 = prtFixedMapY.y >= 0.0 ? fixedMap(prtFixedMapY.y, r) * fixedVisible(gFO1, gFH1) : broad;
+  vec3 s2 = prtFixedMapY.z >= 0.0 ? fixedMap(prtFixedMapY.z, r) * fixedVisible(gFO2, gFH2) : broad;
+  vec3 s3 = prtFixedMapY.w >= 0.0 ? fixedMap(prtFixedMapY.w, r) * fixedVisible(gFO3, gFH3) : broad;
   return a.x * prtColour0 * s0 + a.y * prtColour1 * s1 + a.z * prtColour2 * s2 + a.w * prtColour3 * s3;
 }
 
@@ -132,6 +145,27 @@ uniform int prtFixedPeakCount;         // P; 0 when no component samples the pea
 uniform int prtFixedPeakWords;
 uniform vec4 prtFixedSampled;          // 1 per sampled component
 uniform int prtFixedLevel;             // the BRDF level the layer shades with
+
+// f_p cos (4 pi / 2K) at the layer's level: the walk's own values `c` with one level
+vec4 fixedParts(vec4 c, vec3 n, vec3 w, vec3 wo) {
+#if PRT_LEVELS > 1
+  return glossyParts(prtFixedLevel, n, w, wo) * prtQuadrature;
+#else
+  return c;
+#endif
+}
+
+// direction k, above the horizon, into the open or the blocked sums: f_p times B's power
+void fixedWeigh(int k, vec4 f, bool hidden) {
+  vec3 p0 = texelFetch(prtFixedPower, ivec2(k, 0), 0).rgb;
+  vec3 p1 = texelFetch(prtFixedPower, ivec2(k, 1), 0).rgb;
+  vec3 w0 = f.x * (prtFixedSampled.x > 0.5 ? p1 : p0);
+  vec3 w1 = f.y * (prtFixedSampled.y > 0.5 ? p1 : p0);
+  vec3 w2 = f.z * (prtFixedSampled.z > 0.5 ? p1 : p0);
+  vec3 w3 = f.w * (prtFixedSampled.w > 0.5 ? p1 : p0);
+  if (hidden) { gFH0 += w0; gFH1 += w1; gFH2 += w2; gFH3 += w3; }
+  else { gFO0 += w0; gFO1 += w1; gFO2 += w2; gFO3 += w3; }
+}
 
 // the sampled components' light from the peaks the vertex's rays did not find blocked:
 // sum_p colour_p sum_s (1 - bit_s) f_p(d_s, w_o) cos P_s
@@ -190,9 +224,12 @@ vec4 visibleFraction(vec4 blocked, vec4 seen) {
 }
 
 // light j with the lobe's sums over the blocked (bl) and the seen (se) directions, levels
-// a and b: add l_j B (1 - Qb / (Qb + Qs))
+// a and b: add l_j B (1 - Qb / (Qb + Qs)), l_j less the fixed layer's q_j when it is shown
 void shadeLight(int j, vec4 blA, vec4 seA, vec4 blB, vec4 seB) {
   vec3 l = texelFetch(prtLights, ivec2(j, 0), 0).rgb;
+#ifdef PRT_FIXED
+  l -= prtFixedWeight * texelFetch(prtLights, ivec2(j, 5), 0).rgb;
+#endif
   vec3 xi = texelFetch(prtLights, ivec2(j, 1), 0).xyz;
   // the engine's angles, via atan2 of (|cross|, dot): acos loses ~1e-4 rad near 0 in float32
   float cosXi = dot(gN, xi);
@@ -234,8 +271,7 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
   vec3 bounce = vec3(0.0);
 #ifdef PRT_FIXED
   bool fixedOn = prtFixedWeight > 0.0;
-  vec3 fR = 2.0 * cosO * n - wo;
-  vec4 fOpen = vec4(0.0), fHidden = vec4(0.0);
+  gFO0 = gFO1 = gFO2 = gFO3 = gFH0 = gFH1 = gFH2 = gFH3 = vec3(0.0);
 #endif
   int start = int(prtBlockRange.x);
   int count = min(int(prtBlockRange.y), PRT_MAX_BLOCKED);
@@ -246,11 +282,11 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
     int k = int(entry & mask);
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     bk[i] = k;
-#ifdef PRT_FIXED
-    if (fixedOn && dot(n, w) > 0.0) fHidden += exp(prtFixedLam * (dot(w, fR) - 1.0));
-#endif
     vec4 ca = glossyParts(la, n, w, wo) * prtQuadrature;
     bcA[i] = ca.PRT_SWIZZLE;
+#ifdef PRT_FIXED
+    if (fixedOn && dot(n, w) > 0.0) fixedWeigh(k, fixedParts(ca, n, w, wo), true);
+#endif
     vec4 lit = wa * ca;
 #if PRT_LEVELS > 1
     vec4 cb = lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0);
@@ -274,10 +310,11 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
     vec3 w = texelFetch(prtDirections, ivec2(k, 0), 0).xyz;
     if (dot(n, w) <= 0.0) continue;
     sk[seen] = k;
+    vec4 cs = glossyParts(la, n, w, wo) * prtQuadrature;
+    scA[seen] = cs.PRT_SWIZZLE;
 #ifdef PRT_FIXED
-    if (fixedOn) fOpen += exp(prtFixedLam * (dot(w, fR) - 1.0));
+    if (fixedOn) fixedWeigh(k, fixedParts(cs, n, w, wo), false);
 #endif
-    scA[seen] = (glossyParts(la, n, w, wo) * prtQuadrature).PRT_SWIZZLE;
 #if PRT_LEVELS > 1
     scB[seen] = (lb >= 0 ? glossyParts(lb, n, w, wo) * prtQuadrature : vec4(0.0)).PRT_SWIZZLE;
 #endif
@@ -302,7 +339,7 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
 #pragma prt_light_chunks
   vec3 result = acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
 #ifdef PRT_FIXED
-  if (fixedOn) result += prtFixedWeight * fixedGlossy(fR, cosO, fOpen, fHidden);
+  if (fixedOn) result += prtFixedWeight * fixedGlossy(2.0 * cosO * n - wo, cosO);
 #endif
   return result;
 }

@@ -167,6 +167,8 @@ export class PrtScene {
   /** A 'fixed' frame: the base HDRI's fixed layer shaded at `rotation` (null: no base). */
   setFixed(meta: PrtFixed | null, rotation: ArrayLike<number>, arrays: Record<string, ArrayInput>): void {
     const values = this.fixed.load(meta, Array.from(rotation), arrays);
+    this.lights.setFixedLobes(this.fixed.lobes);
+    if (this.diffusePass) this.diffusePass.points.geometry.getAttribute("prtFixedDiffuse").needsUpdate = true;
     for (const t of this.fixedTextures) t.dispose();
     this.fixedTextures.length = 0;
     const peaks = this.fixed.peaks;
@@ -175,6 +177,10 @@ export class PrtScene {
       dataTexture(peaks.blocked, PEAK_ROW, peaks.rows, THREE.RedIntegerFormat, THREE.UnsignedIntType, "R32UI"),
     ] : null;
     if (peakTextures) this.fixedTextures.push(...peakTextures);
+    const power = this.fixed.directionPower;
+    if (power && power.length !== 8 * this.meta.directions) throw new Error(`PRT: fixedDirectionPower has ${power.length / 8} directions for ${this.meta.directions}`);
+    const powerTexture = power ? dataTexture(power, this.meta.directions, 2, THREE.RGBAFormat, THREE.FloatType) : null;
+    if (powerTexture) this.fixedTextures.push(powerTexture);
     for (const [index, o] of this.objects.entries()) {
       const geometry = o.points.geometry;
       for (const name of ["prtFixedDiffuse", "prtFixedIrradiance"]) {
@@ -188,21 +194,22 @@ export class PrtScene {
       const sampled = v && peakTextures && v.sampled.some((x) => x > 0);
       u.prtFixedPeakCount.value = sampled ? peaks!.count : 0;
       if (sampled) {
-        const levels = (o.meta.levels ?? []).length;
-        if (v.level >= levels) throw new Error(`PRT: the fixed peaks of '${o.meta.name}' use level ${v.level} of ${levels}`);
         u.prtFixedPeaks.value = peakTextures[0];
         u.prtFixedPeakBlocked.value = peakTextures[1];
         u.prtFixedPeakWords.value = peaks!.words;
-        u.prtFixedSampled.value.set(...v.sampled);
-        u.prtFixedLevel.value = v.level;
       }
       if (!v) continue;
+      // the level and the sampled flags: the peaks' BRDF, and the visible fraction's
+      const levels = (o.meta.levels ?? []).length;
+      if (v.level >= levels) throw new Error(`PRT: the fixed layer of '${o.meta.name}' uses level ${v.level} of ${levels}`);
+      u.prtFixedSampled.value.set(...v.sampled);
+      u.prtFixedLevel.value = v.level;
       const maps = dataTexture(v.maps, v.size[0], v.mapRows, THREE.RGBAFormat, THREE.HalfFloatType);
       const albedo = dataTexture(v.albedo, v.bins, 1, THREE.RGBAFormat, THREE.FloatType);
       this.fixedTextures.push(maps, albedo);
       u.prtFixedMaps.value = maps;
       u.prtFixedAlbedo.value = albedo;
-      u.prtFixedLam.value.set(...v.lam);
+      if (powerTexture) u.prtFixedPower.value = powerTexture;
       u.prtFixedMapSize.value.set(...v.size);
     }
     this.applyFixed(true);
@@ -219,6 +226,7 @@ export class PrtScene {
     if (shown !== this.fixedShown || changed) {
       this.fixedShown = shown;
       for (const o of this.objects) o.pass.uniforms.prtFixedWeight.value = shown ? 1 : 0;
+      if (this.diffusePass) (this.diffusePass.points.material as THREE.ShaderMaterial).uniforms.prtFixedWeight.value = shown ? 1 : 0;
       this.lightingVersion++;
       if (this.groundIndex >= 0) {
         const ground = this.objects[this.groundIndex];

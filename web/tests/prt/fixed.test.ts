@@ -8,14 +8,16 @@ const width = 4, height = 3;
 
 function frame(vertices: number) {
   const meta: PrtFixed = {
-    version: 2, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3], peaks: null,
+    version: 3, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3], peaks: null,
     objects: [{ glossyArray: "fixedGlossy.0", albedoArray: "fixedAlbedo.0", width, height,
-      level: 1, sampled: [true, false, false], components: [{ map: 0, lamV: 30 }, { map: 1, lamV: 12 }, { map: -1, lamV: 1.5 }] }, null],
+      level: 1, sampled: [true, false, false], components: [{ map: 0 }, { map: 1 }, { map: -1 }] }, null],
   };
   const arrays = {
     fixedDiffuse: Float32Array.from({ length: vertices * 3 }, (_, i) => i / 10),
     fixedIrradiance: Float32Array.from({ length: vertices * 3 }, (_, i) => 1 + i),
     fixedShadowed: Uint8Array.from({ length: vertices }, (_, i) => i % 2),
+    fixedLobes: Float32Array.from({ length: 2 * 3 }, (_, i) => 0.5 + i),
+    fixedDirectionPower: Float32Array.from({ length: 2 * 6 * 4 }, (_, i) => i),
     "fixedGlossy.0": new Uint16Array(2 * height * width * 4),
     "fixedAlbedo.0": new Float32Array(bins * 4),
   };
@@ -23,11 +25,10 @@ function frame(vertices: number) {
 }
 
 describe("fixedObjectValues", () => {
-  it("each component's map row (its index times the map height), -1 broad and unused; lam_v padded with 0", () => {
+  it("each component's map row (its index times the map height), -1 broad and unused", () => {
     const { meta, arrays } = frame(5);
     const v = fixedObjectValues(meta.objects[0], bins, (n) => arrays[n as keyof typeof arrays])!;
     expect(v.mapY).toEqual([0, height, -1, -1]);
-    expect(v.lam).toEqual([30, 12, 1.5, 0]);
     expect(v.size).toEqual([width, height]);
     expect(v.mapRows).toBe(2 * height);
     expect(v.sampled).toEqual([1, 0, 0, 0]);
@@ -54,7 +55,11 @@ describe("FixedLayer", () => {
     expect(Array.from(layer.diffuse)).toEqual(Array.from(arrays.fixedDiffuse));
     expect(Array.from(layer.irradiance)).toEqual(Array.from(arrays.fixedIrradiance));
     expect(layer.rotation).toEqual([0, 0.5, 0]);
+    expect(Array.from(layer.lobes!)).toEqual(Array.from(arrays.fixedLobes));
+    expect(Array.from(layer.directionPower!)).toEqual(Array.from(arrays.fixedDirectionPower));
     expect(layer.load(null, [0, 0, 0], {})).toEqual([]);
+    expect(layer.lobes).toBeNull();
+    expect(layer.directionPower).toBeNull();
     expect(layer.diffuse.every((x) => x === 0) && layer.irradiance.every((x) => x === 0)).toBe(true);
     expect(layer.meta).toBeNull();
     expect(layer.rotation).toBeNull();
@@ -62,7 +67,15 @@ describe("FixedLayer", () => {
 
   it("refuses a layer of another data version", () => {
     const { meta, arrays } = frame(5);
-    expect(() => new FixedLayer(5).load({ ...meta, version: 1 as 2 }, [0, 0, 0], arrays)).toThrow(/fixed layer version 1/);
+    expect(() => new FixedLayer(5).load({ ...meta, version: 1 as 3 }, [0, 0, 0], arrays)).toThrow(/fixed layer version 1/);
+  });
+
+  it("refuses a layer without its lobe coefficients, or of another type", () => {
+    const { meta, arrays } = frame(5);
+    const { fixedLobes: _, ...rest } = arrays;
+    expect(() => new FixedLayer(5).load(meta, [0, 0, 0], rest)).toThrow(/no array 'fixedLobes'/);
+    expect(() => new FixedLayer(5).load(meta, [0, 0, 0], { ...arrays, fixedLobes: new Uint16Array(6) })).toThrow(/fixedLobes is not float32/);
+    expect(() => new FixedLayer(5).load(meta, [0, 0, 0], { ...arrays, fixedDirectionPower: new Float32Array(12) })).toThrow(/fixedDirectionPower is not 2 rows/);
   });
 
   it("refuses a layer of another scene", () => {

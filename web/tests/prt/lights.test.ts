@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "../../src/prt/lights";
+import { FIXED_LOBES_ROW, groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "../../src/prt/lights";
 
 const centres = new Float32Array([1, 0, 0, 0, 1, 0, 0, 0, 1, 0.6, 0.8, 0, 0, -0.6, 0.8]); // 5 unit centres
 
@@ -37,6 +37,25 @@ describe("LightTable", () => {
       const direct = [0, 1, 2, 3, 4].reduce((s, j) => s + D[j] * coeffs[3 * j + c], 0);
       expect(packed).toBeCloseTo(direct, 6);
     }
+  });
+
+  it("row 5: the fixed layer's lobe coefficients q, zero without a layer; the other rows as they were", () => {
+    const table = new LightTable(5, 2, centres);
+    const coeffs = new Float32Array(Array.from({ length: 15 }, (_, i) => i + 1));
+    table.set(coeffs);
+    const data = table.texture.image.data as Float32Array;
+    const before = data.slice(0, FIXED_LOBES_ROW * table.width * 4);
+    const row = () => Array.from(data.subarray(FIXED_LOBES_ROW * table.width * 4));
+    expect(row().every((x) => x === 0)).toBe(true);
+    const q = new Float32Array(Array.from({ length: 15 }, (_, i) => 0.25 * i));
+    table.setFixedLobes(q);
+    for (let j = 0; j < 5; j++) expect(row().slice(4 * j, 4 * j + 4)).toEqual([...Array.from(q.subarray(3 * j, 3 * j + 3)), 0]);
+    expect(Array.from(data.subarray(0, before.length))).toEqual(Array.from(before));
+    table.set(coeffs); // new lights keep q
+    expect(row().slice(4, 7)).toEqual(Array.from(q.subarray(3, 6)));
+    table.setFixedLobes(null);
+    expect(row().every((x) => x === 0)).toBe(true);
+    expect(() => table.setFixedLobes(new Float32Array(12))).toThrow(/4 fixed lobe coefficients for a 5-light scene/);
   });
 
   it("refuses coefficients for another number of lights", () => {
