@@ -96,7 +96,7 @@ def _light_add(doc: Document, call: Call) -> None:
 
 def _light_update(doc: Document, call: Call) -> None:
     m = call.msg
-    fields = ("centre", "place", "name", "hidden", *_SHAPE)
+    fields = ("centre", "place", "name", "hidden", "match", *_SHAPE)
     doc.update_light(m["id"], **{k: m[k] for k in fields if k in m})
 
 

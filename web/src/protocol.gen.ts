@@ -218,6 +218,10 @@ export interface LightUpdate {
   centre?: Vec3;
   place?: LightPlacement;
   hidden?: boolean;
+  /**
+   * Match this colour (true): the solve finds the light's colour x intensity per channel with the lobes; false: fixed at what it has now.
+   */
+  match?: boolean;
   shape?: LightShape;
   /**
    * Full angular width, radians (default 30 degrees).
@@ -860,6 +864,10 @@ export interface LightState {
    */
   name: string;
   hidden: boolean;
+  /**
+   * Match this colour: the solve finds colour x intensity (as the strokes ask), and these are the solved values; false: fixed, the strokes solve for the rest.
+   */
+  match: boolean;
   shape: LightShape;
   centre: Vec32;
   size: number;

@@ -1,6 +1,6 @@
 // Placed lights on the page: the Lights panel (the light tool's method and shape, the
-// presets, the map canvas) and a light's row in the Strokes list (name, hide, delete, colour,
-// intensity, shape; the selected light's size, aspect, rotation, softness and intensity; each
+// presets, the map canvas) and a light's row in the Strokes list (name, match, hide, delete,
+// colour, intensity, shape; the selected light's size, aspect, rotation, softness and intensity; each
 // change one light.update, one undo step, the row redrawn from the state that answers it).
 
 import type { App } from "../app";
@@ -49,6 +49,11 @@ export function fieldUpdate(l: LightState, field: "size" | "aspect" | "rotation"
   if ((field === "size" || field === "aspect") && !(value > 0)) return null;
   if ((field === "softness" || field === "intensity") && value < 0) return null;
   return { type: "light.update", id: l.id, [field]: value };
+}
+
+/** The row's match toggle: matched (the solve finds its colour x intensity) or fixed again. */
+export function matchToggle(l: LightState): Omit<LightUpdate, "seq"> {
+  return { type: "light.update", id: l.id, match: !l.match };
 }
 
 /** The value a row's field shows (degrees for angles). */
@@ -106,6 +111,14 @@ export function lightRow(app: App, l: LightState): HTMLElement {
     title: l.hidden ? "Show (H)" : "Hide (H)", "aria-label": l.hidden ? "Show light" : "Hide light",
     onclick: stop(() => send({ type: "light.update", id: l.id, hidden: !l.hidden })),
   }, icon(l.hidden ? ICONS.eyeOff : ICONS.eye));
+  // "match this colour": the solve finds the light's colour x intensity (the strokes decide)
+  const match = h("button", {
+    type: "button", class: "icon-btn small light-match" + (l.match ? " on" : ""), "data-testid": "light-match",
+    "aria-pressed": String(l.match), "aria-label": l.match ? "Fix the light's intensity" : "Match this colour",
+    title: l.match ? "Matched: the strokes set its colour and intensity (click to fix it as it is)"
+      : "Match this colour: let the strokes set the light's colour and intensity",
+    onclick: stop(() => send(matchToggle(l))),
+  }, "≈");
   const del = h("button", {
     type: "button", class: "icon-btn small danger", "data-testid": "light-delete", title: "Delete (Del)", "aria-label": "Delete light",
     onclick: stop(() => conn.request({ type: "light.remove", id: l.id }).reply.catch(app.fail)),
@@ -123,7 +136,7 @@ export function lightRow(app: App, l: LightState): HTMLElement {
     return h("label", { class: "light-param small", title }, h("span", { class: "muted" }, label), input);
   });
   li.append(...[
-    h("div", { class: "stroke-line" }, h("span", { class: "chip light", title: "A placed light" }, icon(ICONS.light)), colour, name, shape, vis, del),
+    h("div", { class: "stroke-line" }, h("span", { class: "chip light", title: "A placed light" }, icon(ICONS.light)), colour, name, shape, match, vis, del),
     // the shape's numbers for the selected light only: a preset's three lights stay short
     selected ? h("div", { class: "stroke-line tools light-params" }, ...fields) : null,
   ].filter((el): el is HTMLDivElement => el !== null));

@@ -49,7 +49,7 @@ describe("the light tool's messages", () => {
 
 describe("the light tool on the model", () => {
   const selectedLight = {
-    id: "l1", name: "Light 1", hidden: false, shape: "rectangle" as const, centre: [0, 0, 1] as V3, size: 0.5, aspect: 1,
+    id: "l1", name: "Light 1", hidden: false, match: false, shape: "rectangle" as const, centre: [0, 0, 1] as V3, size: 0.5, aspect: 1,
     rotation: 0, softness: 0, colour: [1, 1, 1] as V3, intensity: 1,
   };
 

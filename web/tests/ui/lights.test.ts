@@ -1,9 +1,9 @@
 import { describe, expect, it } from "vitest";
 import type { LightState } from "../../src/protocol.gen";
-import { fieldText, fieldUpdate } from "../../src/ui/lights";
+import { fieldText, fieldUpdate, matchToggle } from "../../src/ui/lights";
 
 const light: LightState = {
-  id: "l1", name: "Light 1", hidden: false, shape: "rectangle", centre: [0, 0, 1], size: Math.PI / 6, aspect: 0.5,
+  id: "l1", name: "Light 1", hidden: false, match: false, shape: "rectangle", centre: [0, 0, 1], size: Math.PI / 6, aspect: 0.5,
   rotation: -Math.PI / 4, softness: Math.PI / 90, colour: [1, 0.9, 0.8], intensity: 4,
 };
 
@@ -23,5 +23,10 @@ describe("a light's row", () => {
     for (const [field, text] of [["size", "0"], ["size", ""], ["aspect", "-1"], ["softness", "-2"], ["intensity", "-1"], ["rotation", "abc"]] as const) {
       expect(fieldUpdate(light, field, text)).toBeNull();
     }
+  });
+
+  it("toggles match this colour", () => {
+    expect(matchToggle(light)).toEqual({ type: "light.update", id: "l1", match: true });
+    expect(matchToggle({ ...light, match: true })).toEqual({ type: "light.update", id: "l1", match: false });
   });
 });
