@@ -43,11 +43,18 @@ vertex's material (prefilter.py), ``peaks`` the samples above with their occlusi
     narrow (sigma_p <= BROAD):  s_p = colour_p a_p(n . w_o) Btilde_p(r) v(x, r)
     broad:                      s_p = colour_p a_p(n . w_o) I_x(B) / pi
 
-r is w_o mirrored about n, Btilde_p B blurred by sigma_p (the split-sum), Btilde'_p the
-same without the peak texels, I_x(B) B's irradiance without bounces (the bounce is the
-sum above), and v the open fraction of the vertex's precompute directions around r,
-weighted by exp(lam_v (w . r - 1)) with lam_v = min(1 / sigma_p^2, VIS_SHARPNESS). A broad
-component sees B like a diffuse surface (exact for a Lambertian one). The rule: a
+r is w_o mirrored about n; Btilde_p B blurred by the lobe (the split-sum), by a mixture of
+Gaussians with the lobe's angular profile (prefilter.lobe_mixture: GGX's heavy tails);
+Btilde'_p the same of the rest, the complement of the peak texels; I_x(B) B's irradiance
+without bounces (the bounce is the sum above); v the visible fraction, per channel,
+
+    v_p(x) = sum_(k open, above) f_p(w_k, w_o) cos_k P_k / sum_(k above) f_p(w_k, w_o) cos_k P_k
+
+over the precompute directions and their blocked bits, P_k B's power nearest w_k (the
+rest's for a sampled component): the transfer's visible fraction with B for the lobe,
+which keeps what a lobe's tails see where its mirror direction points into an occluder
+(a Gaussian about r, the old weight, left the sunset bunny 21 % off). A broad component
+sees B like a diffuse surface (exact for a Lambertian one). The rule: a
 component light-samples the peaks when its lobe is at least as wide as the samples'
 spacing (sigma_p >= SPACING x spacing; below it the 256 point lights would show as dots,
 and the split-sum of a lobe that narrow is the better estimate) and at most SAMPLED_BROAD
@@ -96,7 +103,8 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 #: a glossy component wider than this (radians) is shaded as a diffuse one
 BROAD = 0.4
-#: the sharpest visibility weight the 2K precompute directions resolve
+#: the sharpest visibility weight the 2K precompute directions resolve (the Gaussian
+#: visibility, VISIBLE_BY_BRDF off)
 VIS_SHARPNESS = 56.0
 CHUNK = 4096
 #: a narrow component light-samples the peaks when its lobe is this many sample spacings
@@ -139,8 +147,10 @@ class FixedShading:
     per narrow component, (C, h, w, 3) float32 in the Mitsuba layout (zeros for broad
     components; without the peak texels for sampled ones), ``albedo_tables`` (C, 64) a_p,
     ``narrow`` (C,) bool (True for every sampled one), ``sampled`` (C,) bool and
-    ``vis_sharpness`` (C,) lam_v. ``peaks`` (base/peaks.SampledPeaks): the samples, their
-    world directions, powers and per-vertex blocked bits; None when no component samples.
+    ``vis_sharpness`` (C,) min(1 / sigma^2, VIS_SHARPNESS) (the Gaussian visibility's,
+    unused by default). ``direction_power`` {sampled: (2K, 3)}: P_k of the visible
+    fraction. ``peaks`` (base/peaks.SampledPeaks): the samples, their world directions,
+    powers and per-vertex blocked bits; None when no component samples.
     ``through_transfer`` False (THROUGH_TRANSFER off when built): the old definition, maps
     and broad part of F_R, no T_glossy(q) and no bounce.
     """
