@@ -145,3 +145,25 @@ def test_the_projection_holds_the_light_s_power() -> None:
     p = matching.projection(light, basis)
     close(p.sum() * float(lobe_integral(basis.sharpness)), light.solid_angle(), rtol=2e-3,
           atol=0)
+
+
+def test_a_replay_lands_near_the_saved_radiance_and_keep_matched_restores_it(lit) -> None:
+    """Each solve starts from the radiance before it, so solving the same strokes again
+    moves a matched light a little; a load or an undo puts the saved one back exactly."""
+    import dataclasses
+
+    from envpaint.project import Project
+    from envpaint.workflow import keep_matched, light_to_spec
+
+    d, _ = lit
+    d.update_light("key", match=True)
+    saved = d.lights["key"]
+    project = Project.default()
+    project = dataclasses.replace(project, lighting=dataclasses.replace(
+        project.lighting, lights=(light_to_spec("key", saved),)))
+    d.set_settings(d.solver.settings)  # the same strokes solved again
+    again = d.lights["key"].light.radiance_inside()
+    drift = np.abs(again / saved.light.radiance_inside() - 1).max()
+    assert 0 < drift < 1e-2, drift
+    keep_matched(d, project)
+    assert d.lights["key"] == saved
