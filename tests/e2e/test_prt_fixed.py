@@ -89,7 +89,8 @@ def design(request):
 def without_peaks(fixed):
     """``fixed`` as if nothing were light-sampled (the frame of the layer before peaks)."""
     plain = copy.copy(fixed)
-    plain.peaks, plain.sampled = None, [None] * len(fixed.sampled)
+    plain.peaks = None
+    plain.sampled = [None if s is None else np.zeros_like(s) for s in fixed.sampled]
     return plain
 
 
