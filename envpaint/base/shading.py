@@ -358,8 +358,9 @@ class FixedShading:
             peaks = glossy_sum(material, n, wo, self.peaks, self.peaks.open(ids))
             out += np.einsum("mck,mck->mk", peaks[:, sampled], colours[:, sampled])
         by_brdf = self.through_transfer and VISIBLE_BY_BRDF
-        if by_brdf and sampled is not None:
-            visible = self.visible_fraction(material, ids, n, wo, sampled)
+        if by_brdf:
+            visible = self.visible_fraction(material, ids, n, wo, np.zeros(len(narrow), bool)
+                                            if sampled is None else sampled)
         for c in range(len(narrow)):
             if narrow[c]:
                 fraction = (visible[:, c] if by_brdf else

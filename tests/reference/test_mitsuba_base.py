@@ -35,9 +35,14 @@ its clipping.
 Glossy (GGX metal alpha 0.25 and 0.1, bunny, direct), mean (median, p90): the split-sum
 alone (a Gaussian of the lobe's median width, base/prefilter.py) was 27-300 % off (studio
 0.25: 43.6 %, sunset 0.1: 65.6 %). With the peaks light-sampled (base/peaks.py) the studio
-meets the 5 % goal: 1.10 (0.71, 2.3) % at 0.25, 2.18 (1.14, 4.1) % at 0.1. The sunset does
-not yet: 12.3 (3.0, 43) % and 14.0 (3.5, 51) %, from dim vertices the sun does not reach
-(``test_the_glossy_view_under_a_sunset``, strict xfail).
+meets the 5 % goal: 1.09 (0.74, 2.2) % at 0.25, 2.1 (1.0, 4.0) % at 0.1. The sunset was
+12.3 (0.25) and 14.0 % (0.1) off while F_R's own split-sum cancelled the lobes; the layer's
+glossy part is now B's minus the transfer's glossy rows of q (base/shading.py), its maps
+seen through the transfer's kind of visible fraction and blurred with the lobe's tails:
+8.2 (2.6, 15) % and 6.5 (2.5, 15) %. Still above the goal (a strict xfail): the split-sum's
+one kernel per component misses the lobe's view-dependent shape (with the exact unoccluded
+integral it would be 3.9 % at 0.1). ``test_the_sunset_is_held`` holds it there and fails
+with the old definition (shading.THROUGH_TRANSFER off: 14.4 / 12.5 %).
 """
 
 from __future__ import annotations
@@ -213,7 +218,7 @@ def test_the_fixed_layer_is_needed(vectorised: None, case: Case,
                                    monkeypatch: pytest.MonkeyPatch) -> None:
     """The gate has the power to fail: the same strokes solved and shown without the fixed
     layer (Design.fixed_at None: the lobes alone on the same prior), against the same render."""
-    monkeypatch.setattr(Design, "fixed_at", lambda self, angles=None: None)
+    monkeypatch.setattr(Design, "fixed_at", lambda self, *args, **kwargs: None)
     d = case.design
     lobes_only = Design(d.scene, transfer=d.transfer, bounces=d.bounces, prior=d.solver.prior)
     for s in case.strokes:
@@ -258,15 +263,38 @@ def test_the_glossy_view_matches_mitsuba(vectorised: None, case: Case) -> None:
     assert result.mean <= GOAL["glossy"], str(result)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14: under the sunset the GGX bunny is 12.3 % "
-                   "(alpha 0.25) and 14.0 % (0.1) mean off (median 3.0 / 3.5 %): the dim "
-                   "vertices the sun does not reach (radiance ~1 % of the median) are 3x too "
-                   "dark in the sky's part (the lobes' transfer and the rest's split-sum); "
-                   "the sun's highlights, light-sampled, are within 1.7 % (ratio of means)")
+@pytest.mark.xfail(strict=True, reason="issue 14: under the sunset the GGX bunny is 8.2 % "
+                   "(alpha 0.25) and 6.5 % (0.1) mean off (median 2.6 / 2.5 %): the "
+                   "split-sum's one kernel per component misses the lobe's view-dependent "
+                   "shape (3.9 % at 0.1 with the exact unoccluded integral)")
 @pytest.mark.parametrize("case", GLOSSY_OPEN, indirect=True, ids=_ids(GLOSSY_OPEN))
 def test_the_glossy_view_under_a_sunset(vectorised: None, case: Case) -> None:
     result = case.measure(0)
     assert result.mean <= GOAL["glossy"], str(result)
+
+
+#: the sunset's measured mean (8.2 % at 0.25, 6.5 % at 0.1) and a point of margin
+HELD = {"ggx 0.25": 0.095, "ggx 0.1": 0.075}
+
+
+@pytest.mark.parametrize("case", GLOSSY_OPEN, indirect=True, ids=_ids(GLOSSY_OPEN))
+def test_the_sunset_is_held(vectorised: None, case: Case,
+                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sunset's glossy view at its measured level; the gate can fail: the layer's
+    glossy part as F_R's own split-sum and peaks (shading.THROUGH_TRANSFER off: the lobes
+    cancelled through the split-sum, no transfer rows of q), measured 12.5 / 14.4 %."""
+    held = HELD[case.name.split(",")[0]]
+    result = case.measure(0)
+    assert result.mean <= held, str(result)
+    d = case.design
+    monkeypatch.setattr(shading, "THROUGH_TRANSFER", False)
+    d._fixed.clear()
+    try:
+        before = case.measure(0, label=", F_R's own glossy part")
+    finally:
+        monkeypatch.undo()
+        d._fixed.clear()
+    assert before.mean > held, f"{before} is held without the transfer's rows of q"
 
 
 @pytest.mark.parametrize("case", GLOSSY[:1], indirect=True, ids=_ids(GLOSSY[:1]))
@@ -274,7 +302,7 @@ def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """The gate can fail: the same design with the peaks not light-sampled (the split-sum
     of base/prefilter.py alone, shading.SAMPLED off), against the same render (measured
-    43.6 % mean, and 65.6 % for GGX 0.1 under the sunset)."""
+    29.0 % mean with the lobe's mixture of Gaussians, 43.6 % with one Gaussian)."""
     d = case.design
     monkeypatch.setattr(shading, "SAMPLED", False)
     d._fixed.clear()

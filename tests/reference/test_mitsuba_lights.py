@@ -18,8 +18,9 @@ layer that shades the light). Goals: Lambert mean and median <= 2 %, glossy mean
 
 Measured (run with -s): the note above the Lambert test. The Lambert bunny meets its goal
 (and fails it with the light unshaded); the chrome sphere meets the glossy goal with the
-light's peaks light-sampled (base/peaks.py) and fails it with the split-sum alone; the
-GGX bunny does not yet (HELD).
+light's peaks light-sampled (base/peaks.py) and fails it with the split-sum alone (one
+Gaussian); the GGX bunny does not yet (HELD), though mirroring the ground the light lights
+(base/shading.py's glossy bounce) took it from 24.8 to 15.7 %.
 """
 
 from __future__ import annotations
@@ -192,10 +193,12 @@ def test_the_highlight_lands_on_the_click(case: Case) -> None:
 #: measured (mean, median, p90) with the light in the fixed layer, split-sum -> the peaks
 #: light-sampled (base/peaks.py): the Lambert bunny 1.37, 0.35, 3.2 %; the chrome sphere
 #: 5.36, 2.75, 12.9 % -> 3.56, 1.70, 10.1 %; the GGX 0.1 bunny 28.2, 20.6, 69.7 % -> 24.8,
-#: 9.6, 68.4 % (bias -24 %: the fixed layer's glossy light does not bounce, and with
-#: bounces=3 the bunny mirrors the ground the light lights). The bunny is held at its
-#: measured level; its goal is a strict xfail.
-HELD = {"ggx 0.1 bunny": 0.27}
+#: 9.6, 68.4 % -> 15.7, 3.3, 58 % (bias -24 -> -14 %) with the layer's glossy bounce (a
+#: blocked direction brings B's diffuse light at its hit: the bunny mirrors the lit ground).
+#: Left: light that reaches the metal bunny from itself (glossy to glossy) and the ground's
+#: light from the bunny's reflections (glossy to diffuse), neither carried. The bunny is
+#: held at its measured level; its goal is a strict xfail.
+HELD = {"ggx 0.1 bunny": 0.17}
 
 
 def test_the_lambert_view_matches_mitsubas_render_of_the_export(vectorised: None,
@@ -210,7 +213,7 @@ def test_the_lambert_goal_needs_the_lights_shading(vectorised: None, ref_cache: 
     """The gate can fail: the same design shown without its fixed layer (the light not
     shaded, Design.fixed_at None) against the same render."""
     case = _case("lambert bunny", ref_cache)
-    monkeypatch.setattr(Design, "fixed_at", lambda self, angles=None: None)
+    monkeypatch.setattr(Design, "fixed_at", lambda self, *args, **kwargs: None)
     result = case.measure()
     assert result.mean > GOAL["lambert"], f"{result} meets the goal without the light"
 
@@ -218,26 +221,41 @@ def test_the_lambert_goal_needs_the_lights_shading(vectorised: None, ref_cache: 
 @pytest.mark.parametrize("case", [
     "chrome sphere",
     pytest.param("ggx 0.1 bunny", marks=pytest.mark.xfail(strict=True, reason=(
-        "issue 14/15: 24.8 % mean (bias -24 %): the fixed layer's glossy light does not "
-        "bounce, and the bunny mirrors the ground the light lights")))], indirect=True)
+        "issue 14/15: 15.7 % mean (bias -14 %): the light reaching the metal bunny from "
+        "itself (glossy to glossy) and the ground's light from its reflections are not "
+        "carried")))], indirect=True)
 def test_the_glossy_goal(vectorised: None, case: Case) -> None:
     result = case.measure()
     assert result.mean <= GOAL["glossy"], str(result)
 
 
 def test_the_glossy_bunny_is_held_at_its_measured_error(vectorised: None,
-                                                        ref_cache: ArrayCache) -> None:
-    result = _case("ggx 0.1 bunny", ref_cache).measure()
+                                                        ref_cache: ArrayCache,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gate can fail: without the layer's glossy bounce (shading.GLOSSY_BOUNCE off) the
+    bunny mirrors a black ground (measured 24.8 %)."""
+    case = _case("ggx 0.1 bunny", ref_cache)
+    result = case.measure()
     assert result.mean <= HELD["ggx 0.1 bunny"], str(result)
+    monkeypatch.setattr(shading, "GLOSSY_BOUNCE", False)
+    case.design._fixed.clear()
+    try:
+        unbounced = case.measure()
+    finally:
+        monkeypatch.undo()
+        case.design._fixed.clear()
+    assert unbounced.mean > HELD["ggx 0.1 bunny"], f"{unbounced} is held without the bounce"
 
 
 @pytest.mark.parametrize("case", ["chrome sphere"], indirect=True)
 def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    """The gate can fail: the light not light-sampled (the split-sum alone,
-    shading.SAMPLED off) against the same render (measured 5.36 % mean)."""
+    """The gate can fail: the light not light-sampled (the split-sum alone of one Gaussian,
+    shading.SAMPLED and MIXTURE off) against the same render (measured 5.36 % mean; 4.15 %
+    with the lobe's mixture of Gaussians, whose tails reach the light)."""
     d = case.design
     monkeypatch.setattr(shading, "SAMPLED", False)
+    monkeypatch.setattr(shading, "MIXTURE", False)
     d._fixed.clear()
     try:
         result = case.measure()
