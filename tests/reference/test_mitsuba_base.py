@@ -35,7 +35,7 @@ its clipping.
 Glossy (GGX metal alpha 0.25 and 0.1, bunny, direct), mean (median, p90): the split-sum
 alone (a Gaussian of the lobe's median width, base/prefilter.py) was 27-300 % off (studio
 0.25: 43.6 %, sunset 0.1: 65.6 %). With the peaks light-sampled (base/peaks.py) the studio
-meets the 5 % goal: 1.09 (0.74, 2.2) % at 0.25, 2.1 (1.0, 4.0) % at 0.1. The sunset was
+meets the 5 % goal: 1.09 (0.74, 2.2) % at 0.25, 2.22 (1.17, 4.2) % at 0.1. The sunset was
 12.3 (0.25) and 14.0 % (0.1) off while F_R's own split-sum cancelled the lobes; the layer's
 glossy part is now B's minus the transfer's glossy rows of q (base/shading.py), its maps
 seen through the transfer's kind of visible fraction and blurred with the lobe's tails:
