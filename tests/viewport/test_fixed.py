@@ -195,7 +195,7 @@ def compared(example):
 def test_shader_model_is_the_engine(example, compared, lights, eye):
     """The model's lobes (direct glossy of L - q, bounce of D L + the layer's diffuse) plus
     the frame's terms against SceneTransfer.radiance(L) + FixedShading.radiance: within the
-    maps' half-float rounding (measured 1.8e-4 to 3.3e-4 relative at most)."""
+    maps' half-float rounding (measured 2.1e-4 to 3.8e-4 relative at most)."""
     design, meta, *_ = example
     ids, values = compared
     model, engine = values[lights, eye]
