@@ -283,3 +283,30 @@ def test_place_resize_drag_undo_and_export(page, server):
     page.locator(f"[data-stroke-id='{sid}']").click()
     page.wait_for_function("id => document.querySelector('[data-testid=light-map]')"
                            ".dataset.selectedRegion === id", arg=sid)
+
+    # match this colour: a preset's light, then its row's toggle lets the stroke set its
+    # colour x intensity; the row, the state and the map follow, and undo fixes it back
+    page.locator(ui.testid("light-preset")).select_option("soft-overhead")
+    overhead = _wait_light(page, "l.length === 1")["lights"][0]
+    assert overhead["match"] is False
+    row = page.locator(f"[data-light-id={overhead['id']}]")
+    if row.get_attribute("aria-selected") != "true":
+        row.locator(".chip.light").click()  # selected: its numbers show (not on a field)
+    page.wait_for_function(f"document.querySelector('[data-light-id={overhead['id']}]')"
+                           ".getAttribute('aria-selected') === 'true'")
+    revision = page.evaluate("window.envpaint.revision")
+    row.locator(ui.testid("light-match")).click()
+    matched = _wait_light(page, "l.length === 1 && l[0].match")
+    assert matched["revision"] == revision + 1  # one change, one undo step
+    solved = matched["lights"][0]
+    k0 = np.asarray(overhead["colour"]) * overhead["intensity"]
+    k = np.asarray(solved["colour"]) * solved["intensity"]
+    assert np.abs(k - k0).max() > 0.05 * k0.max()  # the stroke moved it
+    assert k[0] > k[2]  # towards the orange painted
+    page.wait_for_function(f"document.querySelector('[data-light-id={overhead['id']}] "
+                           "[data-testid=light-match]').getAttribute('aria-pressed') === 'true'")
+    shown = float(row.locator(ui.testid("light-intensity")).input_value())
+    assert abs(shown - solved["intensity"]) <= 0.005 + 1e-9
+    page.locator(ui.testid("undo")).click()
+    back = _wait_light(page, "l.length === 1 && !l[0].match")["lights"][0]
+    assert back["intensity"] == overhead["intensity"] and back["colour"] == overhead["colour"]
