@@ -5,7 +5,8 @@ view's shading follows), a drag on the model with the light tool re-places it (o
 step), its row renames it, undo brings each step back, and GET /api/export shows the
 light's region bright each time (at the new place after the drag, the old place back to
 the prior) while the list follows. Then a painted stroke's region on the map canvas
-selects its row, and the row's selection marks the region."""
+selects its row, and the row's selection marks the region; a preset light's match toggle
+lets that stroke set its colour x intensity (the row shows it) and undo fixes it back."""
 
 from __future__ import annotations
 
