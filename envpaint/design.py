@@ -405,11 +405,13 @@ class Design:
     def radiance(self, eye: F64, ids: NDArray[np.int64] | None = None) -> F64:
         """Per-vertex outgoing radiance (m, 3) towards ``eye`` under the displayed lights
         (and the base's fixed layer)."""
-        out = self.transfer.radiance(self.lighting, eye, ids)
         every = np.arange(self.scene.n_vertices) if ids is None else np.asarray(ids, np.int64)
         fixed = self.fixed
-        if fixed is not None:
-            out += fixed.radiance(every, eye)
+        if fixed is None:
+            out = self.transfer.radiance(self.lighting, eye, ids)
+        else:  # the lobes with L - q and B's own shading: the same sum, one transfer pass
+            out = self.transfer.radiance(self.lighting - fixed.layer.lobes, eye, ids)
+            out += fixed.base_radiance(every, eye)
         fine = self.fine_lobes()
         if fine is not None and self.refinement is not None and self.refinement.transfer:
             for s in range(0, len(every), 4096):  # the refined lights' rows, by chunks
@@ -475,7 +477,8 @@ class Design:
 def refinement_for(design: Design, cache: ArrayCache | None) -> Refinement | None:
     """Local refinement for the design's scene (None: no material is sharper than the
     basis). With a cache, the fine level's glossy tables are built (or read) on a background
-    thread, so the first specular stroke does not wait for them."""
+    thread as the design opens (a cached table reads back in milliseconds; a specular
+    stroke that arrives while it is still being built waits for that one build)."""
     if scene_level(design.scene, design.basis.sharpness) is None:
         return None
     refinement = Refinement(design.scene, design.caster, design.basis.sharpness, cache=cache,
