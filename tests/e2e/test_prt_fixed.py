@@ -45,7 +45,7 @@ from tests.viewport.test_fixed import hand_peaks, sunset
 
 pytestmark = [
     pytest.mark.e2e,
-    pytest.mark.slow,  # about 12 minutes on SwiftShader, most of it compiling and timing
+    pytest.mark.slow,  # about 26 minutes on SwiftShader (22 the comparisons, 4 the timing)
     pytest.mark.skipif(not CHROMIUM.exists(), reason="no /usr/bin/chromium"),
     pytest.mark.skipif(not HARNESS.exists(), reason="web/dist is not built (npm run build)"),
 ]
