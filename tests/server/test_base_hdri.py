@@ -75,11 +75,11 @@ def test_start_from_an_hdri_drag_it_and_go_back(editor, dist, sunset, monkeypatc
     shaded: list[tuple[float, ...]] = []
     original = Design.fixed_at
 
-    def counting(self, angles=None):
-        key = tuple(float(a) for a in (self.rotation if angles is None else angles))
-        if self.base is not None and key not in self._fixed:
-            shaded.append(key)
-        return original(self, angles)
+    def counting(self, angles=None, **kwargs):
+        before = set(self._fixed)
+        out = original(self, angles, **kwargs)
+        shaded.extend(key[0] for key in set(self._fixed) - before)  # the rotations built
+        return out
 
     monkeypatch.setattr(Design, "fixed_at", counting)
     grab, drop = np.array(SURFACE[0]), np.array(SURFACE[1])
