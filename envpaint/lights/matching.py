@@ -18,9 +18,9 @@ they are drawn at k into it and shaded exactly like any placed light (base/shadi
 what a stroke finally shows differs from what the solve aimed at by k (F_i - T'_i . p),
 F_i the light's exact shading: tests/lights/test_matching.py measures it.
 
-A matched light is regularised towards the radiance it had before the solve with the
-weakest weight a lobe can have (the floor alone): the strokes that see it decide it, and one
-no stroke sees keeps its radiance.
+A matched light is regularised towards the radiance it had before the solve, at 1e-3 of
+the weakest weight a lobe can have (maths/solver.EXTRA times the floor's): the strokes that
+see it decide it, and one no stroke sees keeps its radiance.
 """
 
 from __future__ import annotations
