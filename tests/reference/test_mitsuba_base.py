@@ -51,7 +51,6 @@ import numpy as np
 import pytest
 
 from envpaint.attainment import MET, attainment, relative_miss
-from envpaint.base import shading
 from envpaint.base.image import BaseMap
 from envpaint.design import Design
 from envpaint.io.envmap import preset_directions, preset_solid_angles
@@ -61,6 +60,7 @@ from envpaint.precompute.cache import ArrayCache
 from envpaint.scene import Scene, default_scene
 from envpaint.strokes import Brush, Stroke
 from tests.base import maps
+from tests.base.switches import switched
 
 mi = pytest.importorskip("mitsuba")
 
@@ -286,14 +286,8 @@ def test_the_sunset_is_held(vectorised: None, case: Case,
     held = HELD[case.name.split(",")[0]]
     result = case.measure(0)
     assert result.mean <= held, str(result)
-    d = case.design
-    monkeypatch.setattr(shading, "THROUGH_TRANSFER", False)
-    d._fixed.clear()
-    try:
+    with switched(case.design, monkeypatch, THROUGH_TRANSFER=False):
         before = case.measure(0, label=", F_R's own glossy part")
-    finally:
-        monkeypatch.undo()
-        d._fixed.clear()
     assert before.mean > held, f"{before} is held without the transfer's rows of q"
 
 
@@ -303,12 +297,6 @@ def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
     """The gate can fail: the same design with the peaks not light-sampled (the split-sum
     of base/prefilter.py alone, shading.SAMPLED off), against the same render (measured
     29.0 % mean with the lobe's mixture of Gaussians, 43.6 % with one Gaussian)."""
-    d = case.design
-    monkeypatch.setattr(shading, "SAMPLED", False)
-    d._fixed.clear()
-    try:
+    with switched(case.design, monkeypatch, SAMPLED=False):
         result = case.measure(0, label=", split-sum only")
-    finally:
-        monkeypatch.undo()
-        d._fixed.clear()
     assert result.mean > GOAL["glossy"], f"{result} meets the goal without the peaks"

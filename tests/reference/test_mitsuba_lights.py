@@ -31,12 +31,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from envpaint.base import shading
 from envpaint.design import Design
 from envpaint.materials.brdf import GGX, Lambert, Material
 from envpaint.precompute.cache import ArrayCache
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene, SceneObject, default_scene
+from tests.base.switches import switched
 
 mi = pytest.importorskip("mitsuba")
 
@@ -237,13 +237,8 @@ def test_the_glossy_bunny_is_held_at_its_measured_error(vectorised: None,
     case = _case("ggx 0.1 bunny", ref_cache)
     result = case.measure()
     assert result.mean <= HELD["ggx 0.1 bunny"], str(result)
-    monkeypatch.setattr(shading, "GLOSSY_BOUNCE", False)
-    case.design._fixed.clear()
-    try:
+    with switched(case.design, monkeypatch, GLOSSY_BOUNCE=False):
         unbounced = case.measure()
-    finally:
-        monkeypatch.undo()
-        case.design._fixed.clear()
     assert unbounced.mean > HELD["ggx 0.1 bunny"], f"{unbounced} is held without the bounce"
 
 
@@ -253,13 +248,6 @@ def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
     """The gate can fail: the light not light-sampled (the split-sum alone of one Gaussian,
     shading.SAMPLED and MIXTURE off) against the same render (measured 5.36 % mean; 4.15 %
     with the lobe's mixture of Gaussians, whose tails reach the light)."""
-    d = case.design
-    monkeypatch.setattr(shading, "SAMPLED", False)
-    monkeypatch.setattr(shading, "MIXTURE", False)
-    d._fixed.clear()
-    try:
+    with switched(case.design, monkeypatch, SAMPLED=False, MIXTURE=False):
         result = case.measure()
-    finally:
-        monkeypatch.undo()
-        d._fixed.clear()
     assert result.mean > GOAL["glossy"], f"{result} meets the goal without the peaks"
