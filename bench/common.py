@@ -197,7 +197,7 @@ def machine_facts() -> dict[str, str]:
     try:
         import mitsuba
 
-        facts["mitsuba"] = mitsuba.__version__
+        facts["mitsuba"] = str(mitsuba.__version__)
     except ImportError:
         facts["mitsuba"] = "not installed"
     return facts

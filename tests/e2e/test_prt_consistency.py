@@ -124,7 +124,7 @@ def test_browser_radiance_equals_engine(page, design):
         # the dim ones too, against the frame's brightness
         scale = np.percentile(engine.max(axis=1), 99)
         assert np.abs(gpu - engine).max() < 1e-3 * scale
-    assert not page.errors, page.errors  # type: ignore[attr-defined]
+    assert not page.errors, page.errors
 
 
 def test_displayed_pixels_are_exposed_radiance_in_srgb(page, design):
@@ -275,4 +275,4 @@ def test_the_frame_timer_the_bench_reads(page, design):
     times = timing["all"]
     assert len(times) == 3 and all(np.isfinite(t) and t > 0 for t in times), timing
     assert timing["median"] == sorted(times)[1], timing
-    assert not page.errors, page.errors  # type: ignore[attr-defined]
+    assert not page.errors, page.errors
