@@ -43,6 +43,11 @@ vertex's material (prefilter.py), ``peaks`` the samples above with their occlusi
     narrow (sigma_p <= BROAD):  s_p = colour_p a_p(n . w_o) Btilde_p(r) v(x, r)
     broad:                      s_p = colour_p a_p(n . w_o) I_x(B) / pi
 
+With FILTERED, a narrow component of a GGX material replaces a_p(n . w_o) Btilde_p(r) (and
+Btilde'_p) by filtered importance sampling (base/fis.py; Colbert and Krivanek 2007): the
+mean of f_p cos / pdf B_l(w_s) over fis.SAMPLES visible-normal samples w_s, B_l the map
+blurred to the sample's footprint; v_p and the peaks as below. Other BRDFs keep the
+split-sum (no sampler).
 r is w_o mirrored about n; Btilde_p B blurred by the lobe (the split-sum), by a mixture of
 Gaussians with the lobe's angular profile (prefilter.lobe_mixture: GGX's heavy tails);
 Btilde'_p the same of the rest, the complement of the peak texels; I_x(B) B's irradiance
@@ -77,6 +82,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from envpaint.base import fis
 from envpaint.base.image import BaseMap
 from envpaint.base.layer import GLOSSY_WIDTH, FixedLayer
 from envpaint.base.peaks import SampledPeaks, glossy_sum, peak_mask, peak_samples
@@ -90,7 +96,7 @@ from envpaint.base.prefilter import (
 )
 from envpaint.cores import default_threads
 from envpaint.io.envmap import preset_directions, sample_preset
-from envpaint.materials.brdf import Material, colours_at
+from envpaint.materials.brdf import GGX, Material, colours_at
 from envpaint.materials.tables import clamped_cosine
 from envpaint.maths.sphere import fibonacci_sphere, tangent_frames
 from envpaint.precompute.bounce import hit_corners, interreflect, record_pairs, vertex_albedo
@@ -125,6 +131,11 @@ VISIBLE_BY_BRDF = True
 #: a narrow component's map is B blurred by a mixture of Gaussians with the lobe's profile
 #: (prefilter.lobe_mixture: GGX's heavy tails; off: one Gaussian of the median width)
 MIXTURE = True
+#: a narrow component of a GGX material integrates its map by filtered importance sampling
+#: (base/fis.py: fis.SAMPLES samples of the visible normals per vertex and eye, each reading
+#: B blurred to its footprint) instead of the split-sum a_p Btilde_p(r); other BRDFs keep
+#: the split-sum (off until the view follows)
+FILTERED = False
 #: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
 #: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
 SAMPLED_BROAD = 0.6
@@ -178,13 +189,17 @@ class FixedShading:
         self.narrow: list[NDArray[np.bool_] | None] = []
         self.sampled: list[NDArray[np.bool_] | None] = []
         self.vis_sharpness: list[F64 | None] = []
+        #: per object: the GGX alpha its narrow components are importance-sampled with
+        #: (None: the split-sum), and per kind (sampled or not) B's blur levels
+        self.fis_alpha: list[float | None] = []
+        self.fis_levels: dict[bool, F32] = {}
         samples = self._samples
         rasters: dict[bool, F32] = {}
         for obj in scene.objects:
             material = _mean_level(obj.material)
             if not material.glossy:
                 for part in (self.glossy_maps, self.albedo_tables, self.narrow, self.sampled,
-                             self.vis_sharpness):
+                             self.vis_sharpness, self.fis_alpha):
                     part.append(None)
                 continue
             sigma = lobe_width(material)
@@ -207,6 +222,14 @@ class FixedShading:
             self.narrow.append(narrow)
             self.sampled.append(sampled)
             self.vis_sharpness.append(np.minimum(1.0 / sigma**2, VIS_SHARPNESS))
+            alpha = filtered_alpha(material) if self.through_transfer else None
+            self.fis_alpha.append(alpha)
+            if alpha is not None:
+                for ls in sorted({bool(x) for x in sampled[narrow]}):
+                    if ls not in self.fis_levels:
+                        if ls not in rasters:
+                            rasters[ls] = self._glossy_raster(without_peaks=ls)
+                        self.fis_levels[ls] = fis.levels(rasters[ls])
         any_sampled = any(x is not None and bool(x.any()) for x in self.sampled)
         self.peaks: SampledPeaks | None = samples if any_sampled else None
 
@@ -361,10 +384,17 @@ class FixedShading:
         if by_brdf:
             visible = self.visible_fraction(material, ids, n, wo, np.zeros(len(narrow), bool)
                                             if sampled is None else sampled)
+        alpha = self.fis_alpha[k]
+        estimates = {} if alpha is None else fis.filtered(
+            material, alpha, {ls: self.fis_levels[ls] for ls in self._kinds(k)}, n, wo)
         for c in range(len(narrow)):
             if narrow[c]:
                 fraction = (visible[:, c] if by_brdf else
                             self.open_fraction(ids, n, r, lam[c])[:, None])
+                kind = bool(sampled is not None and sampled[c])
+                if kind in estimates:
+                    out += colours[:, c] * estimates[kind][:, c] * fraction
+                    continue
                 seen = sample_preset(maps[c], "mitsuba", r) * fraction
             else:
                 seen = irradiance
@@ -374,6 +404,12 @@ class FixedShading:
             if lobes:
                 out -= self.transfer.radiance_parts(self.layer.lobes, eye, ids)[1]
         return np.where((cos_o > 0)[:, None], out, 0.0)
+
+    def _kinds(self, k: int) -> list[bool]:
+        """Which maps (sampled or not) object k's narrow components read."""
+        narrow, sampled = self.narrow[k], self.sampled[k]
+        assert narrow is not None and sampled is not None
+        return sorted({bool(x) for x in sampled[narrow]})
 
     def _bounced(self, k: int, ids: I64, n: F64, wo: F64) -> F64:
         """(m, 3): sum over the blocked pairs (x, k) of (4 pi / 2K) sum_p f_p(w_k, w_o)
@@ -455,6 +491,12 @@ def _mean_level(material: Material) -> Material:
         return material
     mats, weights = levels
     return mats[int(np.argmax(weights.mean(axis=0)))]
+
+
+def filtered_alpha(material: Material) -> float | None:
+    """The GGX alpha a material's narrow components are importance-sampled with (FILTERED),
+    None for a BRDF without a sampler here (the split-sum)."""
+    return float(material.alpha) if FILTERED and isinstance(material, GGX) else None
 
 
 def light_sampled(sigma: F64, peaks: SampledPeaks) -> NDArray[np.bool_]:
