@@ -20,6 +20,7 @@ from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute import diffuse, pipeline
 from envpaint.precompute.diffuse import RAY_OFFSET
+from envpaint.precompute.kernels import ray_arrays
 from envpaint.precompute.pipeline import precompute
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
@@ -40,20 +41,17 @@ def cast_only(scene: Scene, samples: int, caster: RayCaster, *, nearest: bool = 
               ) -> tuple[float, float]:
     """Seconds of RayCaster.occluded (``nearest``: first_hit, what the precompute casts
     with bounces) alone over exactly the precompute's rays, chunk by chunk, built as the
-    precompute builds them (float32 rows of four, strided views; building is not timed).
+    precompute builds them (kernels.ray_arrays: float32 rows of four, strided views;
+    building is not timed).
     Returns wall and CPU seconds (the process's, all threads) of the queries."""
     dirs = fibonacci_sphere(2 * samples).astype(np.float32)
-    wide_dirs = diffuse.widen(dirs)
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
     total = cpu = 0.0
     for s in range(0, scene.n_vertices, CHUNK):
         p, n = points[s : s + CHUNK], normals[s : s + CHUNK]
-        above = n @ dirs.T > 0
-        ki = np.flatnonzero(above).astype(np.int32) % np.int32(len(dirs))
-        o = diffuse.narrow(np.repeat(diffuse.widen(p + offset * n),
-                                     np.count_nonzero(above, axis=1)))
-        d = diffuse.narrow(wide_dirs.take(ki))
+        _, origins, directions = ray_arrays(n @ dirs.T, p + offset * n, dirs)
+        o, d = origins[:, :3], directions[:, :3]
         t, c = time.perf_counter(), time.process_time()
         caster.first_hit(o, d) if nearest else caster.occluded(o, d)
         total += time.perf_counter() - t

@@ -20,7 +20,7 @@ from envpaint.materials.brdf import GGX
 from envpaint.materials.plastic import RoughPlastic
 from envpaint.materials.tables import clamped_cosine, clamped_cosine_table
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute import diffuse
+from envpaint.precompute import diffuse, kernels
 from envpaint.precompute.bounce import interreflect, vertex_albedo
 from envpaint.precompute.bounce_rows import bounce_rows
 from tests.test_precompute import small_scene
@@ -210,3 +210,65 @@ def test_one_blas_thread_in_the_ray_loop_is_within_float32_rounding():
     exact(hits.uv, hits2.uv)
     exact(s.toarray(), s2.toarray())
     close(d, d2, rtol=0, atol=1e-6 * d2.max())
+
+
+def test_compiled_bounce_rows_are_those_of_the_csc_round_trip_bit_for_bit():
+    rng = np.random.default_rng(8)
+    n, m, r = 60, 7, 900  # many repeats: ~40 records per corner
+    faces = rng.integers(0, n, (40, 3)).astype(np.int32)
+    face = rng.integers(0, len(faces), r).astype(np.int32)
+    u, v = (rng.random(r).astype(np.float32) * 0.5 for _ in range(2))
+    front, cos = rng.random(r) > 0.2, rng.random(r).astype(np.float32)
+    rows = np.sort(rng.integers(0, m, r))
+    want = bounce_rows(faces, face, u, v, front, cos, rows, m, n)
+    indptr, columns, values = kernels.bounce_rows_csr(
+        faces, face, u, v, front, cos, np.bincount(rows, minlength=m).astype(np.int64), n)
+    exact(indptr, want.indptr)
+    exact(columns, want.indices)
+    exact(values, want.data)
+
+
+def test_compiled_clamped_cosine_is_np_interp_bit_for_bit():
+    sharpness = SRBFBasis.icosahedral(42).sharpness
+    table = clamped_cosine_table(sharpness)
+    grid = np.linspace(-1, 1, len(table))
+    rng = np.random.default_rng(6)
+    mu = np.concatenate([rng.uniform(-1, 1, 20_000), grid, np.nextafter(grid, 2),
+                         np.nextafter(grid, -2),
+                         (grid[:, None] - np.ldexp(1.0, -np.arange(40, 56))).ravel(),
+                         [-1.0, -0.0, 0.0, 1.0, -1.5, 1.5, np.inf, -np.inf]])
+    got = kernels.interpolate(np.stack([mu, -mu]), *tables.cosine_segments(sharpness))
+    exact(got, np.interp(np.stack([mu, -mu]), grid, table))
+    assert np.isnan(kernels.interpolate(np.full((1, 2), np.nan),
+                                        *tables.cosine_segments(sharpness))).all()
+
+
+def test_compiled_ray_arrays_and_bits_are_the_numpy_ones():
+    rng = np.random.default_rng(2)
+    cos = rng.normal(size=(50, 64)).astype(np.float32)
+    lifted, dirs = rng.random((50, 3), np.float32), rng.random((64, 3), np.float32)
+    flat, origins, directions = kernels.ray_arrays(cos, lifted, dirs)
+    exact(flat, np.flatnonzero(cos > 0))
+    exact(origins[:, :3], np.repeat(lifted, np.count_nonzero(cos > 0, axis=1), axis=0))
+    exact(directions[:, :3], dirs[flat % 64])
+    hit = rng.random(len(flat)) > 0.6
+    records, per_row, bits = kernels.blocked_records(flat, hit, 64, 50)
+    blocked = np.zeros(cos.size, bool)
+    blocked[flat[hit]] = True
+    exact(records, np.flatnonzero(hit))
+    exact(per_row, blocked.reshape(50, 64).sum(axis=1))
+    exact(bits, np.packbits(blocked.reshape(50, 64), axis=1))
+
+
+def test_precompute_is_the_same_bits_when_run_twice():
+    """Two ray threads and two product threads: nothing depends on their scheduling."""
+    scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+    runs = [diffuse.transfer_hits_and_bounce(scene, basis, samples=64, chunk=64, threads=2)
+            for _ in range(2)]
+    exact(runs[0][0], runs[1][0])
+    exact(runs[0][1], runs[1][1])
+    s = [sp.csr_matrix(r[3]) for r in runs]
+    exact(s[0].toarray(), s[1].toarray())
+    albedo = vertex_albedo(scene)
+    exact(interreflect(runs[0][0], s[0], albedo, 3, threads=2, points=scene.vertices),
+          interreflect(runs[1][0], s[1], albedo, 3, threads=2, points=scene.vertices))

@@ -70,7 +70,7 @@ def clamped_cosine_table(sharpness: float, size: int = 2049) -> F64:
 
 
 @lru_cache(maxsize=8)
-def _cosine_segments(sharpness: float) -> tuple[F64, F64, F64, float]:
+def cosine_segments(sharpness: float) -> tuple[F64, F64, F64, float]:
     """The table, its grid, the slope of each segment and grid steps per unit of mu."""
     values = clamped_cosine_table(sharpness)
     grid = np.linspace(-1.0, 1.0, len(values))
@@ -82,7 +82,7 @@ def clamped_cosine(sharpness: float, mu: ArrayLike) -> F64:
     interpolation of the table, bit for bit np.interp's (its segment and formula), with
     the segment found by arithmetic and one step of correction instead of a binary search
     (4x faster)."""
-    values, grid, slope, scale = _cosine_segments(float(sharpness))
+    values, grid, slope, scale = cosine_segments(float(sharpness))
     last = len(values) - 2
     shape = np.shape(mu)
     x = np.clip(np.asarray(mu, dtype=np.float64).reshape(-1), -1.0, 1.0)

@@ -19,7 +19,7 @@ docs/solver.md. Grey albedos keep one D; coloured ones give one chain per channe
 
 from __future__ import annotations
 
-import itertools
+import functools
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from envpaint.cores import default_threads
 from envpaint.precompute.bounce_rows import bounce_rows
 from envpaint.precompute.diffuse import Hits
+from envpaint.precompute.kernels import bounce_step
 from envpaint.scene import Scene
 
 F32 = NDArray[np.float32]
@@ -99,9 +100,9 @@ def bounce_matrix(scene: Scene, bits: NDArray[np.uint8], hits: Hits, directions:
 def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
                  *, threads: int | None = None, points: F64 | None = None) -> F32:
     """D_0 + ... + D_B (N, n) float32 when ``albedo`` (N, 3) is grey, else (N, n, 3).
-    The products run by blocks of rows on ``threads`` threads (scipy's sparse kernels
-    release the GIL). With the vertices' ``points`` (N, 3) they run with the vertices
-    renumbered along a Morton curve, so that the rows of D one row of S reads are near
+    The products run by blocks of rows on ``threads`` threads (a compiled kernel that
+    releases the GIL; scipy's sums). With the vertices' ``points`` (N, 3) they run with
+    the vertices renumbered along a Morton curve, so that the rows of D one row of S reads are near
     those of its neighbours (a third less time here; every sum in the same order, so the
     same bits)."""
     s.sum_duplicates()  # a no-op for the precompute's S, whose rows are summed already
@@ -118,23 +119,20 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
     workers = threads or default_threads()
     bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
-    blocks = [(a, b, row_block(s, a, b)) for a, b in itertools.pairwise(bounds)]
+    indptr, indices = s.indptr.astype(np.int64), s.indices.astype(np.int32)
+    data = s.data.astype(direct.dtype)
     out = []
-
-    def product(lit: F32, into: F32) -> None:
-        def block(part: tuple[int, int, sp.csr_matrix]) -> None:
-            into[part[0] : part[1]] = part[2] @ lit
-        list(pool.map(block, blocks))
-
     with ThreadPoolExecutor(workers) as pool:
         for rho in channels:
-            scale = (rho / np.pi).astype(np.float32)[:, None]
-            total, term = direct.copy(), direct
+            scale = (rho / np.pi).astype(np.float32)
+            total, lit = direct.copy(), scale[:, None] * direct
             for _ in range(bounces):
-                lit = scale * term
-                term = np.empty_like(direct)
-                product(lit, term)
-                total += term
+                # one pass per bounce: term = S @ lit, total += term, the next lit (kernels.py)
+                lit_next = np.empty_like(lit)
+                rows = functools.partial(bounce_step, indptr, indices, data, lit, scale,
+                                         total=total, lit_next=lit_next)
+                list(pool.map(rows, bounds[:-1], bounds[1:]))
+                lit = lit_next
             out.append(total)
     result = out[0] if grey else np.stack(out, axis=2)
     return result if points is None else result.take(place, axis=0)
@@ -150,13 +148,6 @@ def reflecting_columns(s: sp.csr_matrix, reflects: NDArray[np.bool_]) -> sp.csr_
     kept = np.zeros(len(keep) + 1, np.int64)
     np.cumsum(keep, out=kept[1:])
     return sp.csr_matrix((s.data[keep], s.indices[keep], kept.take(s.indptr)), shape=s.shape)
-
-
-def row_block(s: sp.csr_matrix, a: int, b: int) -> sp.csr_matrix:
-    """Rows [a, b) of ``s`` as views of its arrays (no copy)."""
-    lo, hi = s.indptr[a], s.indptr[b]
-    return sp.csr_matrix((s.data[lo:hi], s.indices[lo:hi], s.indptr[a : b + 1] - lo),
-                         shape=(b - a, s.shape[1]))
 
 
 def morton_order(points: F64, bits: int = 10) -> I64:

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 F32 = NDArray[np.float32]
 
 
-def bounce_rows(faces: NDArray[np.int64], face: NDArray[np.int32], u: F32, v: F32,
+def bounce_rows(faces: NDArray[np.integer], face: NDArray[np.int32], u: F32, v: F32,
                 front: NDArray[np.bool_], cos_weight: F32, rows: NDArray[np.int64],
                 m: int, n: int) -> sp.csr_matrix:
     """S's rows (m, n) float32 for records (r,) of a chunk: the hit triangle ``face``,

@@ -23,11 +23,11 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from envpaint.materials.tables import clamped_cosine
+from envpaint.materials.tables import cosine_segments
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute.bounce_rows import bounce_rows
+from envpaint.precompute.kernels import blocked_records, bounce_rows_csr, interpolate, ray_arrays
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 
@@ -41,26 +41,14 @@ RAY_OFFSET = 1e-4
 SPARSE = 0.05
 
 
-def widen(rows: F32) -> NDArray[np.complex128]:
-    """(r, 3) float32 as (r,) 16-byte items (a zero fourth column): numpy gathers and
-    repeats one such item per row several times faster than rows of three floats."""
-    out = np.zeros((len(rows), 4), np.float32)
-    out[:, :3] = rows
-    return out.view(np.complex128).ravel()
-
-
-def narrow(items: NDArray[np.complex128]) -> F32:
-    """The (r, 3) float32 strided view of ``widen``'s items (no copy)."""
-    return items.view(np.float32).reshape(-1, 4)[:, :3]
-
-
 def unoccluded(basis: SRBFBasis, normals: NDArray[np.float64]) -> NDArray[np.float64]:
     """C(n . xi_j) (m, n) for normals (m, 3), once per run of equal consecutive normals
     when runs halve the work (a flat ground's vertices share one)."""
     starts = np.flatnonzero(np.r_[True, np.any(normals[1:] != normals[:-1], axis=1)])
+    segments = cosine_segments(float(basis.sharpness))
     if 2 * len(starts) > len(normals):
-        return clamped_cosine(basis.sharpness, normals @ basis.centres.T)
-    once = clamped_cosine(basis.sharpness, normals[starts] @ basis.centres.T)
+        return interpolate(normals @ basis.centres.T, *segments)
+    once = interpolate(normals[starts] @ basis.centres.T, *segments)
     return np.repeat(once, np.diff(np.r_[starts, len(normals)]), axis=0)
 
 
@@ -120,7 +108,7 @@ def transfer_hits_and_bounce(
     lobes = basis.evaluate(dirs32.astype(np.float64)).astype(np.float32) * weight
     offset = np.float32(RAY_OFFSET * scene.extent)
     points, normals = scene.vertices.astype(np.float32), scene.normals.astype(np.float32)
-    wide_dirs = widen(dirs32)
+    faces32 = np.ascontiguousarray(scene.faces, np.int32)
     out = np.empty((scene.n_vertices, basis.size), np.float32)
     bits = np.empty((scene.n_vertices, (count + 7) // 8), np.uint8)
     starts = range(0, scene.n_vertices, chunk)
@@ -130,41 +118,40 @@ def transfer_hits_and_bounce(
         n = normals[s : s + chunk]
         m = len(n)
         cos = n @ dirs32.T  # (m, 2K)
-        above = cos > 0
-        # the rays, vertex by vertex, directions ascending; float32 rows of 4 (16 bytes,
-        # gathered as one complex128 each), passed to Embree as strided (r, 3) views
-        flat = np.flatnonzero(above).astype(np.int32)
-        ki = flat % np.int32(count)
-        origins = narrow(np.repeat(widen(points[s : s + chunk] + offset * n),
-                                   np.count_nonzero(above, axis=1)))
-        directions = narrow(wide_dirs.take(ki))
+        # the rays, vertex by vertex, directions ascending, as float32 rows of four passed
+        # to Embree as strided (r, 3) views; the bookkeeping after them is compiled
+        # (precompute/kernels.py) and runs while the other threads cast
+        flat, origins, directions = ray_arrays(cos, points[s : s + chunk] + offset * n, dirs32)
         if keep_hits:
-            found = caster.first_hit(origins, directions)
-            records = np.flatnonzero(found["primID"] >= 0)
+            found = caster.first_hit(origins[:, :3], directions[:, :3])
+            hit = found["primID"] >= 0
         else:
-            records = np.flatnonzero(caster.occluded(origins, directions))
+            hit = caster.occluded(origins[:, :3], directions[:, :3])
+        records, per_row, bits[s : s + chunk] = blocked_records(flat, hit, count, m)
         shut = flat.take(records)
-        blocked = np.zeros(cos.shape, np.float32)
-        blocked.ravel()[shut] = cos.ravel().take(shut)
+        cos_shut = cos.ravel().take(shut)
         exact = unoccluded(basis, scene.normals[s : s + chunk])
-        if len(shut) < SPARSE * blocked.size:  # few blocked rays (a ground far from things)
+        if len(shut) < SPARSE * cos.size:  # few blocked rays (a ground far from things)
             indptr = np.zeros(m + 1, np.int64)
-            np.cumsum(np.bincount(shut // np.int32(count), minlength=m), out=indptr[1:])
-            lost = sp.csr_matrix((blocked.ravel().take(shut), ki.take(records), indptr),
-                                 shape=blocked.shape) @ lobes
+            np.cumsum(per_row, out=indptr[1:])
+            lost = sp.csr_matrix((cos_shut, shut % np.int32(count), indptr),
+                                 shape=cos.shape) @ lobes
         else:
+            blocked = np.zeros(cos.shape, np.float32)
+            blocked.ravel()[shut] = cos_shut
             lost = blocked @ lobes
         out[s : s + chunk] = np.maximum(exact - lost, 0.0)
-        bits[s : s + chunk] = np.packbits(blocked > 0, axis=1)
         if not keep_hits:
             return m, None
         face, u, v = (found[key].take(records) for key in ("primID", "u", "v"))
         rows = None
         if bounce:
             front = np.einsum("rc,rc->r", found["Ng"].take(records, axis=0),
-                              dirs32.take(ki.take(records), axis=0)) < 0
-            rows = bounce_rows(scene.faces, face, u, v, front, blocked.ravel().take(shut) * weight,
-                               shut // np.int32(count), m, scene.n_vertices)
+                              dirs32.take(shut % np.int32(count), axis=0)) < 0
+            indptr, columns, values = bounce_rows_csr(faces32, face, u, v, front,
+                                                      cos_shut * weight, per_row,
+                                                      scene.n_vertices)
+            rows = sp.csr_matrix((values, columns, indptr), shape=(m, scene.n_vertices))
         return m, (face, np.stack([u, v], 1), rows)
 
     done, records = 0, []

@@ -1,0 +1,147 @@
+"""Compiled (numba) loops of the precompute: the arithmetic of the numpy code they replace,
+in its order, so the same bits, in one pass over memory instead of several.
+
+Every kernel releases the GIL (``nogil``) so that one chunk's bookkeeping runs while
+another thread casts rays, and is cached on disk (``cache=True``; numba falls back to
+compiling in memory, with a warning, where the package directory is not writable).
+No ``fastmath``: LLVM then neither fuses multiply-adds nor reorders sums.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+F32 = NDArray[np.float32]
+F64 = NDArray[np.float64]
+
+
+@njit(cache=True, nogil=True)
+def ray_arrays(cos: F32, lifted: F32, dirs: F32) -> tuple[NDArray[np.int32], F32, F32]:
+    """The rays of a chunk, vertex by vertex, directions ascending, where ``cos`` (m, 2K)
+    is positive: their (vertex, direction) pair's flat index into ``cos``, origins
+    (``lifted`` (m, 3), the lifted vertices) and directions, as float32 rows of four."""
+    m, count = cos.shape
+    rays = 0
+    for i in range(m):
+        for k in range(count):
+            rays += cos[i, k] > 0
+    flat = np.empty(rays, np.int32)
+    origins = np.zeros((rays, 4), np.float32)
+    directions = np.zeros((rays, 4), np.float32)
+    r = 0
+    for i in range(m):
+        for k in range(count):
+            if cos[i, k] > 0:
+                flat[r] = i * count + k
+                for c in range(3):
+                    origins[r, c] = lifted[i, c]
+                    directions[r, c] = dirs[k, c]
+                r += 1
+    return flat, origins, directions
+
+
+@njit(cache=True, nogil=True)
+def blocked_records(flat: NDArray[np.int32], hit: NDArray[np.bool_], count: int, m: int
+                    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]:
+    """For the rays ``flat`` of ray_arrays, those that ``hit``: their index among the rays,
+    the blocked records per vertex (m,) and the blocked bits (m, 2K / 8), as np.packbits
+    of blocked > 0 (a cast ray's cosine is positive)."""
+    hits = 0
+    for r in range(len(hit)):
+        hits += hit[r]
+    records = np.empty(hits, np.int64)
+    per_row = np.zeros(m, np.int64)
+    bits = np.zeros((m, (count + 7) // 8), np.uint8)
+    h = 0
+    for r in range(len(hit)):
+        if hit[r]:
+            records[h] = r
+            h += 1
+            i, k = divmod(flat[r], count)
+            per_row[i] += 1
+            bits[i, k >> 3] |= np.uint8(128 >> (k & 7))
+    return records, per_row, bits
+
+
+@njit(cache=True, nogil=True)
+def bounce_rows_csr(faces: NDArray[np.int32], face: NDArray[np.int32], u: F32, v: F32,
+                    front: NDArray[np.bool_], cos_weight: F32, per_row: NDArray[np.int64],
+                    n: int) -> tuple[NDArray[np.int64], NDArray[np.int32], F32]:
+    """bounce_rows.bounce_rows as CSR arrays: each record's weights (1 - u - v, u, v) *
+    (cos_weight * front) into its hit's corners, repeats summed in record order, columns
+    ascending (scipy's CSC round trip and sum_duplicates, the same sums)."""
+    m = len(per_row)
+    indptr = np.zeros(m + 1, np.int64)
+    indices = np.empty(3 * len(face), np.int32)
+    data = np.empty(3 * len(face), np.float32)
+    slot = np.full(n, -1, np.int64)
+    weights = np.empty(3, np.float32)
+    start, out = 0, 0
+    for i in range(m):
+        row_start = out
+        for r in range(start, start + per_row[i]):
+            scale = cos_weight[r] * np.float32(front[r])
+            weights[0] = (np.float32(1) - u[r] - v[r]) * scale
+            weights[1] = u[r] * scale
+            weights[2] = v[r] * scale
+            for c in range(3):
+                col = faces[face[r], c]
+                at = slot[col]
+                if at < 0:
+                    slot[col] = out
+                    indices[out] = col
+                    data[out] = weights[c]
+                    out += 1
+                else:
+                    data[at] += weights[c]
+        start += per_row[i]
+        order = np.argsort(indices[row_start:out])
+        cols = indices[row_start:out][order]
+        sums = data[row_start:out][order]
+        for p in range(len(cols)):
+            slot[cols[p]] = -1
+            indices[row_start + p] = cols[p]
+            data[row_start + p] = sums[p]
+        indptr[i + 1] = out
+    return indptr, indices[:out].copy(), data[:out].copy()
+
+
+@njit(cache=True, nogil=True)
+def interpolate(mu: F64, values: F64, grid: F64, slope: F64, scale: float) -> F64:
+    """materials/tables.clamped_cosine of a 2D ``mu`` (its arithmetic: np.interp's bits)."""
+    last = len(values) - 2
+    out = np.empty(mu.shape, np.float64)
+    for i in range(mu.shape[0]):
+        for j in range(mu.shape[1]):
+            x = min(max(mu[i, j], -1.0), 1.0) if mu[i, j] == mu[i, j] else mu[i, j]
+            if x >= 1.0:
+                out[i, j] = values[-1]
+                continue
+            s = (x + 1.0) * scale
+            s = 0.0 if not s > 0.0 else s  # fmax(NaN, 0) is 0
+            at = int(min(s, last))
+            if grid[at] > x:
+                at -= 1
+            out[i, j] = slope[at] * (x - grid[at]) + values[at]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def bounce_step(indptr: NDArray[np.int64], indices: NDArray[np.int32], data: F32, lit: F32,
+                scale: F32, a: int, b: int, total: F32, lit_next: F32) -> None:
+    """Rows [a, b) of one bounce: term = S @ lit (scipy's csr_matvecs sums: zero, then
+    each entry's product in order), total += term and lit_next = scale[:, None] * term."""
+    width = lit.shape[1]
+    row = np.empty(width, lit.dtype)
+    for i in range(a, b):
+        row[:] = 0
+        for jj in range(indptr[i], indptr[i + 1]):
+            w = data[jj]
+            j = indices[jj]
+            for c in range(width):
+                row[c] += w * lit[j, c]
+        for c in range(width):
+            total[i, c] += row[c]
+            lit_next[i, c] = scale[i] * row[c]
