@@ -7,6 +7,15 @@ artist gives them as they show now. So a light's centre and roll are taken in th
 frame at the committed rotation R and kept at R^T of that (lights.placed.rotated); the
 other fields are the same in both frames.
 
+LIVE_DRAG: while a light is dragged (``preview_light``, the protocol's light.drag) nothing
+is committed and the fixed layer, which shades the placed lights exactly (base/), still
+holds the light at its old place: the view shows the solved lobes l plus
+``stand_in(held)`` = P(light at the new place) - P(light at the old place), the lights'
+L2 lobe projections, so the highlight follows the cursor at the lobes' sharpness and the
+old one is taken out as far as the lobes reach (on a glossy receiver its sharp core less
+its lobe blur stays until the release's layer is shaded: tests/lights/test_drag_preview.py
+measures it). The release is one light.update, solved and shaded exactly as ever.
+
 Presets (:func:`preset_lights`) are placed around the view: azimuth about +Y from the
 horizontal direction towards the eye (positive: to the viewer's right), elevation above
 the horizon.
@@ -17,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +35,7 @@ from numpy.typing import NDArray
 
 from envpaint.design import Design
 from envpaint.errors import InputError, StrokeError
+from envpaint.lights.matching import Projections
 from envpaint.lights.placed import PlacedLight, rotated
 from envpaint.lights.placement import place
 from envpaint.lights.shapes import DEFAULT_ASPECT, FIELDS, Light
@@ -35,6 +46,9 @@ F64 = NDArray[np.float64]
 PRESETS = ("three-point", "product-strip", "soft-overhead")
 SHAPE_FIELDS = tuple(f for f in FIELDS if f != "centre")
 _NUMBERED = re.compile(r"l(\d+)")
+#: width of the lat-long a dragged light's lobe projection integrates its coverage on
+#: (512: 10 ms, 0.09 % of the 1024-wide projection's largest coefficient apart)
+STAND_IN_WIDTH = 512
 
 
 def default_light_name(lid: str) -> str:
@@ -109,6 +123,18 @@ def set_lights(design: Design, lights: dict[str, PlacedLight]) -> None:
         design.remove_light(last)
 
 
+def _world_centre(centre: Any, where: dict[str, Any] | None) -> tuple[float, float, float]:
+    """A light's new centre (world): ``centre`` as given, or placed from ``where``
+    ({method, point, normal, eye}) as light.add places one."""
+    if where is not None:
+        c = place(where["method"], _vec3(where["point"], "place.point"),
+                  _vec3(where["normal"], "place.normal"), eye=_vec3(where["eye"], "place.eye"))
+    else:
+        c = _vec3(centre, "centre")
+    x, y, z = (float(v) for v in c)
+    return (x, y, z)
+
+
 class LightEdits:
     """The placed lights of a Document (whose attributes are declared here)."""
 
@@ -117,6 +143,11 @@ class LightEdits:
     _change: Callable[..., Any]
     _settle: Callable[[], None]
     _issued: set[str]
+    _clear_overlay: Callable[[], None]
+    _abandon_drag: Callable[[], None]
+    #: a light drag in progress: (id, the light where the drag has it, environment frame)
+    _light_preview: tuple[str, Light] | None = None
+    _stand_ins: Projections | None = None  # the lights' lobe projections, per shape
 
     # -- frames --------------------------------------------------------------------------
     def _shown(self) -> F64:
@@ -177,13 +208,8 @@ class LightEdits:
         unknown = sorted(set(changes) - set(FIELDS))
         if unknown:
             raise InputError(f"light: unknown field(s) {', '.join(unknown)}")
-        if "centre" in changes:
-            changes["centre"] = tuple(_vec3(changes["centre"], "centre"))
-        if where is not None:
-            point = _vec3(where["point"], "place.point")
-            changes["centre"] = tuple(place(where["method"], point,
-                                            _vec3(where["normal"], "place.normal"),
-                                            eye=_vec3(where["eye"], "place.eye")))
+        if "centre" in changes or where is not None:
+            changes["centre"] = _world_centre(changes.get("centre"), where)
         if {"centre", "rotation"} & set(changes):  # given in the world frame
             light = self._kept(dataclasses.replace(self.shown_light(lid), **changes))
         else:
@@ -213,6 +239,59 @@ class LightEdits:
             ids.append(lid)
         self._change(lambda: set_lights(self.design, lights))
         return ids
+
+    # -- the live drag --------------------------------------------------------------------
+    def preview_light(self, lid: str, *, centre: Any = None, place: Any = None) -> float:
+        """Show light ``lid`` moved to ``centre`` (a world direction) or placed by ``place``
+        ({method, point, normal, eye}), without recording anything (a drag in progress: its
+        release is update_light, one undo step); the milliseconds it took. The design and
+        the fixed layer stay as committed: ``placed_shown`` draws the light there and
+        ``stand_in`` gives the lobes that carry it (LIVE_DRAG in the module's docstring)."""
+        t0 = time.perf_counter()
+        if (centre is None) == (place is None):
+            raise InputError("light.drag: give centre or place")
+        self._clear_overlay()  # a stroke preview and a rotate drag end: one preview at a time
+        self._abandon_drag()
+        shown = self.shown_light(lid)
+        moved = dataclasses.replace(shown, centre=_world_centre(centre, place))
+        self._light_preview = (lid, self._kept(moved))
+        return (time.perf_counter() - t0) * 1e3
+
+    def _clear_light_preview(self) -> None:
+        self._light_preview = None
+
+    def fixed_lights(self) -> tuple[tuple[str, Light], ...]:
+        """(id, light) of the lights a fixed layer holds as shown now (environment frame, not
+        hidden, as Design.fixed_at keys them), the dragged one where the drag has it."""
+        moved = self._light_preview
+        return tuple((i, moved[1] if moved is not None and moved[0] == i else p.light)
+                     for i, p in self.design.lights.items() if not p.hidden)
+
+    def placed_shown(self) -> list[Light]:
+        """The lights not hidden as they show now (world frame, the design's rotation), the
+        dragged one where the drag has it."""
+        r = euler_matrix(self.design.rotation)
+        return [rotated(light, r) for _, light in self.fixed_lights()]
+
+    def stand_in(self, held: tuple[tuple[str, Light], ...]) -> F64 | None:
+        """Displayed lobe coefficients (n, 3) that stand in for the difference between the
+        lights shown now (``fixed_lights``) and those a fixed layer ``held`` holds: the sum
+        of P(l) over the lights shown and not held minus that over the lights held and not
+        shown, each projected as it shows (world frame, the design's rotation) on a
+        STAND_IN_WIDTH map; None when the two hold the same lights."""
+        now = self.fixed_lights()
+        new = [light for light in now if light not in held]
+        gone = [light for light in held if light not in now]
+        if not new and not gone:
+            return None
+        basis = self.design.basis
+        if self._stand_ins is None or self._stand_ins.basis is not basis:
+            self._stand_ins = Projections(basis, width=STAND_IN_WIDTH)
+        r = euler_matrix(self.design.rotation)
+        lights = [rotated(light, r) for _, light in new + gone]
+        sign = np.array([1.0] * len(new) + [-1.0] * len(gone))
+        radiance = np.array([light.radiance_inside() for light in lights])  # (e, 3)
+        return np.einsum("e,en,ec->nc", sign, self._stand_ins.of(lights), radiance)
 
     # -- undo ----------------------------------------------------------------------------
     def _match_lights(self, target: Project) -> None:

@@ -53,6 +53,8 @@ class LiveEdits:
     _overlay: str | None
     _drag: Drag | None
     _change: Callable[..., Any]
+    _light_preview: Any  # document/lights.py: a light drag shown
+    _clear_light_preview: Callable[[], None]
 
     def stroke(self, sid: str, data: dict[str, Any]) -> Stroke:
         """A stroke as painted now (the design's current rotation); validates ``data``:
@@ -66,6 +68,7 @@ class LiveEdits:
         """Solve the design with this stroke added (or standing in for ``replaces``),
         without recording it; the solve's milliseconds. ``design.lighting`` shows it."""
         self._abandon_drag()
+        self._clear_light_preview()
         if replaces is not None and (replaces == PREVIEW_ID
                                      or replaces not in self._committed_ids()):
             raise StrokeError(f"no stroke with id {replaces!r}")
@@ -80,11 +83,14 @@ class LiveEdits:
 
     @property
     def previewing(self) -> bool:
-        return self._overlay is not None
+        """A preview stroke in the design, or a light drag shown (document/lights.py)."""
+        return self._overlay is not None or self._light_preview is not None
 
     def clear_preview(self) -> None:
-        """Take the preview stroke out again: the committed design, exactly."""
+        """Take the preview stroke out again (and a light drag's position): the committed
+        design, exactly."""
         self._clear_overlay()
+        self._clear_light_preview()
 
     def _committed_ids(self) -> set[str]:
         return {s.id for s in self.project.strokes}
@@ -109,6 +115,7 @@ class LiveEdits:
         """Back to the committed design: no preview stroke, no drag in progress."""
         self._clear_overlay()
         self._abandon_drag()
+        self._clear_light_preview()
 
     # -- rotate drags --------------------------------------------------------------------
     @property

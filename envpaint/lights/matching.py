@@ -113,8 +113,8 @@ def with_radiance(light: Light, radiance: F64) -> Light:
 class Projections:
     """The lobe projections of lights, kept per shape (their radiance aside): (e, n)."""
 
-    def __init__(self, basis: Basis, keep: int = 16) -> None:
-        self.basis, self.keep = basis, keep
+    def __init__(self, basis: Basis, keep: int = 16, width: int = PROJECTION_WIDTH) -> None:
+        self.basis, self.keep, self.width = basis, keep, width
         self._kept: dict[Light, F64] = {}
 
     def of(self, lights: list[Light]) -> F64:
@@ -124,7 +124,7 @@ class Projections:
             if key not in self._kept:
                 if len(self._kept) >= self.keep:
                     self._kept.pop(next(iter(self._kept)))
-                self._kept[key] = projection(key, self.basis)
+                self._kept[key] = projection(key, self.basis, self.width)
             row[:] = self._kept[key]
         return out
 

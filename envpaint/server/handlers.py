@@ -9,7 +9,8 @@ it); when and where an entry runs is the message's lane, read from the schema's 
   may add fields to ``call.ack``, replace it with ``call.reply``, or ask for a lighting
   frame with ``call.lights``; the session sends state, lighting and scene frames after
   it from what changed;
-- preview: ``handler(doc, call)`` on the worker, returning the solve's milliseconds;
+- preview: ``handler(doc, call)`` on the worker, returning the solve's milliseconds (a
+  stroke's preview, or a light drag's position);
 - drag: ``handler(doc, call)`` on the worker, aiming the rotate drag.
 """
 
@@ -151,6 +152,8 @@ HANDLERS: dict[str, Callable[..., Any]] = {
     "plate.pick": _plate_pick,
     # preview
     "stroke.preview": lambda doc, c: doc.preview(c.msg["stroke"], c.msg.get("replaces")),
+    "light.drag": lambda doc, c: doc.preview_light(c.msg["id"], centre=c.msg.get("centre"),
+                                                   place=c.msg.get("place")),
     # drag
     "rotate.move": lambda doc, c: doc.drag_target(c.msg["point"]),
 }

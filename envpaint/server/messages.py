@@ -46,8 +46,31 @@ class Lighting:
     #: when the map holds more than the lobes (a base HDRI or placed lights)
     layered: Callable[[F64], Callable[[int, str], NDArray[np.float32]]] | None = None
 
+    #: the coeffs array holds lobes standing in for lights the pages' fixed layer does not
+    #: hold as shown (document/lights.py, LIVE_DRAG): sent again once that layer comes
+    stand_in: bool = False
+
     def frame(self, seq: int) -> bytes:
         return encode_frame({**self.header, "seq": seq}, self.arrays)
+
+
+Held = tuple[tuple[str, Any], ...]
+
+
+def held_lights(fixed: tuple[Any, bytes] | None, doc: Document) -> Held | None:
+    """The placed lights the pages' fixed layer holds (id, light), as far as the pages
+    show that layer with the design's lights now: () when they have none, None when it
+    is of another design, base or rotation (hidden by the page, or a frame to come: no
+    stand-in then). ``fixed``: the session's View.fixed, (fixed_frames.fixed_key, frame)."""
+    design = doc.design
+    if fixed is None or not fixed[1] or fixed[0] is None:
+        return ()
+    ref, base, lights, rotation = fixed[0]
+    if ref() is not design or (base() if base is not None else None) is not design.base:
+        return None
+    if not np.array_equal(np.array(rotation, np.float64), design.rotation):
+        return None
+    return tuple(lights)
 
 
 def _prior_image(project: Any) -> dict[str, str] | None:
@@ -63,6 +86,8 @@ class Messages:
     def __init__(self, doc: Document) -> None:
         self.doc = doc
         self._environment = EnvironmentPreview()
+        #: the placed lights the pages' fixed layer holds (``held_lights``; None: unknown)
+        self.held: Callable[[], Held | None] = lambda: None
 
     def lighting(self, *, preview: bool = False, solve_ms: float = 0.0, env: bool = True,
                  revision: int | None = None) -> Lighting:
@@ -70,7 +95,10 @@ class Messages:
         one). ``env=False``: the coefficients alone, marked ``partial``."""
         d = self.doc.design
         lights = d.lighting.copy()
-        arrays: dict[str, np.ndarray] = {"coeffs": lights.astype(np.float32)}
+        held = self.held()
+        extra = None if held is None else self.doc.stand_in(held)
+        shown = lights if extra is None else lights + extra
+        arrays: dict[str, np.ndarray] = {"coeffs": shown.astype(np.float32)}
         if env:
             arrays["env"] = self.environment_preview(lights)
         header: dict[str, Any] = {
@@ -80,7 +108,8 @@ class Messages:
         if not env:
             header["partial"] = True
         layered = d.exporter if d.base is not None or d.shown_lights() else None
-        return Lighting(header, arrays, lights, d.exporter(lights), layered)
+        return Lighting(header, arrays, lights, d.exporter(lights), layered,
+                        stand_in=extra is not None)
 
     def environment_preview(self, lights: F64) -> NDArray[np.float32]:
         """The lighting frame's env: the displayed ``lights`` (n, 3), and with a base HDRI
@@ -95,7 +124,7 @@ class Messages:
             base = d.base.reduced(width).raster(width, height, "mitsuba",
                                                 euler_matrix(d.rotation))
             env = self._environment(d.basis, d.change(lights), add=base)
-        shown = d.shown_lights()
+        shown = self.doc.placed_shown()  # a dragged light where the drag has it
         if shown:  # the placed lights, sharp, at the preview's own size
             env = env.copy()
             add_lights(env, shown, "mitsuba")

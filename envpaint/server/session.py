@@ -49,7 +49,7 @@ from envpaint.errors import EnvpaintError, InputError
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.server.fixed_frames import FixedKey, fixed_frame, fixed_key
 from envpaint.server.handlers import HANDLERS, Call, Message
-from envpaint.server.messages import Lighting, Messages, to_json
+from envpaint.server.messages import Lighting, Messages, held_lights, to_json
 from envpaint.server.protocol import ProtocolError, lanes, parse_client_message, protocol_version
 
 log = logging.getLogger(__name__)
@@ -164,6 +164,7 @@ class Session:
         self.messages = Messages(doc)
         self.view = View(self.messages.scene_frame(), to_json(self.messages.state()),
                          self.messages.lighting(), doc.design.basis)
+        self.messages.held = lambda: held_lights(self.view.fixed, self.doc)
         self.stats = Stats()
         self.clients: set[Client] = set()  # those that said hello
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="envpaint-design")
@@ -349,8 +350,18 @@ class Session:
         self.stats.fixed_frames += 1
         self.stats.fixed_ms.append(ms)
         self.view.fixed = (key, frame)
+        relit = None
+        if self.view.lighting.stand_in:  # its lobes stood in for this layer's lights
+            relit = await self._call(self._committed_lighting)
+            self.view.lighting = relit
         for c in list(self.clients):
             c.put(frame)
+            if relit is not None:
+                c.put(relit.frame(-1))
+
+    def _committed_lighting(self) -> Lighting:  # on the worker
+        self.doc.clear_preview()
+        return self.messages.lighting()
 
     def _drag_frame(self) -> Lighting | None:  # on the worker
         ms = self.doc.drag_steps()

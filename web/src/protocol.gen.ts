@@ -15,6 +15,7 @@ export type ClientMessage =
   | Undo
   | LightAdd
   | LightUpdate
+  | LightDrag
   | LightRemove
   | LightPresetApply
   | Redo
@@ -209,7 +210,7 @@ export interface LightAdd {
   name?: string;
 }
 /**
- * Change a light: the fields given (world frame, as shown now, like state.lights), one undoable change. Move it by centre (a unit direction: a drag on the map canvas) or by place (a click or drag on the model, placed as light.add does). A drag sends one light.update on release (each is an undo step and a re-solve); the page draws the dragged light itself meanwhile. name and hidden alone do not re-solve the strokes.
+ * Change a light: the fields given (world frame, as shown now, like state.lights), one undoable change. Move it by centre (a unit direction: a drag on the map canvas) or by place (a click or drag on the model, placed as light.add does). A drag sends light.drag as it moves and one light.update on release (each light.update is an undo step and a re-solve). name and hidden alone do not re-solve the strokes.
  */
 export interface LightUpdate {
   type: "light.update";
@@ -251,6 +252,16 @@ export interface LightPlacement {
   point: Vec3;
   normal: Vec3;
   eye: Vec3;
+}
+/**
+ * A light being dragged (on the map canvas by centre, on the model by place, as light.update takes them): shown at once and recorded nowhere; only the newest pending one is shown. The answer is a lighting frame with preview: true whose coeffs carry the move as lobes, P(light here) - P(light at its committed place) on top of the solved lights, while the 'fixed' frame keeps the committed layer (docs/protocol.md, Placed lights). The release is one light.update (one undo step); preview.drop goes back to the committed lights.
+ */
+export interface LightDrag {
+  type: "light.drag";
+  seq: Seq;
+  id: string;
+  centre?: Vec3;
+  place?: LightPlacement;
 }
 export interface LightRemove {
   type: "light.remove";
