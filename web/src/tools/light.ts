@@ -3,11 +3,12 @@
 // by the server from the point, its normal and the eye (light.add). Shift+click re-places the
 // selected light the same way (light.update with place), and so does a drag on the model with
 // a light selected: the light follows the cursor on the map canvas (store.lightDrag) and its
-// release sends one light.update, one undo step. While the pointer hovers the model, the map
+// release sends one light.update, one undo step; meanwhile each new point goes to the engine
+// as light.drag (at most once a frame), so the model's shading follows. While the pointer hovers the model, the map
 // canvas shows where the point under it would send the light (store.lightMarker).
 
 import type { App } from "../app";
-import type { LightAdd, LightPreset, LightUpdate, Vec3 } from "../protocol.gen";
+import type { LightAdd, LightDrag, LightPreset, LightUpdate, Vec3 } from "../protocol.gen";
 import type { LightToolSettings } from "../store";
 import { placedDirection } from "./lightMath";
 import { perFrame, type Tool } from "./tool";
@@ -41,6 +42,11 @@ export function lightPlaceMessage(id: string, settings: LightToolSettings, pick:
   return { type: "light.update", id, place: { method: settings.method, point: pick.point, normal: pick.normal, eye } };
 }
 
+/** light.drag showing light `id` placed at a drag's point by the tool's method (recorded nowhere). */
+export function lightDragMessage(id: string, settings: LightToolSettings, pick: SurfacePick, eye: Vec3): Omit<LightDrag, "seq"> {
+  return { type: "light.drag", id, place: { method: settings.method, point: pick.point, normal: pick.normal, eye } };
+}
+
 /** light.preset from the current view. */
 export function presetMessage(name: LightPreset, eye: Vec3, target: Vec3) {
   return { type: "light.preset" as const, name, eye, target };
@@ -54,6 +60,8 @@ export class LightTool implements Tool {
   private readonly marker = perFrame<{ x: number; y: number }>(({ x, y }) => this.mark(x, y));
   private readonly dragged = perFrame<{ x: number; y: number }>(({ x, y }) => this.follow(x, y));
   private press: Press | null = null;
+  /** A light.drag of this drag reached the engine (a cancel sends preview.drop). */
+  private previewed = false;
 
   /** The light just placed: selected once a state lists it (the ack comes before the state). */
   private toSelect: string | null = null;
@@ -96,6 +104,8 @@ export class LightTool implements Tool {
 
   cancel(): void {
     if (this.press?.dragging) this.app.store.emit("lightDrag", null);
+    if (this.previewed) this.app.conn.send({ type: "preview.drop" }); // back to the committed lights
+    this.previewed = false;
     this.press = null;
     this.dragged.drop();
     this.app.store.emit("lightMarker", null);
@@ -111,6 +121,7 @@ export class LightTool implements Tool {
     const centre = placedDirection(store.lightTool.method, p.hit.point, p.hit.normal, view.eye) as Vec3;
     store.emit("lightMarker", centre);
     store.emit("lightDrag", { id: p.light, centre, released: false });
+    this.previewed = this.app.conn.send(lightDragMessage(p.light, store.lightTool, p.hit, view.eye)) >= 0 || this.previewed;
   }
 
   /** The press ends: a drag or a Shift+click re-places the selected light, a click adds one. */
@@ -118,6 +129,7 @@ export class LightTool implements Tool {
     const p = this.press;
     this.press = null;
     this.dragged.drop();
+    this.previewed = false; // the release's light.update (or light.add) supersedes the drag
     if (!p) return;
     const { view, store, conn } = this.app;
     if (p.light && (p.dragging || p.shift) && store.light(p.light)) {

@@ -4,7 +4,9 @@
 // stroke's region (where on the sphere it asks for light, ui/strokeRegion.ts) as a faint
 // blob in its colour. A press on a light selects it, a drag moves it and its release sends
 // one light.update with the new centre; meanwhile the canvas draws the dragged light itself
-// (as it does a light the light tool drags on the model: store.lightDrag). A press on a
+// (as it does a light the light tool drags on the model: store.lightDrag) and each new
+// position goes to the engine as light.drag, at most once a frame, so the model's shading
+// follows the light live (the newest position wins there too). A press on a
 // region selects its stroke, hovering it marks the stroke's row. The light tool's hover
 // marker (store.lightMarker) shows where the surface point under the cursor would send a light.
 
@@ -14,6 +16,7 @@ import { cssColour, type RGB } from "../colour";
 import {
   canvasToMap, contains, directionToMap, imageRows, mapToCanvas, mapToDirection, outline, polylines, rotate, rotateBack, type V3,
 } from "../tools/lightMath";
+import { perFrame } from "../tools/tool";
 import { h } from "./dom";
 import { toneMap } from "./environment";
 import { cellAt, regionCells, regionEdges, REGION_COLS, REGION_ROWS, strokeDirections } from "./strokeRegion";
@@ -63,6 +66,12 @@ export class MapCanvas {
   private hovered: string | null = null;
   /** A light the light tool is dragging on the model. */
   private toolDrag: { id: string; centre: Vec3 } | null = null;
+  /** The dragged light's newest position for the engine (light.drag), once a frame. */
+  private readonly live = perFrame<{ id: string; centre: Vec3 }>(({ id, centre }) => {
+    this.previewed = this.app.conn.send({ type: "light.drag", id, centre }) >= 0 || this.previewed;
+  });
+  /** A light.drag of this drag reached the engine (a cancel sends preview.drop). */
+  private previewed = false;
 
   constructor(private readonly app: App) {
     this.el = h("canvas", {
@@ -335,6 +344,7 @@ export class MapCanvas {
     const { u, t } = canvasToMap(x + d.dx, y + d.dy, this.el.clientWidth, this.el.clientHeight);
     // the canvas shows the preview's rotation: back to the committed one, which the update is in
     d.centre = this.committed(mapToDirection(u, t)) as Vec3;
+    this.live.push({ id: d.id, centre: d.centre });
     this.request();
   }
 
@@ -343,6 +353,8 @@ export class MapCanvas {
     if (!d || e.pointerId !== d.pointer) return;
     this.move(e);
     this.drag = null;
+    this.live.drop();
+    this.previewed = false;
     this.el.style.cursor = "";
     if (d.centre) {
       this.pending = { id: d.id, centre: d.centre };
@@ -355,6 +367,9 @@ export class MapCanvas {
   private cancel(): void {
     if (!this.drag) return;
     this.drag = null;
+    this.live.drop();
+    if (this.previewed) this.app.conn.send({ type: "preview.drop" }); // back to the committed lights
+    this.previewed = false;
     this.el.style.cursor = "";
     this.request();
   }

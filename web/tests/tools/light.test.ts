@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import type { App } from "../../src/app";
 import type { StateMessage, Vec3 } from "../../src/protocol.gen";
 import { Store } from "../../src/store";
-import { LightTool, lightAddMessage, lightPlaceMessage, presetMessage } from "../../src/tools/light";
+import { LightTool, lightAddMessage, lightDragMessage, lightPlaceMessage, presetMessage } from "../../src/tools/light";
 import { placedDirection, type V3 } from "../../src/tools/lightMath";
 import { METHODS, PRESETS, SHAPES } from "../../src/ui/lights";
 import schema from "../../../envpaint/server/protocol.schema.json";
@@ -62,26 +62,30 @@ describe("the light tool on the model", () => {
     store.state = { lights: selected ? [selectedLight] : [], strokes: [] } as unknown as StateMessage;
     if (selected) store.selected = "l1";
     const sent: Record<string, unknown>[] = [];
+    const live: Record<string, unknown>[] = []; // conn.send: light.drag, preview.drop
     const drags: unknown[] = [];
     store.on("lightDrag", (d) => drags.push(d));
     const hitAt = (x: number) => ({ point: [x / 100, 0.4, 0.5] as Vec3, normal: [Math.sin(x / 100), 0, Math.cos(x / 100)] as Vec3 });
     const app = {
       store,
-      conn: { request: (m: Record<string, unknown>) => { sent.push(m); return { seq: sent.length, reply: Promise.resolve({ type: "ack", seq: 0, id: "l2" }) }; } },
+      conn: {
+        request: (m: Record<string, unknown>) => { sent.push(m); return { seq: sent.length, reply: Promise.resolve({ type: "ack", seq: 0, id: "l2" }) }; },
+        send: (m: Record<string, unknown>) => { live.push(m); return live.length; },
+      },
       view: { raycast: (x: number) => hitAt(x), eye: [0, 0.4, 3] as V3 },
       messages: { info: () => undefined },
       fail: (err: unknown) => { throw err; },
     } as unknown as App;
     const tool = new LightTool(app);
     const ev = (x: number, extra: Partial<PointerEvent> = {}) => ({ clientX: x, clientY: 100, shiftKey: false, ...extra }) as PointerEvent;
-    return { tool, sent, drags, hitAt, ev, store };
+    return { tool, sent, live, drags, hitAt, ev, store, frames };
   }
 
   it("a drag with a light selected re-places it once, at the release, by the tool's method", () => {
-    const { tool, sent, drags, hitAt, ev } = setup(true);
+    const { tool, sent, live, drags, hitAt, ev } = setup(true);
     tool.down(ev(10));
     for (const x of [12, 20, 30, 40]) tool.move(ev(x));
-    expect(sent).toEqual([]); // nothing sent while it moves
+    expect(sent).toEqual([]); // nothing recorded while it moves
     tool.up(ev(50));
     expect(sent).toEqual([lightPlaceMessage("l1", { method: "reflection", shape: "rectangle" }, hitAt(50), [0, 0.4, 3])]);
     // the map canvas was shown it on the way, and where it lands
@@ -89,6 +93,10 @@ describe("the light tool on the model", () => {
     expect(last.released).toBe(true);
     expect(last.centre).toEqual(placedDirection("reflection", hitAt(50).point, hitAt(50).normal, [0, 0.4, 3]));
     expect(drags.some((d) => (d as { released: boolean }).released === false)).toBe(true);
+    // shown live on the way: the newest point of the frame as light.drag, recorded nowhere
+    expect(live).toEqual([lightDragMessage("l1", { method: "reflection", shape: "rectangle" }, hitAt(50), [0, 0.4, 3])]);
+    fits(live[0], defs.LightDrag);
+    fits((live[0] as { place: object }).place, defs.LightPlacement);
   });
 
   it("a click adds a light even with one selected; Shift+click re-places the selected one", () => {
@@ -106,12 +114,15 @@ describe("the light tool on the model", () => {
     const none = setup(false);
     none.tool.down(none.ev(10));
     expect(none.sent.map((m) => m.type)).toEqual(["light.add"]);
-    const { tool, sent, drags, ev } = setup(true);
+    const { tool, sent, live, drags, ev, frames } = setup(true);
     tool.down(ev(10));
     tool.move(ev(40));
+    frames.splice(0).forEach((fn) => fn(0)); // a frame: the drag is shown live
+    expect(live.map((m) => m.type)).toEqual(["light.drag"]);
     tool.cancel();
     tool.up(ev(40));
     expect(sent).toEqual([]);
+    expect(live.map((m) => m.type)).toEqual(["light.drag", "preview.drop"]); // back to the committed lights
     expect(drags.at(-1)).toBeNull();
   });
 });
