@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from envpaint.cores import default_threads
 from envpaint.precompute.bounce_rows import bounce_rows
 from envpaint.precompute.diffuse import Hits
-from envpaint.precompute.kernels import bounce_step
+from envpaint.precompute.kernels import bounce_step, renumbered
 from envpaint.scene import Scene
 
 F32 = NDArray[np.float32]
@@ -102,25 +102,25 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
     """D_0 + ... + D_B (N, n) float32 when ``albedo`` (N, 3) is grey, else (N, n, 3).
     The products run by blocks of rows on ``threads`` threads (a compiled kernel that
     releases the GIL; scipy's sums). With the vertices' ``points`` (N, 3) they run with
-    the vertices renumbered along a Morton curve, so that the rows of D one row of S reads are near
-    those of its neighbours (a third less time here; every sum in the same order, so the
-    same bits)."""
+    the vertices renumbered along a Morton curve, so that the rows of D one row of S reads
+    are near those of its neighbours (a third less time here; every sum in the same
+    order, so the same bits)."""
     s.sum_duplicates()  # a no-op for the precompute's S, whose rows are summed already
-    s = reflecting_columns(s, np.any(albedo != 0, axis=1))
     grey = bool(np.all(albedo == albedo[:, :1]))
+    order = morton_order(points) if points is not None else np.arange(s.shape[0])
+    place = np.empty_like(order)
+    place[order] = np.arange(len(order))
+    # S's rows in that order, its columns renamed, without the columns of vertices that
+    # reflect no diffuse light (a metal's: they add rho / pi D = 0 to every product, so the
+    # products keep their bits and skip the work, a third of S's entries for the bench's
+    # metal bunny)
+    indptr, indices, data = renumbered(s.indptr, s.indices, s.data.astype(direct.dtype),
+                                       order, place, np.any(albedo != 0, axis=1))
     if points is not None:
-        order = morton_order(points)
-        place = np.empty_like(order)
-        place[order] = np.arange(len(order))
-        rows = s[order]
-        s = sp.csr_matrix((rows.data, place.take(rows.indices).astype(np.int32), rows.indptr),
-                          shape=s.shape)
         direct, albedo = direct.take(order, axis=0), albedo.take(order, axis=0)
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
     workers = threads or default_threads()
     bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
-    indptr, indices = s.indptr.astype(np.int64), s.indices.astype(np.int32)
-    data = s.data.astype(direct.dtype)
     out = []
     with ThreadPoolExecutor(workers) as pool:
         for rho in channels:
@@ -136,18 +136,6 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
             out.append(total)
     result = out[0] if grey else np.stack(out, axis=2)
     return result if points is None else result.take(place, axis=0)
-
-
-def reflecting_columns(s: sp.csr_matrix, reflects: NDArray[np.bool_]) -> sp.csr_matrix:
-    """``s`` without its entries in the columns of vertices that reflect no diffuse light
-    (a metal's): they add rho / pi D = 0 to every product, so the products keep their bits
-    and skip the work (a third of S's entries for the bench's metal bunny)."""
-    if reflects.all():
-        return s
-    keep = reflects.take(s.indices)
-    kept = np.zeros(len(keep) + 1, np.int64)
-    np.cumsum(keep, out=kept[1:])
-    return sp.csr_matrix((s.data[keep], s.indices[keep], kept.take(s.indptr)), shape=s.shape)
 
 
 def morton_order(points: F64, bits: int = 10) -> I64:

@@ -76,7 +76,9 @@ def bounce_rows_csr(faces: NDArray[np.int32], face: NDArray[np.int32], u: F32, v
     indptr = np.zeros(m + 1, np.int64)
     indices = np.empty(3 * len(face), np.int32)
     data = np.empty(3 * len(face), np.float32)
-    slot = np.full(n, -1, np.int64)
+    # a row's sums by column, dense (reset after each row), and whether a column has one
+    sums = np.zeros(n, np.float32)
+    seen = np.zeros(n, np.bool_)
     weights = np.empty(3, np.float32)
     start, out = 0, 0
     for i in range(m):
@@ -88,23 +90,40 @@ def bounce_rows_csr(faces: NDArray[np.int32], face: NDArray[np.int32], u: F32, v
             weights[2] = v[r] * scale
             for c in range(3):
                 col = faces[face[r], c]
-                at = slot[col]
-                if at < 0:
-                    slot[col] = out
-                    indices[out] = col
-                    data[out] = weights[c]
-                    out += 1
+                if seen[col]:
+                    sums[col] += weights[c]
                 else:
-                    data[at] += weights[c]
+                    seen[col] = True
+                    sums[col] = weights[c]
+                    indices[out] = col
+                    out += 1
         start += per_row[i]
-        order = np.argsort(indices[row_start:out])
-        cols = indices[row_start:out][order]
-        sums = data[row_start:out][order]
-        for p in range(len(cols)):
-            slot[cols[p]] = -1
-            indices[row_start + p] = cols[p]
-            data[row_start + p] = sums[p]
+        for p in range(row_start, out):
+            col = indices[p]
+            data[p] = sums[col]
+            seen[col] = False
         indptr[i + 1] = out
+    # columns ascending in each row: to the columns and back, two counting sorts (each row
+    # is far longer than a sort of it is fast)
+    col_start = np.zeros(n + 1, np.int64)
+    for p in range(out):
+        col_start[indices[p] + 1] += 1
+    for c in range(n):
+        col_start[c + 1] += col_start[c]
+    row_of, value = np.empty(out, np.int32), np.empty(out, np.float32)
+    for i in range(m):
+        for p in range(indptr[i], indptr[i + 1]):
+            q = col_start[indices[p]]
+            col_start[indices[p]] += 1
+            row_of[q], value[q] = i, data[p]
+    fill = indptr[:-1].copy()
+    q = 0
+    for c in range(n):
+        while q < col_start[c]:  # the column's entries; col_start[c] is now its end
+            p = fill[row_of[q]]
+            fill[row_of[q]] += 1
+            indices[p], data[p] = c, value[q]
+            q += 1
     return indptr, indices[:out].copy(), data[:out].copy()
 
 
@@ -145,3 +164,29 @@ def bounce_step(indptr: NDArray[np.int64], indices: NDArray[np.int32], data: F32
         for c in range(width):
             total[i, c] += row[c]
             lit_next[i, c] = scale[i] * row[c]
+
+
+@njit(cache=True, nogil=True)
+def renumbered(indptr: NDArray[np.integer], indices: NDArray[np.integer], data: F32,
+               order: NDArray[np.int64], place: NDArray[np.int64], keep: NDArray[np.bool_]
+               ) -> tuple[NDArray[np.int64], NDArray[np.int32], F32]:
+    """CSR rows ``order`` of a matrix, only the entries in columns ``keep``, column j
+    renamed ``place[j]``; each row's entries in their order (scipy's s[order], a column
+    mask and place.take(indices) in one pass)."""
+    m = len(order)
+    out_ptr = np.zeros(m + 1, np.int64)
+    for p in range(m):
+        kept = 0
+        for jj in range(indptr[order[p]], indptr[order[p] + 1]):
+            kept += keep[indices[jj]]
+        out_ptr[p + 1] = out_ptr[p] + kept
+    out_indices = np.empty(out_ptr[m], np.int32)
+    out_data = np.empty(out_ptr[m], data.dtype)
+    for p in range(m):
+        q = out_ptr[p]
+        for jj in range(indptr[order[p]], indptr[order[p] + 1]):
+            if keep[indices[jj]]:
+                out_indices[q] = place[indices[jj]]
+                out_data[q] = data[jj]
+                q += 1
+    return out_ptr, out_indices, out_data
