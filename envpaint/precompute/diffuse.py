@@ -27,7 +27,13 @@ from envpaint.materials.tables import cosine_segments
 from envpaint.maths.blas import single_threaded
 from envpaint.maths.sphere import fibonacci_sphere
 from envpaint.maths.srbf import SRBFBasis
-from envpaint.precompute.kernels import blocked_records, bounce_rows_csr, interpolate, ray_arrays
+from envpaint.precompute.kernels import (
+    blocked_records,
+    bounce_rows_csr,
+    hit_arrays,
+    interpolate,
+    ray_arrays,
+)
 from envpaint.precompute.raycast import RayCaster
 from envpaint.scene import Scene
 
@@ -143,16 +149,15 @@ def transfer_hits_and_bounce(
         out[s : s + chunk] = np.maximum(exact - lost, 0.0)
         if not keep_hits:
             return m, None
-        face, u, v = (found[key].take(records) for key in ("primID", "u", "v"))
+        face, uv, front = hit_arrays(records, found["primID"], found["u"], found["v"],
+                                     found["Ng"], flat, dirs32, count)
         rows = None
         if bounce:
-            front = np.einsum("rc,rc->r", found["Ng"].take(records, axis=0),
-                              dirs32.take(shut % np.int32(count), axis=0)) < 0
-            indptr, columns, values = bounce_rows_csr(faces32, face, u, v, front,
+            indptr, columns, values = bounce_rows_csr(faces32, face, uv[:, 0], uv[:, 1], front,
                                                       cos_shut * weight, per_row,
                                                       scene.n_vertices)
             rows = sp.csr_matrix((values, columns, indptr), shape=(m, scene.n_vertices))
-        return m, (face, np.stack([u, v], 1), rows)
+        return m, (face, uv, rows, per_row)
 
     done, records = 0, []
     # Threads overlap one chunk's ray casting (GIL released) with another's numpy work;
@@ -165,9 +170,9 @@ def transfer_hits_and_bounce(
                 progress(done, scene.n_vertices)
     if not keep_hits:
         return out, bits, None, None
-    counts = np.unpackbits(bits, axis=1, count=count).sum(axis=1, dtype=np.int64)
-    face = np.concatenate([r[0] for r in records]).astype(np.int32)
-    uv = np.concatenate([r[1] for r in records]).astype(np.float32)
-    hits = Hits(face, uv, np.concatenate([[0], np.cumsum(counts)]))
+    start = np.zeros(scene.n_vertices + 1, np.int64)
+    np.cumsum(np.concatenate([r[3] for r in records]), out=start[1:])
+    hits = Hits(np.concatenate([r[0] for r in records]), np.concatenate([r[1] for r in records]),
+                start)
     s_matrix = sp.vstack([r[2] for r in records], format="csr") if bounce else None
     return out, bits, hits, s_matrix

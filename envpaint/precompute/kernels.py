@@ -28,8 +28,8 @@ def ray_arrays(cos: F32, lifted: F32, dirs: F32) -> tuple[NDArray[np.int32], F32
         for k in range(count):
             rays += cos[i, k] > 0
     flat = np.empty(rays, np.int32)
-    origins = np.zeros((rays, 4), np.float32)
-    directions = np.zeros((rays, 4), np.float32)
+    origins = np.empty((rays, 4), np.float32)
+    directions = np.empty((rays, 4), np.float32)
     r = 0
     for i in range(m):
         for k in range(count):
@@ -38,6 +38,7 @@ def ray_arrays(cos: F32, lifted: F32, dirs: F32) -> tuple[NDArray[np.int32], F32
                 for c in range(3):
                     origins[r, c] = lifted[i, c]
                     directions[r, c] = dirs[k, c]
+                origins[r, 3] = directions[r, 3] = 0
                 r += 1
     return flat, origins, directions
 
@@ -63,6 +64,26 @@ def blocked_records(flat: NDArray[np.int32], hit: NDArray[np.bool_], count: int,
             per_row[i] += 1
             bits[i, k >> 3] |= np.uint8(128 >> (k & 7))
     return records, per_row, bits
+
+
+@njit(cache=True, nogil=True)
+def hit_arrays(records: NDArray[np.int64], prim: NDArray[np.int32], u: F32, v: F32, ng: F32,
+               flat: NDArray[np.int32], dirs: F32, count: int
+               ) -> tuple[NDArray[np.int32], F32, NDArray[np.bool_]]:
+    """What the rays ``records`` hit: the triangle, Embree's (u, v) and whether the ray met
+    its front (Ng . w < 0, summed as np.einsum sums three terms)."""
+    face = np.empty(len(records), np.int32)
+    uv = np.empty((len(records), 2), np.float32)
+    front = np.empty(len(records), np.bool_)
+    for h in range(len(records)):
+        r = records[h]
+        face[h], uv[h, 0], uv[h, 1] = prim[r], u[r], v[r]
+        k = flat[r] % count
+        dot = np.float32(0)
+        for c in range(3):
+            dot += ng[r, c] * dirs[k, c]
+        front[h] = dot < 0
+    return face, uv, front
 
 
 @njit(cache=True, nogil=True)
