@@ -99,8 +99,10 @@ def test_glossy_table_sums_are_those_of_np_add_at():
     for material, sharpness in ((GGX(alpha=0.3, kind="metal"), SRBFBasis.icosahedral(42).sharpness),
                                 (GGX(alpha=0.5), wide), (Phong(exponent=40.0), wide),
                                 (Ward(alpha=0.2), wide), (RoughPlastic(alpha=0.4), wide)):
-        fast = tables.build_glossy_table(material, sharpness, chunk=16).values
-        exact(fast, _table_by_add_at(material, sharpness))
+        want = _table_by_add_at(material, sharpness)
+        exact(tables.build_glossy_table(material, sharpness, chunk=16).values, want)
+        # on one thread, as the precompute builds it beside its rays
+        exact(tables.build_glossy_table(material, sharpness, chunk=16, threads=1).values, want)
 
 
 def _table_by_add_at(material, sharpness):
@@ -134,9 +136,9 @@ def test_objects_that_share_a_material_share_its_table():
     basis = SRBFBasis.icosahedral(42)
     built = []
 
-    def counted(material, sharpness):
+    def counted(material, sharpness, **options):
         built.append(material)
-        return tables.build_glossy_table(material, sharpness)
+        return tables.build_glossy_table(material, sharpness, **options)
 
     with mock.patch.object(pipeline, "build_glossy_table", counted):
         transfer = pipeline.precompute(scene, basis, samples=16, bounces=0)

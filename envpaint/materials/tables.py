@@ -158,8 +158,10 @@ def table_shape(sharpness: float, brdf_width: float | None = None
     return 24, n_xi, n_phi, theta_max
 
 
-def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 8) -> GlossyTable:
-    """Tabulate every glossy component of a material for lobes of the given sharpness."""
+def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 8,
+                       threads: int | None = None) -> GlossyTable:
+    """Tabulate every glossy component of a material for lobes of the given sharpness, on
+    ``threads`` threads (all cores by default)."""
     n_o, n_xi, n_phi, theta_max = table_shape(sharpness, material.angular_width())
     pts, w = _cap_quadrature(sharpness, 24, 48)
     t_o = np.linspace(0.0, np.pi / 2, n_o)
@@ -189,8 +191,13 @@ def build_glossy_table(material: Material, sharpness: float, *, chunk: int = 8) 
         sums[some] = np.add.reduceat(np.moveaxis(weighted, 1, 0), starts[some], axis=0)
         out[s : s + len(wi)] = sums
 
-    # numpy releases the GIL in its array loops, so chunks on threads fill the cores
-    with ThreadPoolExecutor(default_threads()) as pool:
-        list(pool.map(fill, range(0, len(axes), chunk)))
+    # numpy releases the GIL in its array loops, so chunks on threads fill idle cores (on
+    # busy ones, beside the precompute's rays, the threads' GIL handovers doubled its CPU)
+    if (threads or default_threads()) == 1:
+        for s in range(0, len(axes), chunk):
+            fill(s)
+    else:
+        with ThreadPoolExecutor(threads or default_threads()) as pool:
+            list(pool.map(fill, range(0, len(axes), chunk)))
     grid = out.reshape(n_xi, n_phi, n_o, c).transpose(3, 2, 0, 1)  # (C, n_o, n_xi, n_phi)
     return GlossyTable(float(theta_max), np.ascontiguousarray(grid, dtype=np.float32))

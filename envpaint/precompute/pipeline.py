@@ -161,7 +161,7 @@ def glossy_table(material: Material, sharpness: float, cache: ArrayCache | None
     stored = cache.get(key) if cache else None
     if stored is not None and stored.shape == (len(material.lobe_colours), n_o, n_xi, n_phi):
         return GlossyTable(theta_max, stored)
-    table = build_glossy_table(material, sharpness)
+    table = build_glossy_table(material, sharpness, threads=1)  # beside the rays
     if cache:
         cache.put(key, table.values)
     return table
