@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from envpaint.cores import default_threads
 from envpaint.precompute.bounce_rows import bounce_rows
 from envpaint.precompute.diffuse import Hits
-from envpaint.precompute.kernels import bounce_step, renumbered
+from envpaint.precompute.kernels import bounce_step, renumbered, scaled_rows
 from envpaint.scene import Scene
 
 F32 = NDArray[np.float32]
@@ -114,28 +114,25 @@ def interreflect(direct: F32, s: sp.csr_matrix, albedo: F64, bounces: int,
     # reflect no diffuse light (a metal's: they add rho / pi D = 0 to every product, so the
     # products keep their bits and skip the work, a third of S's entries for the bench's
     # metal bunny)
-    indptr, indices, data = renumbered(s.indptr, s.indices, s.data.astype(direct.dtype),
+    indptr, indices, data = renumbered(s.indptr, s.indices, s.data.astype(direct.dtype, copy=False),
                                        order, place, np.any(albedo != 0, axis=1))
-    if points is not None:
-        direct, albedo = direct.take(order, axis=0), albedo.take(order, axis=0)
     channels = [albedo[:, 0]] if grey else [albedo[:, c] for c in range(3)]
     workers = threads or default_threads()
     bounds = np.linspace(0, s.shape[0], 4 * workers + 1).astype(int)
     out = []
     with ThreadPoolExecutor(workers) as pool:
         for rho in channels:
-            scale = (rho / np.pi).astype(np.float32)
-            total, lit = direct.copy(), scale[:, None] * direct
+            scale = (rho / np.pi).astype(np.float32).take(order)
+            total, lit = direct.copy(), scaled_rows(direct, order, scale)
             for _ in range(bounces):
                 # one pass per bounce: term = S @ lit, total += term, the next lit (kernels.py)
                 lit_next = np.empty_like(lit)
                 rows = functools.partial(bounce_step, indptr, indices, data, lit, scale,
-                                         total=total, lit_next=lit_next)
+                                         order=order, total=total, lit_next=lit_next)
                 list(pool.map(rows, bounds[:-1], bounds[1:]))
                 lit = lit_next
             out.append(total)
-    result = out[0] if grey else np.stack(out, axis=2)
-    return result if points is None else result.take(place, axis=0)
+    return out[0] if grey else np.stack(out, axis=2)
 
 
 def morton_order(points: F64, bits: int = 10) -> I64:

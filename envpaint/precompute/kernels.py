@@ -170,21 +170,34 @@ def interpolate(mu: F64, values: F64, grid: F64, slope: F64, scale: float) -> F6
 
 @njit(cache=True, nogil=True)
 def bounce_step(indptr: NDArray[np.int64], indices: NDArray[np.int32], data: F32, lit: F32,
-                scale: F32, a: int, b: int, total: F32, lit_next: F32) -> None:
-    """Rows [a, b) of one bounce: term = S @ lit (scipy's csr_matvecs sums: zero, then
-    each entry's product in order), total += term and lit_next = scale[:, None] * term."""
+                scale: F32, a: int, b: int, order: NDArray[np.int64], total: F32,
+                lit_next: F32) -> None:
+    """Rows [a, b) of one bounce on renumbered vertices (row p is vertex order[p]):
+    term = S @ lit (scipy's csr_matvecs sums: zero, then each entry's product in order),
+    total[order] += term and lit_next = scale[:, None] * term."""
     width = lit.shape[1]
     row = np.empty(width, lit.dtype)
-    for i in range(a, b):
+    for p in range(a, b):
         row[:] = 0
-        for jj in range(indptr[i], indptr[i + 1]):
+        for jj in range(indptr[p], indptr[p + 1]):
             w = data[jj]
             j = indices[jj]
             for c in range(width):
                 row[c] += w * lit[j, c]
+        i = order[p]
         for c in range(width):
             total[i, c] += row[c]
-            lit_next[i, c] = scale[i] * row[c]
+            lit_next[p, c] = scale[p] * row[c]
+
+
+@njit(cache=True, nogil=True)
+def scaled_rows(rows: F32, order: NDArray[np.int64], scale: F32) -> F32:
+    """scale[:, None] * rows[order]."""
+    out = np.empty((len(order), rows.shape[1]), rows.dtype)
+    for p in range(len(order)):
+        for c in range(rows.shape[1]):
+            out[p, c] = scale[p] * rows[order[p], c]
+    return out
 
 
 @njit(cache=True, nogil=True)
