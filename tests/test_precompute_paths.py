@@ -274,3 +274,16 @@ def test_precompute_is_the_same_bits_when_run_twice():
     albedo = vertex_albedo(scene)
     exact(interreflect(runs[0][0], s[0], albedo, 3, threads=2, points=scene.vertices),
           interreflect(runs[1][0], s[1], albedo, 3, threads=2, points=scene.vertices))
+
+
+def test_kernels_compile_without_a_writable_cache():
+    """numba raises at decoration when no cache directory is writable; compiled() then
+    compiles in memory."""
+    from numba.core import caching
+
+    def doubled(x):
+        return 2 * x
+
+    with mock.patch.object(caching.CacheImpl, "_locator_classes", []):
+        kernel = kernels.compiled(doubled)
+    assert kernel(np.arange(3)).tolist() == [0, 2, 4]

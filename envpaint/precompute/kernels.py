@@ -2,12 +2,15 @@
 in its order, so the same bits, in one pass over memory instead of several.
 
 Every kernel releases the GIL (``nogil``) so that one chunk's bookkeeping runs while
-another thread casts rays, and is cached on disk (``cache=True``; numba falls back to
-compiling in memory, with a warning, where the package directory is not writable).
-No ``fastmath``: LLVM then neither fuses multiply-adds nor reorders sums.
+another thread casts rays, and is cached on disk (``cache=True``: beside this file, else
+in the user's cache directory; where neither is writable it compiles in memory on each
+run). No ``fastmath``: LLVM then neither fuses multiply-adds nor reorders sums.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit
@@ -15,9 +18,19 @@ from numpy.typing import NDArray
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
+Kernel = TypeVar("Kernel", bound=Callable[..., Any])
 
 
-@njit(cache=True, nogil=True)
+def compiled(function: Kernel) -> Kernel:
+    """``function`` compiled without the GIL, cached on disk where numba finds a writable
+    place (it raises when there is none: then compiled on each run instead)."""
+    try:
+        return cast(Kernel, njit(cache=True, nogil=True)(function))
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return cast(Kernel, njit(nogil=True)(function))
+
+
+@compiled
 def ray_arrays(cos: F32, lifted: F32, dirs: F32) -> tuple[NDArray[np.int32], F32, F32]:
     """The rays of a chunk, vertex by vertex, directions ascending, where ``cos`` (m, 2K)
     is positive: their (vertex, direction) pair's flat index into ``cos``, origins
@@ -43,7 +56,7 @@ def ray_arrays(cos: F32, lifted: F32, dirs: F32) -> tuple[NDArray[np.int32], F32
     return flat, origins, directions
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def blocked_records(flat: NDArray[np.int32], hit: NDArray[np.bool_], count: int, m: int
                     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]:
     """For the rays ``flat`` of ray_arrays, those that ``hit``: their index among the rays,
@@ -66,7 +79,7 @@ def blocked_records(flat: NDArray[np.int32], hit: NDArray[np.bool_], count: int,
     return records, per_row, bits
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def hit_arrays(records: NDArray[np.int64], prim: NDArray[np.int32], u: F32, v: F32, ng: F32,
                flat: NDArray[np.int32], dirs: F32, count: int
                ) -> tuple[NDArray[np.int32], F32, NDArray[np.bool_]]:
@@ -86,7 +99,7 @@ def hit_arrays(records: NDArray[np.int64], prim: NDArray[np.int32], u: F32, v: F
     return face, uv, front
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def bounce_rows_csr(faces: NDArray[np.int32], face: NDArray[np.int32], u: F32, v: F32,
                     front: NDArray[np.bool_], cos_weight: F32, per_row: NDArray[np.int64],
                     n: int) -> tuple[NDArray[np.int64], NDArray[np.int32], F32]:
@@ -148,7 +161,7 @@ def bounce_rows_csr(faces: NDArray[np.int32], face: NDArray[np.int32], u: F32, v
     return indptr, indices[:out].copy(), data[:out].copy()
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def interpolate(mu: F64, values: F64, grid: F64, slope: F64, scale: float) -> F64:
     """materials/tables.clamped_cosine of a 2D ``mu`` (its arithmetic: np.interp's bits)."""
     last = len(values) - 2
@@ -168,7 +181,7 @@ def interpolate(mu: F64, values: F64, grid: F64, slope: F64, scale: float) -> F6
     return out
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def bounce_step(indptr: NDArray[np.int64], indices: NDArray[np.int32], data: F32, lit: F32,
                 scale: F32, a: int, b: int, order: NDArray[np.int64], total: F32,
                 lit_next: F32) -> None:
@@ -190,7 +203,7 @@ def bounce_step(indptr: NDArray[np.int64], indices: NDArray[np.int32], data: F32
             lit_next[p, c] = scale[p] * row[c]
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def scaled_rows(rows: F32, order: NDArray[np.int64], scale: F32) -> F32:
     """scale[:, None] * rows[order]."""
     out = np.empty((len(order), rows.shape[1]), rows.dtype)
@@ -200,7 +213,7 @@ def scaled_rows(rows: F32, order: NDArray[np.int64], scale: F32) -> F32:
     return out
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def renumbered(indptr: NDArray[np.integer], indices: NDArray[np.integer], data: F32,
                order: NDArray[np.int64], place: NDArray[np.int64], keep: NDArray[np.bool_]
                ) -> tuple[NDArray[np.int64], NDArray[np.int32], F32]:
