@@ -87,6 +87,9 @@ class Design:
         # refined lights: fine lobes near specular strokes on sharp materials (envpaint/refine)
         self.fine: RefinedSolution | None = None
         self.refinement = refinement_for(self, cache) if refine else None
+        #: False (the designer): a solve while a fine table is being built shows the coarse
+        #: lights alone (``refinement_due`` once it is built), instead of waiting for it
+        self.wait_for_tables = True
         self.set_prior(constant_prior(self.basis, (0.5, 0.5, 0.5)) if prior is None else prior)
 
     # -- lights -----------------------------------------------------------------------
@@ -321,9 +324,25 @@ class Design:
             self.coefficients = x[: self.basis.size]
             matching.apply(self.lights, self.matched, x[self.basis.size :])
             return
-        solution = self.refinement.solve(self.solver)
+        solution = self.refinement.solve(self.solver, wait=self.wait_for_tables)
         self.coefficients = solution.coarse
         self.fine = solution if len(solution.fine) else None
+
+    @property
+    def refinement_waiting(self) -> bool:
+        """The lights are the coarse solve alone while a fine table is being built."""
+        return self.refinement is not None and self.refinement.waiting
+
+    @property
+    def refinement_due(self) -> bool:
+        """The table the last solve did not wait for is built: ``refine_now`` shows it."""
+        return self.refinement_waiting and self.refinement is not None and self.refinement.ready
+
+    def refine_now(self) -> F64:
+        """Solve again with the refinement (after ``refinement_due``); the coefficients."""
+        with single_threaded():
+            self._solve()
+        return self.coefficients
 
     def fine_lobes(self, angles: F64 | None = None) -> tuple[F64, float, F64] | None:
         """The refined lights as shown under rotation ``angles`` (the design's): world axes
@@ -478,13 +497,14 @@ def refinement_for(design: Design, cache: ArrayCache | None) -> Refinement | Non
     """Local refinement for the design's scene (None: no material is sharper than the
     basis). With a cache, the fine level's glossy tables are built (or read) on a background
     thread as the design opens (a cached table reads back in milliseconds; a specular
-    stroke that arrives while it is still being built waits for that one build)."""
+    stroke that arrives while it is still being built waits for that one build, unless
+    ``wait_for_tables`` is False: then it is solved coarse alone, ``refinement_due``)."""
     if scene_level(design.scene, design.basis.sharpness) is None:
         return None
     refinement = Refinement(design.scene, design.caster, design.basis.sharpness, cache=cache,
                             coarse=design.transfer, n=design.basis.size)
     if cache is not None:
-        threading.Thread(target=refinement.warm, daemon=True, name="fine-tables").start()
+        refinement.warm_in_background()
     return refinement
 
 

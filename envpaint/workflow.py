@@ -130,8 +130,11 @@ def base_map(project: Project, allowed_roots: Iterable[Path] = ()) -> BaseMap | 
 def design_from_project(project: Project, *, cache: ArrayCache | None = None,
                         progress: Progress | None = None, report: Report | None = None,
                         allowed_roots: Iterable[Path] = (),
-                        admit: Callable[[Scene], None] | None = None) -> Design:
+                        admit: Callable[[Scene], None] | None = None,
+                        wait_for_tables: bool = True) -> Design:
     """Load the scene, precompute (or reuse the cache), set the prior, replay the strokes.
+    ``wait_for_tables`` False: the replay does not wait for a fine glossy table being built
+    (Design.wait_for_tables; the designer's).
 
     ``progress(done, total)`` counts the precompute's vertices (a terminal bar);
     ``report(stage, fraction)`` follows the stages, and may raise to stop the build;
@@ -156,6 +159,7 @@ def design_from_project(project: Project, *, cache: ArrayCache | None = None,
     design = Design(scene, basis_size=lit.basis, samples=lit.samples, solver=settings,
                     cache=cache if cache is not None else ArrayCache(), progress=on_transfer,
                     bounces=lit.bounces, refine=lit.refine)
+    design.wait_for_tables = wait_for_tables
     stage("transfer", 1.0)
     base = base_map(project, roots)
     if base is None:

@@ -88,7 +88,7 @@ def build_design(project: Project, *, progress: Report | None = None,
 
     check_paths(project, roots)
     return design_from_project(project, cache=cache, report=report, allowed_roots=roots,
-                               admit=admit)
+                               admit=admit, wait_for_tables=False)
 
 
 def project_names(folder: Path) -> list[str]:

@@ -110,6 +110,7 @@ class Document(LiveEdits, Compositing, LightEdits):
 
     def _reset(self, project: Project, design: Design) -> None:
         self.design = design
+        design.wait_for_tables = False  # a stroke never waits for a fine table: refine_due
         self.project = project_with_design(project, design)
         self.history = EditHistory(self._snapshot())
         self._designs: dict[SceneKey, Design] = {scene_key(project): design}
@@ -154,7 +155,7 @@ class Document(LiveEdits, Compositing, LightEdits):
 
     def _snapshot(self) -> Snapshot:
         return Snapshot(self.project, self.design.coefficients.copy(),
-                        self.design.solver.prior.copy())
+                        self.design.solver.prior.copy(), self.design.fine)
 
     @property
     def can_undo(self) -> bool:
@@ -200,7 +201,8 @@ class Document(LiveEdits, Compositing, LightEdits):
         self._match_strokes(target)
         self._apply_prior(target.lighting.prior, snap.prior)
         d.set_rotation(np.array(target.lighting.rotation))
-        d.coefficients = snap.coefficients.copy()
+        if snap.fine is not None or d.fine is None:  # else solved coarse alone, now refined
+            d.coefficients, d.fine = snap.coefficients.copy(), snap.fine
         keep_matched(d, target)
         self._adopt(target)
 
@@ -229,6 +231,7 @@ class Document(LiveEdits, Compositing, LightEdits):
         self._designs = {k: v for k, v in self._designs.items() if v is self.design}
         self._designs[key] = design
         self.design = design
+        design.wait_for_tables = False
 
     # -- strokes -------------------------------------------------------------------------
     def _new_id(self) -> str:
@@ -529,6 +532,25 @@ class Document(LiveEdits, Compositing, LightEdits):
             self._adopt(target)
 
         self._change(apply)
+
+    # -- refinement ----------------------------------------------------------------------
+    @property
+    def refining(self) -> bool:
+        """The committed lights are the coarse solve alone while a fine table is built."""
+        return self.design.refinement_waiting
+
+    def refine_due(self) -> bool:
+        """That table is built, and nothing uncommitted is shown: ``show_refined``."""
+        return self.design.refinement_due and not self.previewing and self._drag is None
+
+    def show_refined(self) -> None:
+        """Solve the committed design again with its fine lobes (not an undo step, nothing
+        to save: the strokes are the same), and keep it as the current history entry's."""
+        self.design.refine_now()
+        pos = self.history.pos
+        self.history.entries[pos] = dataclasses.replace(
+            self.history.entries[pos], coefficients=self.design.coefficients.copy(),
+            fine=self.design.fine)
 
     # -- views ---------------------------------------------------------------------------
     def committed_lights(self) -> np.ndarray:

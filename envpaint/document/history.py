@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,7 @@ class Snapshot:
     project: Project
     coefficients: F64
     prior: F64
+    fine: Any = None  # the design's refined lights (RefinedSolution), if any
 
 
 class EditHistory:

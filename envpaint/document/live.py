@@ -104,11 +104,14 @@ class LiveEdits:
             d.strokes.pop(key, None)
             if key in d.solver.keys:
                 d.solver.remove(key)
+            if d.refinement is not None:
+                d.refinement.remove(key)
         else:
             spec = next(s for s in self.project.strokes if s.id == key)
             d.add_stroke(stroke_from_spec(spec))
             d.strokes = {s.id: d.strokes[s.id] for s in self.project.strokes}
         d.coefficients = self.history.current.coefficients.copy()
+        d.fine = self.history.current.fine
         keep_matched(d, self.project)  # a matched light's radiance as committed
 
     def _settle(self) -> None:

@@ -71,6 +71,10 @@ class FineTransfer:
     def width(self) -> float:
         return float(1.0 / np.sqrt(self.sharpness))
 
+    def has_table(self, material: Material) -> bool:
+        """Whether ``table(material)`` is built (answers at once, without waiting)."""
+        return json.dumps(material.key(), sort_keys=True, default=str) in self._tables
+
     def table(self, material: Material) -> GlossyTable | list[GlossyTable] | None:
         key = json.dumps(material.key(), sort_keys=True, default=str)
         if key not in self._tables:

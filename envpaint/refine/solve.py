@@ -26,6 +26,7 @@ One more stroke is cheap (docs/solver.md, "Refinement"):
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Hashable
 from dataclasses import dataclass, field
 
@@ -114,6 +115,9 @@ class Refinement:
         # warm start: per channel, the last free coarse lights and fine positions
         self._free: dict[int, B] = {}
         self._coarse_free: dict[int, B] = {}
+        #: the last solve was the coarse one alone: a fine table was still being built
+        self.waiting = False
+        self._warmer: threading.Thread | None = None
 
     # -- strokes ------------------------------------------------------------------------
     def add(self, key: Hashable, *, ids: I64, falloff: F64, eye: F64, brush: str,
@@ -164,6 +168,20 @@ class Refinement:
         for o in self.scene.objects:
             if refinable(o.material, "specular", self.coarse_sharpness):
                 self.transfer.table(o.material)
+
+    def warm_in_background(self) -> threading.Thread:
+        """``warm`` on a daemon thread (started once; the same thread after)."""
+        if self._warmer is None:
+            self._warmer = threading.Thread(target=self.warm, daemon=True, name="fine-tables")
+            self._warmer.start()
+        return self._warmer
+
+    @property
+    def ready(self) -> bool:
+        """Every refinable material's fine glossy table is built (a solve need not wait)."""
+        return self.transfer is None or all(
+            self.transfer.has_table(o.material) for o in self.scene.objects
+            if refinable(o.material, "specular", self.coarse_sharpness))
 
     def share(self, key: Hashable, solution: RefinedSolution) -> F64:
         """The fine lights' part (3,) of stroke ``key``'s colour: its falloff-weighted mean
@@ -337,10 +355,17 @@ class Refinement:
         return (np.stack([joint.block(c, every, every) for c in range(joint.channels)]),
                 joint.rhs, joint.active)
 
-    def solve(self, solver: LightingSolver) -> RefinedSolution:
+    def solve(self, solver: LightingSolver, *, wait: bool = True) -> RefinedSolution:
         """L (n, 3) and L_f (e, 3) >= 0. With no active fine lobe (or in paper mode, which
-        has no fine terms) this is solver.solve() and no fine lights."""
+        has no fine terms) this is solver.solve() and no fine lights. ``wait`` False: while a
+        fine table is still being built (on the warm-up thread, started here if need be)
+        it is solver.solve() too, and ``waiting`` says so; solve again once ``ready``."""
         sharpness = self.level.sharpness if self.level is not None else 0.0
+        self.waiting = not wait and len(self.active) > 0 and not self.ready
+        if self.waiting:
+            self.warm_in_background()
+            return RefinedSolution(solver.solve(), np.zeros((0, 3)), np.zeros((0, 3)),
+                                   sharpness)
         parts = self._parts(solver)
         if parts is None:
             return RefinedSolution(solver.solve(), np.zeros((0, 3)), np.zeros((0, 3)),

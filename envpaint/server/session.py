@@ -18,7 +18,11 @@ in order of priority:
    shaded once, after the release's own frames;
 5. when nothing else is waiting, taking the last preview's stroke out of the design again
    (``preview.drop``, sent when the painting is cancelled, does it at once and sends the
-   committed lights back).
+   committed lights back);
+6. a refined design whose strokes were solved coarse alone while its fine glossy table was
+   being built (a stroke never waits for it): once built, the committed design is solved
+   again with its fine lobes and sent to every page (state, then a lighting frame); until
+   then the scheduler looks every REFINE_POLL_S.
 
 Lane now (hello, precompute.cancel, the listings) is answered on the loop at once. What the
 pages see of the committed design (scene frame, state, lighting) is cached in ``view``, so a
@@ -33,6 +37,7 @@ environment preview.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import threading
 import time
@@ -55,6 +60,8 @@ from envpaint.server.protocol import ProtocolError, lanes, parse_client_message,
 log = logging.getLogger(__name__)
 
 PROGRESS_EVERY_S = 0.1
+#: how often the scheduler looks whether a fine table a solve did not wait for is built
+REFINE_POLL_S = 0.2
 
 
 class Client:
@@ -152,6 +159,7 @@ class Stats:
     previews_solved: int = 0
     drag_frames: int = 0
     fixed_frames: int = 0
+    refined_frames: int = 0  # lighting frames of a refinement that a stroke did not wait for
     fixed_ms: list[float] = field(default_factory=list)  # building each, on the worker
     edits: int = 0
     timings: dict[str, list[float]] = field(default_factory=dict)  # seconds, per type
@@ -331,9 +339,15 @@ class Session:
             await self._send_fixed()
         elif doc.previewing:  # previews stopped: back to the committed design
             await self._call(doc.clear_preview)
+        elif doc.refine_due():  # the fine table the last solve did not wait for is built
+            await self._send_refined()
         else:
             self._wake.clear()
-            await self._wake.wait()
+            if not doc.refining:
+                await self._wake.wait()
+                return
+            with contextlib.suppress(asyncio.TimeoutError):  # look at the table's build again
+                await asyncio.wait_for(self._wake.wait(), REFINE_POLL_S)
 
     def _fixed_due(self) -> bool:
         """The pages' fixed layer is not the committed design's."""
@@ -362,6 +376,20 @@ class Session:
     def _committed_lighting(self) -> Lighting:  # on the worker
         self.doc.clear_preview()
         return self.messages.lighting()
+
+    async def _send_refined(self) -> None:
+        """The committed design solved again with its fine lobes, to every page: state
+        (the strokes' attainment) and lighting, as a committed change's."""
+        def solve() -> tuple[str, Lighting]:  # on the worker
+            self.doc.show_refined()
+            return to_json(self.messages.state()), self.messages.lighting()
+
+        state, lit = await self._call(solve)
+        self.stats.refined_frames += 1
+        self.view.state, self.view.lighting = state, lit
+        for c in list(self.clients):
+            c.put(state)
+            c.put(lit.frame(-1))
 
     def _drag_frame(self) -> Lighting | None:  # on the worker
         ms = self.doc.drag_steps()

@@ -1,0 +1,105 @@
+"""A stroke never waits for the fine glossy table (issue 14): while the table is being built
+the designer shows the coarse solve, and the refined one once it is built.
+
+The table's build is slow by construction: ``object_tables`` as the refinement calls it
+waits for an event the test sets (then gives the coarse basis's table, cached by the
+precompute, so that the test does not spend the 16-22 s of a real lam 250 build).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from envpaint.document import Document
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.project import load_project, save_project
+from envpaint.refine import rows as fine_rows
+from tests.server.conftest import ON_BUNNY, dist, new_project, run, served, stroke
+from tests.tolerance import exact
+
+
+@pytest.fixture
+def slow_table(monkeypatch):
+    """The fine tables' build waits for the returned event."""
+    built = threading.Event()
+    real = fine_rows.object_tables
+    coarse = SRBFBasis.icosahedral(162).sharpness
+
+    def slow(material, sharpness, cache):
+        built.wait(120)
+        return real(material, coarse, cache)
+
+    monkeypatch.setattr(fine_rows, "object_tables", slow)
+    yield built
+    built.set()
+
+
+def _refined_project(tmp_path):
+    path = new_project(tmp_path / "project")
+    project = load_project(path)
+    save_project(path, dataclasses.replace(
+        project, lighting=dataclasses.replace(project.lighting, refine=True)))
+    return path
+
+
+__all__ = ["dist"]  # the stand-in page (a fixture of the server tests)
+
+SPECULAR = stroke((3.0, 2.8, 2.5), ON_BUNNY, 0.04, "specular")
+
+
+def test_a_stroke_is_solved_coarse_while_the_table_builds_then_refined(tmp_path, slow_table):
+    doc = Document.open(_refined_project(tmp_path))  # its replay does not wait either
+    d = doc.design
+    assert d.refinement is not None and not d.wait_for_tables and doc.refining
+    t0 = time.perf_counter()
+    doc.add_stroke(SPECULAR)
+    waited = time.perf_counter() - t0
+    assert waited < 10.0  # the build would hold it for the test's 120 s
+    assert doc.refining and d.fine is None and not doc.refine_due()
+    coarse = d.coefficients.copy()
+    exact(coarse, d.solver.solve())  # the plain design's solve, exactly
+    slow_table.set()
+    d.refinement.warm_in_background().join(60)
+    assert doc.refine_due()
+    doc.show_refined()
+    assert not doc.refining and d.fine is not None and len(d.fine.fine)
+    assert doc.history.current.fine is d.fine
+    exact(doc.history.current.coefficients, d.coefficients)
+    assert np.abs(d.coefficients - coarse).max() > 0
+
+
+def test_the_session_answers_at_once_and_pushes_the_refined_lights(tmp_path, dist, slow_table):
+    doc = Document.open(_refined_project(tmp_path))
+
+    async def go():
+        async with served(doc, dist) as srv:
+            client = await srv.client()
+            t0 = time.perf_counter()
+            got = await client.change({"type": "stroke.add", "stroke": SPECULAR})
+            answered = time.perf_counter() - t0
+            waiting = doc.refining
+            coarse = got["lighting"]["_arrays"]["coeffs"].copy()
+            quiet = await client.quiet(0.6)  # nothing new while the table is built
+            slow_table.set()
+            later = await client.until(lambda m: m["type"] == "lighting", timeout=60)
+            refined = later[-1]["_arrays"]["coeffs"]
+            states = [m for m in later if m["type"] == "state"]
+            return (answered, waiting, coarse, quiet, refined, states,
+                    srv.running.session.stats.refined_frames)
+
+    answered, waiting, coarse, quiet, refined, states, frames = run(go())
+    assert answered < 10.0 and waiting
+    assert not [m for m in quiet if m["type"] == "lighting"]
+    assert frames == 1 and len(states) == 1 and later_refined(refined, doc)
+    assert np.abs(refined - coarse).max() > 0
+
+
+def later_refined(coeffs, doc) -> bool:
+    """The pushed lights are the refined design's displayed ones."""
+    exact(coeffs, doc.design.lighting.astype(np.float32))
+    return doc.design.fine is not None and not doc.refining
