@@ -4,6 +4,10 @@ samples per vertex, with rays/s, peak memory and where the time goes."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -119,8 +123,9 @@ def breakdown(results: Results, scene: Scene, basis: SRBFBasis, samples: int) ->
         precompute(scene, basis, samples=samples, cache=None, threads=1)
         wall = time.perf_counter() - t
     projection = wall - parts.build - parts.cast - parts.tables - parts.bounce
-    shares = {"ray casting (Embree nearest hit)": parts.cast, "projection (numpy per chunk: "
-              "cosines, ray arrays, blocked @ lobes, exact C, bits, bounce rows)": projection,
+    shares = {"ray casting (Embree nearest hit)": parts.cast, "chunk bookkeeping (compiled "
+              "loops and numpy per chunk: cosines, ray arrays, blocked @ lobes, exact C, bits, "
+              "hits, bounce rows)": projection,
               f"bounce products ({pipeline.DEFAULT_BOUNCES} sparse S @ D)": parts.bounce,
               "glossy tables (GGX metal, 162 lights)": parts.tables,
               "BVH build": parts.build}
@@ -196,7 +201,41 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
     return out[0]
 
 
+_FIRST_CALL = """
+import time
+from envpaint.maths.srbf import SRBFBasis
+from envpaint.precompute.pipeline import precompute
+from tests.test_precompute import small_scene
+scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+t = time.perf_counter()
+precompute(scene, basis, samples=64)
+first = time.perf_counter() - t
+t = time.perf_counter()
+precompute(scene, basis, samples=64)
+print(first, time.perf_counter() - t)
+"""
+
+
+def compile_time(results: Results) -> None:
+    """The compiled loops' cost on a small scene in a fresh process: the first precompute
+    with an empty numba cache (compiling every kernel) and with it filled (loading them)."""
+    seconds = {}
+    with tempfile.TemporaryDirectory(prefix="envpaint-numba-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for case in ("empty cache", "filled cache"):
+            out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
+                                 capture_output=True, text=True).stdout.split()
+            seconds[case] = float(out[0]) - float(out[1])
+    for case, s in seconds.items():
+        results.add("precompute", f"  compiled loops (numba): first call, {case}", [s],
+                    notes="the first precompute of a process less its second, on a small "
+                          "scene: compiling the kernels of precompute/kernels.py (empty "
+                          "cache) or loading them from numba's on-disk cache (filled)",
+                    data={"numba": case, "seconds": s})
+
+
 def run_precompute(results: Results, quick: bool) -> None:
+    compile_time(results)
     basis = SRBFBasis.icosahedral(162)
     sizes = (10_000,) if quick else (10_000, 50_000, 100_000, 200_000)
     ks = (64, 256) if quick else (64, 128, 256, 512)

@@ -389,17 +389,24 @@ COSTS = {  # what would cut each candidate cost (the numbers come from the run)
                     "directions as a short list instead of a dense 2K row would cut it; the "
                     "browser's shader is the place for the view-dependent part.",
     "precompute_projection": "The work around the rays is the interreflection's three sparse "
-                             "products S @ D (memory-bound even with the vertices renumbered "
-                             "along a Morton curve), the numpy of each chunk (cosines, the "
-                             "blocked part, the bounce rows) and the BVH build; the rays are "
-                             "already built in float32 inside the loop and hits taken by "
-                             "index. On two cores the rays leave no idle core to hide them in.",
+                             "products S @ D (memory-bound: each bounce gathers a 648-byte row "
+                             "of D per entry of S, even with the vertices renumbered along a "
+                             "Morton curve), each chunk's bookkeeping (ray arrays, blocked "
+                             "bits, hits, bounce rows, the exact C), its blocked @ lobes and "
+                             "the BVH build. The bookkeeping and the products are loops "
+                             "compiled by numba (precompute/kernels.py): numpy made a pass "
+                             "over memory per operation and held the GIL between them, a "
+                             "compiled loop does a chunk in one pass without it, beside the "
+                             "other thread's rays, with numpy's arithmetic in its order (the "
+                             "same bits). On two cores the rays leave no idle core to hide "
+                             "the rest in.",
     "precompute_cast": "Ray casting is Embree's rtcIntersect1/rtcOccluded1 over single rays "
                        "through embreex, which exposes no packet or stream query; K=128 where "
                        "its accuracy suffices would halve it.",
     "precompute_tables": "The glossy table is a fixed cost per material and basis, whatever the "
-                         "scene (built beside the rays); it is cached by material, so only a "
-                         "new material pays it.",
+                         "scene (built beside the rays, on one thread); it is cached by "
+                         "material, so only a new material pays it. At 10k vertices it costs "
+                         "about as much CPU as the rays.",
     "solve_large": "The normal equations cost m n^2 (constraints x lights^2) and the "
                    "non-negative solve up to n^3; keeping each stroke's part (done) makes the "
                    "painting loop pay only its own rows, and a rank-k Cholesky update per stroke "
