@@ -103,6 +103,24 @@ def run_refine(results: Results, cache: ArrayCache, repeats: int, tmp_cache: Arr
                       f"thread); the stroke waits for it",
                 data={"made": made})
 
+    # the designer's path (wait_for_tables False): the stroke is solved coarse at once, and
+    # the refined solve follows once the table is built
+    quick_cache = ArrayCache(Path(tmp_cache.root) / "quick")
+    quick = Design(scene, transfer=plain.transfer, cache=quick_cache, bounces=0, refine=True)
+    quick.wait_for_tables = False
+    t = time.perf_counter()
+    quick.add_stroke(new[0])
+    answered = time.perf_counter() - t
+    assert quick.refinement is not None
+    quick.refinement.warm_in_background().join()
+    quick.refine_now()
+    refined_at = time.perf_counter() - t
+    results.add("refine", "first specular stroke on a refined design just made, the "
+                          "designer's way (solved coarse while its fine table is built)",
+                [answered], notes=f"the refined solve {refined_at:.1f} s after the stroke "
+                                  f"({0 if quick.fine is None else len(quick.fine.fine)} "
+                                  "fine lights)", data={"refined": refined_at})
+
     transfer = FineTransfer(scene, plain.caster, fine_level(4).sharpness, cache=tmp_cache)
     t = time.perf_counter()
     transfer.table(MATERIAL)

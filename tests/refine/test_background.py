@@ -78,19 +78,23 @@ def test_the_session_answers_at_once_and_pushes_the_refined_lights(tmp_path, dis
 
     async def go():
         async with served(doc, dist) as srv:
-            client = await srv.client()
-            t0 = time.perf_counter()
-            got = await client.change({"type": "stroke.add", "stroke": SPECULAR})
-            answered = time.perf_counter() - t0
-            waiting = doc.refining
-            coarse = got["lighting"]["_arrays"]["coeffs"].copy()
-            quiet = await client.quiet(0.6)  # nothing new while the table is built
-            slow_table.set()
-            later = await client.until(lambda m: m["type"] == "lighting", timeout=60)
-            refined = later[-1]["_arrays"]["coeffs"]
-            states = [m for m in later if m["type"] == "state"]
-            return (answered, waiting, coarse, quiet, refined, states,
-                    srv.running.session.stats.refined_frames)
+            try:
+                client = await srv.client()
+                t0 = time.perf_counter()
+                got = await client.change({"type": "stroke.add", "stroke": SPECULAR})
+                answered = time.perf_counter() - t0
+                waiting = doc.refining
+                coarse = got["lighting"]["_arrays"]["coeffs"].copy()
+                quiet = await client.quiet(0.6)  # nothing new while the table is built
+                slow_table.set()
+                later = await client.until(lambda m: m["type"] == "lighting", timeout=30)
+                refined = later[-1]["_arrays"]["coeffs"]
+                states = [m for m in later if m["type"] == "state"]
+                return (answered, waiting, coarse, quiet, refined, states,
+                        srv.running.session.stats.refined_frames)
+            finally:
+                slow_table.set()  # nothing may wait for the build when the server stops
+                await client.close()
 
     answered, waiting, coarse, quiet, refined, states, frames = run(go())
     assert answered < 10.0 and waiting
@@ -103,3 +107,22 @@ def later_refined(coeffs, doc) -> bool:
     """The pushed lights are the refined design's displayed ones."""
     exact(coeffs, doc.design.lighting.astype(np.float32))
     return doc.design.fine is not None and not doc.refining
+
+
+@pytest.mark.slow  # builds (or reads) the example's real fine table: 11-22 s on an empty cache
+def test_a_dropped_preview_leaves_the_refinement_as_committed(tmp_path):
+    """A preview of a specular stroke asks for fine lobes; dropping it takes them out of
+    the refinement and puts the committed fine lights back (fails if the preview's stroke
+    stays registered in the refinement)."""
+    doc = Document.open(_refined_project(tmp_path))
+    d = doc.design
+    assert d.refinement is not None
+    d.refinement.warm_in_background().join(300)
+    doc.show_refined() if doc.refine_due() else None
+    committed, keys = d.fine, list(d.refinement.keys)
+    doc.preview(SPECULAR)
+    assert len(d.refinement.keys) == len(keys) + 1
+    doc.clear_preview()
+    assert d.refinement.keys == keys and d.fine is committed
+    doc.add_stroke(stroke((1.0, 0.9, 0.8), ON_BUNNY, 0.05))  # a solve without the preview's
+    assert all(k in doc.design.strokes for k in d.refinement.keys)
