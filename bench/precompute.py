@@ -141,8 +141,9 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
               *, sweep: str, bound: bool, bounces: int = 0) -> np.ndarray:
     """Rows for one (scene, K, bounces); returns D of the last run. With ``bound``, each
     precompute is followed by the ray bound: the same rays through the same Embree scene
-    (its BVH built once, outside the timing) on the same threads, nearest hits with
-    bounces and occlusion without, as the precompute casts them; the ratio is of the
+    (its BVH built once, outside the timing) on the same threads, nearest hits as the
+    precompute casts them (with or without bounces: it keeps the hits, cached for a later
+    run with bounces; occlusion rays alone are cheaper); the ratio is of the
     medians of these interleaved runs."""
     n = scene.n_vertices
     rays = count_rays(scene, samples)
@@ -165,12 +166,12 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
 
     log(f"precompute N={n:,} K={samples} bounces={bounces}: {rays:,} rays, {repeats} repeats")
     if caster is not None and n <= 50_000:
-        cast_only(scene, samples, caster, nearest=bounces > 0)  # warm-up
+        cast_only(scene, samples, caster, nearest=True)  # warm-up
     t = []
     for _ in range(repeats):
         t += times(run, 1)
         if caster is not None:
-            wall, c = cast_only(scene, samples, caster, nearest=bounces > 0)
+            wall, c = cast_only(scene, samples, caster, nearest=True)
             tc.append(wall)
             cpu_bound.append(c)
     target = TARGET_PER_100K * n / 100_000 if sweep == "size" else None
@@ -183,7 +184,7 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
                 data={"sweep": sweep, "vertices": n, "samples": samples, "rays": rays,
                       "peak_bytes": med(peaks), "bounces": bounces})
     if caster is not None:
-        query = "nearest hit" if bounces else "occluded"
+        query = "nearest hit"
         results.add("precompute", f"  ray bound: the same {rays:,} rays, {query} "
                                   f"({caster.threads} threads), side by side", tc,
                     notes=f"{rays / med(tc) / 1e6:.2f} Mrays/s",
