@@ -135,7 +135,7 @@ MIXTURE = True
 #: (base/fis.py: fis.SAMPLES samples of the visible normals per vertex and eye, each reading
 #: B blurred to its footprint) instead of the split-sum a_p Btilde_p(r); other BRDFs keep
 #: the split-sum (off until the view follows)
-FILTERED = False
+FILTERED = True
 #: a component wider than this (radians) is not light-sampled (a dielectric's diffuse
 #: base, 48 degrees: its lobe is around n, not the mirror direction the maps are read at)
 SAMPLED_BROAD = 0.6
@@ -406,10 +406,11 @@ class FixedShading:
         return np.where((cos_o > 0)[:, None], out, 0.0)
 
     def _kinds(self, k: int) -> list[bool]:
-        """Which maps (sampled or not) object k's narrow components read."""
+        """Which level stacks (sampled or not) object k's narrow components read (a
+        component whose kind has none takes the split-sum)."""
         narrow, sampled = self.narrow[k], self.sampled[k]
         assert narrow is not None and sampled is not None
-        return sorted({bool(x) for x in sampled[narrow]})
+        return sorted({bool(x) for x in sampled[narrow]} & set(self.fis_levels))
 
     def _bounced(self, k: int, ids: I64, n: F64, wo: F64) -> F64:
         """(m, 3): sum over the blocked pairs (x, k) of (4 pi / 2K) sum_p f_p(w_k, w_o)

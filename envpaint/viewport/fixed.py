@@ -37,6 +37,17 @@ Arrays:
     fixedPeakBlocked (N, W) u32      W = ceil(P / 32) words a vertex: bit s % 32 (value
                                      1 << (s % 32)) of word s // 32 set when d_s is blocked
 
+Filtered (version 4; meta objects[K].filtered, null without; base/fis.py, Colbert and
+Krivanek 2007): a component flagged in filtered.components replaces a_p Btilde_p(r) by
+
+    (1 / M) sum_s B_(lod_s)(w_s) f_p(w_s, w_o) cos_s / pdf_s
+
+over M = filtered.samples Hammersley samples of GGX's visible normals (roughness
+filtered.alpha; the samples' frame: z = n, x along w_o's tangent part), its map index the
+first of filtered.levels maps: level 0 B (without the peaks for a sampled component), level
+l B blurred by 2 pi / width 2^(l - 1); lod_s of the blur filtered.footprint
+sqrt(1 / (M pdf_s) / 2 pi), linear in it below the first level's width, in log2 above.
+
 A sampled component c (meta objects[K].sampled[c]) adds, where n.w_o > 0,
 
     colour_c sum_s (1 - blocked_xs) f_c(d_s, w_o) cos P_s
@@ -53,12 +64,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.base import fis
 from envpaint.design import Design
 from envpaint.errors import InputError
 from envpaint.viewport.payload import ground_arrays
 from envpaint.viewport.tables import MAX_COMPONENTS
 
-VERSION = 3
+VERSION = 4
 #: bins of a directional albedo table over cos theta_o
 ALBEDO_BINS = 64
 #: most light-sampled peaks a frame carries (the page's texture width, its loop)
@@ -106,15 +118,38 @@ def fixed_payload(design: Design, fixed: Any = None
                              "components")
         distinct: list[NDArray[np.float32]] = []
         index = []
+        sampled = _sampled(fixed, k, comps, obj.name)
+        filtered = _filtered(fixed, k, narrow, sampled)
         for c in range(comps):
             if not narrow[c]:
                 index.append(-1)
+                continue
+            if filtered is not None and filtered[1][c]:
+                index.append(-2)  # its level stack, below
                 continue
             same = [i for i, m in enumerate(distinct) if np.array_equal(m, maps[c])]
             index.append(same[0] if same else len(distinct))
             if not same:
                 distinct.append(maps[c])
         h, w = maps.shape[1:3]
+        fis_meta = None
+        if filtered is not None:
+            stacks, flags = filtered
+            for c in range(comps):
+                if flags[c]:
+                    stack = stacks[bool(sampled[c])]
+                    same = [i for i in range(len(distinct) - len(stack) + 1)
+                            if all(np.array_equal(distinct[i + lv], stack[lv])
+                                   for lv in range(len(stack)))]
+                    index[c] = same[0] if same else len(distinct)
+                    if not same:
+                        distinct.extend(stack)
+            fis_meta = {"alpha": float(fixed.fis_alpha[k]), "samples": fis.SAMPLES,
+                        "levels": fis.LEVELS, "footprint": float(fis.FOOTPRINT),
+                        "components": [bool(x) for x in flags]}
+            if any(stack.shape[1:3] != (h, w) for stack in stacks.values()):
+                raise InputError(f"the fixed layer of {obj.name!r}: its level stacks are not "
+                                 f"{h} x {w}")
         image = np.zeros((max(1, len(distinct)) * h, w, 4), np.float16)
         for i, m in enumerate(distinct):
             image[i * h : (i + 1) * h, :, :3] = m
@@ -122,10 +157,9 @@ def fixed_payload(design: Design, fixed: Any = None
         albedo[:, :comps] = table.T
         arrays[f"fixedGlossy.{k}"] = np.ascontiguousarray(image.view(np.uint16))
         arrays[f"fixedAlbedo.{k}"] = albedo
-        sampled = _sampled(fixed, k, comps, obj.name)
         objects.append({"glossyArray": f"fixedGlossy.{k}", "albedoArray": f"fixedAlbedo.{k}",
                         "width": w, "height": h, "level": _middle_level(obj.material),
-                        "sampled": sampled,
+                        "sampled": sampled, "filtered": fis_meta,
                         "components": [{"map": i} for i in index]})
     without, arrays["fixedShadowed"] = _ground_without(design, fixed, arrays["fixedDiffuse"])
     peaks = None
@@ -134,6 +168,24 @@ def fixed_payload(design: Design, fixed: Any = None
     meta = {"version": VERSION, "vertices": scene.n_vertices, "albedoBins": ALBEDO_BINS,
             "objects": objects, "groundWithout": without, "peaks": peaks}
     return meta, arrays
+
+
+def _filtered(fixed: Any, k: int, narrow: NDArray[np.bool_], sampled: list[bool]
+              ) -> tuple[dict[bool, NDArray[np.float32]], NDArray[np.bool_]] | None:
+    """Object k's level stacks by kind (sampled or not) and its filtered components'
+    flags (narrow, with a stack of its kind: FixedShading._kinds), or None when its narrow
+    components take the split-sum."""
+    alpha = getattr(fixed, "fis_alpha", None)
+    if alpha is None or alpha[k] is None:
+        return None
+    stacks = {kind: np.asarray(fixed.fis_levels[kind], np.float32)
+              for kind in fixed.fis_levels}
+    for stack in stacks.values():
+        if stack.ndim != 4 or len(stack) != fis.LEVELS or stack.shape[3] != 3:
+            raise InputError(f"the fixed layer's level stack has shape {stack.shape}, "
+                             f"expected ({fis.LEVELS}, h, w, 3)")
+    flags = np.array([bool(c) and s in stacks for c, s in zip(narrow, sampled, strict=True)])
+    return (stacks, flags) if flags.any() else None
 
 
 def _direction_power(fixed: Any, directions: int) -> NDArray[np.float32]:

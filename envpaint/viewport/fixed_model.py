@@ -17,6 +17,10 @@ component that light-samples the peaks (fixed meta objects[K].sampled) adds
 (radiance.glsl fixedPeaks: the sums per component, then the colours), f_p from brdf.glsl's
 code (brdf_model.brdf_parts) at the object's ``level``, the bits from fixedPeakBlocked.
 
+A filtered component (fixed meta objects[K].filtered, version 4) replaces a_p Btilde_p(r)
+by the mean over the frame's Hammersley set of GGX visible normals of f_p cos / pdf times
+its level stack at the sample's footprint (``fixed_filtered``).
+
 These are the frame's own terms; the layer's other share, the lobes' direct glossy light
 of -q (fixedLobes) and the glossy bounce of fixedDiffuse, is in shader_model.shade, which
 shades the lobes' glossy part with L - q as the shader does.
@@ -29,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from envpaint.base import fis
 from envpaint.viewport.brdf_model import brdf_parts
 
 F64 = NDArray[np.float64]
@@ -93,14 +98,57 @@ def fixed_glossy(meta: dict[str, Any], arrays: Arrays, obj: dict[str, Any],
     colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
     broad = farrays["fixedIrradiance"][ids].astype(np.float64) / np.pi
     visible = visible_fraction(meta, arrays, obj, fobj, farrays, n, wo, ids)  # (m, 4, 3)
+    filtered = fobj.get("filtered")
+    flags = [False] * 4 if filtered is None else filtered["components"] + [False] * 4
+    sums = (fixed_filtered(obj, fobj, arrays, image, n, wo, ids) if any(flags) else None)
     out = np.zeros((len(ids), 3))
     for c, comp in enumerate(fobj["components"]):
+        if flags[c] and sums is not None:
+            out += colours[:, c] * sums[comp["map"]][:, c] * visible[:, c]
+            continue
         if comp["map"] < 0:
             s = broad
         else:
             s = map_lookup(image, fobj, comp["map"], r) * visible[:, c]
         out += a[:, c, None] * colours[:, c] * s
     return np.where((cos_o > 0)[:, None], out, 0.0)
+
+
+def fixed_filtered(obj: dict[str, Any], fobj: dict[str, Any], arrays: Arrays,
+                   image: NDArray[np.float16], n: F64, wo: F64, ids: NDArray[np.int64]
+                   ) -> dict[int, F64]:
+    """Per level stack (its first map index) of the filtered components, (m, 4, 3): the
+    mean of f_p cos / pdf times the stack at the sample's level over the Hammersley set of
+    GGX visible normals (radiance.glsl fixedFiltered)."""
+    spec = fobj["filtered"]
+    count, levels, alpha = spec["samples"], spec["levels"], spec["alpha"]
+    frame = fis.sample_frames(n, wo)
+    wo_local = np.einsum("mij,mj->mi", frame, wo)
+    wi, pdf = fis.vndf_samples(alpha, wo_local, fis.hammersley(count))  # (m, S, 3), (m, S)
+    world = np.einsum("msi,mij->msj", wi, frame)
+    m, s = pdf.shape
+    vi = np.repeat(np.arange(m), s)
+    f = brdf_parts(obj["brdf"], fobj["level"], arrays, n[vi], world.reshape(-1, 3),
+                   wo[vi]).reshape(m, s, 4)
+    f = np.where((np.einsum("msc,mc->ms", world, n) > 0)[..., None], f, 0.0)
+    weight = f / np.maximum(pdf, 1e-30)[..., None]
+    texel = 2 * np.pi / fobj["width"]
+    x = spec["footprint"] * np.sqrt(1.0 / (count * np.maximum(pdf, 1e-30)) / (2 * np.pi)) / texel
+    lod = np.clip(np.where(x < 1.0, x, 1.0 + np.log2(np.maximum(x, 1.0))), 0.0, levels - 1.0)
+    lo = np.minimum(np.floor(lod).astype(np.int64), levels - 2).reshape(-1)
+    t = (lod.reshape(-1) - lo)[:, None]
+    dirs = world.reshape(-1, 3)
+    out = {}
+    flags = spec["components"]
+    for first in {c["map"] for c, on in zip(fobj["components"], flags, strict=False) if on}:
+        light = np.zeros((m * s, 3))
+        for lv in np.unique(lo):
+            sel = np.flatnonzero(lo == lv)
+            a = map_lookup(image, fobj, first + lv, dirs[sel])
+            b = map_lookup(image, fobj, first + lv + 1, dirs[sel])
+            light[sel] = a * (1 - t[sel]) + b * t[sel]
+        out[first] = np.einsum("msc,msk->mck", weight, light.reshape(m, s, 3)) / count
+    return out
 
 
 def visible_fraction(meta: dict[str, Any], arrays: Arrays, obj: dict[str, Any],

@@ -64,9 +64,10 @@ def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
         alpha: float, monkeypatch: pytest.MonkeyPatch) -> None:
     """GGX metal under the sun and sky: the glossy view (the lobes' glossy part plus the
     fixed layer's) against int B f_p cos dw on the full map, relative to it. The peaks
-    light-sampled meet 5 % mean (measured 1.35 % at alpha 0.25, 0.26 % at 0.05); the split-sum
-    alone (shading.SAMPLED off) is 106 % (alpha 0.25) and more off: the GGX tails that reach
-    the sun."""
+    light-sampled meet 5 % mean (measured 0.36 % at alpha 0.25, 0.47 % at 0.05, the rest by
+    filtered importance sampling); the split-sum alone (shading.SAMPLED and FILTERED off) is
+    106 % (alpha 0.25) and more off: the GGX tails that reach the sun (the sun importance
+    sampled in the map instead of light-sampled: 15 % at 0.05)."""
     image, _ = sun_and_sky(1024)
     d = Design(sphere_scene(GGX(alpha=alpha, kind="metal")), samples=64, bounces=0)
     d.set_base(BaseMap(image, "mitsuba"), under=True)
@@ -98,6 +99,7 @@ def test_a_glossy_sphere_reflects_the_sun_as_the_exact_integral(
     assert fixed.peaks is not None and fixed.sampled[0] is not None and fixed.sampled[0].all()
     sampled = error()
     monkeypatch.setattr(shading, "SAMPLED", False)
+    monkeypatch.setattr(shading, "FILTERED", False)  # the split-sum, not the sampled map
     d._fixed.clear()
     split = error()
     print(f"\n[glossy] GGX {alpha} sphere: sampled {100 * sampled:.2f} %, split-sum "

@@ -7,7 +7,8 @@ with interreflection (the glossy bounce on): the example (its coat's two narrow
 components sampled) and a GGX 0.15 metal bunny. Lights random, and the design's own: the
 example's stroke solved on top of the sunset (L != q), the metal bunny's unpainted base
 (L = q: the view is B's shading). The maps and peaks are of B, the lobes' direct glossy
-light of L - q, the bounce reads the layer's diffuse light too (fixed frame version 3)."""
+light of L - q, the bounce reads the layer's diffuse light too; the coat's and the metal's
+narrow components by filtered importance sampling (base/fis.py, fixed frame version 4)."""
 
 from __future__ import annotations
 
@@ -101,6 +102,9 @@ def frames(design):
     scene = encode_frame({"type": "scene", "revision": 0, "gpu": meta}, arrays)
     fixed = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
                           "fixed": fmeta}, farrays)
+    split = copy.copy(design.fixed)
+    split.fis_alpha = [None] * len(split.fis_alpha)  # the split-sum frame (version 3's)
+    smeta, sarrays = fixed_payload(design, split)
     pmeta, parrays = fixed_payload(design, without_peaks(design.fixed))
     plain = encode_frame({"type": "fixed", "revision": 0, "rotation": ROTATION,
                           "fixed": pmeta}, parrays)
@@ -114,7 +118,12 @@ def frames(design):
     print(f"scene frame {len(scene) / 1e6:.2f} MB, fixed frame {len(fixed) / 1e6:.2f} MB "
           f"({', '.join(f'{k} {v.nbytes / 1e6:.2f}' for k, v in farrays.items())}), "
           f"{fmeta['peaks']['count']} peaks, sampled {fmeta['objects'][0]['sampled']}")
+    assert fmeta["objects"][0]["filtered"] is not None and smeta["objects"][0]["filtered"] is None
     return (meta, arrays), (fmeta, farrays), {"/scene.bin": scene, "/fixed.bin": fixed,
+                                              "/split.bin": encode_frame(
+                                                  {"type": "fixed", "revision": 0,
+                                                   "rotation": ROTATION, "fixed": smeta},
+                                                  sarrays),
                                               "/plain.bin": plain, "/most.bin": most}
 
 
@@ -177,8 +186,19 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames, light
             print(f"eye {eye} vs {name}: relative error max {err.max():.4%}, 99th "
                   f"{np.percentile(err, 99):.4%}, abs max {np.abs(gpu - ref).max() / scale:.2e}"
                   " of the 99th percentile")
-            assert err.max() < 1e-3  # measured 0.013% (engine); a v-less coat: 0.84%
-            assert np.abs(gpu - ref).max() < 1e-3 * scale
+            # measured 0.013-0.044 % with the split-sum; the filtered samples read lightly
+            # blurred maps, so SwiftShader's trig precision shows (Vulkan allows sin / cos
+            # 2^-11 absolute, atan 4096 ULP; in numpy a 3e-4 rad jitter of the sample
+            # directions gives 0.18 % at the 99th percentile): 0.05 % (random lights), 0.14 %
+            # (the metal unpainted, the layer alone). Was 1e-3; a v-less coat: 0.84 %
+            assert err.max() < 2e-3
+            assert np.abs(gpu - ref).max() < 2e-3 * scale
+    if lights == "random":  # the gate fails when the view skips the filtered sampling
+        assert page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/split.bin")
+        split = readback(page, EYES[0])
+        err = relative_error(split, engine_at(design, coeffs, EYES[0]))
+        print(f"the split-sum frame against the engine: relative error max {err.max():.2%}")
+        assert err.max() > 1e-2
     # another rotation (a drag): the lobe part alone, as the scene frame alone shades it
     page.evaluate("([c, r]) => window.prt.setLighting(c, r)",
                   [coeffs.ravel().tolist(), [0, 0.3, 0]])
@@ -188,6 +208,12 @@ def test_browser_fixed_layer_equals_model_and_engine(page, design, frames, light
     assert not page.errors, page.errors
 
 
+def engine_at(design, coeffs, eye):
+    ids = np.arange(design.scene.n_vertices)
+    return design.transfer.radiance(coeffs, np.array(eye)) + design.fixed.radiance(
+        ids, np.array(eye))
+
+
 def test_frame_time_with_and_without_the_fixed_layer(page, design):
     """Figures for the report (docs/viewport.md), not a bound: see test_prt_consistency.
     The layer without its peaks (all sampled flags off) is the shader before them."""
@@ -195,7 +221,9 @@ def test_frame_time_with_and_without_the_fixed_layer(page, design):
     times = {}
     for name, rotation, frame in (("without", [0, 0.3, 0], "fixed"),
                                   ("with, no peaks", ROTATION, "plain"),
+                                  ("with peaks, split-sum", ROTATION, "split"),
                                   ("with peaks", ROTATION, "fixed"),
+                                  ("with peaks, split-sum again", ROTATION, "split"),
                                   ("with 256 peaks", ROTATION, "most"),
                                   ("without again", [0, 0.3, 0], "fixed")):
         page.evaluate("url => window.prt.loadFixed(url)", f"{page.site}/{frame}.bin")

@@ -37,12 +37,14 @@ alone (a Gaussian of the lobe's median width, base/prefilter.py) was 27-300 % of
 0.25: 43.6 %, sunset 0.1: 65.6 %). With the peaks light-sampled (base/peaks.py) the studio
 meets the 5 % goal: 1.09 (0.74, 2.2) % at 0.25, 2.22 (1.17, 4.2) % at 0.1. The sunset was
 12.3 (0.25) and 14.0 % (0.1) off while F_R's own split-sum cancelled the lobes; the layer's
-glossy part is now B's minus the transfer's glossy rows of q (base/shading.py), its maps
+glossy part is B's minus the transfer's glossy rows of q (base/shading.py), its maps
 seen through the transfer's kind of visible fraction and blurred with the lobe's tails:
-8.2 (2.6, 15) % and 6.5 (2.5, 15) %. Still above the goal (a strict xfail): the split-sum's
-one kernel per component misses the lobe's view-dependent shape (with the exact unoccluded
-integral it would be 3.9 % at 0.1). ``test_the_sunset_is_held`` holds it there and fails
-with the old definition (shading.THROUGH_TRANSFER off: 14.4 / 12.5 %).
+8.2 (2.6, 15) % and 6.5 (2.5, 15) %, the split-sum's one kernel per component blind to the
+lobe's view-dependent shape. By filtered importance sampling (base/fis.py, 64 samples a
+vertex) the sunset meets the goal: 1.71 (0.67, 4.2) % at 0.25 and 3.93 (0.98, 11.5) % at
+0.1; the studio 1.03 (0.69, 2.1) % and 2.14 (1.04, 4.2) %.
+``test_the_sunset_needs_the_filtered_sampling`` fails with shading.FILTERED or
+THROUGH_TRANSFER off.
 """
 
 from __future__ import annotations
@@ -263,32 +265,22 @@ def test_the_glossy_view_matches_mitsuba(vectorised: None, case: Case) -> None:
     assert result.mean <= GOAL["glossy"], str(result)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14: under the sunset the GGX bunny is 8.2 % "
-                   "(alpha 0.25) and 6.5 % (0.1) mean off (median 2.6 / 2.5 %): the "
-                   "split-sum's one kernel per component misses the lobe's view-dependent "
-                   "shape (3.9 % at 0.1 with the exact unoccluded integral)")
 @pytest.mark.parametrize("case", GLOSSY_OPEN, indirect=True, ids=_ids(GLOSSY_OPEN))
 def test_the_glossy_view_under_a_sunset(vectorised: None, case: Case) -> None:
     result = case.measure(0)
     assert result.mean <= GOAL["glossy"], str(result)
 
 
-#: the sunset's measured mean (8.2 % at 0.25, 6.5 % at 0.1) and a point of margin
-HELD = {"ggx 0.25": 0.095, "ggx 0.1": 0.075}
-
-
 @pytest.mark.parametrize("case", GLOSSY_OPEN, indirect=True, ids=_ids(GLOSSY_OPEN))
-def test_the_sunset_is_held(vectorised: None, case: Case,
-                            monkeypatch: pytest.MonkeyPatch) -> None:
-    """The sunset's glossy view at its measured level; the gate can fail: the layer's
-    glossy part as F_R's own split-sum and peaks (shading.THROUGH_TRANSFER off: the lobes
-    cancelled through the split-sum, no transfer rows of q), measured 12.5 / 14.4 %."""
-    held = HELD[case.name.split(",")[0]]
-    result = case.measure(0)
-    assert result.mean <= held, str(result)
-    with switched(case.design, monkeypatch, THROUGH_TRANSFER=False):
-        before = case.measure(0, label=", F_R's own glossy part")
-    assert before.mean > held, f"{before} is held without the transfer's rows of q"
+def test_the_sunset_needs_the_filtered_sampling(vectorised: None, case: Case,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gate can fail: the layer's glossy part by the split-sum (shading.FILTERED off),
+    measured 7.8 / 6.4 % (alpha 0.25 / 0.1), and as F_R's own split-sum and peaks
+    (THROUGH_TRANSFER off: the lobes cancelled through the split-sum), 27 / 33 %."""
+    for switch in ("FILTERED", "THROUGH_TRANSFER"):
+        with switched(case.design, monkeypatch, **{switch: False}):
+            before = case.measure(0, label=f", {switch} off")
+        assert before.mean > GOAL["glossy"], f"{before} meets the goal with {switch} off"
 
 
 @pytest.mark.parametrize("case", GLOSSY[:1], indirect=True, ids=_ids(GLOSSY[:1]))

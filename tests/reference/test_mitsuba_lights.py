@@ -246,8 +246,9 @@ def test_the_glossy_bunny_is_held_at_its_measured_error(vectorised: None,
 def test_the_glossy_goal_needs_the_peaks(vectorised: None, case: Case,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """The gate can fail: the light not light-sampled (the split-sum alone of one Gaussian,
-    shading.SAMPLED and MIXTURE off) against the same render (measured 5.36 % mean; 4.15 %
-    with the lobe's mixture of Gaussians, whose tails reach the light)."""
-    with switched(case.design, monkeypatch, SAMPLED=False, MIXTURE=False):
+    shading.SAMPLED, MIXTURE and FILTERED off) against the same render (measured 5.36 %
+    mean; 4.15 % with the lobe's mixture of Gaussians, whose tails reach the light, and
+    3.85 % by filtered importance sampling of the map that holds the light)."""
+    with switched(case.design, monkeypatch, SAMPLED=False, MIXTURE=False, FILTERED=False):
         result = case.measure()
     assert result.mean > GOAL["glossy"], f"{result} meets the goal without the peaks"

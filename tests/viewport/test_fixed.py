@@ -15,6 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from envpaint.base import fis
 from envpaint.base.image import BaseMap
 from envpaint.errors import InputError
 from envpaint.io.envmap import preset_directions
@@ -107,19 +108,29 @@ def test_fixed_frame_layout(example):
     exact(farrays["fixedDiffuse"], fixed.diffuse)
     exact(farrays["fixedIrradiance"], fixed.base_irradiance)
     exact(farrays["fixedLobes"], fixed.layer.lobes.astype(np.float32))
-    assert farrays["fixedLobes"].shape == (design.basis.size, 3) and fmeta["version"] == 3
+    assert farrays["fixedLobes"].shape == (design.basis.size, 3) and fmeta["version"] == 4
     assert fmeta["vertices"] == meta["vertices"] and fmeta["objects"][1] is None
     bunny = fmeta["objects"][0]
     maps = fixed.glossy_maps[0]
-    # the coat's two components have their own widths; the base under it is broad
-    assert [c["map"] for c in bunny["components"]] == [0, 1, -1]
+    # the coat's two components read one level stack (both sample the peaks: B without
+    # them); the base under it is broad
+    assert [c["map"] for c in bunny["components"]] == [0, 0, -1]
+    assert bunny["filtered"] == {"alpha": fixed.fis_alpha[0], "samples": fis.SAMPLES,
+                                 "levels": fis.LEVELS, "footprint": fis.FOOTPRINT,
+                                 "components": [True, True, False]}
     power = farrays["fixedDirectionPower"]
     assert power.shape == (2, len(design.transfer.directions), 4) and (power[..., 3] == 0).all()
     for row, without_peaks in enumerate((False, True)):
         exact(power[row, :, :3], fixed.direction_power[without_peaks].astype(np.float32))
     h, w = bunny["height"], bunny["width"]
     image = farrays[bunny["glossyArray"]].view(np.float16)
-    assert image.shape == (2 * h, w, 4) and (image[..., 3] == 0).all()
+    assert image.shape == (fis.LEVELS * h, w, 4) and (image[..., 3] == 0).all()
+    for lv in range(fis.LEVELS):
+        exact(image[lv * h : (lv + 1) * h, :, :3], fixed.fis_levels[True][lv].astype(np.float16))
+    split, sarrays = fixed_payload(design, _split_sum(fixed))
+    assert split is not None and split["objects"][0]["filtered"] is None
+    assert [c["map"] for c in split["objects"][0]["components"]] == [0, 1, -1]
+    image = sarrays["fixedGlossy.0"].view(np.float16)
     for c in (0, 1):
         exact(image[c * h : (c + 1) * h, :, :3], maps[c].astype(np.float16))
     albedo = farrays[bunny["albedoArray"]]
@@ -144,9 +155,16 @@ def test_the_sunset_samples_its_sun(example):
     assert pmeta["objects"][0]["sampled"] == [False, False, False]
 
 
+def _split_sum(fixed):
+    """``fixed`` with every narrow component on the split-sum (no level stacks)."""
+    out = copy.copy(fixed)
+    out.fis_alpha = [None] * len(fixed.fis_alpha)
+    return out
+
+
 def test_identical_maps_are_sent_once(example):
     design, *_ = example
-    fixed = copy.copy(design.fixed)
+    fixed = _split_sum(design.fixed)
     maps = fixed.glossy_maps[0].copy()
     maps[1] = maps[0]
     fixed.glossy_maps = [maps, None]
@@ -350,3 +368,20 @@ def test_the_peaks_matter(example):
     engine = engine_radiance(design, lights, EYES[0], ids)
     without = shade(meta, arrays, lights, EYES[0], ids, fixed=({**fmeta, "peaks": None}, farrays))
     assert np.abs(without - engine).max() > 0.1 * np.abs(engine).max()
+
+
+def test_the_filtered_sampling_matters(example):
+    """The model skipping the filtered importance sampling (the frame's ``filtered`` null:
+    the coat's components read their stack's level 0 at the mirror direction, times a_p)
+    is far from the model that the engine test above holds to 4e-4: the gate can fail."""
+    _, meta, arrays, _, (fmeta, farrays) = example
+    ids = np.arange(0, meta["objects"][0]["vertexCount"], 7)
+    skipped = copy.deepcopy(fmeta)
+    skipped["objects"][0]["filtered"] = None
+    for eye in EYES:
+        full = fixed_radiance(meta, arrays, fmeta, farrays, eye, ids)
+        split = fixed_radiance(meta, arrays, skipped, farrays, eye, ids)
+        err = relative_error(split, full)
+        print(f"eye {eye}: the model without the filtered sampling is off by > 1 % at "
+              f"{(err > 0.01).mean():.1%} of the vertices, max {err.max():.1%}")
+        assert (err > 0.01).mean() > 0.05

@@ -711,7 +711,7 @@ export interface FixedFrame {
   arrays: Arrays;
 }
 export interface PrtFixed {
-  version: 3;
+  version: 4;
   vertices: number;
   albedoBins: number;
   objects: (PrtFixedObject | null)[];
@@ -778,6 +778,20 @@ export interface PrtFixedObject {
           map: number;
         }
       ];
+  /**
+   * Filtered importance sampling (base/fis.py) of the components flagged in `components`: their map is the first of `levels` maps (B blurred by 2 pi / width 2^(l - 1), level 0 unblurred) read by `samples` GGX visible-normal samples of roughness `alpha`, each at the level of its footprint (times `footprint`); null: every narrow component reads its map at the mirror direction.
+   */
+  filtered?: null | {
+    alpha: number;
+    samples: number;
+    levels: number;
+    footprint: number;
+    /**
+     * @minItems 1
+     * @maxItems 4
+     */
+    components: [boolean] | [boolean, boolean] | [boolean, boolean, boolean] | [boolean, boolean, boolean, boolean];
+  };
 }
 /**
  * The fixed layer's light-sampled peaks (null: none): directionsArray (2, count, 4) float32, row 0 the world directions, row 1 their power (RGB, radiance x solid angle); blockedArray (vertices, words) uint32, bit s % 32 of word s // 32 set where the vertex's ray towards peak s is blocked.

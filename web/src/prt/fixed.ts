@@ -14,7 +14,7 @@ import type { PrtFixed, PrtFixedObject } from "../protocol.gen";
 export type { PrtFixed, PrtFixedObject } from "../protocol.gen";
 
 /** The 'fixed' frame's data version this page reads (envpaint/viewport/fixed.py VERSION). */
-export const FIXED_VERSION = 3;
+export const FIXED_VERSION = 4;
 /** Words a row of the peaks' blocked-bits texture (radiance.glsl's fixedPeaks). */
 export const PEAK_ROW = 4096;
 
@@ -30,6 +30,10 @@ export interface FixedObjectValues {
   /** 1 per component that light-samples the peaks, and the BRDF level it uses. */
   sampled: [number, number, number, number];
   level: number;
+  /** 1 per component by filtered importance sampling (its map the first of its levels),
+   * and its GGX alpha, samples, levels and footprint (all 0 without). */
+  filtered: [number, number, number, number];
+  fis: [number, number, number, number];
 }
 
 /** The peaks as textures' data: (count, 2) RGBA32F directions over power, and the
@@ -67,7 +71,18 @@ export function fixedObjectValues(obj: PrtFixedObject | null, bins: number,
   const sampled: [number, number, number, number] = [0, 0, 0, 0];
   if (obj.sampled.length !== components.length) throw new Error(`PRT: fixed object '${obj.glossyArray}' has ${obj.sampled.length} sampled flags for ${components.length} components`);
   obj.sampled.forEach((s, p) => { sampled[p] = s ? 1 : 0; });
-  return { mapY, size: [width, height], maps, mapRows, albedo, bins, sampled, level: obj.level };
+  const filtered: [number, number, number, number] = [0, 0, 0, 0];
+  let fis: [number, number, number, number] = [0, 0, 0, 0];
+  const f = obj.filtered;
+  if (f) {
+    if (f.components.length !== components.length) throw new Error(`PRT: fixed object '${obj.glossyArray}' has ${f.components.length} filtered flags for ${components.length} components`);
+    f.components.forEach((on, p) => {
+      if (on && (components[p].map < 0 || (components[p].map + f.levels) * height > mapRows)) throw new Error(`PRT: the levels of fixed map ${components[p].map} of '${obj.glossyArray}' are missing`);
+      filtered[p] = on ? 1 : 0;
+    });
+    fis = [f.alpha, f.samples, f.levels, f.footprint];
+  }
+  return { mapY, size: [width, height], maps, mapRows, albedo, bins, sampled, level: obj.level, filtered, fis };
 }
 
 /** The peaks' texture data of a fixed frame (null: none), checked against its meta. */

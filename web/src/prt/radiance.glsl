@@ -125,8 +125,84 @@ vec3 fixedVisible(vec3 open, vec3 hidden) {
   return vec3(total.x > 1e-30 ? v.x : 1.0, total.y > 1e-30 ? v.y : 1.0, total.z > 1e-30 ? v.z : 1.0);
 }
 
-// the fixed layer's glossy radiance towards the mirror direction r
-vec3 fixedGlossy(vec3 r, float cosO) {
+uniform int prtFixedLevel;       // the BRDF level the layer shades with
+uniform vec4 prtFixedFiltered;   // 1 per component by filtered importance sampling (fixed.py)
+uniform vec4 prtFixedFis;        // its GGX alpha, samples M, levels, footprint
+
+// the level stack from row y0 at direction w, blended at fractional level lod
+vec3 fixedLevels(float y0, vec3 w, float lod) {
+  int levels = int(prtFixedFis.z);
+  int lo = min(int(floor(lod)), levels - 2);
+  float h = prtFixedMapSize.y;
+  return mix(fixedMap(y0 + float(lo) * h, w), fixedMap(y0 + float(lo + 1) * h, w), lod - float(lo));
+}
+
+// the base-2 radical inverse of i (Hammersley's second coordinate)
+float radicalInverse(uint b) {
+  b = (b << 16u) | (b >> 16u);
+  b = ((b & 0x55555555u) << 1u) | ((b & 0xAAAAAAAAu) >> 1u);
+  b = ((b & 0x33333333u) << 2u) | ((b & 0xCCCCCCCCu) >> 2u);
+  b = ((b & 0x0F0F0F0Fu) << 4u) | ((b & 0xF0F0F0F0u) >> 4u);
+  b = ((b & 0x00FF00FFu) << 8u) | ((b & 0xFF00FF00u) >> 8u);
+  return float(b) * 2.3283064365386963e-10;
+}
+
+// per filtered component (1 / M) sum_s f_p cos / pdf B_lod(w_s) over M Hammersley samples
+// of GGX's visible normals (Heitz 2018), base/fis.py filtered; the frame x along wo's
+// tangent part (tangent_frames' where wo is n)
+vec3 gFF0, gFF1, gFF2, gFF3;
+void fixedFiltered(vec3 n, vec3 wo, float cosO) {
+  gFF0 = gFF1 = gFF2 = gFF3 = vec3(0.0);
+  vec3 tx = wo - cosO * n;
+  float tl = length(tx);
+  if (tl > 1e-6) tx /= tl;
+  else tx = normalize(cross(abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0), n));
+  vec3 ty = cross(n, tx);
+  vec3 woL = vec3(dot(wo, tx), dot(wo, ty), cosO);
+  float alpha = prtFixedFis.x, a2 = alpha * alpha;
+  int count = int(prtFixedFis.y);
+  vec3 vh = normalize(vec3(alpha * woL.x, alpha * woL.y, woL.z));
+  float lensq = vh.x * vh.x + vh.y * vh.y;
+  vec3 t1 = lensq > 1e-12 ? vec3(-vh.y, vh.x, 0.0) / sqrt(lensq) : vec3(1.0, 0.0, 0.0);
+  vec3 t2 = cross(vh, t1);
+  float c = max(woL.z, 1e-9);
+  float g1 = 2.0 * c / (c + sqrt(a2 + (1.0 - a2) * c * c));
+  float texel = 2.0 * PI / prtFixedMapSize.x;
+  float levels = prtFixedFis.z;
+  for (int i = 0; i < count; i++) {
+    float u1 = (float(i) + 0.5) / float(count), u2 = radicalInverse(uint(i));
+    float r = sqrt(u1), phi = 2.0 * PI * u2;
+    float p1 = r * cos(phi), p2 = r * sin(phi);
+    float s = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - s) * sqrt(max(1.0 - p1 * p1, 0.0)) + s * p2;
+    vec3 nh = p1 * t1 + p2 * t2 + sqrt(max(1.0 - p1 * p1 - p2 * p2, 0.0)) * vh;
+    vec3 hl = normalize(vec3(alpha * nh.x, alpha * nh.y, max(nh.z, 0.0)));
+    vec3 wiL = 2.0 * dot(hl, woL) * hl - woL;
+    if (wiL.z <= 0.0) continue;
+    float ch = hl.z;
+    float den = ch * ch * (a2 - 1.0) + 1.0;
+    float pdf = g1 * a2 / (PI * den * den) / (4.0 * c);
+    if (!(pdf > 0.0)) continue;
+    vec3 w = wiL.x * tx + wiL.y * ty + wiL.z * n;
+    vec4 f = glossyParts(prtFixedLevel, n, w, wo) * prtFixedFiltered / pdf;
+    float x = prtFixedFis.w * sqrt(1.0 / (float(count) * pdf) / (2.0 * PI)) / texel;
+    float lod = clamp(x < 1.0 ? x : 1.0 + log2(x), 0.0, levels - 1.0);
+    vec3 l0 = prtFixedFiltered.x > 0.5 ? fixedLevels(prtFixedMapY.x, w, lod) : vec3(0.0);
+    vec3 l1 = prtFixedFiltered.y > 0.5 ? (prtFixedMapY.y == prtFixedMapY.x ? l0 : fixedLevels(prtFixedMapY.y, w, lod)) : vec3(0.0);
+    vec3 l2 = prtFixedFiltered.z > 0.5 ? (prtFixedMapY.z == prtFixedMapY.x ? l0 : fixedLevels(prtFixedMapY.z, w, lod)) : vec3(0.0);
+    vec3 l3 = prtFixedFiltered.w > 0.5 ? (prtFixedMapY.w == prtFixedMapY.x ? l0 : fixedLevels(prtFixedMapY.w, w, lod)) : vec3(0.0);
+    gFF0 += f.x * l0;
+    gFF1 += f.y * l1;
+    gFF2 += f.z * l2;
+    gFF3 += f.w * l3;
+  }
+  float inv = 1.0 / float(count);
+  gFF0 *= inv; gFF1 *= inv; gFF2 *= inv; gFF3 *= inv;
+}
+
+// the fixed layer's glossy radiance towards wo (r its mirror direction)
+vec3 fixedGlossy(vec3 n, vec3 wo, float cosO) {
+  vec3 r = 2.0 * cosO * n - wo;
   int bins = textureSize(prtFixedAlbedo, 0).x;
   float xa = clamp(cosO * float(bins) - 0.5, 0.0, float(bins - 1));
   int i0 = min(int(floor(xa)), bins - 2);
@@ -136,6 +212,14 @@ vec3 fixedGlossy(vec3 r, float cosO) {
   vec3 s1 = prtFixedMapY.y >= 0.0 ? fixedMap(prtFixedMapY.y, r) * fixedVisible(gFO1, gFH1) : broad;
   vec3 s2 = prtFixedMapY.z >= 0.0 ? fixedMap(prtFixedMapY.z, r) * fixedVisible(gFO2, gFH2) : broad;
   vec3 s3 = prtFixedMapY.w >= 0.0 ? fixedMap(prtFixedMapY.w, r) * fixedVisible(gFO3, gFH3) : broad;
+  if (prtFixedFis.y > 0.0) {
+    // a filtered component: its integral replaces a_p Btilde_p(r)
+    fixedFiltered(n, wo, cosO);
+    if (prtFixedFiltered.x > 0.5) { a.x = 1.0; s0 = gFF0 * fixedVisible(gFO0, gFH0); }
+    if (prtFixedFiltered.y > 0.5) { a.y = 1.0; s1 = gFF1 * fixedVisible(gFO1, gFH1); }
+    if (prtFixedFiltered.z > 0.5) { a.z = 1.0; s2 = gFF2 * fixedVisible(gFO2, gFH2); }
+    if (prtFixedFiltered.w > 0.5) { a.w = 1.0; s3 = gFF3 * fixedVisible(gFO3, gFH3); }
+  }
   return a.x * prtColour0 * s0 + a.y * prtColour1 * s1 + a.z * prtColour2 * s2 + a.w * prtColour3 * s3;
 }
 
@@ -144,7 +228,6 @@ uniform usampler2D prtFixedPeakBlocked; // R32UI: per vertex prtFixedPeakWords w
 uniform int prtFixedPeakCount;         // P; 0 when no component samples the peaks
 uniform int prtFixedPeakWords;
 uniform vec4 prtFixedSampled;          // 1 per sampled component
-uniform int prtFixedLevel;             // the BRDF level the layer shades with
 
 // f_p cos (4 pi / 2K) at the layer's level: the walk's own values `c` with one level
 vec4 fixedParts(vec4 c, vec3 n, vec3 w, vec3 wo) {
@@ -339,7 +422,7 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
 #pragma prt_light_chunks
   vec3 result = acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
 #ifdef PRT_FIXED
-  if (fixedOn) result += prtFixedWeight * fixedGlossy(2.0 * cosO * n - wo, cosO);
+  if (fixedOn) result += prtFixedWeight * fixedGlossy(n, wo, cosO);
 #endif
   return result;
 }

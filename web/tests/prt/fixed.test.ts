@@ -8,7 +8,7 @@ const width = 4, height = 3;
 
 function frame(vertices: number) {
   const meta: PrtFixed = {
-    version: 3, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3], peaks: null,
+    version: 4, vertices, albedoBins: bins, groundWithout: [0.1, 0.2, 0.3], peaks: null,
     objects: [{ glossyArray: "fixedGlossy.0", albedoArray: "fixedAlbedo.0", width, height,
       level: 1, sampled: [true, false, false], components: [{ map: 0 }, { map: 1 }, { map: -1 }] }, null],
   };
@@ -67,7 +67,7 @@ describe("FixedLayer", () => {
 
   it("refuses a layer of another data version", () => {
     const { meta, arrays } = frame(5);
-    expect(() => new FixedLayer(5).load({ ...meta, version: 1 as 3 }, [0, 0, 0], arrays)).toThrow(/fixed layer version 1/);
+    expect(() => new FixedLayer(5).load({ ...meta, version: 1 as 4 }, [0, 0, 0], arrays)).toThrow(/fixed layer version 1/);
   });
 
   it("refuses a layer without its lobe coefficients, or of another type", () => {
