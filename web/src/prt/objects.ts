@@ -233,6 +233,8 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
     prtFixedPeakWords: { value: 1 },
     prtFixedSampled: { value: new THREE.Vector4() },
     prtFixedLevel: { value: 0 },
+    prtFixedFiltered: { value: new THREE.Vector4() },
+    prtFixedFis: { value: new THREE.Vector4() },
   });
   if (ctx.bounce) {
     defines.PRT_BOUNCE = 1;

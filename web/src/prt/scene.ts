@@ -191,6 +191,8 @@ export class PrtScene {
       const u = o.pass.uniforms;
       const v = values[index] ?? null;
       u.prtFixedMapY.value.set(...(v ? v.mapY : [-1, -1, -1, -1]));
+      u.prtFixedFiltered.value.set(...(v ? v.filtered : [0, 0, 0, 0]));
+      u.prtFixedFis.value.set(...(v ? v.fis : [0, 0, 0, 0]));
       const sampled = v && peakTextures && v.sampled.some((x) => x > 0);
       u.prtFixedPeakCount.value = sampled ? peaks!.count : 0;
       if (sampled) {
