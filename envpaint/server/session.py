@@ -8,14 +8,16 @@ in order of priority:
 
 1. edits and reads (lanes edit and read), first come first served; an edit drops any
    pending preview and rotate target (rotate.end finishes towards that target first);
-2. the pending stroke preview: only the newest one is kept, so a preview that was
-   superseded while a solve ran is never solved;
+2. the pending stroke preview or light drag (light.drag): only the newest one is kept, so
+   a preview that was superseded while a solve ran is never solved;
 3. the pending rotate target, then the drag's iteration towards it, ~30 ms at a time, each
    batch answered by a lighting frame;
 4. a base HDRI's fixed layer at the committed rotation (a 'fixed' frame to every page),
    once it is not the one the pages have, but never while a rotate drag is under way: it
    casts rays (a second or more), so a drag shows the lobes alone and its release is
-   shaded once, after the release's own frames;
+   shaded once, after the release's own frames; when the pages' lighting stood in for
+   the layer's lights (Lighting.stand_in: a light drag's or a light edit's lobes), the
+   committed lighting without it follows the frame at once;
 5. when nothing else is waiting, taking the last preview's stroke out of the design again
    (``preview.drop``, sent when the painting is cancelled, does it at once and sends the
    committed lights back);
