@@ -9,18 +9,20 @@ at lam_f (the same tables as the basis's, cached on disk by precompute/pipeline.
 visibility: a fine lobe is a few degrees wide (3.6 at 2562 lights), so it is nearly all or
 nothing. Rows are sparse in (vertex, lobe) pairs, which keeps one more stroke cheap:
 
-- the glossy part is looked up, and V cast as one occlusion ray, only where xi is within
-  ``GLOSSY_REACH`` (material + lobe) widths of x's mirror direction. GGX's tail beyond
-  theta_h holds alpha^2 / (alpha^2 + theta_h^2) of its lobe: 4.5 % at 6 widths for alpha 0.1
-  (the coarse lights carry that smooth part);
-- elsewhere only the diffuse part counts, with V read from the precompute's blocked bits
-  (the nearest of its 2K Fibonacci directions, about 9 degrees apart at K = 256) when the
-  coarse transfer is given, else from a ray.
+- the glossy part is looked up only where xi is within ``GLOSSY_REACH`` (material + lobe)
+  widths of x's mirror direction. GGX's tail beyond theta_h holds
+  alpha^2 / (alpha^2 + theta_h^2) of its lobe: 4.5 % at 6 widths for alpha 0.1 (the coarse
+  lights carry that smooth part); elsewhere only the diffuse part counts;
+- V is read from the precompute's blocked bits (the nearest of its 2K Fibonacci
+  directions, about 9 degrees apart at K = 256) when the coarse transfer is given (a
+  design's), so that the viewport reads the same V from the same bits
+  (envpaint/viewport/fine.py; no ray per pair: on the refined-highlight tests the figures
+  are those of one ray per near pair, to the digits printed); else from one occlusion ray,
+  a centre below the horizon, whose lobe still reaches above it, tested along the
+  direction lifted to just above the horizon.
 
-A centre below the horizon, whose lobe still reaches above it, is tested along the direction
-lifted to just above the horizon. Interreflection is left out: the light the fine lobes bring
-to other surfaces and on to x (the coarse transfer carries it for the coarse lights,
-precompute/bounce.py).
+Interreflection is left out: the light the fine lobes bring to other surfaces and on to x
+(the coarse transfer carries it for the coarse lights, precompute/bounce.py).
 """
 
 from __future__ import annotations
@@ -145,12 +147,12 @@ class FineTransfer:
             near = ((mirror @ axes.T) > np.cos(min(reach, np.pi))) & (cos_xi > HORIZON)
             near &= (cos_o > 0)[:, None]
         diffuse = (cos_xi > HORIZON) & bool(np.any(albedo > 0))
-        seen = np.zeros(cos_xi.shape)
-        vi, ei = np.nonzero(near if self.coarse is not None else near | diffuse)
-        seen[vi, ei] = self._rays(ids[vi], axes[ei])
-        if self.coarse is not None and diffuse.any():
-            far = diffuse & ~near
-            seen[far] = self._bits(ids, axes)[far]
+        if self.coarse is not None:  # every pair from the blocked bits, as the view reads
+            seen = self._bits(ids, axes) * (cos_xi > HORIZON)
+        else:
+            seen = np.zeros(cos_xi.shape)
+            vi, ei = np.nonzero(near | diffuse)
+            seen[vi, ei] = self._rays(ids[vi], axes[ei])
         if diffuse.any():
             out += (clamped_cosine(self.sharpness, cos_xi)[..., None]
                     * (albedo / np.pi)[:, None, :]) * seen[..., None]
@@ -166,8 +168,6 @@ class FineTransfer:
             if self.coarse is None:
                 fi, fe = np.nonzero(far & ~diffuse)
                 seen[fi, fe] = self._rays(ids[fi], axes[fe])
-            elif not diffuse.any():
-                seen[far] = self._bits(ids, axes)[far]
             self._glossy(out, np.nonzero(far), broad, tables, material, local, cos_o, cos_xi,
                          wo, axes, colours, seen)
         self._glossy(out, np.nonzero(near), np.ones(len(broad), bool), tables, material, local,
@@ -207,6 +207,46 @@ class FineTransfer:
             glossy += w[vi, None] * t.lookup(c_o, c_xi, cos_dphi)
         glossy *= components
         out[vi, ei] += np.einsum("pc,pcr->pr", glossy, colours[vi]) * seen[vi, ei, None]
+
+    def diffuse_radiance(self, axes: F64, coeffs: F64, ids: I64 | None = None, *,
+                         chunk: int = 4096) -> F64:
+        """The diffuse part of the rows times ``coeffs`` (e, 3): (m, 3) for all vertices (or
+        ``ids``), view-independent (what the viewport's fineDiffuse carries)."""
+        ids = np.arange(self.scene.n_vertices) if ids is None else np.asarray(ids, np.int64)
+        axes = np.asarray(axes, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros((len(ids), 3))
+        if len(axes) == 0:
+            return out
+        obj = self.scene.vertex_object[ids]
+        for k in np.unique(obj):
+            material = self.scene.objects[int(k)].material
+            sel = np.flatnonzero(obj == k)
+            for s in range(0, len(sel), chunk):
+                part = ids[sel[s : s + chunk]]
+                albedo = colours_at(material, part - self.scene.offsets[int(k)])[0]
+                if not np.any(albedo > 0):
+                    continue
+                cos_xi = self.scene.normals[part] @ axes.T
+                seen = (self._bits(part, axes) if self.coarse is not None
+                        else self.visibility(part, axes)) * (cos_xi > HORIZON)
+                d = clamped_cosine(self.sharpness, cos_xi) * seen
+                out[sel[s : s + chunk]] = (d @ coeffs) * (np.asarray(albedo) / np.pi)
+        return out
+
+    def glossy_reach(self, material: Material) -> float:
+        """The angle (radians) from the mirror direction within which the glossy part of a
+        fine lobe is taken."""
+        return GLOSSY_REACH * float(np.hypot(material.angular_width() or 1.0, self.width))
+
+    def broad(self, material: Material) -> NDArray[np.bool_]:
+        """(C,) the glossy components taken at every pair above the horizon (not cut at the
+        reach)."""
+        table = self.table(material)
+        tables = [table] if isinstance(table, GlossyTable) else list(table or [])
+        key = json.dumps(material.key(), sort_keys=True, default=str)
+        if key not in self._broad:
+            self._broad[key] = ~self._sharp(tables, self.glossy_reach(material))
+        return self._broad[key]
 
     def diffuse_columns(self, axes: F64, ids: I64 | None = None, *, chunk: int = 4096) -> F32:
         """The view-independent part without albedo, D_f = C(n . xi) V: (N, e) float32 for

@@ -162,11 +162,12 @@ class Refinement:
         return list(self._strokes)
 
     def warm(self) -> None:
-        """Build (or read from the cache) the glossy tables of every refinable material."""
-        if self.transfer is None:
+        """Build (or read from the cache) the fine glossy tables of every glossy material
+        (a stroke's rows look them up on every glossy object it covers, sharp or not)."""
+        if self.transfer is None or self.level is None:
             return
         for o in self.scene.objects:
-            if refinable(o.material, "specular", self.coarse_sharpness):
+            if o.material.glossy:
                 self.transfer.table(o.material)
 
     def warm_in_background(self) -> threading.Thread:
@@ -178,10 +179,10 @@ class Refinement:
 
     @property
     def ready(self) -> bool:
-        """Every refinable material's fine glossy table is built (a solve need not wait)."""
+        """Every glossy material's fine table is built (a solve need not wait)."""
         return self.transfer is None or all(
             self.transfer.has_table(o.material) for o in self.scene.objects
-            if refinable(o.material, "specular", self.coarse_sharpness))
+            if o.material.glossy)
 
     def share(self, key: Hashable, solution: RefinedSolution) -> F64:
         """The fine lights' part (3,) of stroke ``key``'s colour: its falloff-weighted mean

@@ -182,3 +182,70 @@ def _hit_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray], origins: 
     radiance = radiance.reshape(-1, 3, 3)
     weights = np.stack([1 - u - v, u, v], axis=1) * front[:, None]
     return np.einsum("ri,ric->rc", weights, radiance)
+
+
+def fine_radiance(meta: dict[str, Any], arrays: dict[str, np.ndarray],
+                  fine_meta: dict[str, Any] | None, fine: dict[str, np.ndarray], eye: F64,
+                  ids: NDArray[np.int64] | None = None) -> F64:
+    """The refined lights' radiance (m, 3) towards ``eye`` (envpaint/viewport/fine.py's
+    formula): fineDiffuse, and on glossy objects each fine lobe's glossy part, from the
+    lighting frame's fine arrays and the scene frame's blocked runs."""
+    ids = np.arange(meta["vertices"]) if ids is None else np.asarray(ids, np.int64)
+    if fine_meta is None:
+        return np.zeros((len(ids), 3))
+    out = fine["fineDiffuse"][ids].astype(np.float64)
+    for k, obj in enumerate(meta["objects"]):
+        entry = fine_meta["objects"][k]
+        if not obj["glossy"] or entry is None:
+            continue
+        lo = obj["vertexOffset"]
+        mine = np.flatnonzero((ids >= lo) & (ids < lo + obj["vertexCount"]))
+        for s in range(0, len(mine), 2048):
+            part = mine[s : s + 2048]
+            out[part] += _fine_glossy(meta, arrays, fine_meta, entry, fine,
+                                      ids[part], np.asarray(eye, np.float64))
+    return out
+
+
+def _fine_glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray],
+                 fine_meta: dict[str, Any], entry: dict[str, Any],
+                 fine: dict[str, np.ndarray], ids: NDArray[np.int64], eye: F64) -> F64:
+    """sum_f V_f [n.a_f > horizon] sum_p colour_p sum_t w_t B^f_tp m_fp l_f: (m, 3)."""
+    p = arrays["positions"][ids].astype(np.float64)
+    n = arrays["normals"][ids].astype(np.float64)
+    wo = eye - p
+    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+    cos_o = np.sum(wo * n, axis=1)
+    axes = fine["fineAxes"].astype(np.float64)
+    cos_xi = n @ axes.T  # (m, e)
+    mirror = 2.0 * cos_o[:, None] * n - wo
+    front = (cos_o > 0)[:, None]
+    near = ((mirror @ axes.T) > entry["reachCos"]) & front
+    far = ~near & (cos_xi > 0) & front
+    # V: the blocked bit of each lobe's nearest precompute direction, from the vertex's run
+    start, count = arrays["blockRange"][ids].astype(np.int64).T
+    flat = arrays["blocked"].ravel()
+    owner = np.repeat(np.arange(len(ids)), count)
+    pos = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+    k = flat[pos].astype(np.int64) & ((1 << meta["blockedBits"]) - 1)
+    blocked = np.zeros((len(ids), meta["directions"]), bool)
+    blocked[owner, k] = True
+    seen = ~blocked[:, fine["fineNearest"].astype(np.int64)] & (cos_xi > fine_meta["horizon"])
+    tangential = wo @ axes.T - cos_o[:, None] * cos_xi
+    norm = np.sqrt(np.maximum(1 - cos_o**2, 0)[:, None] * np.maximum(1 - cos_xi**2, 0))
+    cos_dphi = np.where(norm > 1e-9, tangential / np.where(norm > 1e-9, norm, 1), 1.0)
+    tex = fine[entry["glossyArray"]]
+    weights = arrays["levelWeights"][ids].astype(np.float64)
+    b = np.zeros((*cos_xi.shape, 4))
+    for level, info in enumerate(entry["levels"]):
+        io = np.arccos(np.clip(cos_o, 0, 1)) * ((info["nO"] - 1) / (np.pi / 2))
+        ix = np.arccos(np.clip(cos_xi, -1, 1)) * ((info["nXi"] - 1) / info["thetaMax"])
+        ip = np.arccos(np.clip(cos_dphi, -1, 1)) * ((info["nPhi"] - 1) / np.pi)
+        b += weights[:, level, None, None] * trilinear(
+            tex, ip, ix, np.broadcast_to(io[:, None], ix.shape),
+            (info["nPhi"], info["nXi"], info["nO"]), info["z"])
+    broad = np.asarray(entry["broad"], np.float64)
+    mask = np.where(near[..., None], 1.0, far[..., None] * broad) * seen[..., None]
+    colours = arrays["lobeColours"][ids].astype(np.float64)  # (m, 4, 3)
+    lit = np.einsum("mep,mpc->mec", b * mask, colours)
+    return np.einsum("mec,ec->mc", lit, fine["fineCoeffs"].astype(np.float64))
