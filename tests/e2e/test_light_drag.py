@@ -64,8 +64,11 @@ def lit_server(tmp_path_factory):
     doc = json.loads(project.read_text())
     scene = scene_from_project(load_project(project))
     centre = _mirror_centre(scene, doc["camera"]["eye"])
+    # hidden: the page shows it once it is ready, so its 'fixed' frame comes after the page's
+    # scene (a fixed frame sent with the greeting can beat the page's model being built)
     doc["lighting"]["lights"] = [{"id": "l1", "shape": "rectangle", "centre": centre,
-                                  "size": 0.5, "softness": 0.02, "intensity": INTENSITY}]
+                                  "size": 0.5, "softness": 0.02, "intensity": INTENSITY,
+                                  "hidden": True}]
     project.write_text(json.dumps(doc, indent=2))
     s = start_server(project)
     yield s
@@ -109,6 +112,9 @@ WATCH = """() => {
 
 
 def test_a_drag_on_the_map_canvas_shades_the_model_before_the_release(page, lit_server):
+    shown = page.evaluate("window.envpaint.revision")
+    page.locator(ui.testid("light-visibility")).click()
+    page.wait_for_function(f"window.envpaint.revision > {shown}", timeout=180_000)
     ui.wait_fixed_shown(page)
     scene = scene_from_project(load_project(lit_server.project))
     eye = page.evaluate("window.envpaint.camera().eye")
