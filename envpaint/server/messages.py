@@ -65,6 +65,8 @@ def held_lights(fixed: tuple[Any, bytes] | None, doc: Document) -> Held | None:
     design = doc.design
     if fixed is None or not fixed[1] or fixed[0] is None:
         return ()
+    if not isinstance(fixed[0], tuple) or len(fixed[0]) != 4:
+        return None  # a key of another make: no stand-in
     ref, base, lights, rotation = fixed[0]
     if ref() is not design or (base() if base is not None else None) is not design.base:
         return None
