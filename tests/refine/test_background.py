@@ -109,6 +109,27 @@ def later_refined(coeffs, doc) -> bool:
     return doc.design.fine is not None and not doc.refining
 
 
+def test_undo_shows_the_refined_lights_of_the_step_it_returns_to(tmp_path, slow_table):
+    """A step refined after its stroke (show_refined) comes back with its own fine lights
+    exactly; a step recorded while the table was being built comes back refined (solved
+    again), not as the coarse solve it was shown with."""
+    doc = Document.open(_refined_project(tmp_path))
+    d = doc.design
+    doc.add_stroke(SPECULAR)
+    slow_table.set()
+    assert d.refinement is not None
+    d.refinement.warm_in_background().join(60)
+    doc.show_refined()
+    refined, coeffs = d.fine, d.coefficients.copy()
+    doc.add_stroke(stroke((5.0, 4.0, 3.0), [0.146, 0.5187, 0.2803], 0.04, "specular"))
+    assert d.fine is not refined
+    doc.undo()
+    assert d.fine is refined
+    exact(d.coefficients, coeffs)
+    doc.undo()  # the opened design, recorded while the example's strokes were solved coarse
+    assert doc.history.current.fine is None and d.fine is not None and not doc.refining
+
+
 @pytest.mark.slow  # builds (or reads) the example's real fine table: 11-22 s on an empty cache
 def test_a_dropped_preview_leaves_the_refinement_as_committed(tmp_path):
     """A preview of a specular stroke asks for fine lobes; dropping it takes them out of
