@@ -204,10 +204,16 @@ def one_scene(results: Results, scene: Scene, basis: SRBFBasis, samples: int, re
 
 _FIRST_CALL = """
 import time
+import trimesh
+from envpaint.materials.brdf import Lambert
 from envpaint.maths.srbf import SRBFBasis
 from envpaint.precompute.pipeline import precompute
-from tests.test_precompute import small_scene
-scene, basis = small_scene(), SRBFBasis.icosahedral(42)
+from envpaint.scene import Scene, SceneObject, ground_plane
+box = trimesh.creation.box((0.6, 0.6, 0.6))
+box.apply_translation([0, 0.3, 0])
+obj = SceneObject.from_mesh("box", box, Lambert())
+scene = Scene((obj, ground_plane([obj], size=2.0, resolution=9, material=Lambert())))
+basis = SRBFBasis.icosahedral(42)
 t = time.perf_counter()
 precompute(scene, basis, samples=64)
 first = time.perf_counter() - t
