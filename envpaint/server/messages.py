@@ -20,6 +20,7 @@ from envpaint.project import composite_to_json
 from envpaint.project.codec import jsonable
 from envpaint.server.frames import encode_frame
 from envpaint.viewport import ENV_SIZE, EnvironmentPreview, scene_payload
+from envpaint.viewport.fine import fine_payload
 
 F64 = NDArray[np.float64]
 
@@ -109,6 +110,9 @@ class Messages:
             "solveMs": round(float(solve_ms), 3)}
         if not env:
             header["partial"] = True
+        else:  # a refined design's fine lobes (null without; a partial frame keeps the last)
+            header["fine"], fine_arrays = fine_payload(d)
+            arrays.update(fine_arrays)
         layered = d.exporter if d.base is not None or d.shown_lights() else None
         return Lighting(header, arrays, lights, d.exporter(lights), layered,
                         stand_in=extra is not None)

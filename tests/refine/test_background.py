@@ -90,14 +90,19 @@ def test_the_session_answers_at_once_and_pushes_the_refined_lights(tmp_path, dis
                 later = await client.until(lambda m: m["type"] == "lighting", timeout=30)
                 refined = later[-1]["_arrays"]["coeffs"]
                 states = [m for m in later if m["type"] == "state"]
+                # the lighting frames carry the fine lobes for the view (viewport/fine.py)
+                fine = (got["lighting"]["fine"], later[-1]["fine"], later[-1]["_arrays"])
                 return (answered, waiting, coarse, quiet, refined, states,
-                        srv.running.session.stats.refined_frames)
+                        srv.running.session.stats.refined_frames, fine)
             finally:
                 slow_table.set()  # nothing may wait for the build when the server stops
                 await client.close()
 
-    answered, waiting, coarse, quiet, refined, states, frames = run(go())
+    answered, waiting, coarse, quiet, refined, states, frames, fine = run(go())
     assert answered < 10.0 and waiting
+    shown = doc.design.fine
+    assert fine[0] is None and shown is not None and fine[1]["count"] == len(shown.fine) > 0
+    assert fine[2]["fineAxes"].shape == (fine[1]["count"], 3)
     assert not [m for m in quiet if m["type"] == "lighting"]
     assert frames == 1 and len(states) == 1 and later_refined(refined, doc)
     assert np.abs(refined - coarse).max() > 0

@@ -699,6 +699,29 @@ export interface LightingFrame {
    * true: a change's lights as soon as they are solved, before its autosave: coeffs only, no env. The ack follows, then state, then the full frame (same seq and revision) with env. If the save fails, an error and a frame of the committed lights follow instead.
    */
   partial?: boolean;
+  /**
+   * A refined design's fine lobes (envpaint.viewport.fine.fine_payload; docs/viewport.md, Fine lobes), null without; absent in a partial frame (the page keeps the last). arrays.fineAxes (e, 3) f32, fineCoeffs (e, 3) f32, fineNearest (e,) u32, fineDiffuse (vertices, 3) f32, and per glossy object its fine glossy atlas (glossyArray).
+   */
+  fine?: null | {
+    count: number;
+    sharpness: number;
+    horizon: number;
+    objects: (null | {
+      glossyArray: string;
+      /**
+       * @minItems 3
+       * @maxItems 3
+       */
+      glossyShape: [number, number, number];
+      levels: PrtLevel[];
+      reachCos: number;
+      /**
+       * @minItems 4
+       * @maxItems 4
+       */
+      broad: [boolean, boolean, boolean, boolean];
+    })[];
+  };
 }
 /**
  * Binary. The fixed layer (a base HDRI and the placed lights not hidden) shaded at rotation (envpaint.viewport.fixed.fixed_payload; docs/viewport.md, The fixed layer), or fixed null with neither. Sent after the scene frame it belongs to (a scene frame drops the page's fixed layer) and whenever it changes; the page shows it while the lighting frame's rotation is this one (hidden during a rotate drag).
