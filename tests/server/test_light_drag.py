@@ -90,7 +90,7 @@ def test_a_drag_shows_the_light_live_and_its_release_is_one_exact_change(lit, di
             out["quiet"] = await c.quiet(1.0)
             out["release"] = await c.change({"type": "light.update", "id": lid, "centre": end})
             after = await c.until(lambda m: m["type"] == "fixed", 120)
-            out["after"] = after + await c.until(lambda m: m["type"] == "lighting", 60)
+            out["after"] = after + await c.quiet(2.0)  # the lighting without the stand-in
             out["committed"] = editor.design.lighting.astype(np.float32)
             out["undo"] = await c.change({"type": "undo"})
             # the latency after an idle spell: from a light.drag sent to its frame back
@@ -130,7 +130,8 @@ def test_a_drag_shows_the_light_live_and_its_release_is_one_exact_change(lit, di
     release = out["release"]
     assert release["ack"]["revision"] == state0["revision"] + 1
     assert release["state"]["lights"][0]["centre"] == pytest.approx(end)
-    relit = out["after"][-1]
+    fixed_at = next(k for k, m in enumerate(out["after"]) if m["type"] == "fixed")
+    [relit] = [m for m in out["after"][fixed_at:] if m["type"] == "lighting"]
     assert relit["seq"] == -1 and not relit["preview"]
     exact(relit["_arrays"]["coeffs"], out["committed"])
     assert not exact_equal(release["lighting"]["_arrays"]["coeffs"], out["committed"])
