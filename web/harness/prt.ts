@@ -5,6 +5,7 @@ import * as THREE from "three";
 import { decodeFrame } from "../src/net/frames";
 import { buildPrtScene, type PrtScene } from "../src/prt";
 import type { PrtFixed } from "../src/prt/fixed";
+import type { PrtFine } from "../src/prt/scene";
 import { plateTexture } from "../src/view/background";
 
 type Vec3 = [number, number, number];
@@ -63,6 +64,14 @@ const api = {
     const frame = decodeFrame<{ fixed: PrtFixed | null; rotation: Vec3 }>(await response.arrayBuffer());
     prt!.setFixed(frame.header.fixed, frame.header.rotation, frame.arrays);
     return prt!.fixedVisible;
+  },
+  /** A lighting frame's fine lobes (envpaint/viewport/fine.py) from `url`; returns their count. */
+  async loadFine(url: string): Promise<number> {
+    const response = await fetch(url);
+    if (!response.ok) throw new Error(`${url}: HTTP ${response.status}`);
+    const frame = decodeFrame<{ fine: PrtFine | null }>(await response.arrayBuffer());
+    prt!.setFine(frame.header.fine, frame.arrays);
+    return frame.header.fine?.count ?? 0;
   },
   setExposure(stops: number): void {
     prt!.setExposure(stops);

@@ -141,7 +141,10 @@ export class Session {
     prt.setExposure(store.exposure);
     const lit = store.lighting;
     if (lit) {
-      try { prt.setLighting(lit.coeffs, lit.frame.rotation); } catch { /* a new basis: wait for its lighting frame */ }
+      try {
+        prt.setLighting(lit.coeffs, lit.frame.rotation);
+        if (lit.frame.fine !== undefined) prt.setFine(lit.frame.fine, lit.arrays);
+      } catch { /* a new basis or mesh: wait for its lighting frame */ }
     }
     // a scene frame drops the fixed layer: the server sends the new scene's after it
     store.emit("scene", { frame, arrays });
@@ -165,6 +168,8 @@ export class Session {
     if (view.prt) {
       try {
         view.prt.setLighting(coeffs, frame.rotation);
+        // a refined design's fine lobes (null: none); a partial frame keeps the last
+        if (frame.fine !== undefined) view.prt.setFine(frame.fine, arrays);
       } catch (err) {
         messages.error(`The viewport could not apply the lighting: ${(err as Error).message}`);
       }

@@ -10,7 +10,7 @@ import passFrag from "./pass.frag.glsl?raw";
 import passVert from "./pass.vert.glsl?raw";
 import radianceGlsl from "./radiance.glsl?raw";
 import { lightChunks, partDefines } from "./chunks";
-import { floatVolume, type PrtGlossyObject, type PrtMeta, type PrtObjectMeta } from "./data";
+import { dataTexture, floatVolume, type PrtGlossyObject, type PrtMeta, type PrtObjectMeta } from "./data";
 import { emptyFixedTextures, type FixedLayer } from "./fixed";
 
 export interface PrtObject {
@@ -50,6 +50,8 @@ export interface ObjectContext {
   shadowed: Uint8Array | null;
   /** The base HDRI's fixed layer: the buffers its attributes view (fixed.ts). */
   fixed: FixedLayer;
+  /** The fine lobes' diffuse radiance per vertex (vertices, 3), zero without (PrtScene.setFine). */
+  fineDiffuse: Float32Array;
 }
 
 export interface SceneArrays {
@@ -93,6 +95,9 @@ export function buildObject(ctx: ObjectContext, index: number, om: PrtObjectMeta
   const defines: Record<string, string | number> = { PRT_FIXED: 1 };
   passGeometry.setAttribute("prtFixedDiffuse", attr(ctx.fixed.diffuse, 3));
   uniforms.prtFixedWeight = { value: 0 };
+  // a refined design's fine lobes (PrtScene.setFine): compiled in always, none until set
+  defines.PRT_FINE = 1;
+  passGeometry.setAttribute("prtFineDiffuse", attr(ctx.fineDiffuse, 3));
   const textures: THREE.Texture[] = [];
   if (om.glossy) addGlossy(ctx, om, passGeometry, attr, uniforms, defines, textures);
   const pass = new THREE.ShaderMaterial({
@@ -235,6 +240,19 @@ function addGlossy(ctx: ObjectContext, om: PrtGlossyObject, passGeometry: THREE.
     prtFixedLevel: { value: 0 },
     prtFixedFiltered: { value: new THREE.Vector4() },
     prtFixedFis: { value: new THREE.Vector4() },
+  });
+  const fine = dataTexture(new Float32Array(8), 1, 2, THREE.RGBAFormat, THREE.FloatType);
+  const fineGlossy = floatVolume(new Float32Array(4), [1, 1, 1]);
+  textures.push(fine, fineGlossy);
+  Object.assign(uniforms, {
+    prtFine: { value: fine },
+    prtFineCount: { value: 0 },
+    prtFineHorizon: { value: 0 },
+    prtFineGlossy: { value: fineGlossy },
+    prtFineLevelShape: { value: levels.map(() => new THREE.Vector4(1, 1, 1, 1)) },
+    prtFineLevelZ: { value: levels.map(() => 0) },
+    prtFineReachCos: { value: 1 },
+    prtFineBroad: { value: new THREE.Vector4() },
   });
   if (ctx.bounce) {
     defines.PRT_BOUNCE = 1;

@@ -20,8 +20,12 @@
 // the base B itself, so the lobes' direct glossy light takes l - prtFixedWeight q (q the
 // layer's lobe coefficients, prtLights row 5), and the diffuse pass the bounce reads holds
 // albedo / pi D l + prtFixedWeight fixedDiffuse (the engine's FixedShading.radiance).
+// With PRT_FINE, a refined design's fine lobes (envpaint/viewport/fine.py): prtFineDiffuse,
+// and per fine lobe f above the horizon whose nearest precompute direction is not blocked
+// sum_p colour_p m_fp sum_t w_t B^f_tp(w_o; n, a_f) l_f (B^f the fine table, prtFineGlossy;
+// m_fp 1 near the mirror direction, else prtFineBroad where n.a_f > 0).
 // Mirrored step by step by envpaint/viewport/shader_model.py. Defines: PRT_GLOSSY, PRT_FIXED,
-// PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
+// PRT_FINE, PRT_LEVELS, PRT_BRDF, PRT_MAX_BLOCKED, PRT_DIRECTIONS, PRT_BOUNCE, and PRT_PART /
 // PRT_SWIZZLE / PRT_WIDEN: the type holding the material's C components.
 
 precision highp float;
@@ -40,6 +44,9 @@ in vec3 prtAlbedo;
 #ifdef PRT_FIXED
 in vec3 prtFixedDiffuse;         // the fixed layer's diffuse radiance
 uniform float prtFixedWeight;    // 1 shown, 0 hidden
+#endif
+#ifdef PRT_FINE
+in vec3 prtFineDiffuse;          // the fine lobes' diffuse radiance (zero without)
 #endif
 
 #ifdef PRT_GLOSSY
@@ -293,6 +300,36 @@ vec4 unoccluded(int level, float thetaO, float thetaXi, float dphi) {
   return mix(a, b, t.z);
 }
 
+#ifdef PRT_FINE
+uniform sampler2D prtFine;       // RGBA32F (e, 2): row 0 axis a_f, its nearest direction k in w; row 1 l_f
+uniform int prtFineCount;        // 0: no fine lobes
+uniform float prtFineHorizon;
+uniform sampler3D prtFineGlossy; // RGBA32F atlas of the levels' fine B tables
+uniform vec4 prtFineLevelShape[PRT_LEVELS];
+uniform int prtFineLevelZ[PRT_LEVELS];
+uniform float prtFineReachCos;   // a_f this near the mirror direction: every component
+uniform vec4 prtFineBroad;       // elsewhere: 1 per broad component
+
+vec4 fineTexel(int x, int y, int z) { return texelFetch(prtFineGlossy, ivec3(x, y, z), 0); }
+
+// the fine B of level `level`, trilinear as unoccluded
+vec4 fineUnoccluded(int level, float thetaO, float thetaXi, float dphi) {
+  vec4 s = prtFineLevelShape[level];
+  vec3 c = vec3(dphi * ((s.z - 1.0) / PI), thetaXi * ((s.y - 1.0) / s.w), thetaO * ((s.x - 1.0) / (0.5 * PI)));
+  c = clamp(c, vec3(0.0), s.zyx - 1.0);
+  vec3 lo = floor(c);
+  vec3 t = c - lo;
+  ivec3 i0 = ivec3(lo);
+  ivec3 i1 = min(i0 + 1, ivec3(s.zyx) - 1);
+  int z0 = i0.z + prtFineLevelZ[level], z1 = i1.z + prtFineLevelZ[level];
+  vec4 a = mix(mix(fineTexel(i0.x, i0.y, z0), fineTexel(i1.x, i0.y, z0), t.x),
+               mix(fineTexel(i0.x, i1.y, z0), fineTexel(i1.x, i1.y, z0), t.x), t.y);
+  vec4 b = mix(mix(fineTexel(i0.x, i0.y, z1), fineTexel(i1.x, i0.y, z1), t.x),
+               mix(fineTexel(i0.x, i1.y, z1), fineTexel(i1.x, i1.y, z1), t.x), t.y);
+  return mix(a, b, t.z);
+}
+#endif
+
 // per-vertex state shared by the generated light chunks
 vec3 gN, gWo, gTo, gP;
 float gCosO, gThetaO, gSinO2, gWa, gWb;
@@ -421,6 +458,34 @@ vec3 glossyRadiance(vec3 p, vec3 n, vec3 wo, float cosO) {
   // then each light's glossy transfer (prt/chunks.ts writes this)
 #pragma prt_light_chunks
   vec3 result = acc0 * prtColour0 + acc1 * prtColour1 + acc2 * prtColour2 + acc3 * prtColour3 + bounce;
+#ifdef PRT_FINE
+  // the fine lobes: V_f the blocked bit of a_f's nearest direction (bk ascending)
+  vec3 mirror = 2.0 * cosO * n - wo;
+  for (int f = 0; f < prtFineCount; f++) {
+    vec4 ak = texelFetch(prtFine, ivec2(f, 0), 0);
+    float cosXi = dot(n, ak.xyz);
+    if (cosXi <= prtFineHorizon) continue;
+    vec4 m = dot(mirror, ak.xyz) > prtFineReachCos ? vec4(1.0) : (cosXi > 0.0 ? prtFineBroad : vec4(0.0));
+    if (m == vec4(0.0)) continue;
+    int k = int(ak.w), lo = 0, hi = count;
+    while (lo < hi) {
+      int mid = (lo + hi) >> 1;
+      if (bk[mid] < k) lo = mid + 1; else hi = mid;
+    }
+    if (lo < count && bk[lo] == k) continue;
+    float thetaXi = atan(length(cross(n, ak.xyz)), cosXi);
+    vec3 tXi = ak.xyz - cosXi * n;
+    float dphi = gSinO2 * dot(tXi, tXi) > 1e-18 ? atan(length(cross(gTo, tXi)), dot(gTo, tXi)) : 0.0;
+    vec4 b = vec4(0.0);
+    for (int i = 0; i < PRT_LEVELS; i++) {
+      float w = prtLevelWeights[i];
+      if (w != 0.0) b += w * fineUnoccluded(i, gThetaO, thetaXi, dphi);
+    }
+    b *= m;
+    vec3 l = texelFetch(prtFine, ivec2(f, 1), 0).rgb;
+    result += (b.x * prtColour0 + b.y * prtColour1 + b.z * prtColour2 + b.w * prtColour3) * l;
+  }
+#endif
 #ifdef PRT_FIXED
   if (fixedOn) result += prtFixedWeight * fixedGlossy(n, wo, cosO);
 #endif
@@ -457,6 +522,9 @@ vec3 prtRadiance(int id, vec3 p, vec3 n, vec3 eye) {
 #endif
 #ifdef PRT_FIXED
   radiance += prtFixedWeight * prtFixedDiffuse;
+#endif
+#ifdef PRT_FINE
+  radiance += prtFineDiffuse;
 #endif
   return radiance;
 }

@@ -8,7 +8,11 @@
 // frame costs no CPU work beyond uniforms. readbackRadiance runs it and reads the target.
 
 import * as THREE from "three";
-import { type ArrayInput, type PrtMeta, arrayView, dataTexture } from "./data";
+import { type ArrayInput, type PrtMeta, arrayView, dataTexture, floatVolume } from "./data";
+import type { LightingFrame } from "../protocol.gen";
+
+/** A lighting frame's fine lobes (envpaint/viewport/fine.py fine_payload). */
+export type PrtFine = NonNullable<LightingFrame["fine"]>;
 import { groundWithout, LIGHT_ROWS, LightTable, lobeTable } from "./lights";
 import { buildDiffusePass, buildObject, type ObjectContext, type PrtObject, type SceneArrays } from "./objects";
 import { combinedShadowed, FixedLayer, PEAK_ROW, type PrtFixed, sameRotation } from "./fixed";
@@ -56,6 +60,9 @@ export class PrtScene {
   private readonly fixedTextures: THREE.Texture[] = [];
   private lightRotation: number[] | null = null;
   private fixedShown = false;
+  /** A refined design's fine lobes: the per-vertex diffuse buffer, the textures shown. */
+  private readonly fineDiffuse: Float32Array;
+  private readonly fineTextures: THREE.Texture[] = [];
   /** The ground's own shadow flags (the scene frame's), before the fixed layer's. */
   private baseShadowed: Uint8Array | null = null;
 
@@ -117,10 +124,11 @@ export class PrtScene {
       this.sizes.push(["positions", ROW, bounce.positions.image.height], ["faces", ROW, bounce.faces.image.height]);
     }
     this.fixed = new FixedLayer(meta.vertices);
+    this.fineDiffuse = new Float32Array(meta.vertices * 3);
     const ctx: ObjectContext = {
       meta, arrays: data, get, diffuse, lights: this.lights.texture, directions, blocked, lobes,
       target: this.target, bounce, viewport: new THREE.Vector4(), groundIndex: this.groundIndex, shadowed,
-      fixed: this.fixed,
+      fixed: this.fixed, fineDiffuse: this.fineDiffuse,
     };
     if (bounce) {
       const points = buildDiffusePass(ctx, bounce.diffuse);
@@ -217,6 +225,58 @@ export class PrtScene {
     this.applyFixed(true);
   }
 
+  /** A lighting frame's fine lobes (envpaint/viewport/fine.py; null: none): the axes, their
+   * nearest precompute directions and coefficients as one texture, the fine diffuse per
+   * vertex, per glossy object its fine table atlas (radiance.glsl PRT_FINE). */
+  setFine(meta: PrtFine | null, arrays: Record<string, ArrayInput>): void {
+    const get = (name: string): ArrayBufferView => {
+      if (!(name in arrays)) throw new Error(`PRT: the lighting frame has no array '${name}'`);
+      return arrayView(arrays[name]);
+    };
+    const count = meta ? meta.count : 0;
+    let table: THREE.Texture | null = null;
+    if (meta) {
+      const axes = get("fineAxes") as Float32Array, coeffs = get("fineCoeffs") as Float32Array;
+      const nearest = get("fineNearest") as Uint32Array, diffuse = get("fineDiffuse") as Float32Array;
+      if (axes.length !== 3 * count || coeffs.length !== 3 * count || nearest.length !== count) throw new Error(`PRT: the fine arrays do not hold ${count} lobes`);
+      if (diffuse.length !== this.fineDiffuse.length) throw new Error(`PRT: fineDiffuse has ${diffuse.length / 3} vertices for ${this.meta.vertices}`);
+      const data = new Float32Array(Math.max(count, 1) * 8);
+      for (let f = 0; f < count; f++) {
+        data.set(axes.subarray(3 * f, 3 * f + 3), 4 * f);
+        data[4 * f + 3] = nearest[f];
+        data.set(coeffs.subarray(3 * f, 3 * f + 3), 4 * (count + f));
+      }
+      table = dataTexture(data, Math.max(count, 1), 2, THREE.RGBAFormat, THREE.FloatType);
+      this.fineDiffuse.set(diffuse);
+    } else {
+      this.fineDiffuse.fill(0);
+    }
+    for (const t of this.fineTextures) t.dispose();
+    this.fineTextures.length = 0;
+    if (table) this.fineTextures.push(table);
+    for (const [index, o] of this.objects.entries()) {
+      const a = o.points.geometry.getAttribute("prtFineDiffuse");
+      if (a) a.needsUpdate = true;
+      if (!o.meta.glossy) continue;
+      const u = o.pass.uniforms;
+      const entry = meta?.objects[index] ?? null;
+      u.prtFineCount.value = entry && table ? count : 0;
+      if (!entry || !table) continue;
+      const levels = (o.meta.levels ?? []).length;
+      if (entry.levels.length !== levels) throw new Error(`PRT: the fine table of '${o.meta.name}' has ${entry.levels.length} levels for ${levels}`);
+      const atlas = floatVolume(get(entry.glossyArray) as Float32Array, entry.glossyShape);
+      this.fineTextures.push(atlas);
+      u.prtFine.value = table;
+      u.prtFineGlossy.value = atlas;
+      u.prtFineHorizon.value = meta!.horizon;
+      u.prtFineReachCos.value = entry.reachCos;
+      u.prtFineBroad.value.set(...entry.broad.map((b) => (b ? 1 : 0)));
+      u.prtFineLevelShape.value = entry.levels.map((l) => new THREE.Vector4(l.nO, l.nXi, l.nPhi, l.thetaMax));
+      u.prtFineLevelZ.value = entry.levels.map((l) => l.z);
+    }
+    if (this.lightingVersion > 0) this.lightingVersion++;
+  }
+
   /** Whether the fixed layer is shown: a layer, at the displayed lights' rotation. */
   get fixedVisible(): boolean {
     return this.fixed.meta !== null && sameRotation(this.fixed.rotation, this.lightRotation);
@@ -302,6 +362,7 @@ export class PrtScene {
     }
     for (const t of this.shared) t.dispose();
     for (const t of this.fixedTextures) t.dispose();
+    for (const t of this.fineTextures) t.dispose();
     this.target.dispose();
     if (this.diffusePass) {
       this.diffusePass.points.geometry.dispose();
