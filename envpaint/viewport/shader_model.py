@@ -89,16 +89,22 @@ def shadow_catcher(meta: dict[str, Any], arrays: dict[str, np.ndarray], coeffs: 
     return ids, with_object, without, ratio
 
 
+def _towards(arrays: dict[str, np.ndarray], ids: NDArray[np.int64], eye: F64
+             ) -> tuple[F64, F64, F64, F64]:
+    """Vertices ``ids``' positions, normals, unit directions to ``eye`` and their cosines."""
+    p = arrays["positions"][ids].astype(np.float64)
+    n = arrays["normals"][ids].astype(np.float64)
+    wo = eye - p
+    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
+    return p, n, wo, np.sum(wo * n, axis=1)
+
+
 def _glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray], obj: dict[str, Any],
             ids: NDArray[np.int64], lights: tuple[F64, F64, NDArray | None], eye: F64) -> F64:
     """The glossy part (m, 3): lights = (L, the direct glossy light's coefficients, the
     diffuse radiance (N, 3) the bounce adds to albedo / pi D L, or None)."""
     coeffs, direct, extra = lights
-    p = arrays["positions"][ids].astype(np.float64)
-    n = arrays["normals"][ids].astype(np.float64)
-    wo = eye - p
-    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
-    cos_o = np.sum(wo * n, axis=1)
+    p, n, wo, cos_o = _towards(arrays, ids, eye)
     xi = arrays["centres"].astype(np.float64)
     cos_xi = n @ xi.T  # (m, n)
     tangential = wo @ xi.T - cos_o[:, None] * cos_xi
@@ -211,11 +217,7 @@ def _fine_glossy(meta: dict[str, Any], arrays: dict[str, np.ndarray],
                  fine_meta: dict[str, Any], entry: dict[str, Any],
                  fine: dict[str, np.ndarray], ids: NDArray[np.int64], eye: F64) -> F64:
     """sum_f V_f [n.a_f > horizon] sum_p colour_p sum_t w_t B^f_tp m_fp l_f: (m, 3)."""
-    p = arrays["positions"][ids].astype(np.float64)
-    n = arrays["normals"][ids].astype(np.float64)
-    wo = eye - p
-    wo /= np.maximum(np.linalg.norm(wo, axis=1, keepdims=True), 1e-12)
-    cos_o = np.sum(wo * n, axis=1)
+    _, n, wo, cos_o = _towards(arrays, ids, eye)
     axes = fine["fineAxes"].astype(np.float64)
     cos_xi = n @ axes.T  # (m, e)
     mirror = 2.0 * cos_o[:, None] * n - wo

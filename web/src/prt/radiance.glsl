@@ -281,23 +281,27 @@ vec3 fixedPeaks(int id, vec3 n, vec3 wo) {
 }
 #endif
 
-vec4 glossyTexel(int x, int y, int z) { return texelFetch(prtGlossy, ivec3(x, y, z), 0); }
-
-// B (one value per component) of level `level` at angles theta_o, theta_xi, dphi
-vec4 unoccluded(int level, float thetaO, float thetaXi, float dphi) {
-  vec4 s = prtLevelShape[level];
+// a glossy table (shape n_o, n_xi, n_phi, theta_max; its first slice z) at angles theta_o,
+// theta_xi, dphi: trilinear between texel centres, clamped, as map_coordinates(order=1,
+// mode="nearest")
+vec4 tableLookup(sampler3D table, vec4 s, int z, float thetaO, float thetaXi, float dphi) {
   vec3 c = vec3(dphi * ((s.z - 1.0) / PI), thetaXi * ((s.y - 1.0) / s.w), thetaO * ((s.x - 1.0) / (0.5 * PI)));
   c = clamp(c, vec3(0.0), s.zyx - 1.0);
   vec3 lo = floor(c);
   vec3 t = c - lo;
   ivec3 i0 = ivec3(lo);
   ivec3 i1 = min(i0 + 1, ivec3(s.zyx) - 1);
-  int z0 = i0.z + prtLevelZ[level], z1 = i1.z + prtLevelZ[level];
-  vec4 a = mix(mix(glossyTexel(i0.x, i0.y, z0), glossyTexel(i1.x, i0.y, z0), t.x),
-               mix(glossyTexel(i0.x, i1.y, z0), glossyTexel(i1.x, i1.y, z0), t.x), t.y);
-  vec4 b = mix(mix(glossyTexel(i0.x, i0.y, z1), glossyTexel(i1.x, i0.y, z1), t.x),
-               mix(glossyTexel(i0.x, i1.y, z1), glossyTexel(i1.x, i1.y, z1), t.x), t.y);
+  int z0 = i0.z + z, z1 = i1.z + z;
+  vec4 a = mix(mix(texelFetch(table, ivec3(i0.x, i0.y, z0), 0), texelFetch(table, ivec3(i1.x, i0.y, z0), 0), t.x),
+               mix(texelFetch(table, ivec3(i0.x, i1.y, z0), 0), texelFetch(table, ivec3(i1.x, i1.y, z0), 0), t.x), t.y);
+  vec4 b = mix(mix(texelFetch(table, ivec3(i0.x, i0.y, z1), 0), texelFetch(table, ivec3(i1.x, i0.y, z1), 0), t.x),
+               mix(texelFetch(table, ivec3(i0.x, i1.y, z1), 0), texelFetch(table, ivec3(i1.x, i1.y, z1), 0), t.x), t.y);
   return mix(a, b, t.z);
+}
+
+// B (one value per component) of level `level`
+vec4 unoccluded(int level, float thetaO, float thetaXi, float dphi) {
+  return tableLookup(prtGlossy, prtLevelShape[level], prtLevelZ[level], thetaO, thetaXi, dphi);
 }
 
 #ifdef PRT_FINE
@@ -310,23 +314,9 @@ uniform int prtFineLevelZ[PRT_LEVELS];
 uniform float prtFineReachCos;   // a_f this near the mirror direction: every component
 uniform vec4 prtFineBroad;       // elsewhere: 1 per broad component
 
-vec4 fineTexel(int x, int y, int z) { return texelFetch(prtFineGlossy, ivec3(x, y, z), 0); }
-
-// the fine B of level `level`, trilinear as unoccluded
+// the fine B of level `level`
 vec4 fineUnoccluded(int level, float thetaO, float thetaXi, float dphi) {
-  vec4 s = prtFineLevelShape[level];
-  vec3 c = vec3(dphi * ((s.z - 1.0) / PI), thetaXi * ((s.y - 1.0) / s.w), thetaO * ((s.x - 1.0) / (0.5 * PI)));
-  c = clamp(c, vec3(0.0), s.zyx - 1.0);
-  vec3 lo = floor(c);
-  vec3 t = c - lo;
-  ivec3 i0 = ivec3(lo);
-  ivec3 i1 = min(i0 + 1, ivec3(s.zyx) - 1);
-  int z0 = i0.z + prtFineLevelZ[level], z1 = i1.z + prtFineLevelZ[level];
-  vec4 a = mix(mix(fineTexel(i0.x, i0.y, z0), fineTexel(i1.x, i0.y, z0), t.x),
-               mix(fineTexel(i0.x, i1.y, z0), fineTexel(i1.x, i1.y, z0), t.x), t.y);
-  vec4 b = mix(mix(fineTexel(i0.x, i0.y, z1), fineTexel(i1.x, i0.y, z1), t.x),
-               mix(fineTexel(i0.x, i1.y, z1), fineTexel(i1.x, i1.y, z1), t.x), t.y);
-  return mix(a, b, t.z);
+  return tableLookup(prtFineGlossy, prtFineLevelShape[level], prtFineLevelZ[level], thetaO, thetaXi, dphi);
 }
 #endif
 
