@@ -62,7 +62,7 @@ def test_every_section_and_expected_row_is_present(run: dict[str, Any]) -> None:
     assert {r["data"].get("sweep") for r in pre} >= {"size", "samples", "bound"}
     parts = [r["data"]["part"] for r in pre if "part" in r["data"]]
     assert any(p.startswith("ray casting") for p in parts)
-    assert any(p.startswith("projection") for p in parts)
+    assert any(p.startswith("chunk bookkeeping") for p in parts)
     assert any(p.startswith("glossy tables") for p in parts)
     solve = {(r["data"]["lights"], r["data"]["constraints"], r["data"]["mode"])
              for r in rows(run, "solve")}
